@@ -1,0 +1,1 @@
+//! The rmuq client library.

@@ -1,0 +1,1 @@
+//! rmuq's gRPC API (package `rmuq.v1`).

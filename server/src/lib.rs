@@ -1,0 +1,1 @@
+//! The rmuq study service.

@@ -1,0 +1,543 @@
+//! The lockstep Monte Carlo engine.
+//!
+//! All series of a study advance together, window by window: the nominal
+//! sample first (it is the calibration's reference state), then the
+//! calibration draws for those steps, then every sample of the uncertain
+//! series on the caller's rayon pool. Each sample owns only its state; its
+//! randomness comes from [`crate::rng`] by (seed, model, sample, step), and
+//! statistics are reduced in sample order. Together these make the output
+//! bit-identical for any number of threads, and memory proportional to the
+//! number of samples, not to samples x steps.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::{SMatrix, SVector};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::ThreadPool;
+use rayon::prelude::*;
+
+use crate::control::{pd_torque, reference, semi_implicit_euler};
+use crate::factor::{Lu, cholesky, spd_solve};
+use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced};
+use crate::plan::{Plan, Resample, Schedule};
+use crate::rng::{self, Purpose};
+use crate::stats::{METRICS, SeriesStep, Series, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window};
+use crate::summary::{RunSummary, Tally};
+use crate::wishart::Germ;
+
+/// Samples per parallel task. Fixed, so that nothing depends on the pool size.
+const BLOCK: usize = 64;
+/// Values recorded per sample and step: the metrics, then cond(E~).
+const VALUES: usize = METRICS.len() + 1;
+/// Upper bound on the per-window sample buffer, bytes; larger studies are
+/// advanced in shorter chunks inside a window.
+const BUFFER_BYTES: usize = 64 << 20;
+
+/// Knobs that change what is reported, never a number.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Report the per-step metrics of the first `trace` samples of each series.
+    pub trace: usize,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum RunError {
+    #[error("cancelled before step {0}")]
+    Cancelled(u64),
+}
+
+/// Runs `plan` on `pool`, handing each window of statistics to `sink` as soon
+/// as it is done. `cancel` is checked between windows.
+pub fn run(
+    plan: &Plan,
+    pool: &ThreadPool,
+    cancel: &AtomicBool,
+    options: &RunOptions,
+    sink: &mut dyn FnMut(Window),
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut tally = Tally::new(plan);
+    let mut forward = |w: Window| {
+        tally.add(&w);
+        sink(w);
+    };
+    match plan.mechanism {
+        MechanismKind::Prrr3 => Engine::<Prrr3, 4>::new(plan).run(pool, cancel, options, &mut forward)?,
+        MechanismKind::Arm2r => Engine::<Arm2r, 2>::new(plan).run(pool, cancel, options, &mut forward)?,
+    }
+    Ok(tally.finish(started.elapsed().as_secs_f64()))
+}
+
+/// One sample's state.
+#[derive(Clone, Copy, Debug)]
+struct State<const N: usize> {
+    z: SVector<f64, N>,
+    zd: SVector<f64, N>,
+    alive: bool,
+}
+
+/// The germ samplers of one step.
+struct Germs<const N: usize> {
+    m: Germ<N>,
+    c: Germ<N>,
+    e: Germ<N>,
+}
+
+/// One series' samples and the values they recorded in the current chunk.
+struct SeriesRun<P, const N: usize> {
+    series: Series,
+    states: Vec<State<N>>,
+    /// Parameters drawn once per sample (parametric, `once_per_sample` only).
+    params: Vec<P>,
+    /// Per block: `[step][value][sample in block]`, NaN for a lost sample.
+    values: Vec<f64>,
+    /// Per block: `[step][sample in block]`.
+    redraws: Vec<u32>,
+}
+
+/// A parameter that the parametric model perturbs.
+#[derive(Clone, Copy)]
+struct Perturbed {
+    index: usize,
+    std: f64,
+    positive: bool,
+}
+
+struct Engine<'a, M: Mechanism<N>, const N: usize> {
+    plan: &'a Plan,
+    nominal: M::Params,
+    perturbed: Vec<Perturbed>,
+    z0: SVector<f64, N>,
+    z_end: SVector<f64, N>,
+    kp: SVector<f64, N>,
+    kd: SVector<f64, N>,
+    target: Pose,
+    parametric_key: [u8; 32],
+    random_matrix_key: [u8; 32],
+    calibration_key: [u8; 32],
+}
+
+impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
+    fn new(plan: &'a Plan) -> Self {
+        let nominal = M::params(&plan.nominal);
+        let mut perturbed = Vec::new();
+        let mut index = 0;
+        for def in M::TABLE {
+            for _ in 0..def.len() {
+                let std = plan.parametric.std[index];
+                if std > 0.0 {
+                    perturbed.push(Perturbed { index, std, positive: def.domain == Domain::Positive });
+                }
+                index += 1;
+            }
+        }
+        let vector = |v: &[f64]| SVector::<f64, N>::from_column_slice(v);
+        let z_end = vector(&plan.task.z_end);
+        Engine {
+            plan,
+            nominal,
+            perturbed,
+            z0: vector(&plan.task.z0),
+            z_end,
+            kp: vector(&plan.task.kp),
+            kd: vector(&plan.task.kd),
+            target: M::pose(&nominal, &z_end),
+            parametric_key: rng::key(plan.seed, Purpose::Parametric),
+            random_matrix_key: rng::key(plan.seed, Purpose::RandomMatrix),
+            calibration_key: rng::key(plan.seed, Purpose::Calibration),
+        }
+    }
+
+    fn run(&self, pool: &ThreadPool, cancel: &AtomicBool, options: &RunOptions, sink: &mut dyn FnMut(Window)) -> Result<(), RunError> {
+        let total = self.plan.task.steps as u64 + 1;
+        let mut runs = vec![self.series_run(Series::Nominal, 1)];
+        if self.plan.model.runs_parametric() {
+            runs.push(self.series_run(Series::Parametric, self.plan.samples));
+        }
+        if self.plan.model.runs_random_matrix() {
+            runs.push(self.series_run(Series::RandomMatrix, self.plan.samples));
+        }
+        let per_step_bytes: usize = runs.iter().map(|r| r.states.len() * (VALUES * 8 + 4)).sum();
+        let chunk = (BUFFER_BYTES / per_step_bytes.max(1)).clamp(1, self.plan.window_steps) as u64;
+        self.draw_once_per_sample(pool, &mut runs);
+        let mut window_start = 0;
+        while window_start < total {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(RunError::Cancelled(window_start));
+            }
+            let window_end = (window_start + self.plan.window_steps as u64).min(total);
+            let mut window = Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
+            let mut chunk_start = window_start;
+            while chunk_start < window_end {
+                let steps = chunk_start..(chunk_start + chunk).min(window_end);
+                self.advance_chunk(pool, &mut runs, steps.clone(), options, &mut window);
+                chunk_start = steps.end;
+            }
+            sink(window);
+            window_start = window_end;
+        }
+        Ok(())
+    }
+
+    fn series_run(&self, series: Series, samples: usize) -> SeriesRun<M::Params, N> {
+        let start = State { z: self.z0, zd: SVector::zeros(), alive: true };
+        SeriesRun { series, states: vec![start; samples], params: Vec::new(), values: Vec::new(), redraws: Vec::new() }
+    }
+
+    /// In `once_per_sample` mode each parametric sample draws its robot before step 0.
+    fn draw_once_per_sample(&self, pool: &ThreadPool, runs: &mut [SeriesRun<M::Params, N>]) {
+        if self.plan.parametric.resample != Resample::OncePerSample {
+            return;
+        }
+        let Some(run) = runs.iter_mut().find(|r| r.series == Series::Parametric) else { return };
+        let drawn: Vec<Option<(M::Params, u32)>> = pool.install(|| {
+            (0..run.states.len())
+                .into_par_iter()
+                .map(|j| self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, 0), &self.z0))
+                .collect()
+        });
+        for (state, d) in run.states.iter_mut().zip(&drawn) {
+            state.alive &= d.is_some();
+        }
+        run.params = drawn.into_iter().map(|d| d.map_or(self.nominal, |(p, _)| p)).collect();
+    }
+
+    /// Advances every series over `steps` and appends their statistics to `window`.
+    fn advance_chunk(&self, pool: &ThreadPool, runs: &mut [SeriesRun<M::Params, N>], steps: Range<u64>, options: &RunOptions, window: &mut Window) {
+        let nominal_states = self.advance_nominal(&mut runs[0], steps.clone());
+        let sigmas = self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone()));
+        let germs: Vec<Germs<N>> = match &sigmas {
+            Some(sigmas) => sigmas.iter().map(|s| self.germs(s)).collect(),
+            None => Vec::new(),
+        };
+        for run in runs.iter_mut().skip(1) {
+            self.advance_series(pool, run, steps.clone(), &germs);
+        }
+        let len = (steps.end - steps.start) as usize;
+        let tasks: Vec<(usize, usize, usize)> = (0..len)
+            .flat_map(|s| (0..runs.len()).flat_map(move |r| (0..VALUES).map(move |v| (s, r, v))))
+            .collect();
+        let columns: Vec<Option<Summary>> = pool.install(|| {
+            tasks.par_iter().map(|&(s, r, v)| Summary::of(&mut column(&runs[r], len, s, v))).collect()
+        });
+        let mut columns = columns.chunks(VALUES);
+        for (s, k) in steps.clone().enumerate() {
+            let series = runs
+                .iter()
+                .map(|run| series_step(run, len, s, columns.next().expect("one column set per series and step")))
+                .collect();
+            let sigma = sigmas.as_ref().map(|v| v[s]);
+            window.steps.push(StepStats { step: k, t: k as f64 * self.plan.task.dt, series, sigma });
+            for run in runs.iter() {
+                for j in 0..options.trace.min(run.states.len()) {
+                    window.traces.push(TracePoint { series: run.series, sample: j as u64, step: k, values: trace_values(run, len, s, j) });
+                }
+            }
+        }
+    }
+
+    /// The nominal sample over `steps`; returns its state at the start of each step.
+    fn advance_nominal(&self, run: &mut SeriesRun<M::Params, N>, steps: Range<u64>) -> Vec<State<N>> {
+        let len = (steps.end - steps.start) as usize;
+        run.values.resize(len * VALUES, f64::NAN);
+        run.redraws.resize(len, 0);
+        let mut seen = Vec::with_capacity(len);
+        for (s, k) in steps.enumerate() {
+            seen.push(run.states[0]);
+            let recorded = self.sample_step(Series::Nominal, 0, k, &mut run.states[0], None, None);
+            record(&mut run.values, &mut run.redraws, len, 1, s, 0, recorded);
+        }
+        seen
+    }
+
+    /// Every sample of an uncertain series over `steps`, in parallel blocks.
+    fn advance_series(&self, pool: &ThreadPool, run: &mut SeriesRun<M::Params, N>, steps: Range<u64>, germs: &[Germs<N>]) {
+        let len = (steps.end - steps.start) as usize;
+        let samples = run.states.len();
+        run.values.resize(samples * len * VALUES, f64::NAN);
+        run.redraws.resize(samples * len, 0);
+        let series = run.series;
+        let params = &run.params;
+        pool.install(|| {
+            run.states
+                .par_chunks_mut(BLOCK)
+                .zip(run.values.par_chunks_mut(BLOCK * len * VALUES))
+                .zip(run.redraws.par_chunks_mut(BLOCK * len))
+                .enumerate()
+                .for_each(|(b, ((states, values), redraws))| {
+                    let width = states.len();
+                    for (jj, state) in states.iter_mut().enumerate() {
+                        let j = b * BLOCK + jj;
+                        for (s, k) in steps.clone().enumerate() {
+                            let recorded = self.sample_step(series, j, k, state, germs.get(s), params.get(j));
+                            record(values, redraws, len, width, s, jj, recorded);
+                        }
+                    }
+                });
+        });
+    }
+
+    /// Records sample `j`'s state at step `k` and advances it to `k + 1`.
+    /// Returns the recorded values and redraws, or `None` once it is lost.
+    fn sample_step(
+        &self,
+        series: Series,
+        j: usize,
+        k: u64,
+        state: &mut State<N>,
+        germs: Option<&Germs<N>>,
+        once: Option<&M::Params>,
+    ) -> Option<([f64; VALUES], u32)> {
+        if !state.alive {
+            return None;
+        }
+        let outcome = self.try_step(series, j, k, state, germs, once);
+        if outcome.is_none() {
+            state.alive = false;
+        }
+        outcome
+    }
+
+    fn try_step(
+        &self,
+        series: Series,
+        j: usize,
+        k: u64,
+        state: &mut State<N>,
+        germs: Option<&Germs<N>>,
+        once: Option<&M::Params>,
+    ) -> Option<([f64; VALUES], u32)> {
+        let (z, zd) = (state.z, state.zd);
+        if !(z.iter().chain(zd.iter()).all(|x| x.is_finite())) {
+            return None;
+        }
+        let t = k as f64 * self.plan.task.dt;
+        let nominal = M::reduced(&self.nominal, &z, &zd)?;
+        let e_lu = Lu::new(&nominal.e);
+        let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t);
+        let (tau, cond) = pd_torque(&e_lu, &nominal.e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
+        let (plant, redraws) = match series {
+            Series::Nominal => (nominal, 0),
+            Series::Parametric => {
+                let (p, redraws) = match once {
+                    Some(p) => (*p, 0),
+                    None => self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, k), &z)?,
+                };
+                (M::reduced(&p, &z, &zd)?, redraws)
+            }
+            Series::RandomMatrix => {
+                let germs = germs.expect("random-matrix steps have germs");
+                let mut rng = rng::stream(&self.random_matrix_key, j as u64, k);
+                (random_plant(&nominal, &e_lu, germs, &mut rng)?, 0)
+            }
+        };
+        let mut values = [0.0; VALUES];
+        values[..METRICS.len()].copy_from_slice(&self.metrics(&z));
+        values[METRICS.len()] = cond;
+        if k < self.plan.task.steps as u64 {
+            let zdd = spd_solve(&plant.m, &(plant.e * tau - plant.c * zd))?;
+            semi_implicit_euler(&mut state.z, &mut state.zd, &zdd, self.plan.task.dt);
+        }
+        Some((values, redraws))
+    }
+
+    /// The reported metrics at `z`, in [`METRICS`] order.
+    fn metrics(&self, z: &SVector<f64, N>) -> [f64; 6] {
+        let pose = M::pose(&self.nominal, z);
+        let e_x = (pose.x - self.target.x).hypot(pose.y - self.target.y);
+        let e_phi = (pose.phi - self.target.phi).abs();
+        [e_x, e_phi, pose.x, pose.y, pose.phi, pose.delta]
+    }
+
+    /// A truncated-Gaussian parameter draw: redrawn until every loop closes
+    /// at `z` and every positive parameter stays positive.
+    fn draw_params<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>) -> Option<(M::Params, u32)> {
+        for attempt in 0..=self.plan.parametric.max_redraws {
+            let mut p = self.nominal;
+            let values = p.as_mut();
+            let mut admissible = true;
+            for q in &self.perturbed {
+                let normal: f64 = StandardNormal.sample(rng);
+                let x = values[q.index] + q.std * normal;
+                admissible &= !q.positive || x > 0.0;
+                values[q.index] = x;
+            }
+            if admissible && M::closes(&p, z) {
+                return Some((p, attempt as u32));
+            }
+        }
+        None
+    }
+
+    /// The dispersions of every step in `steps`, calibrating where asked.
+    fn sigmas(&self, pool: &ThreadPool, nominal_states: &[State<N>], steps: Range<u64>) -> Vec<SigmaStep> {
+        let rm = &self.plan.random_matrix;
+        let calibrated = rm.needs_calibration().then(|| self.calibrate(pool, nominal_states, steps.clone()));
+        steps
+            .enumerate()
+            .map(|(s, k)| {
+                let t = k as f64 * self.plan.task.dt;
+                let mut clamped = 0;
+                let mut pick = |schedule: &Schedule, which: usize| match schedule.at(t) {
+                    Some(sigma) => sigma,
+                    None => {
+                        let raw = calibrated.as_ref().expect("calibrated schedules are calibrated")[s][which];
+                        if raw > self.plan.calibration.sigma_max {
+                            clamped += 1;
+                            self.plan.calibration.sigma_max
+                        } else {
+                            raw
+                        }
+                    }
+                };
+                let sigma_m = pick(&rm.sigma_m, 0);
+                let sigma_c = pick(&rm.sigma_c, 1);
+                let sigma_e = pick(&rm.sigma_e, 2);
+                SigmaStep { sigma_m, sigma_c, sigma_e, clamped }
+            })
+            .collect()
+    }
+
+    /// Raw (unclamped) calibrated dispersions of M~, C~, E~ at each step's nominal state.
+    fn calibrate(&self, pool: &ThreadPool, nominal_states: &[State<N>], steps: Range<u64>) -> Vec<[f64; 3]> {
+        let draws = self.plan.calibration.samples;
+        let first = steps.start;
+        let plants: Vec<Option<Reduced<N>>> = pool.install(|| {
+            (0..nominal_states.len() * draws)
+                .into_par_iter()
+                .map(|i| {
+                    let (s, d) = (i / draws, i % draws);
+                    let state = &nominal_states[s];
+                    if !state.alive {
+                        return None;
+                    }
+                    let mut rng = rng::stream(&self.calibration_key, d as u64, first + s as u64);
+                    let (p, _) = self.draw_params(&mut rng, &state.z)?;
+                    M::reduced(&p, &state.z, &state.zd)
+                })
+                .collect()
+        });
+        plants
+            .chunks(draws)
+            .map(|step| {
+                let ok: Vec<&Reduced<N>> = step.iter().flatten().collect();
+                [
+                    dispersion(ok.iter().map(|r| &r.m)),
+                    dispersion(ok.iter().map(|r| &r.c)),
+                    dispersion(ok.iter().map(|r| &r.e)),
+                ]
+            })
+            .collect()
+    }
+
+    fn germs(&self, sigma: &SigmaStep) -> Germs<N> {
+        let ensemble = self.plan.random_matrix.ensemble;
+        Germs {
+            m: Germ::new(ensemble, sigma.sigma_m),
+            c: Germ::new(ensemble, sigma.sigma_c),
+            e: Germ::new(ensemble, sigma.sigma_e),
+        }
+    }
+}
+
+/// The random-matrix plant (MODEL.md Eq. 15, 16): `M = L A_M Lᵀ`,
+/// `C = (P L) A_C U`, `E = (P L) A_E U`. An identity germ leaves its
+/// matrix exactly nominal. `None` if `M~` is not positive definite.
+fn random_plant<const N: usize, R: Rng>(nominal: &Reduced<N>, e_lu: &Lu<N>, germs: &Germs<N>, rng: &mut R) -> Option<Reduced<N>> {
+    let m = if germs.m.is_identity() {
+        nominal.m
+    } else {
+        let l = cholesky(&nominal.m)?;
+        l * germs.m.draw(rng) * l.transpose()
+    };
+    let c = if germs.c.is_identity() {
+        nominal.c
+    } else {
+        let lu = Lu::new(&nominal.c);
+        lu.pl() * germs.c.draw(rng) * lu.u
+    };
+    let e = if germs.e.is_identity() { nominal.e } else { e_lu.pl() * germs.e.draw(rng) * e_lu.u };
+    Some(Reduced { m, c, e })
+}
+
+/// Normalized dispersion `sqrt(mean ||A_j - mean||^2_F / ||mean||^2_F)` (0 for a zero mean).
+pub fn dispersion<'m, const N: usize>(matrices: impl Iterator<Item = &'m SMatrix<f64, N, N>> + Clone) -> f64 {
+    let count = matrices.clone().count();
+    if count == 0 {
+        return 0.0;
+    }
+    let mean = matrices.clone().fold(SMatrix::<f64, N, N>::zeros(), |acc, a| acc + a) / count as f64;
+    let scale = mean.norm_squared();
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let spread = matrices.map(|a| (a - mean).norm_squared()).sum::<f64>() / count as f64;
+    (spread / scale).sqrt()
+}
+
+/// Writes one sample's record at chunk step `s` into its block's buffers.
+fn record(values: &mut [f64], redraws: &mut [u32], len: usize, width: usize, s: usize, jj: usize, recorded: Option<([f64; VALUES], u32)>) {
+    debug_assert!(values.len() == len * VALUES * width);
+    for v in 0..VALUES {
+        values[(s * VALUES + v) * width + jj] = recorded.map_or(f64::NAN, |(x, _)| x[v]);
+    }
+    redraws[s * width + jj] = recorded.map_or(0, |(_, r)| r);
+}
+
+/// Where sample `j`'s block starts in a series' buffers, and the block's width.
+fn block_of(samples: usize, j: usize) -> (usize, usize, usize) {
+    let b = j / BLOCK;
+    (b, j % BLOCK, (samples - b * BLOCK).min(BLOCK))
+}
+
+/// The running samples' values of value `v` at chunk step `s`, in sample order.
+fn column<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, v: usize) -> Vec<f64> {
+    let samples = run.states.len();
+    let mut out = Vec::with_capacity(samples);
+    for b in 0..samples.div_ceil(BLOCK) {
+        let width = (samples - b * BLOCK).min(BLOCK);
+        let base = b * BLOCK * len * VALUES + (s * VALUES + v) * width;
+        out.extend(run.values[base..base + width].iter().copied().filter(|x| !x.is_nan()));
+    }
+    out
+}
+
+fn trace_values<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, j: usize) -> Option<[f64; 6]> {
+    let samples = run.states.len();
+    let (b, jj, width) = block_of(samples, j);
+    let base = b * BLOCK * len * VALUES;
+    let first = run.values[base + s * VALUES * width + jj];
+    (!first.is_nan()).then(|| std::array::from_fn(|v| run.values[base + (s * VALUES + v) * width + jj]))
+}
+
+/// Assembles one series' statistics at chunk step `s` from its column summaries.
+fn series_step<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, columns: &[Option<Summary>]) -> SeriesStep {
+    let samples = run.states.len();
+    let n = column_count(run, len, s);
+    let mut redraws = 0u64;
+    for b in 0..samples.div_ceil(BLOCK) {
+        let width = (samples - b * BLOCK).min(BLOCK);
+        let base = b * BLOCK * len + s * width;
+        redraws += run.redraws[base..base + width].iter().map(|&r| u64::from(r)).sum::<u64>();
+    }
+    let stats = columns[..METRICS.len()].iter().copied().collect::<Option<Vec<Summary>>>().map(|m| {
+        let cond = columns[METRICS.len()].expect("cond is present whenever metrics are");
+        StepSummary { metrics: m.try_into().expect("six metrics"), cond_mean: cond.mean, cond_max: cond.max }
+    });
+    SeriesStep { series: run.series, n: n as u64, lost: (samples - n) as u64, redraws, stats }
+}
+
+fn column_count<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize) -> usize {
+    let samples = run.states.len();
+    (0..samples.div_ceil(BLOCK))
+        .map(|b| {
+            let width = (samples - b * BLOCK).min(BLOCK);
+            let base = b * BLOCK * len * VALUES + s * VALUES * width;
+            run.values[base..base + width].iter().filter(|x| !x.is_nan()).count()
+        })
+        .sum()
+}

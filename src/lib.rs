@@ -1,0 +1,45 @@
+//! rmuq: Monte Carlo uncertainty studies of robot dynamics, with random
+//! system matrices (Sovizi, Alamdari, Das and Krovi) beside the classic
+//! random physical parameters.
+//!
+//! This crate is the numeric core: no network, no files, no global thread
+//! pool. A study goes through three stages, each in its own module:
+//!
+//! 1. [`study`]: the study file as written (TOML, or the server's protobuf).
+//! 2. [`plan`]: validation, the single place where study rules live; it
+//!    yields a [`Plan`] with every default filled in.
+//! 3. [`engine`]: the lockstep Monte Carlo run on a rayon pool the caller
+//!    owns, handing out [`Window`]s of per-step statistics.
+//!
+//! The science is in [`mechanism`] (equations of motion), [`control`]
+//! (reference, PD law, integrator), [`wishart`] and [`factor`] (the
+//! random-matrix model), and [`stats`] (what is reported). [`report`]
+//! formats the output files into any writer.
+
+pub mod control;
+pub mod engine;
+pub mod factor;
+pub mod mechanism;
+pub mod plan;
+pub mod report;
+pub mod rng;
+pub mod stats;
+pub mod study;
+pub mod summary;
+pub mod wishart;
+
+pub use engine::{RunError, RunOptions, run};
+pub use plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+pub use stats::{Series, Window};
+pub use study::Study;
+pub use summary::RunSummary;
+
+/// A rayon pool with `threads` workers (0: one per core), for callers that
+/// do not already own one.
+pub fn thread_pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("rmuq-worker-{i}"))
+        .build()
+        .expect("the thread pool starts")
+}

@@ -1,0 +1,556 @@
+//! Validation: from a [`Study`] as written to a [`Plan`] the engine can run.
+//!
+//! This is the one place where study rules live. Every refusal names the
+//! field (in the study file's dotted form, `task.dt`,
+//! `uncertainty.random_matrix.sigma_c[2]`) and the allowed range, and all
+//! refusals are collected, so a user fixes a file in one go. The server
+//! turns the same list into gRPC field violations.
+
+use std::fmt;
+
+use serde::Serialize;
+
+use crate::mechanism::{Domain, MechanismKind};
+use crate::study::{
+    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study,
+    TaskSpec, UncertaintySpec,
+};
+use crate::wishart::Ensemble;
+
+/// Bounds that depend on where a study runs (the server sets its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest `samples` (and calibration `samples`) accepted.
+    pub max_samples: u64,
+    /// Largest number of time steps accepted.
+    pub max_steps: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits { max_samples: 1_000_000, max_steps: 1_000_000 }
+    }
+}
+
+/// One refused field.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct FieldError {
+    /// Dotted path of the field, as in the study file.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for FieldError {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// Every refused field of a study.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub struct InvalidStudy(pub Vec<FieldError>);
+
+impl fmt::Display for InvalidStudy {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let lines: Vec<String> = self.0.iter().map(|e| e.to_string()).collect();
+        write!(f, "invalid study: {}", lines.join("; "))
+    }
+}
+
+/// Which series a study runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Model {
+    Nominal,
+    Parametric,
+    RandomMatrix,
+    /// Parametric, calibration and random-matrix on one task (the paper's Fig. 3 and 4).
+    Compare,
+}
+
+impl Model {
+    pub const ALL: [Model; 4] = [Model::Nominal, Model::Parametric, Model::RandomMatrix, Model::Compare];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::Nominal => "nominal",
+            Model::Parametric => "parametric",
+            Model::RandomMatrix => "random_matrix",
+            Model::Compare => "compare",
+        }
+    }
+
+    pub fn runs_parametric(self) -> bool {
+        matches!(self, Model::Parametric | Model::Compare)
+    }
+
+    pub fn runs_random_matrix(self) -> bool {
+        matches!(self, Model::RandomMatrix | Model::Compare)
+    }
+}
+
+/// The reference the controller tracks.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Trajectory {
+    /// Rest-to-rest quintic over `duration` seconds, then held.
+    Quintic { duration: f64 },
+    /// The target from t = 0.
+    Step,
+}
+
+/// When the parametric model draws its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Resample {
+    EveryStep,
+    OncePerSample,
+}
+
+impl Resample {
+    pub const ALL: [Resample; 2] = [Resample::EveryStep, Resample::OncePerSample];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Resample::EveryStep => "every_step",
+            Resample::OncePerSample => "once_per_sample",
+        }
+    }
+}
+
+/// A resolved dispersion schedule.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    Constant(f64),
+    Table(Vec<[f64; 2]>),
+    Calibrated,
+}
+
+impl Schedule {
+    /// The dispersion at time `t` (`None` when it is calibrated).
+    pub fn at(&self, t: f64) -> Option<f64> {
+        match self {
+            Schedule::Constant(s) => Some(*s),
+            Schedule::Calibrated => None,
+            Schedule::Table(rows) => Some(interpolate(rows, t)),
+        }
+    }
+}
+
+/// Piecewise-linear interpolation in `[t, sigma]` rows, held outside.
+fn interpolate(rows: &[[f64; 2]], t: f64) -> f64 {
+    let first = rows[0];
+    let last = rows[rows.len() - 1];
+    if t <= first[0] {
+        return first[1];
+    }
+    if t >= last[0] {
+        return last[1];
+    }
+    let k = rows.partition_point(|r| r[0] <= t);
+    let ([t0, s0], [t1, s1]) = (rows[k - 1], rows[k]);
+    s0 + (s1 - s0) * (t - t0) / (t1 - t0)
+}
+
+/// The task, resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Task {
+    pub z0: Vec<f64>,
+    pub z_end: Vec<f64>,
+    pub t_end: f64,
+    pub dt: f64,
+    /// Number of steps K; statistics are reported at k = 0 ..= K, t_k = k dt.
+    pub steps: usize,
+    pub trajectory: Trajectory,
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+}
+
+/// Settings of the parametric model, resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Parametric {
+    pub resample: Resample,
+    pub max_redraws: u64,
+    /// Standard deviations, flat in the mechanism's table order.
+    pub std: Vec<f64>,
+}
+
+/// Settings of the random-matrix model, resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RandomMatrix {
+    pub ensemble: Ensemble,
+    pub sigma_m: Schedule,
+    pub sigma_c: Schedule,
+    pub sigma_e: Schedule,
+}
+
+impl RandomMatrix {
+    /// Whether any schedule needs the calibration pass.
+    pub fn needs_calibration(&self) -> bool {
+        [&self.sigma_m, &self.sigma_c, &self.sigma_e].iter().any(|s| **s == Schedule::Calibrated)
+    }
+}
+
+/// Settings of the calibration pass, resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Calibration {
+    pub samples: usize,
+    pub sigma_max: f64,
+}
+
+/// A checked study with every default filled in: what the engine runs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    pub name: String,
+    pub samples: usize,
+    pub seed: u64,
+    pub window_steps: usize,
+    pub mechanism: MechanismKind,
+    /// Nominal parameters, flat in the mechanism's table order.
+    pub nominal: Vec<f64>,
+    pub task: Task,
+    pub model: Model,
+    pub parametric: Parametric,
+    pub random_matrix: RandomMatrix,
+    pub calibration: Calibration,
+}
+
+/// Defaults (MODEL.md sections 4 and 5; the assumptions are documented there).
+pub mod defaults {
+    pub const SAMPLES: u64 = 100;
+    pub const SEED: u64 = 0;
+    pub const WINDOW_STEPS: u64 = 50;
+    pub const T_END: f64 = 6.0;
+    pub const DT: f64 = 0.005;
+    pub const DURATION: f64 = 3.0;
+    pub const KP: f64 = 15.0;
+    pub const KD: f64 = 5.0;
+    pub const MAX_REDRAWS: u64 = 1000;
+    pub const CALIBRATION_SAMPLES: u64 = 500;
+    pub const SIGMA_MAX: f64 = 0.9;
+}
+
+/// Collects refusals while a study is checked.
+#[derive(Default)]
+struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    fn refuse(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.errors.push(FieldError { field: field.into(), message: message.into() });
+    }
+
+    /// A finite number, or a refusal.
+    fn finite(&mut self, field: &str, x: f64) -> bool {
+        if x.is_finite() {
+            true
+        } else {
+            self.refuse(field, format!("must be a finite number (got {x})"));
+            false
+        }
+    }
+
+    /// A count within `[min, max]`.
+    fn count(&mut self, field: &str, x: u64, min: u64, max: u64) -> u64 {
+        if x < min || x > max {
+            self.refuse(field, format!("must be between {min} and {max} (got {x})"));
+        }
+        x.clamp(min, max)
+    }
+
+    /// One of the named choices.
+    fn choice<T: Copy>(&mut self, field: &str, given: Option<&str>, default: T, all: &[T], name: fn(T) -> &'static str) -> T {
+        let Some(given) = given else { return default };
+        match all.iter().copied().find(|c| name(*c) == given) {
+            Some(c) => c,
+            None => {
+                let allowed: Vec<&str> = all.iter().map(|c| name(*c)).collect();
+                self.refuse(field, format!("unknown value \"{given}\"; allowed: {}", allowed.join(", ")));
+                default
+            }
+        }
+    }
+
+    /// A vector of `len` finite numbers (a number is broadcast).
+    fn vector(&mut self, field: &str, given: &Numbers, len: usize) -> Option<Vec<f64>> {
+        let Some(v) = given.expand(len) else {
+            self.refuse(field, format!("must have {len} values (got {})", given.values().len()));
+            return None;
+        };
+        let mut ok = true;
+        for (i, x) in v.iter().enumerate() {
+            ok &= self.finite(&format!("{field}[{i}]"), *x);
+        }
+        ok.then_some(v)
+    }
+}
+
+/// Checks `study` against `limits`; on success every field is resolved.
+pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
+    let mut ck = Checker::default();
+    let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
+    let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
+    let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
+    let model = ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
+    let task = check_task(&mut ck, &study.task, mechanism, &nominal, limits);
+    let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, mechanism);
+    let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
+    let calibration = check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
+    if !ck.errors.is_empty() {
+        return Err(InvalidStudy(ck.errors));
+    }
+    Ok(Plan {
+        name: study.name.clone().unwrap_or_default(),
+        samples: samples as usize,
+        seed: study.seed.unwrap_or(defaults::SEED),
+        window_steps: window_steps as usize,
+        mechanism,
+        nominal,
+        task: task.expect("a task without refusals is resolved"),
+        model,
+        parametric,
+        random_matrix,
+        calibration,
+    })
+}
+
+/// Resolves a parameter table: `values` (flat defaults) with `overrides` by name.
+fn apply_overrides(
+    ck: &mut Checker,
+    section: &str,
+    kind: MechanismKind,
+    overrides: &std::collections::BTreeMap<String, Numbers>,
+    values: &mut [f64],
+) {
+    let table = kind.table();
+    for (name, given) in overrides {
+        let field = format!("{section}.{name}");
+        let mut offset = 0;
+        let Some(def) = table.iter().find(|d| {
+            let hit = d.name == name;
+            if !hit {
+                offset += d.len();
+            }
+            hit
+        }) else {
+            let allowed: Vec<&str> = table.iter().map(|d| d.name).collect();
+            ck.refuse(field, format!("unknown parameter of {}; allowed: {}", kind.name(), allowed.join(", ")));
+            continue;
+        };
+        if let Some(v) = ck.vector(&field, given, def.len()) {
+            values[offset..offset + def.len()].copy_from_slice(&v);
+        }
+    }
+}
+
+fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Vec<f64>) {
+    let kind = ck.choice("mechanism.kind", spec.kind.as_deref(), MechanismKind::Prrr3, &MechanismKind::ALL, MechanismKind::name);
+    let mut nominal: Vec<f64> = kind.table().iter().flat_map(|d| d.nominal.iter().copied()).collect();
+    apply_overrides(ck, "mechanism.parameters", kind, &spec.parameters, &mut nominal);
+    let mut offset = 0;
+    for def in kind.table() {
+        for (i, x) in nominal[offset..offset + def.len()].iter().enumerate() {
+            let field = format!("mechanism.parameters.{}[{i}]", def.name);
+            match def.domain {
+                Domain::Positive if !(*x > 0.0) => ck.refuse(field, format!("must be > 0 {} (got {x})", def.unit)),
+                Domain::Sign if *x != 1.0 && *x != -1.0 => ck.refuse(field, format!("must be +1 or -1 (got {x})")),
+                _ => {}
+            }
+        }
+        offset += def.len();
+    }
+    (kind, nominal)
+}
+
+fn check_task(ck: &mut Checker, spec: &TaskSpec, kind: MechanismKind, nominal: &[f64], limits: &Limits) -> Option<Task> {
+    let n = kind.dof();
+    let errors_before = ck.errors.len();
+    let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
+        let v = given.clone().unwrap_or(default);
+        let v = ck.vector(field, &Numbers::List(v), n)?;
+        if !kind.closes(nominal, &v) {
+            ck.refuse(field, format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()));
+        }
+        Some(v)
+    };
+    let z0 = pose(ck, "task.z0", &spec.z0, kind.default_z0());
+    let z_end = pose(ck, "task.z_end", &spec.z_end, kind.default_z_end());
+    let dt = spec.dt.unwrap_or(defaults::DT);
+    let t_end = spec.t_end.unwrap_or(defaults::T_END);
+    let mut steps = 0;
+    if ck.finite("task.dt", dt) && ck.finite("task.t_end", t_end) {
+        if !(dt > 0.0) {
+            ck.refuse("task.dt", format!("must be > 0 s (got {dt})"));
+        } else if t_end < dt {
+            ck.refuse("task.t_end", format!("must be at least task.dt = {dt} s (got {t_end})"));
+        } else {
+            let k = (t_end / dt + 1e-9).floor();
+            if k > limits.max_steps as f64 {
+                ck.refuse("task.t_end", format!("t_end / dt gives {k} steps; at most {} are allowed", limits.max_steps));
+            } else {
+                steps = k as usize;
+            }
+        }
+    }
+    let trajectory = match spec.trajectory.as_deref().unwrap_or("quintic") {
+        "quintic" => {
+            let duration = spec.duration.unwrap_or(defaults::DURATION);
+            if ck.finite("task.duration", duration) && !(duration > 0.0) {
+                ck.refuse("task.duration", format!("must be > 0 s (got {duration})"));
+            }
+            Trajectory::Quintic { duration }
+        }
+        "step" => Trajectory::Step,
+        other => {
+            ck.refuse("task.trajectory", format!("unknown value \"{other}\"; allowed: quintic, step"));
+            Trajectory::Step
+        }
+    };
+    let gains = |ck: &mut Checker, field: &str, given: &Option<Numbers>, default: f64| {
+        let v = ck.vector(field, given.as_ref().unwrap_or(&Numbers::Scalar(default)), n)?;
+        for (i, g) in v.iter().enumerate() {
+            if *g < 0.0 {
+                ck.refuse(format!("{field}[{i}]"), format!("must be >= 0 (got {g})"));
+            }
+        }
+        Some(v)
+    };
+    let kp = gains(ck, "task.kp", &spec.kp, defaults::KP);
+    let kd = gains(ck, "task.kd", &spec.kd, defaults::KD);
+    if ck.errors.len() > errors_before {
+        return None;
+    }
+    Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd? })
+}
+
+fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind) -> Parametric {
+    let resample = ck.choice("uncertainty.parametric.resample", spec.resample.as_deref(), Resample::EveryStep, &Resample::ALL, Resample::name);
+    let max_redraws = ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
+    let mut std: Vec<f64> = kind.table().iter().flat_map(|d| d.std.iter().copied()).collect();
+    apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
+    let mut offset = 0;
+    for def in kind.table() {
+        for (i, s) in std[offset..offset + def.len()].iter().enumerate() {
+            if *s < 0.0 {
+                ck.refuse(format!("uncertainty.parametric.std.{}[{i}]", def.name), format!("must be >= 0 {} (got {s})", def.unit));
+            }
+        }
+        offset += def.len();
+    }
+    Parametric { resample, max_redraws, std }
+}
+
+fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> RandomMatrix {
+    let ensemble = ck.choice("uncertainty.random_matrix.ensemble", spec.ensemble.as_deref(), Ensemble::Optimal, &Ensemble::ALL, Ensemble::name);
+    let limit = ensemble.sigma_limit(n);
+    let mut schedule = |name: &str, given: &Option<Sigma>| {
+        let field = format!("uncertainty.random_matrix.{name}");
+        let in_range = |ck: &mut Checker, field: &str, s: f64| {
+            if ck.finite(field, s) && !(0.0..limit).contains(&s) {
+                ck.refuse(field, format!("must satisfy 0 <= sigma < {limit:.4} for the {} ensemble (got {s})", ensemble.name()));
+            }
+        };
+        match given.clone().unwrap_or(Sigma::Calibrated) {
+            Sigma::Calibrated => Schedule::Calibrated,
+            Sigma::Constant(s) => {
+                in_range(ck, &field, s);
+                Schedule::Constant(s)
+            }
+            Sigma::Table(rows) => {
+                if rows.is_empty() {
+                    ck.refuse(&field, "a table needs at least one [t, sigma] row");
+                }
+                for (i, [t, s]) in rows.iter().enumerate() {
+                    let row = format!("{field}[{i}]");
+                    if ck.finite(&row, *t) && i > 0 && !(*t > rows[i - 1][0]) {
+                        ck.refuse(&row, format!("t must be strictly increasing (got {t} after {})", rows[i - 1][0]));
+                    }
+                    in_range(ck, &row, *s);
+                }
+                Schedule::Table(rows)
+            }
+        }
+    };
+    let sigma_m = schedule("sigma_m", &spec.sigma_m);
+    let sigma_c = schedule("sigma_c", &spec.sigma_c);
+    let sigma_e = schedule("sigma_e", &spec.sigma_e);
+    RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e }
+}
+
+fn check_calibration(ck: &mut Checker, spec: &CalibrationSpec, rm: &RandomMatrix, n: usize, limits: &Limits) -> Calibration {
+    let samples = ck.count("uncertainty.calibration.samples", spec.samples.unwrap_or(defaults::CALIBRATION_SAMPLES), 2, limits.max_samples);
+    let limit = rm.ensemble.sigma_limit(n);
+    let sigma_max = spec.sigma_max.unwrap_or(defaults::SIGMA_MAX.min(limit));
+    if ck.finite("uncertainty.calibration.sigma_max", sigma_max) && !(sigma_max > 0.0 && sigma_max < limit) {
+        ck.refuse(
+            "uncertainty.calibration.sigma_max",
+            format!("must satisfy 0 < sigma_max < {limit:.4} for the {} ensemble (got {sigma_max})", rm.ensemble.name()),
+        );
+    }
+    Calibration { samples: samples as usize, sigma_max }
+}
+
+impl Plan {
+    /// The study with every default filled in (what `summary.json` records).
+    pub fn study(&self) -> Study {
+        let sigma = |s: &Schedule| match s {
+            Schedule::Constant(x) => Sigma::Constant(*x),
+            Schedule::Table(rows) => Sigma::Table(rows.clone()),
+            Schedule::Calibrated => Sigma::Calibrated,
+        };
+        let by_name = |values: &[f64]| {
+            let mut offset = 0;
+            self.mechanism
+                .table()
+                .iter()
+                .map(|d| {
+                    let v = values[offset..offset + d.len()].to_vec();
+                    offset += d.len();
+                    (d.name.to_string(), if v.len() == 1 { Numbers::Scalar(v[0]) } else { Numbers::List(v) })
+                })
+                .collect()
+        };
+        let (trajectory, duration) = match self.task.trajectory {
+            Trajectory::Quintic { duration } => ("quintic", Some(duration)),
+            Trajectory::Step => ("step", None),
+        };
+        Study {
+            name: Some(self.name.clone()),
+            samples: Some(self.samples as u64),
+            seed: Some(self.seed),
+            window_steps: Some(self.window_steps as u64),
+            mechanism: MechanismSpec { kind: Some(self.mechanism.name().into()), parameters: by_name(&self.nominal) },
+            task: TaskSpec {
+                z0: Some(self.task.z0.clone()),
+                z_end: Some(self.task.z_end.clone()),
+                t_end: Some(self.task.t_end),
+                dt: Some(self.task.dt),
+                trajectory: Some(trajectory.into()),
+                duration,
+                kp: Some(Numbers::List(self.task.kp.clone())),
+                kd: Some(Numbers::List(self.task.kd.clone())),
+            },
+            uncertainty: UncertaintySpec {
+                model: Some(self.model.name().into()),
+                parametric: ParametricSpec {
+                    resample: Some(self.parametric.resample.name().into()),
+                    max_redraws: Some(self.parametric.max_redraws),
+                    std: by_name(&self.parametric.std),
+                },
+                random_matrix: RandomMatrixSpec {
+                    ensemble: Some(self.random_matrix.ensemble.name().into()),
+                    sigma_m: Some(sigma(&self.random_matrix.sigma_m)),
+                    sigma_c: Some(sigma(&self.random_matrix.sigma_c)),
+                    sigma_e: Some(sigma(&self.random_matrix.sigma_e)),
+                },
+                calibration: CalibrationSpec {
+                    samples: Some(self.calibration.samples as u64),
+                    sigma_max: Some(self.calibration.sigma_max),
+                },
+            },
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Per-step statistics over the samples of a series (MODEL.md section 6).
+//!
+//! The engine hands these out window by window. Every number here is a
+//! function of the multiset of sample values at one step, computed in
+//! sample order, so it does not depend on how the samples were spread over
+//! threads.
+
+use serde::Serialize;
+
+/// The series a study reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Series {
+    Nominal,
+    Parametric,
+    RandomMatrix,
+}
+
+impl Series {
+    pub const ALL: [Series; 3] = [Series::Nominal, Series::Parametric, Series::RandomMatrix];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Series::Nominal => "nominal",
+            Series::Parametric => "parametric",
+            Series::RandomMatrix => "random_matrix",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Series> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// The metrics reported for every sample at every step, in this order:
+/// position error (m), orientation error (rad), x_E (m), y_E (m), phi_E (rad), delta (m).
+pub const METRICS: [&str; 6] = ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"];
+
+/// Index of `e_x` in [`METRICS`].
+pub const E_X: usize = 0;
+/// Index of `e_phi` in [`METRICS`].
+pub const E_PHI: usize = 1;
+
+/// Summary of one metric over the running samples at one step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub mean: f64,
+    /// Sample standard deviation (divisor n - 1; 0 for a single sample).
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
+    /// Quantiles by linear interpolation between order statistics (type 7).
+    pub p05: f64,
+    pub p50: f64,
+    pub p95: f64,
+}
+
+impl Summary {
+    /// Summarizes `values` (reordered in place); `None` when empty.
+    pub fn of(values: &mut [f64]) -> Option<Summary> {
+        let n = values.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let std = if n > 1 {
+            (values.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Some(Summary {
+            mean,
+            std,
+            min,
+            max,
+            p05: quantile(values, 0.05),
+            p50: quantile(values, 0.50),
+            p95: quantile(values, 0.95),
+        })
+    }
+}
+
+/// The `q` quantile of non-empty `values` (type 7), by selection.
+pub fn quantile(values: &mut [f64], q: f64) -> f64 {
+    let h = (values.len() - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let (_, &mut x_lo, upper) = values.select_nth_unstable_by(lo, f64::total_cmp);
+    let frac = h - lo as f64;
+    if frac == 0.0 || upper.is_empty() {
+        return x_lo;
+    }
+    let x_hi = upper.iter().copied().fold(f64::INFINITY, f64::min);
+    x_lo + frac * (x_hi - x_lo)
+}
+
+/// The statistics of one series at one step.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeriesStep {
+    pub series: Series,
+    /// Samples still running at this step.
+    pub n: u64,
+    /// Samples lost so far (stopped at an unclosable or non-finite state).
+    pub lost: u64,
+    /// Parameter redraws made at this step (truncated Gaussian), over all samples.
+    pub redraws: u64,
+    /// `None` when no sample is running.
+    pub stats: Option<StepSummary>,
+}
+
+/// Metric summaries and controller diagnostics of the running samples.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepSummary {
+    /// One summary per entry of [`METRICS`].
+    pub metrics: [Summary; 6],
+    /// Mean over samples of the 1-norm condition number of the nominal `E~`.
+    pub cond_mean: f64,
+    pub cond_max: f64,
+}
+
+/// The dispersions the random-matrix series used at one step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SigmaStep {
+    pub sigma_m: f64,
+    pub sigma_c: f64,
+    pub sigma_e: f64,
+    /// How many of the three were clamped to `sigma_max` (calibrated only).
+    pub clamped: u32,
+}
+
+/// Everything reported at one step.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepStats {
+    pub step: u64,
+    /// `step * dt`, s.
+    pub t: f64,
+    /// One entry per series the study runs, in [`Series`] order.
+    pub series: Vec<SeriesStep>,
+    /// Present when the random-matrix series runs.
+    pub sigma: Option<SigmaStep>,
+}
+
+/// A contiguous run of steps, handed out as soon as it is computed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Window {
+    /// Steps in the whole study (K + 1), for progress.
+    pub total_steps: u64,
+    pub steps: Vec<StepStats>,
+    /// Per-sample values of the traced samples (see `RunOptions::trace`).
+    #[serde(skip)]
+    pub traces: Vec<TracePoint>,
+}
+
+impl Window {
+    /// First step of the window.
+    pub fn first_step(&self) -> u64 {
+        self.steps.first().map_or(0, |s| s.step)
+    }
+
+    /// One past the last step of the window.
+    pub fn end_step(&self) -> u64 {
+        self.steps.last().map_or(0, |s| s.step + 1)
+    }
+}
+
+/// The metrics of one traced sample at one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TracePoint {
+    pub series: Series,
+    pub sample: u64,
+    pub step: u64,
+    /// In [`METRICS`] order; `None` once the sample is lost.
+    pub values: Option<[f64; 6]>,
+}

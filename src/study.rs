@@ -1,0 +1,340 @@
+//! The study file: what a user asks for, exactly as written.
+//!
+//! A [`Study`] is the TOML document (and, field for field, the protobuf
+//! message the server accepts). Every field is optional so that the same
+//! type can say "not given, use the default"; [`crate::validate`] turns it
+//! into a resolved, checked [`crate::Plan`], and [`crate::Plan::study`] gives
+//! back the study with every default filled in (what `summary.json` records).
+//! Keeping the raw and the resolved forms apart means defaults live in one
+//! place (the plan) and the wire format never has to invent sentinel values.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde::de::{self, SeqAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// A whole study, as read from a TOML file.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Free label for the study; shown in listings. Default: empty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Monte Carlo samples per uncertain series. Default 100.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u64>,
+    /// Master seed; sample `j` of model `m` draws from the stream keyed by
+    /// `(seed, j, m)`. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Steps of statistics handed out together (streaming granularity only;
+    /// it never changes a number). Default 50.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_steps: Option<u64>,
+    #[serde(default, skip_serializing_if = "MechanismSpec::is_empty")]
+    pub mechanism: MechanismSpec,
+    #[serde(default, skip_serializing_if = "TaskSpec::is_empty")]
+    pub task: TaskSpec,
+    #[serde(default, skip_serializing_if = "UncertaintySpec::is_empty")]
+    pub uncertainty: UncertaintySpec,
+}
+
+/// Which robot, and any changes to its nominal parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MechanismSpec {
+    /// `"prrr3"` (the paper's 3-(P)RRR, default) or `"arm2r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// Nominal parameter overrides by name: a number (applied to every
+    /// element of the group) or an array of the group's length.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub parameters: BTreeMap<String, Numbers>,
+}
+
+/// The closed-loop task: where to go, how fast, with which gains.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSpec {
+    /// Initial independent coordinates z0 (m, m, rad, m for the prrr3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z0: Option<Vec<f64>>,
+    /// Target independent coordinates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_end: Option<Vec<f64>>,
+    /// Simulated time span, s. Default 6.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_end: Option<f64>,
+    /// Time step, s. Default 0.005.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// `"quintic"` (default) or `"step"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<String>,
+    /// Duration T of the quintic, s. Default 3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    /// Proportional gains, one per coordinate (a number is broadcast). Default 15.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp: Option<Numbers>,
+    /// Derivative gains. Default 5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kd: Option<Numbers>,
+}
+
+/// Which uncertainty model(s) to run, and their settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    /// `"nominal"` (default), `"parametric"`, `"random_matrix"` or `"compare"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    #[serde(default, skip_serializing_if = "ParametricSpec::is_empty")]
+    pub parametric: ParametricSpec,
+    #[serde(default, skip_serializing_if = "RandomMatrixSpec::is_empty")]
+    pub random_matrix: RandomMatrixSpec,
+    #[serde(default, skip_serializing_if = "CalibrationSpec::is_empty")]
+    pub calibration: CalibrationSpec,
+}
+
+/// The random-variable model: Gaussian perturbations of physical parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParametricSpec {
+    /// `"every_step"` (default, the paper's scheme) or `"once_per_sample"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resample: Option<String>,
+    /// Redraws allowed per sample and step before the sample is lost. Default 1000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_redraws: Option<u64>,
+    /// Standard-deviation overrides by parameter name (same form as the
+    /// nominal overrides).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub std: BTreeMap<String, Numbers>,
+}
+
+/// The random-matrix model: Wishart germs in the factorized system matrices.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomMatrixSpec {
+    /// `"optimal"` (default, Adhikari) or `"mean_matched"` (Soize).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ensemble: Option<String>,
+    /// Dispersion of the mass matrix germ. Default `"calibrated"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<Sigma>,
+    /// Dispersion of the Coriolis matrix germ. Default `"calibrated"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_c: Option<Sigma>,
+    /// Dispersion of the input matrix germ. Default `"calibrated"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_e: Option<Sigma>,
+}
+
+/// How calibrated dispersions are estimated along the nominal trajectory.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSpec {
+    /// Parameter draws per step. Default 500.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u64>,
+    /// Calibrated values above this are clamped (and counted). Default 0.9.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_max: Option<f64>,
+}
+
+macro_rules! all_none {
+    ($t:ty { $($opt:ident),* ; $($map:ident),* }) => {
+        impl $t {
+            /// True when nothing in this section is set.
+            pub fn is_empty(&self) -> bool {
+                true $(&& self.$opt.is_none())* $(&& self.$map.is_empty())*
+            }
+        }
+    };
+}
+all_none!(MechanismSpec { kind ; parameters });
+all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd ; });
+all_none!(ParametricSpec { resample, max_redraws ; std });
+all_none!(RandomMatrixSpec { ensemble, sigma_m, sigma_c, sigma_e ; });
+all_none!(CalibrationSpec { samples, sigma_max ; });
+
+impl UncertaintySpec {
+    /// True when nothing in this section is set.
+    pub fn is_empty(&self) -> bool {
+        self.model.is_none()
+            && self.parametric.is_empty()
+            && self.random_matrix.is_empty()
+            && self.calibration.is_empty()
+    }
+}
+
+impl Study {
+    /// Parses a study from TOML text; unknown fields are errors.
+    pub fn from_toml(text: &str) -> Result<Study, toml::de::Error> {
+        toml::from_str(text)
+    }
+
+    /// The study as TOML text.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a study always serializes")
+    }
+}
+
+/// A number, or an array of numbers: `kp = 15` or `kp = [15, 15, 20, 15]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Numbers {
+    Scalar(f64),
+    List(Vec<f64>),
+}
+
+impl Numbers {
+    /// The values for a group of `len` elements, or `None` when an array of
+    /// another length was given.
+    pub fn expand(&self, len: usize) -> Option<Vec<f64>> {
+        match self {
+            Numbers::Scalar(x) => Some(vec![*x; len]),
+            Numbers::List(v) if v.len() == len => Some(v.clone()),
+            Numbers::List(_) => None,
+        }
+    }
+
+    /// Every value given, for finiteness checks.
+    pub fn values(&self) -> &[f64] {
+        match self {
+            Numbers::Scalar(x) => std::slice::from_ref(x),
+            Numbers::List(v) => v,
+        }
+    }
+}
+
+impl Serialize for Numbers {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Numbers::Scalar(x) => s.serialize_f64(*x),
+            Numbers::List(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Numbers {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Numbers;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or an array of numbers")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Numbers, E> {
+                Ok(Numbers::Scalar(x))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Numbers, E> {
+                Ok(Numbers::Scalar(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Numbers, E> {
+                Ok(Numbers::Scalar(x as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Numbers, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<Number>()? {
+                    v.push(x.0);
+                }
+                Ok(Numbers::List(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A float that also accepts TOML integers (`kp = [15, 15, 15, 15]`).
+struct Number(f64);
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Number;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Number, E> {
+                Ok(Number(x))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Number, E> {
+                Ok(Number(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Number, E> {
+                Ok(Number(x as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A dispersion schedule for one system matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sigma {
+    /// The same dispersion at every step: `sigma_m = 0.2`.
+    Constant(f64),
+    /// Piecewise-linear in time, held constant outside:
+    /// `sigma_c = [[0.0, 0.1], [3.0, 0.4]]` (rows of `[t, sigma]`).
+    Table(Vec<[f64; 2]>),
+    /// Estimated from parameter draws along the nominal trajectory:
+    /// `sigma_e = "calibrated"`.
+    Calibrated,
+}
+
+impl Serialize for Sigma {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Sigma::Constant(x) => s.serialize_f64(*x),
+            Sigma::Table(rows) => rows.serialize(s),
+            Sigma::Calibrated => s.serialize_str("calibrated"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Sigma {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Sigma;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, an array of [t, sigma] rows, or \"calibrated\"")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Sigma, E> {
+                Ok(Sigma::Constant(x))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Sigma, E> {
+                Ok(Sigma::Constant(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Sigma, E> {
+                Ok(Sigma::Constant(x as f64))
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<Sigma, E> {
+                if s == "calibrated" {
+                    Ok(Sigma::Calibrated)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(s), &self))
+                }
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Sigma, A::Error> {
+                let mut rows = Vec::new();
+                while let Some(row) = seq.next_element::<Vec<Number>>()? {
+                    match row.as_slice() {
+                        [t, s] => rows.push([t.0, s.0]),
+                        _ => {
+                            return Err(de::Error::invalid_length(
+                                row.len(),
+                                &"a [t, sigma] row of two numbers",
+                            ));
+                        }
+                    }
+                }
+                Ok(Sigma::Table(rows))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}

@@ -1,0 +1,133 @@
+//! The end-of-study summary (`summary.json`), built from the windows alone.
+//!
+//! Because it only reads windows, the same [`Tally`] serves the engine, the
+//! server (which stores windows) and a client that watched a stream.
+
+use serde::Serialize;
+
+use crate::plan::Plan;
+use crate::stats::{E_PHI, E_X, Series, Window};
+use crate::study::Study;
+
+/// What `summary.json` holds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The study as run, with every default filled in.
+    pub study: Study,
+    pub seed: u64,
+    /// Steps K (statistics at k = 0 ..= K).
+    pub steps: u64,
+    pub series: Vec<SeriesSummary>,
+    /// Matrix-steps whose calibrated dispersion was clamped to `sigma_max`.
+    pub clamped: u64,
+    /// Sample evaluations: samples x (K + 1) per series, plus calibration draws x (K + 1).
+    pub sample_steps: u64,
+    pub wall_seconds: f64,
+    pub sample_steps_per_second: f64,
+}
+
+/// Per-series results.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeriesSummary {
+    pub series: Series,
+    pub samples: u64,
+    /// Mean and std of e_x (m) and e_phi (rad) at the final step (`None` if every sample was lost).
+    pub final_e_x_mean: Option<f64>,
+    pub final_e_x_std: Option<f64>,
+    pub final_e_phi_mean: Option<f64>,
+    pub final_e_phi_std: Option<f64>,
+    /// Trapezoidal integral over t of the mean e_x, m s.
+    pub e_x_mean_integral: f64,
+    /// Samples lost by the final step.
+    pub lost: u64,
+    /// Parameter redraws over the whole run.
+    pub redraws: u64,
+}
+
+/// Accumulates a [`RunSummary`] from windows, in step order.
+#[derive(Clone, Debug)]
+pub struct Tally {
+    study: Study,
+    seed: u64,
+    steps: u64,
+    samples: u64,
+    calibration_draws: u64,
+    series: Vec<SeriesSummary>,
+    /// Last seen (t, mean e_x) per series, for the trapezoid.
+    last: Vec<Option<(f64, f64)>>,
+    clamped: u64,
+}
+
+impl Tally {
+    pub fn new(plan: &Plan) -> Tally {
+        let calibration_draws = if plan.model.runs_random_matrix() && plan.random_matrix.needs_calibration() {
+            plan.calibration.samples as u64
+        } else {
+            0
+        };
+        Tally {
+            study: plan.study(),
+            seed: plan.seed,
+            steps: plan.task.steps as u64,
+            samples: plan.samples as u64,
+            calibration_draws,
+            series: Vec::new(),
+            last: Vec::new(),
+            clamped: 0,
+        }
+    }
+
+    pub fn add(&mut self, window: &Window) {
+        for step in &window.steps {
+            if self.series.is_empty() {
+                self.series = step.series.iter().map(|s| self.empty(s.series)).collect();
+                self.last = vec![None; step.series.len()];
+            }
+            self.clamped += step.sigma.map_or(0, |s| u64::from(s.clamped));
+            for ((sum, last), s) in self.series.iter_mut().zip(self.last.iter_mut()).zip(&step.series) {
+                sum.lost = s.lost;
+                sum.redraws += s.redraws;
+                let metrics = s.stats.as_ref().map(|st| st.metrics);
+                sum.final_e_x_mean = metrics.map(|m| m[E_X].mean);
+                sum.final_e_x_std = metrics.map(|m| m[E_X].std);
+                sum.final_e_phi_mean = metrics.map(|m| m[E_PHI].mean);
+                sum.final_e_phi_std = metrics.map(|m| m[E_PHI].std);
+                if let Some(m) = metrics {
+                    if let Some((t0, e0)) = *last {
+                        sum.e_x_mean_integral += 0.5 * (step.t - t0) * (e0 + m[E_X].mean);
+                    }
+                    *last = Some((step.t, m[E_X].mean));
+                }
+            }
+        }
+    }
+
+    fn empty(&self, series: Series) -> SeriesSummary {
+        SeriesSummary {
+            series,
+            samples: if series == Series::Nominal { 1 } else { self.samples },
+            final_e_x_mean: None,
+            final_e_x_std: None,
+            final_e_phi_mean: None,
+            final_e_phi_std: None,
+            e_x_mean_integral: 0.0,
+            lost: 0,
+            redraws: 0,
+        }
+    }
+
+    pub fn finish(self, wall_seconds: f64) -> RunSummary {
+        let evaluations = self.series.iter().map(|s| s.samples).sum::<u64>() + self.calibration_draws;
+        let sample_steps = evaluations * (self.steps + 1);
+        RunSummary {
+            study: self.study,
+            seed: self.seed,
+            steps: self.steps,
+            series: self.series,
+            clamped: self.clamped,
+            sample_steps,
+            wall_seconds,
+            sample_steps_per_second: if wall_seconds > 0.0 { sample_steps as f64 / wall_seconds } else { 0.0 },
+        }
+    }
+}
