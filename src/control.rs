@@ -6,7 +6,12 @@ use crate::factor::{Lu, norm1};
 use crate::plan::{Task, Trajectory};
 
 /// Desired coordinates and rates at time `t`.
-pub fn reference<const N: usize>(task: &Task, z0: &SVector<f64, N>, z_end: &SVector<f64, N>, t: f64) -> (SVector<f64, N>, SVector<f64, N>) {
+pub fn reference<const N: usize>(
+    task: &Task,
+    z0: &SVector<f64, N>,
+    z_end: &SVector<f64, N>,
+    t: f64,
+) -> (SVector<f64, N>, SVector<f64, N>) {
     match task.trajectory {
         Trajectory::Step => (*z_end, SVector::zeros()),
         Trajectory::Quintic { duration } => {
@@ -41,7 +46,12 @@ pub fn pd_torque<const N: usize>(
 
 /// One semi-implicit Euler step: rates first, then coordinates with the new rates.
 #[inline]
-pub fn semi_implicit_euler<const N: usize>(z: &mut SVector<f64, N>, zd: &mut SVector<f64, N>, zdd: &SVector<f64, N>, dt: f64) {
+pub fn semi_implicit_euler<const N: usize>(
+    z: &mut SVector<f64, N>,
+    zd: &mut SVector<f64, N>,
+    zdd: &SVector<f64, N>,
+    dt: f64,
+) {
     *zd += zdd * dt;
     *z += *zd * dt;
 }

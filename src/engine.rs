@@ -24,7 +24,7 @@ use crate::factor::{Lu, cholesky, spd_solve};
 use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced};
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
-use crate::stats::{METRICS, SeriesStep, Series, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window};
+use crate::stats::{METRICS, Series, SeriesStep, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
 use crate::wishart::Germ;
 
@@ -152,7 +152,13 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         }
     }
 
-    fn run(&self, pool: &ThreadPool, cancel: &AtomicBool, options: &RunOptions, sink: &mut dyn FnMut(Window)) -> Result<(), RunError> {
+    fn run(
+        &self,
+        pool: &ThreadPool,
+        cancel: &AtomicBool,
+        options: &RunOptions,
+        sink: &mut dyn FnMut(Window),
+    ) -> Result<(), RunError> {
         let total = self.plan.task.steps as u64 + 1;
         let mut runs = vec![self.series_run(Series::Nominal, 1)];
         if self.plan.model.runs_parametric() {
@@ -207,7 +213,14 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 
     /// Advances every series over `steps` and appends their statistics to `window`.
-    fn advance_chunk(&self, pool: &ThreadPool, runs: &mut [SeriesRun<M::Params, N>], steps: Range<u64>, options: &RunOptions, window: &mut Window) {
+    fn advance_chunk(
+        &self,
+        pool: &ThreadPool,
+        runs: &mut [SeriesRun<M::Params, N>],
+        steps: Range<u64>,
+        options: &RunOptions,
+        window: &mut Window,
+    ) {
         let nominal_states = self.advance_nominal(&mut runs[0], steps.clone());
         let sigmas = self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone()));
         let germs: Vec<Germs<N>> = match &sigmas {
@@ -218,12 +231,10 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             self.advance_series(pool, run, steps.clone(), &germs);
         }
         let len = (steps.end - steps.start) as usize;
-        let tasks: Vec<(usize, usize, usize)> = (0..len)
-            .flat_map(|s| (0..runs.len()).flat_map(move |r| (0..VALUES).map(move |v| (s, r, v))))
-            .collect();
-        let columns: Vec<Option<Summary>> = pool.install(|| {
-            tasks.par_iter().map(|&(s, r, v)| Summary::of(&mut column(&runs[r], len, s, v))).collect()
-        });
+        let tasks: Vec<(usize, usize, usize)> =
+            (0..len).flat_map(|s| (0..runs.len()).flat_map(move |r| (0..VALUES).map(move |v| (s, r, v)))).collect();
+        let columns: Vec<Option<Summary>> =
+            pool.install(|| tasks.par_iter().map(|&(s, r, v)| Summary::of(&mut column(&runs[r], len, s, v))).collect());
         let mut columns = columns.chunks(VALUES);
         for (s, k) in steps.clone().enumerate() {
             let series = runs
@@ -234,7 +245,12 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             window.steps.push(StepStats { step: k, t: k as f64 * self.plan.task.dt, series, sigma });
             for run in runs.iter() {
                 for j in 0..options.trace.min(run.states.len()) {
-                    window.traces.push(TracePoint { series: run.series, sample: j as u64, step: k, values: trace_values(run, len, s, j) });
+                    window.traces.push(TracePoint {
+                        series: run.series,
+                        sample: j as u64,
+                        step: k,
+                        values: trace_values(run, len, s, j),
+                    });
                 }
             }
         }
@@ -255,7 +271,13 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 
     /// Every sample of an uncertain series over `steps`, in parallel blocks.
-    fn advance_series(&self, pool: &ThreadPool, run: &mut SeriesRun<M::Params, N>, steps: Range<u64>, germs: &[Germs<N>]) {
+    fn advance_series(
+        &self,
+        pool: &ThreadPool,
+        run: &mut SeriesRun<M::Params, N>,
+        steps: Range<u64>,
+        germs: &[Germs<N>],
+    ) {
         let len = (steps.end - steps.start) as usize;
         let samples = run.states.len();
         run.values.resize(samples * len * VALUES, f64::NAN);
@@ -447,7 +469,12 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
 /// The random-matrix plant (MODEL.md Eq. 15, 16): `M = L A_M Lᵀ`,
 /// `C = (P L) A_C U`, `E = (P L) A_E U`. An identity germ leaves its
 /// matrix exactly nominal. `None` if `M~` is not positive definite.
-fn random_plant<const N: usize, R: Rng>(nominal: &Reduced<N>, e_lu: &Lu<N>, germs: &Germs<N>, rng: &mut R) -> Option<Reduced<N>> {
+fn random_plant<const N: usize, R: Rng>(
+    nominal: &Reduced<N>,
+    e_lu: &Lu<N>,
+    germs: &Germs<N>,
+    rng: &mut R,
+) -> Option<Reduced<N>> {
     let m = if germs.m.is_identity() {
         nominal.m
     } else {
@@ -480,7 +507,15 @@ pub fn dispersion<'m, const N: usize>(matrices: impl Iterator<Item = &'m SMatrix
 }
 
 /// Writes one sample's record at chunk step `s` into its block's buffers.
-fn record(values: &mut [f64], redraws: &mut [u32], len: usize, width: usize, s: usize, jj: usize, recorded: Option<([f64; VALUES], u32)>) {
+fn record(
+    values: &mut [f64],
+    redraws: &mut [u32],
+    len: usize,
+    width: usize,
+    s: usize,
+    jj: usize,
+    recorded: Option<([f64; VALUES], u32)>,
+) {
     debug_assert!(values.len() == len * VALUES * width);
     for v in 0..VALUES {
         values[(s * VALUES + v) * width + jj] = recorded.map_or(f64::NAN, |(x, _)| x[v]);
@@ -515,7 +550,12 @@ fn trace_values<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, 
 }
 
 /// Assembles one series' statistics at chunk step `s` from its column summaries.
-fn series_step<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, columns: &[Option<Summary>]) -> SeriesStep {
+fn series_step<P, const N: usize>(
+    run: &SeriesRun<P, N>,
+    len: usize,
+    s: usize,
+    columns: &[Option<Summary>],
+) -> SeriesStep {
     let samples = run.states.len();
     let n = column_count(run, len, s);
     let mut redraws = 0u64;

@@ -28,9 +28,7 @@ impl<const N: usize> Lu<N> {
         }
         let mut l = SMatrix::<f64, N, N>::identity();
         for k in 0..N {
-            let pivot_row = (k..N)
-                .max_by(|&i, &j| w[(i, k)].abs().total_cmp(&w[(j, k)].abs()))
-                .unwrap_or(k);
+            let pivot_row = (k..N).max_by(|&i, &j| w[(i, k)].abs().total_cmp(&w[(j, k)].abs())).unwrap_or(k);
             if pivot_row != k {
                 w.swap_rows(k, pivot_row);
                 perm.swap(k, pivot_row);

@@ -16,6 +16,9 @@
 //! random-matrix model), and [`stats`] (what is reported). [`report`]
 //! formats the output files into any writer.
 
+// Range checks are written `!(x > 0.0)` on purpose: NaN must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod control;
 pub mod engine;
 pub mod factor;

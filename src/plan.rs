@@ -12,8 +12,7 @@ use serde::Serialize;
 
 use crate::mechanism::{Domain, MechanismKind};
 use crate::study::{
-    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study,
-    TaskSpec, UncertaintySpec,
+    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, UncertaintySpec,
 };
 use crate::wishart::Ensemble;
 
@@ -262,7 +261,14 @@ impl Checker {
     }
 
     /// One of the named choices.
-    fn choice<T: Copy>(&mut self, field: &str, given: Option<&str>, default: T, all: &[T], name: fn(T) -> &'static str) -> T {
+    fn choice<T: Copy>(
+        &mut self,
+        field: &str,
+        given: Option<&str>,
+        default: T,
+        all: &[T],
+        name: fn(T) -> &'static str,
+    ) -> T {
         let Some(given) = given else { return default };
         match all.iter().copied().find(|c| name(*c) == given) {
             Some(c) => c,
@@ -294,11 +300,13 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
     let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
     let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
-    let model = ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
+    let model =
+        ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
     let task = check_task(&mut ck, &study.task, mechanism, &nominal, limits);
     let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, mechanism);
     let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
-    let calibration = check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
+    let calibration =
+        check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
     if !ck.errors.is_empty() {
         return Err(InvalidStudy(ck.errors));
     }
@@ -347,7 +355,13 @@ fn apply_overrides(
 }
 
 fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Vec<f64>) {
-    let kind = ck.choice("mechanism.kind", spec.kind.as_deref(), MechanismKind::Prrr3, &MechanismKind::ALL, MechanismKind::name);
+    let kind = ck.choice(
+        "mechanism.kind",
+        spec.kind.as_deref(),
+        MechanismKind::Prrr3,
+        &MechanismKind::ALL,
+        MechanismKind::name,
+    );
     let mut nominal: Vec<f64> = kind.table().iter().flat_map(|d| d.nominal.iter().copied()).collect();
     apply_overrides(ck, "mechanism.parameters", kind, &spec.parameters, &mut nominal);
     let mut offset = 0;
@@ -365,14 +379,23 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Ve
     (kind, nominal)
 }
 
-fn check_task(ck: &mut Checker, spec: &TaskSpec, kind: MechanismKind, nominal: &[f64], limits: &Limits) -> Option<Task> {
+fn check_task(
+    ck: &mut Checker,
+    spec: &TaskSpec,
+    kind: MechanismKind,
+    nominal: &[f64],
+    limits: &Limits,
+) -> Option<Task> {
     let n = kind.dof();
     let errors_before = ck.errors.len();
     let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
         let v = given.clone().unwrap_or(default);
         let v = ck.vector(field, &Numbers::List(v), n)?;
         if !kind.closes(nominal, &v) {
-            ck.refuse(field, format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()));
+            ck.refuse(
+                field,
+                format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()),
+            );
         }
         Some(v)
     };
@@ -389,7 +412,10 @@ fn check_task(ck: &mut Checker, spec: &TaskSpec, kind: MechanismKind, nominal: &
         } else {
             let k = (t_end / dt + 1e-9).floor();
             if k > limits.max_steps as f64 {
-                ck.refuse("task.t_end", format!("t_end / dt gives {k} steps; at most {} are allowed", limits.max_steps));
+                ck.refuse(
+                    "task.t_end",
+                    format!("t_end / dt gives {k} steps; at most {} are allowed", limits.max_steps),
+                );
             } else {
                 steps = k as usize;
             }
@@ -427,15 +453,25 @@ fn check_task(ck: &mut Checker, spec: &TaskSpec, kind: MechanismKind, nominal: &
 }
 
 fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind) -> Parametric {
-    let resample = ck.choice("uncertainty.parametric.resample", spec.resample.as_deref(), Resample::EveryStep, &Resample::ALL, Resample::name);
-    let max_redraws = ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
+    let resample = ck.choice(
+        "uncertainty.parametric.resample",
+        spec.resample.as_deref(),
+        Resample::EveryStep,
+        &Resample::ALL,
+        Resample::name,
+    );
+    let max_redraws =
+        ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
     let mut std: Vec<f64> = kind.table().iter().flat_map(|d| d.std.iter().copied()).collect();
     apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
     let mut offset = 0;
     for def in kind.table() {
         for (i, s) in std[offset..offset + def.len()].iter().enumerate() {
             if *s < 0.0 {
-                ck.refuse(format!("uncertainty.parametric.std.{}[{i}]", def.name), format!("must be >= 0 {} (got {s})", def.unit));
+                ck.refuse(
+                    format!("uncertainty.parametric.std.{}[{i}]", def.name),
+                    format!("must be >= 0 {} (got {s})", def.unit),
+                );
             }
         }
         offset += def.len();
@@ -444,13 +480,22 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind
 }
 
 fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> RandomMatrix {
-    let ensemble = ck.choice("uncertainty.random_matrix.ensemble", spec.ensemble.as_deref(), Ensemble::Optimal, &Ensemble::ALL, Ensemble::name);
+    let ensemble = ck.choice(
+        "uncertainty.random_matrix.ensemble",
+        spec.ensemble.as_deref(),
+        Ensemble::Optimal,
+        &Ensemble::ALL,
+        Ensemble::name,
+    );
     let limit = ensemble.sigma_limit(n);
     let mut schedule = |name: &str, given: &Option<Sigma>| {
         let field = format!("uncertainty.random_matrix.{name}");
         let in_range = |ck: &mut Checker, field: &str, s: f64| {
             if ck.finite(field, s) && !(0.0..limit).contains(&s) {
-                ck.refuse(field, format!("must satisfy 0 <= sigma < {limit:.4} for the {} ensemble (got {s})", ensemble.name()));
+                ck.refuse(
+                    field,
+                    format!("must satisfy 0 <= sigma < {limit:.4} for the {} ensemble (got {s})", ensemble.name()),
+                );
             }
         };
         match given.clone().unwrap_or(Sigma::Calibrated) {
@@ -480,14 +525,28 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> R
     RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e }
 }
 
-fn check_calibration(ck: &mut Checker, spec: &CalibrationSpec, rm: &RandomMatrix, n: usize, limits: &Limits) -> Calibration {
-    let samples = ck.count("uncertainty.calibration.samples", spec.samples.unwrap_or(defaults::CALIBRATION_SAMPLES), 2, limits.max_samples);
+fn check_calibration(
+    ck: &mut Checker,
+    spec: &CalibrationSpec,
+    rm: &RandomMatrix,
+    n: usize,
+    limits: &Limits,
+) -> Calibration {
+    let samples = ck.count(
+        "uncertainty.calibration.samples",
+        spec.samples.unwrap_or(defaults::CALIBRATION_SAMPLES),
+        2,
+        limits.max_samples,
+    );
     let limit = rm.ensemble.sigma_limit(n);
     let sigma_max = spec.sigma_max.unwrap_or(defaults::SIGMA_MAX.min(limit));
     if ck.finite("uncertainty.calibration.sigma_max", sigma_max) && !(sigma_max > 0.0 && sigma_max < limit) {
         ck.refuse(
             "uncertainty.calibration.sigma_max",
-            format!("must satisfy 0 < sigma_max < {limit:.4} for the {} ensemble (got {sigma_max})", rm.ensemble.name()),
+            format!(
+                "must satisfy 0 < sigma_max < {limit:.4} for the {} ensemble (got {sigma_max})",
+                rm.ensemble.name()
+            ),
         );
     }
     Calibration { samples: samples as usize, sigma_max }

@@ -325,10 +325,7 @@ impl<'de> Deserialize<'de> for Sigma {
                     match row.as_slice() {
                         [t, s] => rows.push([t.0, s.0]),
                         _ => {
-                            return Err(de::Error::invalid_length(
-                                row.len(),
-                                &"a [t, sigma] row of two numbers",
-                            ));
+                            return Err(de::Error::invalid_length(row.len(), &"a [t, sigma] row of two numbers"));
                         }
                     }
                 }

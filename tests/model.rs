@@ -1,7 +1,7 @@
 //! MODEL.md sections 2 and 3: the test vector and the invariants.
 
 use nalgebra::{Matrix4, SMatrix, Vector4};
-use rmuq::mechanism::{Arm2r, Mechanism, Prrr3};
+use rmuq::mechanism::{Mechanism, Prrr3};
 
 fn nominal() -> [f64; 38] {
     Prrr3::params(&Prrr3::nominal_values())
@@ -11,7 +11,12 @@ fn test_state() -> (Vector4<f64>, Vector4<f64>) {
     (Vector4::new(0.3, 0.3, 0.0, 0.05), Vector4::new(0.1, -0.2, 0.3, 0.05))
 }
 
-fn assert_close<const R: usize, const C: usize>(got: &SMatrix<f64, R, C>, want: &SMatrix<f64, R, C>, tol: f64, what: &str) {
+fn assert_close<const R: usize, const C: usize>(
+    got: &SMatrix<f64, R, C>,
+    want: &SMatrix<f64, R, C>,
+    tol: f64,
+    what: &str,
+) {
     let diff = (got - want).abs().max();
     assert!(diff <= tol, "{what}: max difference {diff:e} > {tol:e}\n got {got}\nwant {want}");
 }

@@ -19,10 +19,38 @@ const K_LINK: usize = 6;
 const COUNT: usize = 7;
 
 const TABLE: &[ParamDef] = &[
-    ParamDef { name: "l", nominal: &[0.5, 0.5], std: &[0.01; 2], unit: "m", doc: "link lengths L_1, L_2", domain: Domain::Positive },
-    ParamDef { name: "m", nominal: &[1.0, 1.0], std: &[0.05; 2], unit: "kg", doc: "link masses m_1, m_2", domain: Domain::Positive },
-    ParamDef { name: "a", nominal: &[0.25, 0.25], std: &[0.01; 2], unit: "m", doc: "centres of mass a_1, a_2 from each link's joint", domain: Domain::Positive },
-    ParamDef { name: "k_link", nominal: &[1.0 / 12.0], std: &[0.0], unit: "1", doc: "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)", domain: Domain::Positive },
+    ParamDef {
+        name: "l",
+        nominal: &[0.5, 0.5],
+        std: &[0.01; 2],
+        unit: "m",
+        doc: "link lengths L_1, L_2",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "m",
+        nominal: &[1.0, 1.0],
+        std: &[0.05; 2],
+        unit: "kg",
+        doc: "link masses m_1, m_2",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "a",
+        nominal: &[0.25, 0.25],
+        std: &[0.01; 2],
+        unit: "m",
+        doc: "centres of mass a_1, a_2 from each link's joint",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "k_link",
+        nominal: &[1.0 / 12.0],
+        std: &[0.0],
+        unit: "1",
+        doc: "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)",
+        domain: Domain::Positive,
+    },
 ];
 
 impl Mechanism<2> for Arm2r {
@@ -55,11 +83,6 @@ impl Mechanism<2> for Arm2r {
     fn pose(p: &[f64; COUNT], z: &Vector2<f64>) -> Pose {
         let (s1, c1) = z[0].sin_cos();
         let (s12, c12) = (z[0] + z[1]).sin_cos();
-        Pose {
-            x: p[L] * c1 + p[L + 1] * c12,
-            y: p[L] * s1 + p[L + 1] * s12,
-            phi: z[0] + z[1],
-            delta: 0.0,
-        }
+        Pose { x: p[L] * c1 + p[L + 1] * c12, y: p[L] * s1 + p[L + 1] * s12, phi: z[0] + z[1], delta: 0.0 }
     }
 }

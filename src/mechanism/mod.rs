@@ -168,12 +168,8 @@ impl MechanismKind {
     /// Whether the loops close at `z` with the flat parameter values `p`.
     pub fn closes(self, p: &[f64], z: &[f64]) -> bool {
         match self {
-            MechanismKind::Prrr3 => {
-                Prrr3::closes(&Prrr3::params(p), &SVector::<f64, 4>::from_column_slice(z))
-            }
-            MechanismKind::Arm2r => {
-                Arm2r::closes(&Arm2r::params(p), &SVector::<f64, 2>::from_column_slice(z))
-            }
+            MechanismKind::Prrr3 => Prrr3::closes(&Prrr3::params(p), &SVector::<f64, 4>::from_column_slice(z)),
+            MechanismKind::Arm2r => Arm2r::closes(&Arm2r::params(p), &SVector::<f64, 2>::from_column_slice(z)),
         }
     }
 }
@@ -215,11 +211,6 @@ pub(crate) fn chain_blocks(
     let m_pp = i2 + m2 * a2 * a2;
     let h = m2 * l1 * a2 * s;
     let mass = nalgebra::Matrix2::new(m_tt, m_tp, m_tp, m_pp);
-    let coriolis = nalgebra::Matrix2::new(
-        -h * psi_dot,
-        -h * (theta_dot + psi_dot),
-        h * theta_dot,
-        0.0,
-    );
+    let coriolis = nalgebra::Matrix2::new(-h * psi_dot, -h * (theta_dot + psi_dot), h * theta_dot, 0.0);
     (mass, coriolis)
 }

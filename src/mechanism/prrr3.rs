@@ -39,23 +39,135 @@ const K_PLATFORM: usize = 37;
 const COUNT: usize = 38;
 
 const TABLE: &[ParamDef] = &[
-    ParamDef { name: "l1", nominal: &[0.5; 3], std: &[0.01; 3], unit: "m", doc: "length L_i1 of each limb's first link", domain: Domain::Positive },
-    ParamDef { name: "l2", nominal: &[0.6; 3], std: &[0.01; 3], unit: "m", doc: "length L_i2 of each limb's second link", domain: Domain::Positive },
-    ParamDef { name: "m1", nominal: &[0.1; 3], std: &[0.0; 3], unit: "kg", doc: "mass m_i1 of each first link", domain: Domain::Positive },
-    ParamDef { name: "m2", nominal: &[0.1; 3], std: &[0.0; 3], unit: "kg", doc: "mass m_i2 of each second link", domain: Domain::Positive },
-    ParamDef { name: "a1", nominal: &[0.2; 3], std: &[0.01; 3], unit: "m", doc: "centre of mass X_Ci1 of each first link, from its base joint", domain: Domain::Positive },
-    ParamDef { name: "a2", nominal: &[0.3; 3], std: &[0.01; 3], unit: "m", doc: "centre of mass X_Ci2 of each second link, from the elbow", domain: Domain::Positive },
-    ParamDef { name: "r", nominal: &[0.107; 3], std: &[0.0; 3], unit: "m", doc: "distance r_i from the platform centre to pivot P_i", domain: Domain::Positive },
-    ParamDef { name: "beta", nominal: &[FRAC_PI_2, 7.0 * PI / 6.0, 11.0 * PI / 6.0], std: &[0.0; 3], unit: "rad", doc: "angle beta_i of pivot P_i on the platform (90, 210, 330 degrees)", domain: Domain::Any },
-    ParamDef { name: "elbow", nominal: &[1.0, 1.0, -1.0], std: &[0.0; 3], unit: "1", doc: "working mode: sign s_i of each elbow angle (assumption: +1, +1, -1)", domain: Domain::Sign },
+    ParamDef {
+        name: "l1",
+        nominal: &[0.5; 3],
+        std: &[0.01; 3],
+        unit: "m",
+        doc: "length L_i1 of each limb's first link",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "l2",
+        nominal: &[0.6; 3],
+        std: &[0.01; 3],
+        unit: "m",
+        doc: "length L_i2 of each limb's second link",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "m1",
+        nominal: &[0.1; 3],
+        std: &[0.0; 3],
+        unit: "kg",
+        doc: "mass m_i1 of each first link",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "m2",
+        nominal: &[0.1; 3],
+        std: &[0.0; 3],
+        unit: "kg",
+        doc: "mass m_i2 of each second link",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "a1",
+        nominal: &[0.2; 3],
+        std: &[0.01; 3],
+        unit: "m",
+        doc: "centre of mass X_Ci1 of each first link, from its base joint",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "a2",
+        nominal: &[0.3; 3],
+        std: &[0.01; 3],
+        unit: "m",
+        doc: "centre of mass X_Ci2 of each second link, from the elbow",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "r",
+        nominal: &[0.107; 3],
+        std: &[0.0; 3],
+        unit: "m",
+        doc: "distance r_i from the platform centre to pivot P_i",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "beta",
+        nominal: &[FRAC_PI_2, 7.0 * PI / 6.0, 11.0 * PI / 6.0],
+        std: &[0.0; 3],
+        unit: "rad",
+        doc: "angle beta_i of pivot P_i on the platform (90, 210, 330 degrees)",
+        domain: Domain::Any,
+    },
+    ParamDef {
+        name: "elbow",
+        nominal: &[1.0, 1.0, -1.0],
+        std: &[0.0; 3],
+        unit: "1",
+        doc: "working mode: sign s_i of each elbow angle (assumption: +1, +1, -1)",
+        domain: Domain::Sign,
+    },
     ParamDef { name: "m_p", nominal: &[1.5], std: &[0.05], unit: "kg", doc: "platform mass", domain: Domain::Positive },
-    ParamDef { name: "m_delta", nominal: &[1.0], std: &[0.0], unit: "kg", doc: "slider mass", domain: Domain::Positive },
-    ParamDef { name: "alpha", nominal: &[0.0], std: &[0.1], unit: "rad", doc: "direction of the prismatic actuator", domain: Domain::Any },
-    ParamDef { name: "g2", nominal: &[0.0, 0.0], std: &[0.01; 2], unit: "m", doc: "base joint G_2 = (X_G2, Y_G2)", domain: Domain::Any },
-    ParamDef { name: "g3", nominal: &[0.7, 0.0], std: &[0.01; 2], unit: "m", doc: "base joint G_3 = (X_G3, Y_G3)", domain: Domain::Any },
-    ParamDef { name: "gp", nominal: &[0.35, 0.7], std: &[0.01; 2], unit: "m", doc: "origin (X_Gp, Y_Gp) of the prismatic actuator", domain: Domain::Any },
-    ParamDef { name: "k_link", nominal: &[1.0 / 12.0], std: &[0.0], unit: "1", doc: "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)", domain: Domain::Positive },
-    ParamDef { name: "k_platform", nominal: &[0.5], std: &[0.0], unit: "1", doc: "platform inertia factor: I_p = k_platform m_p r_1^2 (assumption: disk, 1/2)", domain: Domain::Positive },
+    ParamDef {
+        name: "m_delta",
+        nominal: &[1.0],
+        std: &[0.0],
+        unit: "kg",
+        doc: "slider mass",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "alpha",
+        nominal: &[0.0],
+        std: &[0.1],
+        unit: "rad",
+        doc: "direction of the prismatic actuator",
+        domain: Domain::Any,
+    },
+    ParamDef {
+        name: "g2",
+        nominal: &[0.0, 0.0],
+        std: &[0.01; 2],
+        unit: "m",
+        doc: "base joint G_2 = (X_G2, Y_G2)",
+        domain: Domain::Any,
+    },
+    ParamDef {
+        name: "g3",
+        nominal: &[0.7, 0.0],
+        std: &[0.01; 2],
+        unit: "m",
+        doc: "base joint G_3 = (X_G3, Y_G3)",
+        domain: Domain::Any,
+    },
+    ParamDef {
+        name: "gp",
+        nominal: &[0.35, 0.7],
+        std: &[0.01; 2],
+        unit: "m",
+        doc: "origin (X_Gp, Y_Gp) of the prismatic actuator",
+        domain: Domain::Any,
+    },
+    ParamDef {
+        name: "k_link",
+        nominal: &[1.0 / 12.0],
+        std: &[0.0],
+        unit: "1",
+        doc: "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)",
+        domain: Domain::Positive,
+    },
+    ParamDef {
+        name: "k_platform",
+        nominal: &[0.5],
+        std: &[0.0],
+        unit: "1",
+        doc: "platform inertia factor: I_p = k_platform m_p r_1^2 (assumption: disk, 1/2)",
+        domain: Domain::Positive,
+    },
 ];
 
 /// Kinematics of one limb at a state: its joint angles and the pieces of
@@ -104,12 +216,7 @@ impl Prrr3 {
         let j = Matrix2::from_columns(&[l1 * n_t + l2 * n_tp, l2 * n_tp]);
         let n_pivot = -p[R + i] * n(z[2] + p[BETA + i]);
         let slider = if i == 0 { u(p[ALPHA]) } else { Vector2::zeros() };
-        let fz = Matrix2x4::from_columns(&[
-            Vector2::new(-1.0, 0.0),
-            Vector2::new(0.0, -1.0),
-            n_pivot,
-            slider,
-        ]);
+        let fz = Matrix2x4::from_columns(&[Vector2::new(-1.0, 0.0), Vector2::new(0.0, -1.0), n_pivot, slider]);
         Some(Limb { theta, psi, j, fz })
     }
 
@@ -133,7 +240,13 @@ impl Prrr3 {
 
     /// The velocity map rows of limb `i`: `(theta_dot, psi_dot) = R_i zd`, and their
     /// time derivative `Rdot_i`, returned as `(R_i, Rdot_i)`.
-    fn limb_velocity(p: &[f64; COUNT], i: usize, z: &Vector4<f64>, zd: &Vector4<f64>, limb: &Limb) -> Option<(Matrix2x4<f64>, Matrix2x4<f64>)> {
+    fn limb_velocity(
+        p: &[f64; COUNT],
+        i: usize,
+        z: &Vector4<f64>,
+        zd: &Vector4<f64>,
+        limb: &Limb,
+    ) -> Option<(Matrix2x4<f64>, Matrix2x4<f64>)> {
         let j_inv = limb.j.try_inverse()?;
         let s = j_inv * limb.fz;
         let rates = -(s * zd);
@@ -152,7 +265,11 @@ impl Prrr3 {
 
     /// Velocity maps `R` (10x4) and `Rdot`, in q order
     /// `[delta, theta_1, psi_1, theta_2, psi_2, theta_3, psi_3, x_E, y_E, phi_E]`.
-    pub fn velocity_map(p: &[f64; COUNT], z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<(SMatrix<f64, 10, 4>, SMatrix<f64, 10, 4>)> {
+    pub fn velocity_map(
+        p: &[f64; COUNT],
+        z: &Vector4<f64>,
+        zd: &Vector4<f64>,
+    ) -> Option<(SMatrix<f64, 10, 4>, SMatrix<f64, 10, 4>)> {
         let mut r = SMatrix::<f64, 10, 4>::zeros();
         let mut r_dot = SMatrix::<f64, 10, 4>::zeros();
         r[(0, 3)] = 1.0;
@@ -213,7 +330,8 @@ impl Mechanism<4> for Prrr3 {
             let rates = ri * zd;
             let (i1, i2) = Self::link_inertias(p, i);
             let (m1, m2) = (p[M1 + i], p[M2 + i]);
-            let (mass, coriolis) = chain_blocks(p[L1 + i], m1, m2, p[A1 + i], p[A2 + i], i1, i2, limb.psi, rates[0], rates[1]);
+            let (mass, coriolis) =
+                chain_blocks(p[L1 + i], m1, m2, p[A1 + i], p[A2 + i], i1, i2, limb.psi, rates[0], rates[1]);
             // E~ = Rᵀ B: the theta_i row of R is column i of E~.
             out.e.set_column(i, &ri.row(0).transpose());
             if i > 0 {
