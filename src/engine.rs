@@ -344,13 +344,10 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let (tau, cond) = pd_torque(&e_lu, &nominal.e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
         let (plant, redraws) = match series {
             Series::Nominal => (nominal, 0),
-            Series::Parametric => {
-                let (p, redraws) = match once {
-                    Some(p) => (*p, 0),
-                    None => self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, k), &z)?,
-                };
-                (M::reduced(&p, &z, &zd)?, redraws)
-            }
+            Series::Parametric => match once {
+                Some(p) => (M::reduced(p, &z, &zd)?, 0),
+                None => self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?,
+            },
             Series::RandomMatrix => {
                 let germs = germs.expect("random-matrix steps have germs");
                 let mut rng = rng::stream(&self.random_matrix_key, j as u64, k);
@@ -375,24 +372,33 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         [e_x, e_phi, pose.x, pose.y, pose.phi, pose.delta]
     }
 
-    /// A truncated-Gaussian parameter draw: redrawn until every loop closes
-    /// at `z` and every positive parameter stays positive.
-    fn draw_params<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>) -> Option<(M::Params, u32)> {
-        for attempt in 0..=self.plan.parametric.max_redraws {
-            let mut p = self.nominal;
-            let values = p.as_mut();
-            let mut admissible = true;
-            for q in &self.perturbed {
-                let normal: f64 = StandardNormal.sample(rng);
-                let x = values[q.index] + q.std * normal;
-                admissible &= !q.positive || x > 0.0;
-                values[q.index] = x;
-            }
-            if admissible && M::closes(&p, z) {
-                return Some((p, attempt as u32));
-            }
+    /// One draw of the perturbed parameters; `None` if a positive one came out non-positive.
+    fn perturb<R: Rng>(&self, rng: &mut R) -> Option<M::Params> {
+        let mut p = self.nominal;
+        let values = p.as_mut();
+        let mut admissible = true;
+        for q in &self.perturbed {
+            let normal: f64 = StandardNormal.sample(rng);
+            let x = values[q.index] + q.std * normal;
+            admissible &= !q.positive || x > 0.0;
+            values[q.index] = x;
         }
-        None
+        admissible.then_some(p)
+    }
+
+    /// A truncated-Gaussian robot for `once_per_sample`: redrawn until every
+    /// loop closes at `z`.
+    fn draw_params<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>) -> Option<(M::Params, u32)> {
+        (0..=self.plan.parametric.max_redraws)
+            .find_map(|attempt| self.perturb(rng).filter(|p| M::closes(p, z)).map(|p| (p, attempt as u32)))
+    }
+
+    /// The plant of a truncated-Gaussian draw at `(z, zd)`: redrawn until every
+    /// loop closes (the reduced matrices exist exactly when it does).
+    fn draw_plant<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<(Reduced<N>, u32)> {
+        (0..=self.plan.parametric.max_redraws).find_map(|attempt| {
+            self.perturb(rng).and_then(|p| M::reduced(&p, z, zd)).map(|plant| (plant, attempt as u32))
+        })
     }
 
     /// The dispersions of every step in `steps`, calibrating where asked.
@@ -438,8 +444,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
                         return None;
                     }
                     let mut rng = rng::stream(&self.calibration_key, d as u64, first + s as u64);
-                    let (p, _) = self.draw_params(&mut rng, &state.z)?;
-                    M::reduced(&p, &state.z, &state.zd)
+                    self.draw_plant(&mut rng, &state.z, &state.zd).map(|(plant, _)| plant)
                 })
                 .collect()
         });

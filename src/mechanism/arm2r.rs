@@ -75,7 +75,7 @@ impl Mechanism<2> for Arm2r {
         let k = p[K_LINK];
         let i1 = k * p[M] * p[L] * p[L];
         let i2 = k * p[M + 1] * p[L + 1] * p[L + 1];
-        let (m, c) = chain_blocks(p[L], p[M], p[M + 1], p[A], p[A + 1], i1, i2, z[1], zd[0], zd[1]);
+        let (m, c) = chain_blocks(p[L], p[M], p[M + 1], p[A], p[A + 1], i1, i2, (z[1].cos(), z[1].sin()), zd[0], zd[1]);
         Some(Reduced { m, c, e: Matrix2::identity() })
     }
 

@@ -181,15 +181,8 @@ pub(crate) fn u(a: f64) -> nalgebra::Vector2<f64> {
     nalgebra::Vector2::new(c, s)
 }
 
-/// Unit normal at angle `a`: `u(a + pi/2)`.
-#[inline]
-pub(crate) fn n(a: f64) -> nalgebra::Vector2<f64> {
-    let (s, c) = a.sin_cos();
-    nalgebra::Vector2::new(-s, c)
-}
-
 /// Inertia block and Christoffel block of one two-link chain (MODEL.md section 3),
-/// for elbow angle `psi` and joint rates `(theta_dot, psi_dot)`.
+/// for the elbow angle's `(cos psi, sin psi)` and joint rates `(theta_dot, psi_dot)`.
 /// `i1`, `i2` are the links' inertias about their centres of mass.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -201,11 +194,10 @@ pub(crate) fn chain_blocks(
     a2: f64,
     i1: f64,
     i2: f64,
-    psi: f64,
+    (c, s): (f64, f64),
     theta_dot: f64,
     psi_dot: f64,
 ) -> (nalgebra::Matrix2<f64>, nalgebra::Matrix2<f64>) {
-    let (s, c) = psi.sin_cos();
     let m_tt = i1 + m1 * a1 * a1 + i2 + m2 * (l1 * l1 + a2 * a2 + 2.0 * l1 * a2 * c);
     let m_tp = i2 + m2 * (a2 * a2 + l1 * a2 * c);
     let m_pp = i2 + m2 * a2 * a2;

@@ -1,0 +1,159 @@
+//! The engine benchmark: `cargo bench -p rmuq --bench engine [-- quick]`.
+//!
+//! Prints markdown tables (medians of several runs) for BENCHMARKS.md:
+//! sample-steps per second per series on 1 and all threads, the paper's
+//! `compare` study wall time at 1 and 2 threads, scaling in samples and in
+//! threads, and peak resident memory at 10^5 and 10^6 samples (each in a
+//! fresh child process, read from `/proc/self/status`). `quick` shrinks
+//! every size so that CI can run it as a smoke test.
+
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use rmuq::{Plan, RunOptions, Study};
+
+const PAPER: &str = include_str!("../examples/paper.toml");
+
+/// A study of one series (`model`) with `samples` samples and `t_end` seconds.
+fn study(model: &str, samples: u64, t_end: f64, extra: &str) -> Plan {
+    let text =
+        format!("samples = {samples}\nseed = 1\n[task]\nt_end = {t_end}\n[uncertainty]\nmodel = \"{model}\"\n{extra}");
+    let study = Study::from_toml(&text).expect("benchmark study parses");
+    rmuq::validate(&study, &Default::default()).expect("benchmark study is valid")
+}
+
+const CONSTANT_SIGMAS: &str = "[uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.4\nsigma_e = 0.1\n";
+const CALIBRATED: &str =
+    "[uncertainty.random_matrix]\nsigma_m = \"calibrated\"\nsigma_c = \"calibrated\"\nsigma_e = \"calibrated\"\n";
+
+/// Wall seconds of one run.
+fn wall(plan: &Plan, threads: usize) -> f64 {
+    let pool = rmuq::thread_pool(threads);
+    let started = Instant::now();
+    rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions::default(), &mut |_| {}).expect("benchmark runs");
+    started.elapsed().as_secs_f64()
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Median wall seconds over `runs` runs (after one warm-up).
+fn median_wall(plan: &Plan, threads: usize, runs: usize) -> f64 {
+    wall(plan, threads);
+    median((0..runs).map(|_| wall(plan, threads)).collect())
+}
+
+struct Sizes {
+    runs: usize,
+    samples: u64,
+    scaling: Vec<u64>,
+    memory: Vec<u64>,
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--memory-child") {
+        memory_child(args[i + 1].parse().expect("sample count"));
+        return;
+    }
+    let quick = args.iter().any(|a| a == "quick");
+    let sizes = if quick {
+        Sizes { runs: 1, samples: 20, scaling: vec![10, 40], memory: vec![1_000] }
+    } else {
+        Sizes { runs: 5, samples: 500, scaling: vec![100, 1_000, 10_000, 100_000], memory: vec![100_000, 1_000_000] }
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("machine: {cores} cores; medians of {} runs after a warm-up\n", sizes.runs);
+    series_rates(&sizes, cores);
+    paper(&sizes, quick);
+    scaling(&sizes, cores);
+    memory(&sizes);
+}
+
+/// Sample-steps per second of each series alone.
+fn series_rates(sizes: &Sizes, cores: usize) {
+    println!("| series | samples x steps | 1 thread (sample-steps/s) | {cores} threads (sample-steps/s) |");
+    println!("|---|---|---|---|");
+    let s = sizes.samples;
+    let cases = [
+        ("nominal", study("nominal", 1, 6.0, ""), 1),
+        ("parametric", study("parametric", s, 6.0, ""), s),
+        ("random_matrix", study("random_matrix", s, 6.0, CONSTANT_SIGMAS), s),
+        // One random-matrix sample: the run is the calibration pass (its draws per step).
+        (
+            "calibration",
+            study("random_matrix", 1, 6.0, &format!("{CALIBRATED}[uncertainty.calibration]\nsamples = {s}\n")),
+            s,
+        ),
+    ];
+    for (name, plan, evaluations) in cases {
+        let steps = (plan.task.steps + 1) as f64;
+        let work = evaluations as f64 * steps;
+        let one = work / median_wall(&plan, 1, sizes.runs);
+        let all = work / median_wall(&plan, cores, sizes.runs);
+        println!("| {name} | {evaluations} x {steps} | {one:.3e} | {all:.3e} |");
+    }
+    println!();
+}
+
+/// The paper's compare study at 1 and 2 threads.
+fn paper(sizes: &Sizes, quick: bool) {
+    let mut study = Study::from_toml(PAPER).expect("examples/paper.toml parses");
+    if quick {
+        study.samples = Some(10);
+        study.uncertainty.calibration.samples = Some(10);
+    }
+    let plan = rmuq::validate(&study, &Default::default()).expect("examples/paper.toml is valid");
+    println!("| paper compare study | 1 thread (s) | 2 threads (s) |");
+    println!("|---|---|---|");
+    let one = median_wall(&plan, 1, sizes.runs);
+    let two = median_wall(&plan, 2, sizes.runs);
+    println!("| samples {}, calibration {} | {one:.3} | {two:.3} |\n", plan.samples, plan.calibration.samples);
+}
+
+/// Random-matrix wall time against samples, and parallel efficiency.
+fn scaling(sizes: &Sizes, cores: usize) {
+    println!(
+        "| random_matrix samples | steps | 1 thread (s) | per sample-step (ns) | {cores} threads (s) | parallel efficiency |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for &n in &sizes.scaling {
+        // Keep each point near a second: fewer steps for the largest sizes.
+        let t_end = (6.0 * 1_000.0 / n as f64).clamp(0.05, 6.0);
+        let plan = study("random_matrix", n, t_end, CONSTANT_SIGMAS);
+        let steps = plan.task.steps + 1;
+        let runs = if n >= 100_000 { sizes.runs.min(3) } else { sizes.runs };
+        let one = median_wall(&plan, 1, runs);
+        let all = median_wall(&plan, cores, runs);
+        let ns = one * 1e9 / (n as f64 * steps as f64);
+        let efficiency = one / (all * cores as f64);
+        println!("| {n} | {steps} | {one:.4} | {ns:.0} | {all:.4} | {:.0} % |", efficiency * 100.0);
+    }
+    println!();
+}
+
+/// Peak resident memory of a compare study, each size in a fresh process.
+fn memory(sizes: &Sizes) {
+    println!("| compare samples (10 steps) | peak resident (MiB) |");
+    println!("|---|---|");
+    let exe = std::env::current_exe().expect("own path");
+    for &n in &sizes.memory {
+        let out = Command::new(&exe).args(["--memory-child", &n.to_string()]).output().expect("child runs");
+        let kib = String::from_utf8_lossy(&out.stdout).trim().parse::<f64>().unwrap_or(f64::NAN);
+        println!("| {n} | {:.0} |", kib / 1024.0);
+    }
+    println!();
+}
+
+/// Runs a 10-step compare study of `samples` samples, prints VmHWM in KiB.
+fn memory_child(samples: u64) {
+    let plan = study("compare", samples, 0.05, "[uncertainty.calibration]\nsamples = 500\n");
+    wall(&plan, 0);
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let hwm =
+        status.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)).unwrap_or("nan");
+    println!("{hwm}");
+}
