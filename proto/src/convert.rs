@@ -1,0 +1,637 @@
+//! The one conversion between the core's types and the wire messages.
+//!
+//! The CLI reads a TOML study, sends it as a message, and the server turns it
+//! back into the core's [`rmuq::Study`] before validating it: if the two
+//! forms could drift, a study would mean one thing locally and another on the
+//! server. So every mapping lives here, each direction next to the other, and
+//! the tests check the round trips.
+//!
+//! Studies convert without loss both ways (a message section that is absent
+//! is an empty section; an unset `Numbers` or `Sigma` inside a message is
+//! "not given" where the field is optional, and an empty list inside a map,
+//! which validation then refuses by name). Statistics convert without loss
+//! from the core to the wire; the way back checks the shape (six metrics,
+//! known series) and says where it is wrong. Per-sample traces are not part
+//! of the API: they stay in the process that asked for them.
+
+use std::collections::{BTreeMap, HashMap};
+
+use rmuq::stats::{METRICS, SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
+use rmuq::study::{
+    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, UncertaintySpec,
+};
+use rmuq::summary::SeriesSummary;
+use rmuq::{FieldError, InvalidStudy, RunSummary, Series, Study, Window};
+use tonic_types::{BadRequest, FieldViolation};
+
+use crate::v1;
+
+/// A message that does not have the shape of the core type it stands for.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct ConvertError {
+    /// Dotted path of the offending field in the message.
+    pub field: String,
+    pub message: String,
+}
+
+impl ConvertError {
+    fn new(field: impl Into<String>, message: impl Into<String>) -> ConvertError {
+        ConvertError { field: field.into(), message: message.into() }
+    }
+}
+
+// ---------------------------------------------------------------- studies
+
+impl From<&Study> for v1::Study {
+    fn from(s: &Study) -> v1::Study {
+        v1::Study {
+            name: s.name.clone(),
+            samples: s.samples,
+            seed: s.seed,
+            window_steps: s.window_steps,
+            mechanism: section(&s.mechanism, MechanismSpec::is_empty, mechanism_to_pb),
+            task: section(&s.task, TaskSpec::is_empty, task_to_pb),
+            uncertainty: section(&s.uncertainty, UncertaintySpec::is_empty, uncertainty_to_pb),
+        }
+    }
+}
+
+impl From<Study> for v1::Study {
+    fn from(s: Study) -> v1::Study {
+        v1::Study::from(&s)
+    }
+}
+
+impl From<v1::Study> for Study {
+    fn from(s: v1::Study) -> Study {
+        Study {
+            name: s.name,
+            samples: s.samples,
+            seed: s.seed,
+            window_steps: s.window_steps,
+            mechanism: s.mechanism.map(mechanism_from_pb).unwrap_or_default(),
+            task: s.task.map(task_from_pb).unwrap_or_default(),
+            uncertainty: s.uncertainty.map(uncertainty_from_pb).unwrap_or_default(),
+        }
+    }
+}
+
+/// A message for a section, absent when nothing in it is set.
+fn section<T, P>(value: &T, is_empty: fn(&T) -> bool, convert: fn(&T) -> P) -> Option<P> {
+    (!is_empty(value)).then(|| convert(value))
+}
+
+fn mechanism_to_pb(m: &MechanismSpec) -> v1::Mechanism {
+    v1::Mechanism { kind: m.kind.clone(), parameters: overrides_to_pb(&m.parameters) }
+}
+
+fn mechanism_from_pb(m: v1::Mechanism) -> MechanismSpec {
+    MechanismSpec { kind: m.kind, parameters: overrides_from_pb(m.parameters) }
+}
+
+fn task_to_pb(t: &TaskSpec) -> v1::Task {
+    v1::Task {
+        z0: t.z0.clone().map(list_to_pb),
+        z_end: t.z_end.clone().map(list_to_pb),
+        t_end: t.t_end,
+        dt: t.dt,
+        trajectory: t.trajectory.clone(),
+        duration: t.duration,
+        kp: t.kp.as_ref().map(numbers_to_pb),
+        kd: t.kd.as_ref().map(numbers_to_pb),
+    }
+}
+
+fn task_from_pb(t: v1::Task) -> TaskSpec {
+    TaskSpec {
+        z0: t.z0.map(|l| l.values),
+        z_end: t.z_end.map(|l| l.values),
+        t_end: t.t_end,
+        dt: t.dt,
+        trajectory: t.trajectory,
+        duration: t.duration,
+        kp: t.kp.and_then(numbers_from_pb),
+        kd: t.kd.and_then(numbers_from_pb),
+    }
+}
+
+fn uncertainty_to_pb(u: &UncertaintySpec) -> v1::Uncertainty {
+    v1::Uncertainty {
+        model: u.model.clone(),
+        parametric: section(&u.parametric, ParametricSpec::is_empty, |p| v1::Parametric {
+            resample: p.resample.clone(),
+            max_redraws: p.max_redraws,
+            std: overrides_to_pb(&p.std),
+        }),
+        random_matrix: section(&u.random_matrix, RandomMatrixSpec::is_empty, |r| v1::RandomMatrix {
+            ensemble: r.ensemble.clone(),
+            sigma_m: r.sigma_m.as_ref().map(sigma_to_pb),
+            sigma_c: r.sigma_c.as_ref().map(sigma_to_pb),
+            sigma_e: r.sigma_e.as_ref().map(sigma_to_pb),
+        }),
+        calibration: section(&u.calibration, CalibrationSpec::is_empty, |c| v1::Calibration {
+            samples: c.samples,
+            sigma_max: c.sigma_max,
+        }),
+    }
+}
+
+fn uncertainty_from_pb(u: v1::Uncertainty) -> UncertaintySpec {
+    UncertaintySpec {
+        model: u.model,
+        parametric: u
+            .parametric
+            .map(|p| ParametricSpec { resample: p.resample, max_redraws: p.max_redraws, std: overrides_from_pb(p.std) })
+            .unwrap_or_default(),
+        random_matrix: u
+            .random_matrix
+            .map(|r| RandomMatrixSpec {
+                ensemble: r.ensemble,
+                sigma_m: r.sigma_m.and_then(sigma_from_pb),
+                sigma_c: r.sigma_c.and_then(sigma_from_pb),
+                sigma_e: r.sigma_e.and_then(sigma_from_pb),
+            })
+            .unwrap_or_default(),
+        calibration: u
+            .calibration
+            .map(|c| CalibrationSpec { samples: c.samples, sigma_max: c.sigma_max })
+            .unwrap_or_default(),
+    }
+}
+
+fn list_to_pb(values: Vec<f64>) -> v1::DoubleList {
+    v1::DoubleList { values }
+}
+
+fn numbers_to_pb(n: &Numbers) -> v1::Numbers {
+    let value = match n {
+        Numbers::Scalar(x) => v1::numbers::Value::Scalar(*x),
+        Numbers::List(v) => v1::numbers::Value::List(list_to_pb(v.clone())),
+    };
+    v1::Numbers { value: Some(value) }
+}
+
+/// `None` when nothing is set (an optional field then counts as not given).
+fn numbers_from_pb(n: v1::Numbers) -> Option<Numbers> {
+    match n.value? {
+        v1::numbers::Value::Scalar(x) => Some(Numbers::Scalar(x)),
+        v1::numbers::Value::List(l) => Some(Numbers::List(l.values)),
+    }
+}
+
+fn overrides_to_pb(map: &BTreeMap<String, Numbers>) -> HashMap<String, v1::Numbers> {
+    map.iter().map(|(k, v)| (k.clone(), numbers_to_pb(v))).collect()
+}
+
+/// A named override with nothing set becomes an empty list, so that
+/// validation refuses it by its name instead of silently dropping it.
+fn overrides_from_pb(map: HashMap<String, v1::Numbers>) -> BTreeMap<String, Numbers> {
+    map.into_iter().map(|(k, v)| (k, numbers_from_pb(v).unwrap_or(Numbers::List(Vec::new())))).collect()
+}
+
+fn sigma_to_pb(s: &Sigma) -> v1::Sigma {
+    use v1::sigma::Schedule;
+    let schedule = match s {
+        Sigma::Constant(x) => Schedule::Constant(*x),
+        Sigma::Table(rows) => Schedule::Table(v1::SigmaTable {
+            rows: rows.iter().map(|&[t, sigma]| v1::SigmaPoint { t, sigma }).collect(),
+        }),
+        Sigma::Calibrated => Schedule::Calibrated(v1::Calibrated {}),
+    };
+    v1::Sigma { schedule: Some(schedule) }
+}
+
+fn sigma_from_pb(s: v1::Sigma) -> Option<Sigma> {
+    use v1::sigma::Schedule;
+    Some(match s.schedule? {
+        Schedule::Constant(x) => Sigma::Constant(x),
+        Schedule::Table(table) => Sigma::Table(table.rows.iter().map(|p| [p.t, p.sigma]).collect()),
+        Schedule::Calibrated(_) => Sigma::Calibrated,
+    })
+}
+
+// ------------------------------------------------------------- statistics
+
+impl From<Series> for v1::Series {
+    fn from(s: Series) -> v1::Series {
+        match s {
+            Series::Nominal => v1::Series::Nominal,
+            Series::Parametric => v1::Series::Parametric,
+            Series::RandomMatrix => v1::Series::RandomMatrix,
+        }
+    }
+}
+
+fn series_from_pb(field: &str, value: i32) -> Result<Series, ConvertError> {
+    match v1::Series::try_from(value) {
+        Ok(v1::Series::Nominal) => Ok(Series::Nominal),
+        Ok(v1::Series::Parametric) => Ok(Series::Parametric),
+        Ok(v1::Series::RandomMatrix) => Ok(Series::RandomMatrix),
+        _ => Err(ConvertError::new(field, format!("unknown series {value}"))),
+    }
+}
+
+impl From<&Window> for v1::Window {
+    fn from(w: &Window) -> v1::Window {
+        v1::Window { total_steps: w.total_steps, steps: w.steps.iter().map(step_to_pb).collect() }
+    }
+}
+
+impl TryFrom<v1::Window> for Window {
+    type Error = ConvertError;
+
+    fn try_from(w: v1::Window) -> Result<Window, ConvertError> {
+        let steps = w
+            .steps
+            .into_iter()
+            .enumerate()
+            .map(|(i, s)| step_from_pb(&format!("window.steps[{i}]"), s))
+            .collect::<Result<_, _>>()?;
+        Ok(Window { total_steps: w.total_steps, steps, traces: Vec::new() })
+    }
+}
+
+fn step_to_pb(s: &StepStats) -> v1::StepStats {
+    v1::StepStats {
+        step: s.step,
+        t: s.t,
+        series: s.series.iter().map(series_step_to_pb).collect(),
+        sigma: s.sigma.map(|g| v1::SigmaStep {
+            sigma_m: g.sigma_m,
+            sigma_c: g.sigma_c,
+            sigma_e: g.sigma_e,
+            clamped: g.clamped,
+        }),
+    }
+}
+
+fn step_from_pb(field: &str, s: v1::StepStats) -> Result<StepStats, ConvertError> {
+    let series = s
+        .series
+        .into_iter()
+        .enumerate()
+        .map(|(i, x)| series_step_from_pb(&format!("{field}.series[{i}]"), x))
+        .collect::<Result<_, _>>()?;
+    let sigma =
+        s.sigma.map(|g| SigmaStep { sigma_m: g.sigma_m, sigma_c: g.sigma_c, sigma_e: g.sigma_e, clamped: g.clamped });
+    Ok(StepStats { step: s.step, t: s.t, series, sigma })
+}
+
+fn series_step_to_pb(s: &SeriesStep) -> v1::SeriesStep {
+    v1::SeriesStep {
+        series: v1::Series::from(s.series) as i32,
+        n: s.n,
+        lost: s.lost,
+        redraws: s.redraws,
+        stats: s.stats.as_ref().map(|st| v1::StepSummary {
+            metrics: st.metrics.iter().map(metric_to_pb).collect(),
+            cond_mean: st.cond_mean,
+            cond_max: st.cond_max,
+        }),
+    }
+}
+
+fn series_step_from_pb(field: &str, s: v1::SeriesStep) -> Result<SeriesStep, ConvertError> {
+    let stats = match s.stats {
+        None => None,
+        Some(st) => {
+            let metrics: Vec<Summary> = st.metrics.iter().map(metric_from_pb).collect();
+            let metrics: [Summary; METRICS.len()] = metrics.try_into().map_err(|m: Vec<Summary>| {
+                ConvertError::new(
+                    format!("{field}.stats.metrics"),
+                    format!("expected {} metrics ({}), got {}", METRICS.len(), METRICS.join(", "), m.len()),
+                )
+            })?;
+            Some(StepSummary { metrics, cond_mean: st.cond_mean, cond_max: st.cond_max })
+        }
+    };
+    Ok(SeriesStep {
+        series: series_from_pb(&format!("{field}.series"), s.series)?,
+        n: s.n,
+        lost: s.lost,
+        redraws: s.redraws,
+        stats,
+    })
+}
+
+fn metric_to_pb(m: &Summary) -> v1::MetricSummary {
+    v1::MetricSummary { mean: m.mean, std: m.std, min: m.min, max: m.max, p05: m.p05, p50: m.p50, p95: m.p95 }
+}
+
+fn metric_from_pb(m: &v1::MetricSummary) -> Summary {
+    Summary { mean: m.mean, std: m.std, min: m.min, max: m.max, p05: m.p05, p50: m.p50, p95: m.p95 }
+}
+
+// ---------------------------------------------------------------- summary
+
+impl From<&RunSummary> for v1::Summary {
+    fn from(s: &RunSummary) -> v1::Summary {
+        v1::Summary {
+            study: Some(v1::Study::from(&s.study)),
+            seed: s.seed,
+            steps: s.steps,
+            series: s.series.iter().map(series_summary_to_pb).collect(),
+            clamped: s.clamped,
+            sample_steps: s.sample_steps,
+            wall_seconds: s.wall_seconds,
+            sample_steps_per_second: s.sample_steps_per_second,
+        }
+    }
+}
+
+impl TryFrom<v1::Summary> for RunSummary {
+    type Error = ConvertError;
+
+    fn try_from(s: v1::Summary) -> Result<RunSummary, ConvertError> {
+        let series = s
+            .series
+            .into_iter()
+            .enumerate()
+            .map(|(i, x)| series_summary_from_pb(&format!("summary.series[{i}]"), x))
+            .collect::<Result<_, _>>()?;
+        Ok(RunSummary {
+            study: s.study.map(Study::from).unwrap_or_default(),
+            seed: s.seed,
+            steps: s.steps,
+            series,
+            clamped: s.clamped,
+            sample_steps: s.sample_steps,
+            wall_seconds: s.wall_seconds,
+            sample_steps_per_second: s.sample_steps_per_second,
+        })
+    }
+}
+
+fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
+    v1::SeriesSummary {
+        series: v1::Series::from(s.series) as i32,
+        samples: s.samples,
+        final_e_x_mean: s.final_e_x_mean,
+        final_e_x_std: s.final_e_x_std,
+        final_e_phi_mean: s.final_e_phi_mean,
+        final_e_phi_std: s.final_e_phi_std,
+        e_x_mean_integral: s.e_x_mean_integral,
+        lost: s.lost,
+        redraws: s.redraws,
+    }
+}
+
+fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSummary, ConvertError> {
+    Ok(SeriesSummary {
+        series: series_from_pb(&format!("{field}.series"), s.series)?,
+        samples: s.samples,
+        final_e_x_mean: s.final_e_x_mean,
+        final_e_x_std: s.final_e_x_std,
+        final_e_phi_mean: s.final_e_phi_mean,
+        final_e_phi_std: s.final_e_phi_std,
+        e_x_mean_integral: s.e_x_mean_integral,
+        lost: s.lost,
+        redraws: s.redraws,
+    })
+}
+
+// ----------------------------------------------------------------- errors
+
+/// One field violation per refused field, named as in the study file.
+pub fn bad_request(invalid: &InvalidStudy) -> BadRequest {
+    BadRequest::new(
+        invalid.0.iter().map(|e| FieldViolation::new(e.field.clone(), e.message.clone())).collect::<Vec<_>>(),
+    )
+}
+
+/// The refused fields a `BadRequest` names (the client's side of [`bad_request`]).
+pub fn field_errors(bad: &BadRequest) -> InvalidStudy {
+    InvalidStudy(
+        bad.field_violations
+            .iter()
+            .map(|v| FieldError { field: v.field.clone(), message: v.description.clone() })
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prost::Message;
+    use std::sync::atomic::AtomicBool;
+
+    /// Round trip through the message *and* its wire bytes.
+    fn wire_study(s: &Study) -> Study {
+        let bytes = v1::Study::from(s).encode_to_vec();
+        Study::from(v1::Study::decode(bytes.as_slice()).unwrap())
+    }
+
+    fn wire_window(w: &Window) -> Window {
+        let bytes = v1::Window::from(w).encode_to_vec();
+        Window::try_from(v1::Window::decode(bytes.as_slice()).unwrap()).unwrap()
+    }
+
+    fn examples() -> Vec<Study> {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples");
+        let mut studies: Vec<Study> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(|p| Study::from_toml(&std::fs::read_to_string(&p).unwrap()).unwrap())
+            .collect();
+        assert!(studies.len() >= 4, "the example studies are found");
+        studies.sort_by(|a, b| a.name.cmp(&b.name));
+        studies
+    }
+
+    #[test]
+    fn empty_study_round_trips_and_sends_no_sections() {
+        let pb = v1::Study::from(&Study::default());
+        assert_eq!(pb, v1::Study::default());
+        assert_eq!(wire_study(&Study::default()), Study::default());
+    }
+
+    #[test]
+    fn example_studies_round_trip() {
+        for s in examples() {
+            assert_eq!(wire_study(&s), s, "{:?}", s.name);
+        }
+    }
+
+    #[test]
+    fn filled_in_studies_round_trip() {
+        for s in examples() {
+            let full = rmuq::validate(&s, &rmuq::Limits::default()).unwrap().study();
+            assert_eq!(wire_study(&full), full);
+        }
+    }
+
+    #[test]
+    fn every_field_and_edge_value_round_trips() {
+        let toml = r#"
+            name = ""
+            samples = 18446744073709551615
+            seed = 0
+            window_steps = 1
+            [mechanism]
+            kind = "arm2r"
+            parameters = { l = [0.5, 5e-324], m = -0.0 }
+            [task]
+            z0 = []
+            z_end = [1.7976931348623157e308, -2.2250738585072014e-308]
+            t_end = 0.1
+            dt = 1e-300
+            trajectory = "step"
+            duration = 3
+            kp = [15]
+            kd = 5
+            [uncertainty]
+            model = "compare"
+            [uncertainty.parametric]
+            resample = "once_per_sample"
+            max_redraws = 0
+            std = { l = 0.01, a = [0.0, 0.25] }
+            [uncertainty.random_matrix]
+            ensemble = "mean_matched"
+            sigma_m = 0.1
+            sigma_c = [[0.0, 0.1], [3.0, 0.4]]
+            sigma_e = "calibrated"
+            [uncertainty.calibration]
+            samples = 2
+            sigma_max = 0.9
+        "#;
+        let s = Study::from_toml(toml).unwrap();
+        let back = wire_study(&s);
+        assert_eq!(back, s);
+        // -0.0 == 0.0 for PartialEq: the sign bit must survive too.
+        let m = &back.mechanism.parameters["m"];
+        assert!(matches!(m, Numbers::Scalar(x) if x.to_bits() == (-0.0f64).to_bits()));
+        // A scalar and a one-element list stay distinct (broadcast vs. exact length).
+        assert_eq!(back.task.kp, Some(Numbers::List(vec![15.0])));
+        assert_eq!(back.task.kd, Some(Numbers::Scalar(5.0)));
+        assert_eq!(back.task.z0, Some(vec![]));
+    }
+
+    #[test]
+    fn one_section_alone_round_trips() {
+        for toml in ["[task]\ndt = 0.01", "[uncertainty.calibration]\nsigma_max = 0.5", "[mechanism]\nkind = \"prrr3\""]
+        {
+            let s = Study::from_toml(toml).unwrap();
+            assert_eq!(wire_study(&s), s, "{toml}");
+        }
+    }
+
+    #[test]
+    fn unset_oneofs_mean_not_given_or_are_refused_by_name() {
+        let pb = v1::Study {
+            task: Some(v1::Task { kp: Some(v1::Numbers { value: None }), ..Default::default() }),
+            mechanism: Some(v1::Mechanism {
+                kind: None,
+                parameters: [("l1".to_string(), v1::Numbers { value: None })].into(),
+            }),
+            uncertainty: Some(v1::Uncertainty {
+                random_matrix: Some(v1::RandomMatrix {
+                    sigma_m: Some(v1::Sigma { schedule: None }),
+                    ..Default::default()
+                }),
+                ..Default::default()
+            }),
+            ..Default::default()
+        };
+        let s = Study::from(pb);
+        assert_eq!(s.task.kp, None);
+        assert_eq!(s.uncertainty.random_matrix.sigma_m, None);
+        assert_eq!(s.mechanism.parameters["l1"], Numbers::List(vec![]));
+        let refused = rmuq::validate(&s, &rmuq::Limits::default()).unwrap_err();
+        assert!(refused.0.iter().any(|e| e.field == "mechanism.parameters.l1"), "{refused}");
+    }
+
+    /// Windows from a real engine run, so every shape the engine makes is covered.
+    fn engine_run(toml: &str) -> (Vec<Window>, RunSummary) {
+        let plan = rmuq::validate(&Study::from_toml(toml).unwrap(), &rmuq::Limits::default()).unwrap();
+        let pool = rmuq::thread_pool(1);
+        let mut windows = Vec::new();
+        let summary =
+            rmuq::run(&plan, &pool, &AtomicBool::new(false), &rmuq::RunOptions::default(), &mut |w| windows.push(w))
+                .unwrap();
+        (windows, summary)
+    }
+
+    const COMPARE: &str = r#"
+        samples = 6
+        seed = 3
+        window_steps = 7
+        [task]
+        t_end = 0.1
+        [uncertainty]
+        model = "compare"
+        [uncertainty.calibration]
+        samples = 4
+    "#;
+
+    #[test]
+    fn engine_windows_round_trip_bit_for_bit() {
+        let (windows, _) = engine_run(COMPARE);
+        assert!(windows.len() > 1);
+        for w in &windows {
+            let back = wire_window(w);
+            assert_eq!(back, *w);
+            // Bit-level: the CSV the client writes must be the engine's.
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            rmuq::report::write_stats(&mut a, w).unwrap();
+            rmuq::report::write_stats(&mut b, &back).unwrap();
+            assert_eq!(a, b);
+            assert!(back.steps.iter().all(|s| s.sigma.is_some() && s.series.len() == 3));
+        }
+    }
+
+    #[test]
+    fn window_without_running_samples_or_sigma_round_trips() {
+        let w = Window {
+            total_steps: 3,
+            steps: vec![StepStats {
+                step: 2,
+                t: 0.01,
+                series: vec![SeriesStep { series: Series::Parametric, n: 0, lost: 5, redraws: 0, stats: None }],
+                sigma: None,
+            }],
+            traces: vec![],
+        };
+        assert_eq!(wire_window(&w), w);
+        let empty = Window { total_steps: 0, steps: vec![], traces: vec![] };
+        assert_eq!(wire_window(&empty), empty);
+    }
+
+    #[test]
+    fn malformed_windows_are_refused_with_the_field() {
+        let (windows, _) = engine_run(COMPARE);
+        let mut pb = v1::Window::from(&windows[0]);
+        pb.steps[1].series[2].stats.as_mut().unwrap().metrics.pop();
+        let err = Window::try_from(pb).unwrap_err();
+        assert_eq!(err.field, "window.steps[1].series[2].stats.metrics");
+        let mut pb = v1::Window::from(&windows[0]);
+        pb.steps[0].series[0].series = 0;
+        assert_eq!(Window::try_from(pb).unwrap_err().field, "window.steps[0].series[0].series");
+    }
+
+    #[test]
+    fn summaries_round_trip() {
+        let (_, summary) = engine_run(COMPARE);
+        let bytes = v1::Summary::from(&summary).encode_to_vec();
+        let back = RunSummary::try_from(v1::Summary::decode(bytes.as_slice()).unwrap()).unwrap();
+        assert_eq!(back, summary);
+        assert_eq!(rmuq::report::summary_json(&back), rmuq::report::summary_json(&summary));
+        let (_, nominal) = engine_run("[task]\nt_end = 0.02");
+        let back = RunSummary::try_from(v1::Summary::from(&nominal)).unwrap();
+        assert_eq!(back, nominal);
+    }
+
+    #[test]
+    fn field_errors_become_violations_and_back() {
+        let invalid = rmuq::validate(
+            &Study::from_toml("samples = 0\n[task]\ndt = -1\n[uncertainty]\nmodel = \"x\"").unwrap(),
+            &rmuq::Limits::default(),
+        )
+        .unwrap_err();
+        let bad = bad_request(&invalid);
+        let fields: Vec<&str> = bad.field_violations.iter().map(|v| v.field.as_str()).collect();
+        assert!(fields.contains(&"samples") && fields.contains(&"task.dt") && fields.contains(&"uncertainty.model"));
+        assert_eq!(field_errors(&bad), invalid);
+    }
+}
