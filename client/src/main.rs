@@ -1,1 +1,3 @@
-fn main() {}
+fn main() {
+    std::process::exit(rmuq_client::cli::main());
+}

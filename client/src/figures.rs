@@ -1,0 +1,249 @@
+//! The paper's figures, drawn with plotters into PNG or SVG.
+//!
+//! Text goes through ab_glyph with DejaVu Sans compiled into the binary, so
+//! figures come out the same on a fresh machine with no font libraries or
+//! fonts installed. Each figure is a function of [`Results`] alone.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use rmuq::Series;
+
+use crate::error::{Error, Result};
+use crate::results::{Curve, Results};
+
+/// The figures rmuq draws, named after the paper's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Figure {
+    /// Fig. 2: the nominal response x_E, y_E, phi_E, delta over time.
+    Nominal,
+    /// Fig. 3: the calibrated dispersions sigma_m, sigma_c, sigma_e over time.
+    Schedule,
+    /// Fig. 4: mean and mean +/- std of e_x and e_phi for each series.
+    Errors,
+}
+
+impl Figure {
+    pub const ALL: [Figure; 3] = [Figure::Nominal, Figure::Schedule, Figure::Errors];
+
+    /// File name without extension, as written into an output directory.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Figure::Nominal => "fig2-nominal",
+            Figure::Schedule => "fig3-schedule",
+            Figure::Errors => "fig4-errors",
+        }
+    }
+
+    /// Whether `results` hold what this figure draws.
+    pub fn applies(self, results: &Results) -> bool {
+        match self {
+            Figure::Nominal => results.series(Series::Nominal).is_some(),
+            Figure::Schedule => results.schedule.as_ref().is_some_and(|s| !s.t.is_empty()),
+            Figure::Errors => !results.series.is_empty(),
+        }
+    }
+
+    /// The most telling figure of `results`: the errors when there is spread, else the nominal response.
+    pub fn default_for(results: &Results) -> Figure {
+        if results.series.iter().any(|s| s.series != Series::Nominal) { Figure::Errors } else { Figure::Nominal }
+    }
+}
+
+pub const DEFAULT_SIZE: (u32, u32) = (1200, 800);
+
+/// Writes every figure that applies into `dir`, as PNG and SVG; returns the paths.
+pub fn write_all(results: &Results, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for figure in Figure::ALL.into_iter().filter(|f| f.applies(results)) {
+        for ext in ["png", "svg"] {
+            let path = dir.join(format!("{}.{ext}", figure.stem()));
+            render(results, figure, &path, DEFAULT_SIZE)?;
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
+
+/// Draws `figure` into `path`; the extension (`.png` or `.svg`) picks the format.
+pub fn render(results: &Results, figure: Figure, path: &Path, (width, height): (u32, u32)) -> Result<()> {
+    if !figure.applies(results) {
+        return Err(Error::Invalid(format!("figure {figure:?} needs data these results do not have").to_lowercase()));
+    }
+    if width < 200 || height < 150 {
+        return Err(Error::Invalid(format!("figure size {width}x{height} is too small (at least 200x150)")));
+    }
+    register_font();
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let drawn = match ext.as_deref() {
+        Some("png") => draw(BitMapBackend::new(path, (width, height)).into_drawing_area(), results, figure),
+        Some("svg") => draw(SVGBackend::new(path, (width, height)).into_drawing_area(), results, figure),
+        _ => return Err(Error::Invalid(format!("{}: the figure file must end in .png or .svg", path.display()))),
+    };
+    drawn.map_err(|e| Error::io(path, "draw", e))
+}
+
+fn register_font() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .map_err(|_| ())
+            .expect("the bundled DejaVu Sans font parses");
+    });
+}
+
+fn color(series: Series) -> RGBColor {
+    match series {
+        Series::Nominal => RGBColor(0, 0, 0),
+        Series::Parametric => RGBColor(31, 119, 180),
+        Series::RandomMatrix => RGBColor(214, 39, 40),
+    }
+}
+
+/// One curve of a panel, with an optional band around it.
+struct Line<'a> {
+    label: String,
+    color: RGBColor,
+    t: &'a [f64],
+    y: Vec<f64>,
+    band: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl<'a> Line<'a> {
+    fn plain(label: impl Into<String>, color: RGBColor, t: &'a [f64], y: &[f64]) -> Line<'a> {
+        Line { label: label.into(), color, t, y: y.to_vec(), band: None }
+    }
+
+    /// The mean, with a mean +/- std band when the std is not zero everywhere.
+    fn spread(label: impl Into<String>, color: RGBColor, c: &'a Curve) -> Line<'a> {
+        let band = c.std.iter().any(|s| *s > 0.0).then(|| {
+            let lo = c.mean.iter().zip(&c.std).map(|(m, s)| m - s).collect();
+            let hi = c.mean.iter().zip(&c.std).map(|(m, s)| m + s).collect();
+            (lo, hi)
+        });
+        Line { label: label.into(), color, t: &c.t, y: c.mean.clone(), band }
+    }
+}
+
+type Drawn = std::result::Result<(), String>;
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, results: &Results, figure: Figure) -> Drawn {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    match figure {
+        Figure::Nominal => nominal(&root, results)?,
+        Figure::Schedule => schedule(&root, results)?,
+        Figure::Errors => errors(&root, results)?,
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+fn nominal<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results) -> Drawn {
+    let nominal = results.series(Series::Nominal).expect("checked by applies");
+    let (title, body) = root.split_vertically(40);
+    caption(&title, "Fig. 2: nominal closed-loop response")?;
+    let panels = body.split_evenly((2, 2));
+    let metrics = [("x_e", "x_E [m]"), ("y_e", "y_E [m]"), ("phi_e", "φ_E [rad]"), ("delta", "δ [m]")];
+    for (area, (metric, label)) in panels.iter().zip(metrics) {
+        let c = nominal.metric(metric);
+        panel(area, label, &[Line::plain("nominal", color(Series::Nominal), &c.t, &c.mean)])?;
+    }
+    Ok(())
+}
+
+fn errors<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results) -> Drawn {
+    let (title, body) = root.split_vertically(40);
+    caption(&title, "Fig. 4: tracking errors, mean and mean ± std")?;
+    let panels = body.split_evenly((2, 1));
+    for (area, (metric, label)) in panels.iter().zip([("e_x", "e_x [m]"), ("e_phi", "e_φ [rad]")]) {
+        let lines: Vec<Line> =
+            results.series.iter().map(|s| Line::spread(s.series.name(), color(s.series), s.metric(metric))).collect();
+        panel(area, label, &lines)?;
+    }
+    Ok(())
+}
+
+fn schedule<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results) -> Drawn {
+    let d = results.schedule.as_ref().expect("checked by applies");
+    let clamped: u64 = d.clamped.iter().map(|c| u64::from(*c)).sum();
+    let (title, body) = root.split_vertically(40);
+    let note = if clamped > 0 { format!(" ({clamped} matrix-steps clamped)") } else { String::new() };
+    caption(&title, &format!("Fig. 3: calibrated dispersions{note}"))?;
+    let lines = [
+        Line::plain("σ_M (mass)", RGBColor(31, 119, 180), &d.t, &d.sigma_m),
+        Line::plain("σ_C (Coriolis)", RGBColor(255, 127, 14), &d.t, &d.sigma_c),
+        Line::plain("σ_E (input)", RGBColor(44, 160, 44), &d.t, &d.sigma_e),
+    ];
+    panel(&body, "dispersion σ [-]", &lines)
+}
+
+fn caption<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, text: &str) -> Drawn {
+    let style = TextStyle::from(("sans-serif", 24).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
+    let (w, h) = area.dim_in_pixel();
+    area.draw_text(text, &style, (w as i32 / 2, h as i32 / 2)).map_err(|e| e.to_string())
+}
+
+/// The y range of `lines` (bands included), padded so that flat curves stay visible.
+fn y_range(lines: &[Line]) -> (f64, f64) {
+    let values = lines.iter().flat_map(|l| {
+        let band = l.band.iter().flat_map(|(lo, hi)| lo.iter().chain(hi));
+        l.y.iter().chain(band)
+    });
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(*y), hi.max(*y)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.05 * hi.abs().max(1e-3) };
+    (lo - pad, hi + pad)
+}
+
+fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines: &[Line]) -> Drawn {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let t_end = lines.iter().flat_map(|l| l.t.last()).fold(0.0f64, |a, b| a.max(*b));
+    let (y0, y1) = y_range(lines);
+    let mut chart = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t_end.max(1e-9), y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err)?;
+    for line in lines {
+        if let Some((lo, hi)) = &line.band {
+            let outline: Vec<(f64, f64)> = line
+                .t
+                .iter()
+                .zip(hi)
+                .map(|(t, y)| (*t, *y))
+                .chain(line.t.iter().zip(lo).rev().map(|(t, y)| (*t, *y)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(outline, line.color.mix(0.2).filled()))).map_err(err)?;
+        }
+    }
+    for line in lines {
+        let style = line.color.stroke_width(2);
+        chart
+            .draw_series(LineSeries::new(line.t.iter().copied().zip(line.y.iter().copied()), style))
+            .map_err(err)?
+            .label(line.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)
+}

@@ -1,0 +1,160 @@
+//! Progress of a running study: bars on a terminal, plain lines in logs.
+//!
+//! All series advance in lockstep, so every bar moves together; each still
+//! gets its own line because the series differ in samples running and in
+//! throughput, which is what a user watches for. When stdout is not a
+//! terminal (CI logs, pipes) redrawn bars would be noise, so one line per
+//! window is printed instead.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rmuq::{Series, Window};
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Bars,
+    Lines,
+    Quiet,
+}
+
+impl Mode {
+    /// Bars on a terminal, lines otherwise, nothing with `--quiet`.
+    pub fn detect(quiet: bool) -> Mode {
+        if quiet {
+            Mode::Quiet
+        } else if std::io::stdout().is_terminal() {
+            Mode::Bars
+        } else {
+            Mode::Lines
+        }
+    }
+}
+
+/// Per-series counters.
+struct Track {
+    series: Series,
+    /// Sample evaluations seen: the sum over steps of the samples running.
+    sample_steps: u64,
+    running: u64,
+    bar: Option<ProgressBar>,
+}
+
+pub struct Progress {
+    mode: Mode,
+    multi: Option<MultiProgress>,
+    started: Instant,
+    first_step: Option<u64>,
+    tracks: Vec<Track>,
+}
+
+impl Progress {
+    pub fn new(mode: Mode) -> Progress {
+        let multi = (mode == Mode::Bars).then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stdout()));
+        Progress { mode, multi, started: Instant::now(), first_step: None, tracks: Vec::new() }
+    }
+
+    /// A message that does not tear the bars.
+    pub fn note(&self, line: &str) {
+        match (&self.mode, &self.multi) {
+            (Mode::Quiet, _) => {}
+            (_, Some(multi)) => {
+                let _ = multi.println(line);
+            }
+            _ => println!("{line}"),
+        }
+    }
+
+    /// Restarts the clock (the study left the queue and started running).
+    pub fn restart_clock(&mut self) {
+        self.started = Instant::now();
+    }
+
+    pub fn window(&mut self, window: &Window) {
+        let Some(last) = window.steps.last() else { return };
+        self.first_step.get_or_insert(window.first_step());
+        if self.tracks.is_empty() {
+            self.tracks = last.series.iter().map(|s| self.track(s.series, window.total_steps)).collect();
+        }
+        for step in &window.steps {
+            for (track, s) in self.tracks.iter_mut().zip(&step.series) {
+                track.sample_steps += s.n;
+                track.running = s.n;
+            }
+        }
+        let elapsed = self.started.elapsed().as_secs_f64().max(1e-9);
+        let done = window.end_step();
+        for track in &self.tracks {
+            if let Some(bar) = &track.bar {
+                bar.set_position(done);
+                bar.set_message(format!(
+                    "{} running  {} sample-steps/s",
+                    track.running,
+                    si(track.sample_steps as f64 / elapsed)
+                ));
+            }
+        }
+        if self.mode == Mode::Lines {
+            println!("{}", self.line(done, window.total_steps, elapsed));
+        }
+    }
+
+    fn track(&self, series: Series, total: u64) -> Track {
+        let bar = self.multi.as_ref().map(|multi| {
+            let bar = multi.add(ProgressBar::new(total));
+            bar.set_style(
+                ProgressStyle::with_template("{prefix:>13} {bar:30.cyan/blue} {pos:>6}/{len} steps  {msg}  ETA {eta}")
+                    .expect("the template is valid")
+                    .progress_chars("=> "),
+            );
+            bar.set_prefix(series.name());
+            bar
+        });
+        Track { series, sample_steps: 0, running: 0, bar }
+    }
+
+    fn line(&self, done: u64, total: u64, elapsed: f64) -> String {
+        let first = self.first_step.unwrap_or(0);
+        let fraction = (done - first) as f64 / (total - first).max(1) as f64;
+        let eta = if fraction > 0.0 { elapsed * (1.0 - fraction) / fraction } else { 0.0 };
+        let series: Vec<String> = self
+            .tracks
+            .iter()
+            .map(|t| {
+                format!(
+                    "{} {} running {} sample-steps/s",
+                    t.series.name(),
+                    t.running,
+                    si(t.sample_steps as f64 / elapsed)
+                )
+            })
+            .collect();
+        format!(
+            "step {done}/{total} ({:.0}%)  {}  ETA {}",
+            100.0 * done as f64 / total.max(1) as f64,
+            series.join("  "),
+            indicatif::HumanDuration(Duration::from_secs_f64(eta))
+        )
+    }
+
+    pub fn finish(&self) {
+        for track in &self.tracks {
+            if let Some(bar) = &track.bar {
+                bar.finish();
+            }
+        }
+    }
+}
+
+/// `12.3k`: a rate with an SI prefix.
+fn si(x: f64) -> String {
+    let (value, prefix) = match x {
+        x if x >= 1e9 => (x / 1e9, "G"),
+        x if x >= 1e6 => (x / 1e6, "M"),
+        x if x >= 1e3 => (x / 1e3, "k"),
+        x => (x, ""),
+    };
+    format!("{value:.1}{prefix}")
+}

@@ -1,0 +1,193 @@
+//! Per-step results read back from `stats.csv` and `schedule.csv`.
+//!
+//! Figures are drawn from these files, never from engine internals, so a
+//! figure made from an output directory, from a server study or at the end
+//! of a run is the same picture of the same numbers.
+
+use std::path::Path;
+
+use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER};
+use rmuq::stats::METRICS;
+use rmuq::{Series, Window};
+
+use crate::error::{Error, Result};
+use crate::output::{SCHEDULE, STATS};
+
+/// Mean and standard deviation of one metric over time (steps with no sample running are left out).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Curve {
+    pub t: Vec<f64>,
+    pub mean: Vec<f64>,
+    pub std: Vec<f64>,
+}
+
+/// Every metric of one series, indexed like [`METRICS`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesCurves {
+    pub series: Series,
+    pub metrics: Vec<Curve>,
+}
+
+impl SeriesCurves {
+    pub fn metric(&self, name: &str) -> &Curve {
+        let i = METRICS.iter().position(|m| *m == name).expect("a known metric");
+        &self.metrics[i]
+    }
+}
+
+/// The dispersions used by the random-matrix series over time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Dispersions {
+    pub t: Vec<f64>,
+    pub sigma_m: Vec<f64>,
+    pub sigma_c: Vec<f64>,
+    pub sigma_e: Vec<f64>,
+    /// Matrices clamped to `sigma_max` at each step.
+    pub clamped: Vec<u32>,
+}
+
+/// What the figures draw.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Results {
+    /// In [`Series`] order.
+    pub series: Vec<SeriesCurves>,
+    /// Present when the dispersions were calibrated.
+    pub schedule: Option<Dispersions>,
+}
+
+impl Results {
+    /// Reads an output directory (`schedule.csv` is optional).
+    pub fn from_dir(dir: &Path) -> Result<Results> {
+        let read = |name: &str| {
+            let path = dir.join(name);
+            std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "read", e))
+        };
+        let stats = read(STATS)?;
+        let schedule = if dir.join(SCHEDULE).exists() { Some(read(SCHEDULE)?) } else { None };
+        Ok(Results {
+            series: parse_stats(&stats).map_err(|e| Error::Failure(format!("{}: {e}", dir.join(STATS).display())))?,
+            schedule: schedule
+                .map(|s| parse_schedule(&s))
+                .transpose()
+                .map_err(|e| Error::Failure(format!("{}: {e}", dir.join(SCHEDULE).display())))?,
+        })
+    }
+
+    /// The same results from windows (a study watched from the server), through the same CSV form.
+    pub fn from_windows(windows: &[Window], calibrated: bool) -> Results {
+        let mut stats = format!("{STATS_HEADER}\n").into_bytes();
+        let mut schedule = format!("{SCHEDULE_HEADER}\n").into_bytes();
+        for w in windows {
+            report::write_stats(&mut stats, w).expect("writing to memory cannot fail");
+            report::write_schedule(&mut schedule, w).expect("writing to memory cannot fail");
+        }
+        let text = |b: Vec<u8>| String::from_utf8(b).expect("the report writes UTF-8");
+        Results {
+            series: parse_stats(&text(stats)).expect("the report's own rows parse"),
+            schedule: calibrated.then(|| parse_schedule(&text(schedule)).expect("the report's own rows parse")),
+        }
+    }
+
+    pub fn series(&self, series: Series) -> Option<&SeriesCurves> {
+        self.series.iter().find(|s| s.series == series)
+    }
+}
+
+fn number(field: &str, what: &str, line: usize) -> Result<f64, String> {
+    field.parse().map_err(|_| format!("line {line}: {what} is not a number: {field:?}"))
+}
+
+fn check_header(text: &str, header: &str) -> Result<(), String> {
+    match text.lines().next() {
+        Some(h) if h == header => Ok(()),
+        other => Err(format!("expected the header {header:?}, found {:?}", other.unwrap_or(""))),
+    }
+}
+
+/// Parses `stats.csv`.
+pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
+    check_header(text, STATS_HEADER)?;
+    let mut out: Vec<SeriesCurves> = Vec::new();
+    for (i, row) in text.lines().enumerate().skip(1) {
+        let line = i + 1;
+        let f: Vec<&str> = row.split(',').collect();
+        let [series, _step, t, metric, mean, std, ..] = f[..] else {
+            return Err(format!("line {line}: expected 12 fields, found {}", f.len()));
+        };
+        if f.len() != 12 {
+            return Err(format!("line {line}: expected 12 fields, found {}", f.len()));
+        }
+        let series = Series::from_name(series).ok_or_else(|| format!("line {line}: unknown series {series:?}"))?;
+        let metric = METRICS
+            .iter()
+            .position(|m| *m == metric)
+            .ok_or_else(|| format!("line {line}: unknown metric {metric:?}"))?;
+        if mean.is_empty() {
+            continue;
+        }
+        let index = match out.iter().position(|s| s.series == series) {
+            Some(k) => k,
+            None => {
+                out.push(SeriesCurves { series, metrics: vec![Curve::default(); METRICS.len()] });
+                out.len() - 1
+            }
+        };
+        let curve = &mut out[index].metrics[metric];
+        curve.t.push(number(t, "t", line)?);
+        curve.mean.push(number(mean, "mean", line)?);
+        curve.std.push(number(std, "std", line)?);
+    }
+    out.sort_by_key(|s| s.series);
+    Ok(out)
+}
+
+/// Parses `schedule.csv`.
+pub fn parse_schedule(text: &str) -> Result<Dispersions, String> {
+    check_header(text, SCHEDULE_HEADER)?;
+    let mut d = Dispersions::default();
+    for (i, row) in text.lines().enumerate().skip(1) {
+        let line = i + 1;
+        let f: Vec<&str> = row.split(',').collect();
+        let [_step, t, m, c, e, clamped] = f[..] else {
+            return Err(format!("line {line}: expected 6 fields, found {}", f.len()));
+        };
+        d.t.push(number(t, "t", line)?);
+        d.sigma_m.push(number(m, "sigma_m", line)?);
+        d.sigma_c.push(number(c, "sigma_c", line)?);
+        d.sigma_e.push(number(e, "sigma_e", line)?);
+        d.clamped.push(clamped.parse().map_err(|_| format!("line {line}: clamped is not a count: {clamped:?}"))?);
+    }
+    Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_become_curves_and_empty_steps_are_skipped() {
+        let text = format!(
+            "{STATS_HEADER}\n\
+             parametric,0,0,e_x,0.1,0.01,0,0,0,0,0,5\n\
+             nominal,0,0,e_x,0.2,0,0,0,0,0,0,1\n\
+             parametric,1,0.5,e_x,,,,,,,,0\n\
+             parametric,2,1,e_x,0.3,0.02,0,0,0,0,0,5\n"
+        );
+        let curves = parse_stats(&text).unwrap();
+        assert_eq!(curves[0].series, Series::Nominal);
+        let p = curves[1].metric("e_x");
+        assert_eq!(p.t, vec![0.0, 1.0]);
+        assert_eq!(p.mean, vec![0.1, 0.3]);
+        assert_eq!(p.std, vec![0.01, 0.02]);
+        assert!(curves[1].metric("e_phi").t.is_empty());
+    }
+
+    #[test]
+    fn a_wrong_header_or_number_is_refused_with_the_line() {
+        assert!(parse_stats("a,b\n").unwrap_err().contains("header"));
+        let bad = format!("{STATS_HEADER}\nnominal,0,0,e_x,zero,0,0,0,0,0,0,1\n");
+        assert!(parse_stats(&bad).unwrap_err().starts_with("line 2: mean"));
+        let bad = format!("{SCHEDULE_HEADER}\n0,0,0.1,0.2\n");
+        assert!(parse_schedule(&bad).unwrap_err().starts_with("line 2"));
+    }
+}
