@@ -19,6 +19,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // One google.rpc.Status type across the stack: the one tonic-types
         // already uses for rich errors.
         .extern_path(".google.rpc", "::tonic_types::pb")
+        // Ordered maps encode deterministically: equal studies are equal
+        // bytes, which is what the server compares for idempotent creates.
+        .btree_map(".")
         .compile_fds(fds)?;
     for dir in ["rmuq/v1", "google/rpc"] {
         println!("cargo:rerun-if-changed={}", root.join(dir).display());

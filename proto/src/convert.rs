@@ -14,7 +14,7 @@
 //! known series) and says where it is wrong. Per-sample traces are not part
 //! of the API: they stay in the process that asked for them.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
 use rmuq::stats::{METRICS, SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::study::{
@@ -180,13 +180,13 @@ fn numbers_from_pb(n: v1::Numbers) -> Option<Numbers> {
     }
 }
 
-fn overrides_to_pb(map: &BTreeMap<String, Numbers>) -> HashMap<String, v1::Numbers> {
+fn overrides_to_pb(map: &BTreeMap<String, Numbers>) -> BTreeMap<String, v1::Numbers> {
     map.iter().map(|(k, v)| (k.clone(), numbers_to_pb(v))).collect()
 }
 
 /// A named override with nothing set becomes an empty list, so that
 /// validation refuses it by its name instead of silently dropping it.
-fn overrides_from_pb(map: HashMap<String, v1::Numbers>) -> BTreeMap<String, Numbers> {
+fn overrides_from_pb(map: BTreeMap<String, v1::Numbers>) -> BTreeMap<String, Numbers> {
     map.into_iter().map(|(k, v)| (k, numbers_from_pb(v).unwrap_or(Numbers::List(Vec::new())))).collect()
 }
 
@@ -438,6 +438,16 @@ mod tests {
         assert!(studies.len() >= 4, "the example studies are found");
         studies.sort_by(|a, b| a.name.cmp(&b.name));
         studies
+    }
+
+    #[test]
+    fn equal_studies_encode_to_equal_bytes() {
+        for s in examples() {
+            let full = rmuq::validate(&s, &rmuq::Limits::default()).unwrap().study();
+            let a = v1::Study::from(&full).encode_to_vec();
+            let b = v1::Study::from(&wire_study(&full)).encode_to_vec();
+            assert_eq!(a, b);
+        }
     }
 
     #[test]
