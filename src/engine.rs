@@ -338,21 +338,29 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             return None;
         }
         let t = k as f64 * self.plan.task.dt;
-        let nominal = M::reduced(&self.nominal, &z, &zd)?;
-        let e_lu = Lu::new(&nominal.e);
+        // The controller needs only the nominal E~; the parametric plant is its own robot.
+        let nominal = match series {
+            Series::Parametric => None,
+            _ => Some(M::reduced(&self.nominal, &z, &zd)?),
+        };
+        let nominal_e = match &nominal {
+            Some(r) => r.e,
+            None => M::input_matrix(&self.nominal, &z)?,
+        };
+        let e_lu = Lu::new(&nominal_e);
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t);
-        let (tau, cond) = pd_torque(&e_lu, &nominal.e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
-        let (plant, redraws) = match series {
-            Series::Nominal => (nominal, 0),
-            Series::Parametric => match once {
+        let (tau, cond) = pd_torque(&e_lu, &nominal_e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
+        let (plant, redraws) = match (series, nominal) {
+            (Series::Parametric, _) => match once {
                 Some(p) => (M::reduced(p, &z, &zd)?, 0),
                 None => self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?,
             },
-            Series::RandomMatrix => {
+            (Series::RandomMatrix, Some(nominal)) => {
                 let germs = germs.expect("random-matrix steps have germs");
                 let mut rng = rng::stream(&self.random_matrix_key, j as u64, k);
                 (random_plant(&nominal, &e_lu, germs, &mut rng)?, 0)
             }
+            (_, nominal) => (nominal.expect("the nominal model is evaluated for this series"), 0),
         };
         let mut values = [0.0; VALUES];
         values[..METRICS.len()].copy_from_slice(&self.metrics(&z));

@@ -99,6 +99,12 @@ pub trait Mechanism<const N: usize>: Send + Sync + 'static {
     /// The reduced matrices at `(z, zd)`, or `None` where the loops cannot close.
     fn reduced(p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>>;
 
+    /// `E~` alone (what the controller needs), or `None` where the loops cannot close.
+    /// It does not depend on the rates.
+    fn input_matrix(p: &Self::Params, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        Self::reduced(p, z, &SVector::zeros()).map(|r| r.e)
+    }
+
     /// Task-space outputs at `z`, computed with the (nominal) parameters `p`.
     fn pose(p: &Self::Params, z: &SVector<f64, N>) -> Pose;
 
@@ -197,12 +203,12 @@ pub(crate) fn chain_blocks(
     (c, s): (f64, f64),
     theta_dot: f64,
     psi_dot: f64,
-) -> (nalgebra::Matrix2<f64>, nalgebra::Matrix2<f64>) {
+) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
     let m_tt = i1 + m1 * a1 * a1 + i2 + m2 * (l1 * l1 + a2 * a2 + 2.0 * l1 * a2 * c);
     let m_tp = i2 + m2 * (a2 * a2 + l1 * a2 * c);
     let m_pp = i2 + m2 * a2 * a2;
     let h = m2 * l1 * a2 * s;
-    let mass = nalgebra::Matrix2::new(m_tt, m_tp, m_tp, m_pp);
-    let coriolis = nalgebra::Matrix2::new(-h * psi_dot, -h * (theta_dot + psi_dot), h * theta_dot, 0.0);
+    let mass = [[m_tt, m_tp], [m_tp, m_pp]];
+    let coriolis = [[-h * psi_dot, -h * (theta_dot + psi_dot)], [h * theta_dot, 0.0]];
     (mass, coriolis)
 }

@@ -7,7 +7,7 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::{Matrix2, Matrix2x4, Matrix3, Matrix3x4, Matrix4, SMatrix, Vector2, Vector4};
+use nalgebra::{Matrix4, SMatrix, Vector2, Vector4};
 
 use super::{Domain, Mechanism, ParamDef, Pose, Reduced, chain_blocks, u};
 
@@ -181,10 +181,22 @@ struct Limb {
     u_tp: Vector2<f64>,
     /// `u(phi_E + beta_i)`.
     u_pivot: Vector2<f64>,
-    /// `d f_i / d(theta_i, psi_i)`.
-    j: Matrix2<f64>,
-    /// `d f_i / d z`.
-    fz: Matrix2x4<f64>,
+    /// Columns of `d f_i / d(theta_i, psi_i)`.
+    j_theta: Vector2<f64>,
+    j_psi: Vector2<f64>,
+    /// The `phi_E` and `delta` columns of `d f_i / d z` (the `x_E`, `y_E` ones are `-I`).
+    fz_phi: Vector2<f64>,
+    fz_delta: Vector2<f64>,
+}
+
+/// Two rows of `R` (or `Rdot`), for `theta_i` and `psi_i`, over z.
+type Rows = [[f64; 4]; 2];
+
+/// A limb's velocity map: `Phi_qD^-1` of its block, the columns of `S`, and its rows of `R`.
+struct LimbMap {
+    inv: [[f64; 2]; 2],
+    s: [[f64; 2]; 4],
+    r: Rows,
 }
 
 /// Sines and cosines shared by the three limbs at one state.
@@ -203,6 +215,40 @@ impl Angles {
 #[inline]
 fn perp(a: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-a.y, a.x)
+}
+
+#[inline]
+fn dot4(a: &[f64; 4], b: &Vector4<f64>) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+}
+
+/// Adds one block's share to `M~ += Rbᵀ Mb Rb` and `C~ += Rbᵀ (Mb Rbdot + Cb Rb)`.
+/// Plain arrays: these tiny products are the hot loop of every study.
+#[inline]
+fn accumulate<const K: usize>(
+    m: &mut [[f64; 4]; 4],
+    c: &mut [[f64; 4]; 4],
+    rb: &[[f64; 4]; K],
+    rb_dot: &[[f64; 4]; K],
+    mb: &[[f64; K]; K],
+    cb: &[[f64; K]; K],
+) {
+    for a in 0..K {
+        let mut x = [0.0; 4];
+        let mut y = [0.0; 4];
+        for b in 0..K {
+            for col in 0..4 {
+                x[col] += mb[a][b] * rb[b][col];
+                y[col] += mb[a][b] * rb_dot[b][col] + cb[a][b] * rb[b][col];
+            }
+        }
+        for row in 0..4 {
+            for col in 0..4 {
+                m[row][col] += rb[a][row] * x[col];
+                c[row][col] += rb[a][row] * y[col];
+            }
+        }
+    }
 }
 
 impl Prrr3 {
@@ -238,15 +284,17 @@ impl Prrr3 {
         let u_t = Vector2::new(d.x * w.x + d.y * w.y, d.y * w.x - d.x * w.y) / d2;
         let u_tp = Vector2::new(u_t.x * c - u_t.y * s, u_t.y * c + u_t.x * s);
         let n_tp = perp(u_tp);
-        let j = Matrix2::from_columns(&[l1 * perp(u_t) + l2 * n_tp, l2 * n_tp]);
-        let slider = if i == 0 { angles.u_alpha } else { Vector2::zeros() };
-        let fz = Matrix2x4::from_columns(&[
-            Vector2::new(-1.0, 0.0),
-            Vector2::new(0.0, -1.0),
-            -p[R + i] * perp(angles.u_pivot[i]),
-            slider,
-        ]);
-        Some(Limb { cos_psi: c, sin_psi: s, u_t, u_tp, u_pivot: angles.u_pivot[i], j, fz })
+        Some(Limb {
+            cos_psi: c,
+            sin_psi: s,
+            u_t,
+            u_tp,
+            u_pivot: angles.u_pivot[i],
+            j_theta: l1 * perp(u_t) + l2 * n_tp,
+            j_psi: l2 * n_tp,
+            fz_phi: -p[R + i] * perp(angles.u_pivot[i]),
+            fz_delta: if i == 0 { angles.u_alpha } else { Vector2::zeros() },
+        })
     }
 
     /// The joint angles q_D = (theta_1, psi_1, ..., theta_3, psi_3) at `z`,
@@ -274,27 +322,42 @@ impl Prrr3 {
         p[L1 + i] * u(theta) + p[L2 + i] * u(theta + psi) - Self::reach(p, i, z, &angles)
     }
 
-    /// The velocity map rows of limb `i`: `(theta_dot, psi_dot) = R_i zd`, and their
-    /// time derivative `Rdot_i`, returned as `(R_i, Rdot_i)`.
-    fn limb_velocity(
-        p: &[f64; COUNT],
-        i: usize,
-        zd: &Vector4<f64>,
-        limb: &Limb,
-    ) -> Option<(Matrix2x4<f64>, Matrix2x4<f64>)> {
-        let j_inv = limb.j.try_inverse()?;
-        let s = j_inv * limb.fz;
-        let rates = -(s * zd);
-        let (theta_dot, psi_dot) = (rates[0], rates[1]);
+    /// Limb `i`'s rows of `R`: with `S = Phi_qD^-1 Phi_z`, `R = -S`.
+    fn limb_map(limb: &Limb) -> Option<LimbMap> {
+        let (jt, jp) = (limb.j_theta, limb.j_psi);
+        let det = jt.x * jp.y - jp.x * jt.y;
+        if det == 0.0 {
+            return None;
+        }
+        let inv = [[jp.y / det, -jp.x / det], [-jt.y / det, jt.x / det]];
+        let solve = |v: Vector2<f64>| [inv[0][0] * v.x + inv[0][1] * v.y, inv[1][0] * v.x + inv[1][1] * v.y];
+        // Columns of S, one per coordinate of z.
+        let s = [[-inv[0][0], -inv[1][0]], [-inv[0][1], -inv[1][1]], solve(limb.fz_phi), solve(limb.fz_delta)];
+        let mut r = [[0.0; 4]; 2];
+        for (col, sc) in s.iter().enumerate() {
+            r[0][col] = -sc[0];
+            r[1][col] = -sc[1];
+        }
+        Some(LimbMap { inv, s, r })
+    }
+
+    /// Limb `i`'s rows of `Rdot = -Phi_qD^-1 (Phi_z_dot - Phi_qD_dot S)`.
+    fn limb_rate_map(p: &[f64; COUNT], i: usize, zd: &Vector4<f64>, limb: &Limb, map: &LimbMap) -> Rows {
+        let inv = &map.inv;
+        let (theta_dot, psi_dot) = (dot4(&map.r[0], zd), dot4(&map.r[1], zd));
         let (l1, l2) = (p[L1 + i], p[L2 + i]);
-        let j_dot = Matrix2::from_columns(&[
-            -l1 * limb.u_t * theta_dot - l2 * limb.u_tp * (theta_dot + psi_dot),
-            -l2 * limb.u_tp * (theta_dot + psi_dot),
-        ]);
-        let mut fz_dot = Matrix2x4::zeros();
-        fz_dot.set_column(2, &(p[R + i] * limb.u_pivot * zd[2]));
-        let s_dot = j_inv * (fz_dot - j_dot * s);
-        Some((-s, -s_dot))
+        let jd_t = -l1 * limb.u_t * theta_dot - l2 * limb.u_tp * (theta_dot + psi_dot);
+        let jd_p = -l2 * limb.u_tp * (theta_dot + psi_dot);
+        let mut r_dot = [[0.0; 4]; 2];
+        for (col, sc) in map.s.iter().enumerate() {
+            let mut w = -(jd_t * sc[0] + jd_p * sc[1]);
+            if col == 2 {
+                w += p[R + i] * limb.u_pivot * zd[2];
+            }
+            r_dot[0][col] = -(inv[0][0] * w.x + inv[0][1] * w.y);
+            r_dot[1][col] = -(inv[1][0] * w.x + inv[1][1] * w.y);
+        }
+        r_dot
     }
 
     /// Velocity maps `R` (10x4) and `Rdot`, in q order
@@ -313,9 +376,14 @@ impl Prrr3 {
         }
         for i in 0..3 {
             let limb = Self::limb(p, i, z, &angles)?;
-            let (ri, ri_dot) = Self::limb_velocity(p, i, zd, &limb)?;
-            r.fixed_view_mut::<2, 4>(1 + 2 * i, 0).copy_from(&ri);
-            r_dot.fixed_view_mut::<2, 4>(1 + 2 * i, 0).copy_from(&ri_dot);
+            let map = Self::limb_map(&limb)?;
+            let (ri, ri_dot) = (map.r, Self::limb_rate_map(p, i, zd, &limb, &map));
+            for a in 0..2 {
+                for col in 0..4 {
+                    r[(1 + 2 * i + a, col)] = ri[a][col];
+                    r_dot[(1 + 2 * i + a, col)] = ri_dot[a][col];
+                }
+            }
         }
         Some((r, r_dot))
     }
@@ -325,28 +393,15 @@ impl Prrr3 {
         (k * p[M1 + i] * p[L1 + i].powi(2), k * p[M2 + i] * p[L2 + i].powi(2))
     }
 
-    /// Adds `Rbᵀ Mb Rb` to `M~` and `Rbᵀ (Mb Rbdot + Cb Rb)` to `C~` for one block.
-    fn accumulate<const K: usize>(
-        out: &mut Reduced<4>,
-        rb: &SMatrix<f64, K, 4>,
-        rb_dot: &SMatrix<f64, K, 4>,
-        mb: &SMatrix<f64, K, K>,
-        cb: &SMatrix<f64, K, K>,
-    ) {
-        let rb_t = rb.transpose();
-        out.m += rb_t * (mb * rb);
-        out.c += rb_t * (mb * rb_dot + cb * rb);
-    }
-
     /// Limb 1's block over `(delta, theta_1, psi_1)`: the chain block plus the slider's
     /// row and column (MODEL.md section 3), as `(M_1, C_1)`.
     fn slider_blocks(
         p: &[f64; COUNT],
         limb: &Limb,
         u_alpha: &Vector2<f64>,
-        rates: &nalgebra::Vector2<f64>,
-        chain: (Matrix2<f64>, Matrix2<f64>),
-    ) -> (Matrix3<f64>, Matrix3<f64>) {
+        rates: (f64, f64),
+        (mass, coriolis): ([[f64; 2]; 2], [[f64; 2]; 2]),
+    ) -> ([[f64; 3]; 3], [[f64; 3]; 3]) {
         let (m1, m2) = (p[M1], p[M2]);
         let a_1 = m1 * p[A1] + m2 * p[L1];
         let a_2 = m2 * p[A2];
@@ -356,19 +411,15 @@ impl Prrr3 {
         let (s2, c2) = (sa * limb.u_tp.x - ca * limb.u_tp.y, ca * limb.u_tp.x + sa * limb.u_tp.y);
         let m_dt = a_1 * s1 + a_2 * s2;
         let m_dp = a_2 * s2;
-        let mut mb = Matrix3::zeros();
-        mb[(0, 0)] = p[MDELTA] + m1 + m2;
-        mb[(0, 1)] = m_dt;
-        mb[(1, 0)] = m_dt;
-        mb[(0, 2)] = m_dp;
-        mb[(2, 0)] = m_dp;
-        mb.fixed_view_mut::<2, 2>(1, 1).copy_from(&chain.0);
         let g1 = -a_1 * c1 - a_2 * c2;
         let g2 = -a_2 * c2;
-        let mut cb = Matrix3::zeros();
-        cb[(0, 1)] = g1 * rates[0] + g2 * rates[1];
-        cb[(0, 2)] = g2 * (rates[0] + rates[1]);
-        cb.fixed_view_mut::<2, 2>(1, 1).copy_from(&chain.1);
+        let (theta_dot, psi_dot) = rates;
+        let mb = [[p[MDELTA] + m1 + m2, m_dt, m_dp], [m_dt, mass[0][0], mass[0][1]], [m_dp, mass[1][0], mass[1][1]]];
+        let cb = [
+            [0.0, g1 * theta_dot + g2 * psi_dot, g2 * (theta_dot + psi_dot)],
+            [0.0, coriolis[0][0], coriolis[0][1]],
+            [0.0, coriolis[1][0], coriolis[1][1]],
+        ];
         (mb, cb)
     }
 }
@@ -393,11 +444,14 @@ impl Mechanism<4> for Prrr3 {
 
     fn reduced(p: &[f64; COUNT], z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<Reduced<4>> {
         let angles = Angles::new(p, z);
-        let mut out = Reduced { m: Matrix4::zeros(), c: Matrix4::zeros(), e: Matrix4::zeros() };
+        let mut m = [[0.0; 4]; 4];
+        let mut c = [[0.0; 4]; 4];
+        let mut e = Matrix4::zeros();
         for i in 0..3 {
             let limb = Self::limb(p, i, z, &angles)?;
-            let (ri, ri_dot) = Self::limb_velocity(p, i, zd, &limb)?;
-            let rates = ri * zd;
+            let map = Self::limb_map(&limb)?;
+            let (ri, ri_dot) = (map.r, Self::limb_rate_map(p, i, zd, &limb, &map));
+            let rates = (dot4(&ri[0], zd), dot4(&ri[1], zd));
             let (i1, i2) = Self::link_inertias(p, i);
             let chain = chain_blocks(
                 p[L1 + i],
@@ -408,31 +462,46 @@ impl Mechanism<4> for Prrr3 {
                 i1,
                 i2,
                 (limb.cos_psi, limb.sin_psi),
-                rates[0],
-                rates[1],
+                rates.0,
+                rates.1,
             );
             // E~ = Rᵀ B: the theta_i row of R is column i of E~.
-            out.e.set_column(i, &ri.row(0).transpose());
+            for (row, x) in ri[0].iter().enumerate() {
+                e[(row, i)] = *x;
+            }
             if i > 0 {
-                Self::accumulate(&mut out, &ri, &ri_dot, &chain.0, &chain.1);
+                accumulate(&mut m, &mut c, &ri, &ri_dot, &chain.0, &chain.1);
                 continue;
             }
-            // Limb 1 rides on the slider: its block spans (delta, theta_1, psi_1).
-            let (mb, cb) = Self::slider_blocks(p, &limb, &angles.u_alpha, &rates, chain);
-            let mut rb = Matrix3x4::zeros();
-            rb[(0, 3)] = 1.0;
-            rb.fixed_view_mut::<2, 4>(1, 0).copy_from(&ri);
-            let mut rb_dot = Matrix3x4::zeros();
-            rb_dot.fixed_view_mut::<2, 4>(1, 0).copy_from(&ri_dot);
-            Self::accumulate(&mut out, &rb, &rb_dot, &mb, &cb);
+            // Limb 1 rides on the slider: its block spans (delta, theta_1, psi_1),
+            // whose R rows are e_4ᵀ and the limb's, and whose Rdot row for delta is zero.
+            let (mb, cb) = Self::slider_blocks(p, &limb, &angles.u_alpha, rates, chain);
+            let rb = [[0.0, 0.0, 0.0, 1.0], ri[0], ri[1]];
+            let rb_dot = [[0.0; 4], ri_dot[0], ri_dot[1]];
+            accumulate(&mut m, &mut c, &rb, &rb_dot, &mb, &cb);
         }
         // The platform's rows of R are the identity on (x_E, y_E, phi_E), and its Rdot is zero.
         let i_p = p[K_PLATFORM] * p[MP] * p[R] * p[R];
-        out.m[(0, 0)] += p[MP];
-        out.m[(1, 1)] += p[MP];
-        out.m[(2, 2)] += i_p;
-        out.e[(3, 3)] = 1.0;
-        Some(out)
+        m[0][0] += p[MP];
+        m[1][1] += p[MP];
+        m[2][2] += i_p;
+        e[(3, 3)] = 1.0;
+        let m = Matrix4::from_fn(|row, col| m[row][col]);
+        let c = Matrix4::from_fn(|row, col| c[row][col]);
+        Some(Reduced { m, c, e })
+    }
+
+    fn input_matrix(p: &[f64; COUNT], z: &Vector4<f64>) -> Option<Matrix4<f64>> {
+        let angles = Angles::new(p, z);
+        let mut e = Matrix4::zeros();
+        for i in 0..3 {
+            let map = Self::limb_map(&Self::limb(p, i, z, &angles)?)?;
+            for (row, x) in map.r[0].iter().enumerate() {
+                e[(row, i)] = *x;
+            }
+        }
+        e[(3, 3)] = 1.0;
+        Some(e)
     }
 
     fn pose(_p: &[f64; COUNT], z: &Vector4<f64>) -> Pose {
