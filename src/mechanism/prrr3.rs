@@ -223,9 +223,12 @@ fn dot4(a: &[f64; 4], b: &Vector4<f64>) -> f64 {
 }
 
 /// Adds one block's share to `M~ += Rbᵀ Mb Rb` and `C~ += Rbᵀ (Mb Rbdot + Cb Rb)`.
-/// Plain arrays: these tiny products are the hot loop of every study.
+/// Only the first `W` columns of `Rb` and `Rbdot` may be non-zero (limbs 2 and
+/// 3 do not move with the slider), and only the upper triangle of the
+/// symmetric `M~` is accumulated. Plain arrays: these tiny products are the
+/// hot loop of every study.
 #[inline]
-fn accumulate<const K: usize>(
+fn accumulate<const K: usize, const W: usize>(
     m: &mut [[f64; 4]; 4],
     c: &mut [[f64; 4]; 4],
     rb: &[[f64; 4]; K],
@@ -234,17 +237,19 @@ fn accumulate<const K: usize>(
     cb: &[[f64; K]; K],
 ) {
     for a in 0..K {
-        let mut x = [0.0; 4];
-        let mut y = [0.0; 4];
+        let mut x = [0.0; W];
+        let mut y = [0.0; W];
         for b in 0..K {
-            for col in 0..4 {
+            for col in 0..W {
                 x[col] += mb[a][b] * rb[b][col];
                 y[col] += mb[a][b] * rb_dot[b][col] + cb[a][b] * rb[b][col];
             }
         }
-        for row in 0..4 {
-            for col in 0..4 {
+        for row in 0..W {
+            for col in row..W {
                 m[row][col] += rb[a][row] * x[col];
+            }
+            for col in 0..W {
                 c[row][col] += rb[a][row] * y[col];
             }
         }
@@ -470,7 +475,7 @@ impl Mechanism<4> for Prrr3 {
                 e[(row, i)] = *x;
             }
             if i > 0 {
-                accumulate(&mut m, &mut c, &ri, &ri_dot, &chain.0, &chain.1);
+                accumulate::<2, 3>(&mut m, &mut c, &ri, &ri_dot, &chain.0, &chain.1);
                 continue;
             }
             // Limb 1 rides on the slider: its block spans (delta, theta_1, psi_1),
@@ -478,7 +483,7 @@ impl Mechanism<4> for Prrr3 {
             let (mb, cb) = Self::slider_blocks(p, &limb, &angles.u_alpha, rates, chain);
             let rb = [[0.0, 0.0, 0.0, 1.0], ri[0], ri[1]];
             let rb_dot = [[0.0; 4], ri_dot[0], ri_dot[1]];
-            accumulate(&mut m, &mut c, &rb, &rb_dot, &mb, &cb);
+            accumulate::<3, 4>(&mut m, &mut c, &rb, &rb_dot, &mb, &cb);
         }
         // The platform's rows of R are the identity on (x_E, y_E, phi_E), and its Rdot is zero.
         let i_p = p[K_PLATFORM] * p[MP] * p[R] * p[R];
@@ -486,7 +491,7 @@ impl Mechanism<4> for Prrr3 {
         m[1][1] += p[MP];
         m[2][2] += i_p;
         e[(3, 3)] = 1.0;
-        let m = Matrix4::from_fn(|row, col| m[row][col]);
+        let m = Matrix4::from_fn(|row, col| if row <= col { m[row][col] } else { m[col][row] });
         let c = Matrix4::from_fn(|row, col| c[row][col]);
         Some(Reduced { m, c, e })
     }
