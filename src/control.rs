@@ -1,4 +1,4 @@
-//! The closed loop of MODEL.md section 4: reference, PD law, integrator.
+//! The closed loop of docs/model.md section 4: reference, PD law, integrator.
 
 use nalgebra::SVector;
 

@@ -479,7 +479,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 }
 
-/// The random-matrix plant (MODEL.md Eq. 15, 16): `M = L A_M Lᵀ`,
+/// The random-matrix plant (docs/model.md Eq. 15, 16): `M = L A_M Lᵀ`,
 /// `C = (P L) A_C U`, `E = (P L) A_E U`. An identity germ leaves its
 /// matrix exactly nominal. `None` if `M~` is not positive definite.
 fn random_plant<const N: usize, R: Rng>(

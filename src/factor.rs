@@ -1,6 +1,6 @@
 //! Small dense factorizations used by the random-matrix model.
 //!
-//! The model perturbs *factors* of the nominal matrices (MODEL.md section 5),
+//! The model perturbs *factors* of the nominal matrices (docs/model.md section 5),
 //! so it needs the factors themselves, in a form that never fails on the
 //! matrices it meets: `C~` is exactly zero at rest and may be singular, and
 //! the germ product must then reproduce that same singular matrix. The LU

@@ -216,7 +216,7 @@ pub struct Plan {
     pub calibration: Calibration,
 }
 
-/// Defaults (MODEL.md sections 4 and 5; the assumptions are documented there).
+/// Defaults (docs/model.md sections 4 and 5; the assumptions are documented there).
 pub mod defaults {
     pub const SAMPLES: u64 = 100;
     pub const SEED: u64 = 0;

@@ -1,4 +1,4 @@
-//! Per-step statistics over the samples of a series (MODEL.md section 6).
+//! Per-step statistics over the samples of a series (docs/model.md section 6).
 //!
 //! The engine hands these out window by window. Every number here is a
 //! function of the multiset of sample values at one step, computed in

@@ -1,4 +1,4 @@
-//! Wishart germs for the random-matrix model (MODEL.md section 5).
+//! Wishart germs for the random-matrix model (docs/model.md section 5).
 //!
 //! A germ `A ~ W_n(p, s I)` multiplies a factor of a nominal matrix. Two
 //! ensembles set `(p, s)` from the dispersion `sigma`: Adhikari's optimal

@@ -1,4 +1,4 @@
-//! A horizontal planar two-link serial arm (MODEL.md section 7).
+//! A horizontal planar two-link serial arm (docs/model.md section 7).
 //!
 //! It exists so that the engine is never tied to one robot: no constraints,
 //! `R = I`, `E~ = I`, and the mass and Christoffel blocks of one limb of the

@@ -93,7 +93,7 @@ pub trait Mechanism<const N: usize>: Send + Sync + 'static {
     fn params(values: &[f64]) -> Self::Params;
 
     /// Whether every kinematic loop closes at `z` with parameters `p`
-    /// (away from folds, see MODEL.md section 2).
+    /// (away from folds, see docs/model.md section 2).
     fn closes(p: &Self::Params, z: &SVector<f64, N>) -> bool;
 
     /// The reduced matrices at `(z, zd)`, or `None` where the loops cannot close.
@@ -187,7 +187,7 @@ pub(crate) fn u(a: f64) -> nalgebra::Vector2<f64> {
     nalgebra::Vector2::new(c, s)
 }
 
-/// Inertia block and Christoffel block of one two-link chain (MODEL.md section 3),
+/// Inertia block and Christoffel block of one two-link chain (docs/model.md section 3),
 /// for the elbow angle's `(cos psi, sin psi)` and joint rates `(theta_dot, psi_dot)`.
 /// `i1`, `i2` are the links' inertias about their centres of mass.
 #[allow(clippy::too_many_arguments)]

@@ -1,6 +1,6 @@
 //! The paper's 3-(P)RRR kinematically redundant planar parallel manipulator.
 //!
-//! Everything follows MODEL.md sections 1 to 3. The reduced matrices are
+//! Everything follows docs/model.md sections 1 to 3. The reduced matrices are
 //! assembled block by block (limb 1 with the slider, limbs 2 and 3, the
 //! platform) instead of forming the 10x10 `M`, `C` and `R`: the blocks are
 //! tiny and fixed-size, so this is both the clearest and the fastest way.
@@ -257,7 +257,7 @@ fn accumulate<const K: usize, const W: usize>(
 }
 
 impl Prrr3 {
-    /// Vector from base joint `G_i` to pivot `P_i` (MODEL.md section 2).
+    /// Vector from base joint `G_i` to pivot `P_i` (docs/model.md section 2).
     fn reach(p: &[f64; COUNT], i: usize, z: &Vector4<f64>, angles: &Angles) -> Vector2<f64> {
         let base = match i {
             0 => Vector2::new(p[GP], p[GP + 1]) + z[3] * angles.u_alpha,
@@ -303,7 +303,7 @@ impl Prrr3 {
     }
 
     /// The joint angles q_D = (theta_1, psi_1, ..., theta_3, psi_3) at `z`,
-    /// by the formulas of MODEL.md section 2 (angles are not wrapped).
+    /// by the formulas of docs/model.md section 2 (angles are not wrapped).
     pub fn dependent(p: &[f64; COUNT], z: &Vector4<f64>) -> Option<[f64; 6]> {
         let angles = Angles::new(p, z);
         let mut q = [0.0; 6];
@@ -399,7 +399,7 @@ impl Prrr3 {
     }
 
     /// Limb 1's block over `(delta, theta_1, psi_1)`: the chain block plus the slider's
-    /// row and column (MODEL.md section 3), as `(M_1, C_1)`.
+    /// row and column (docs/model.md section 3), as `(M_1, C_1)`.
     fn slider_blocks(
         p: &[f64; COUNT],
         limb: &Limb,
