@@ -21,36 +21,39 @@ pub struct Lu<const N: usize> {
 impl<const N: usize> Lu<N> {
     /// LU with partial pivoting (largest magnitude in the column).
     pub fn new(a: &SMatrix<f64, N, N>) -> Lu<N> {
-        let mut w = *a;
-        let mut perm = [0; N];
-        for (r, p) in perm.iter_mut().enumerate() {
-            *p = r;
-        }
-        let mut l = SMatrix::<f64, N, N>::identity();
+        // Row-major working copy: eliminations then run along contiguous rows.
+        let mut w: [[f64; N]; N] = std::array::from_fn(|r| std::array::from_fn(|c| a[(r, c)]));
+        let mut perm: [usize; N] = std::array::from_fn(|r| r);
         for k in 0..N {
-            let pivot_row = (k..N).max_by(|&i, &j| w[(i, k)].abs().total_cmp(&w[(j, k)].abs())).unwrap_or(k);
-            if pivot_row != k {
-                w.swap_rows(k, pivot_row);
-                perm.swap(k, pivot_row);
-                for j in 0..k {
-                    l.swap((k, j), (pivot_row, j));
+            let mut pivot_row = k;
+            for i in k + 1..N {
+                if w[i][k].abs() > w[pivot_row][k].abs() {
+                    pivot_row = i;
                 }
             }
-            let pivot = w[(k, k)];
+            // Rows of L below the diagonal travel with their rows of U.
+            w.swap(k, pivot_row);
+            perm.swap(k, pivot_row);
+            let pivot = w[k][k];
             if pivot == 0.0 {
                 // The whole remaining column is zero: nothing to eliminate.
                 continue;
             }
             for i in k + 1..N {
-                let f = w[(i, k)] / pivot;
-                l[(i, k)] = f;
-                w[(i, k)] = 0.0;
+                let f = w[i][k] / pivot;
+                w[i][k] = f;
                 for j in k + 1..N {
-                    w[(i, j)] -= f * w[(k, j)];
+                    w[i][j] -= f * w[k][j];
                 }
             }
         }
-        Lu { l, u: w, perm }
+        let l = SMatrix::from_fn(|r, c| match r.cmp(&c) {
+            std::cmp::Ordering::Greater => w[r][c],
+            std::cmp::Ordering::Equal => 1.0,
+            std::cmp::Ordering::Less => 0.0,
+        });
+        let u = SMatrix::from_fn(|r, c| if r <= c { w[r][c] } else { 0.0 });
+        Lu { l, u, perm }
     }
 
     /// `P L`: the rows of `L` placed back where they came from.

@@ -70,29 +70,34 @@ impl Summary {
         };
         let min = values.iter().copied().fold(f64::INFINITY, f64::min);
         let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Some(Summary {
-            mean,
-            std,
-            min,
-            max,
-            p05: quantile(values, 0.05),
-            p50: quantile(values, 0.50),
-            p95: quantile(values, 0.95),
-        })
+        let [p05, p50, p95] = quantiles(values, [0.05, 0.50, 0.95]);
+        Some(Summary { mean, std, min, max, p05, p50, p95 })
     }
+}
+
+/// Several quantiles (type 7) of non-empty `values`, for increasing `qs`.
+/// Each selection only searches to the right of the previous one, since
+/// everything left of it is already smaller.
+pub fn quantiles<const Q: usize>(values: &mut [f64], qs: [f64; Q]) -> [f64; Q] {
+    let mut from = 0;
+    qs.map(|q| {
+        let h = (values.len() - 1) as f64 * q;
+        let lo = h.floor() as usize;
+        let (_, &mut x_lo, upper) = values[from..].select_nth_unstable_by(lo - from, f64::total_cmp);
+        let frac = h - lo as f64;
+        let x = if frac == 0.0 || upper.is_empty() {
+            x_lo
+        } else {
+            x_lo + frac * (upper.iter().copied().fold(f64::INFINITY, f64::min) - x_lo)
+        };
+        from = lo;
+        x
+    })
 }
 
 /// The `q` quantile of non-empty `values` (type 7), by selection.
 pub fn quantile(values: &mut [f64], q: f64) -> f64 {
-    let h = (values.len() - 1) as f64 * q;
-    let lo = h.floor() as usize;
-    let (_, &mut x_lo, upper) = values.select_nth_unstable_by(lo, f64::total_cmp);
-    let frac = h - lo as f64;
-    if frac == 0.0 || upper.is_empty() {
-        return x_lo;
-    }
-    let x_hi = upper.iter().copied().fold(f64::INFINITY, f64::min);
-    x_lo + frac * (x_hi - x_lo)
+    quantiles(values, [q])[0]
 }
 
 /// The statistics of one series at one step.

@@ -109,13 +109,25 @@ impl<const N: usize> Germ<N> {
 impl<const N: usize> Bartlett<N> {
     /// `A = s T Tᵀ` with `T` lower triangular, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`.
     fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> SMatrix<f64, N, N> {
-        let mut t = SMatrix::<f64, N, N>::zeros();
+        let mut t = [[0.0; N]; N];
         for j in 0..N {
-            t[(j, j)] = self.chi2[j].sample(rng).sqrt();
+            t[j][j] = self.chi2[j].sample(rng).sqrt();
             for k in 0..j {
-                t[(j, k)] = StandardNormal.sample(rng);
+                t[j][k] = StandardNormal.sample(rng);
             }
         }
-        (t * t.transpose()) * self.scale
+        // (T Tᵀ)_ij = sum over k <= min(i, j) of T_ik T_jk; symmetric.
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        for i in 0..N {
+            for j in 0..=i {
+                let mut x = 0.0;
+                for k in 0..=j {
+                    x += t[i][k] * t[j][k];
+                }
+                a[(i, j)] = x * self.scale;
+                a[(j, i)] = x * self.scale;
+            }
+        }
+        a
     }
 }
