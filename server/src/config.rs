@@ -1,0 +1,148 @@
+//! Server settings: defaults, an optional TOML file, and command-line flags
+//! over both (in that order of precedence, lowest first).
+//!
+//! The file exists for the shared-workstation case, where a systemd unit
+//! should not carry a long command line; every key mirrors a flag of the
+//! same name (see `deploy/rmuq-server.toml` and `docs/server.md`).
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::Deserialize;
+
+use crate::limits::Limits;
+
+/// Everything [`crate::start`] needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    /// Where to listen; port 0 picks a free port (see `ServerHandle::local_addr`).
+    pub listen: SocketAddr,
+    /// The SQLite database file, created with its schema if missing.
+    pub db: PathBuf,
+    /// Engine worker threads (0: one per core).
+    pub threads: usize,
+    /// Studies running at once; they share the worker threads.
+    pub max_running: usize,
+    pub limits: Limits,
+    /// How long a shutdown waits for running studies to finish their window.
+    pub shutdown_grace: Duration,
+}
+
+impl Default for Config {
+    fn default() -> Config {
+        Config {
+            listen: SocketAddr::from(([127, 0, 0, 1], 50051)),
+            db: default_db(),
+            threads: 0,
+            max_running: 1,
+            limits: Limits::default(),
+            shutdown_grace: Duration::from_secs(10),
+        }
+    }
+}
+
+/// `$XDG_DATA_HOME/rmuq/server.db`, else `~/.local/share/rmuq/server.db`,
+/// else `rmuq-server.db` in the working directory.
+pub fn default_db() -> PathBuf {
+    let data = std::env::var_os("XDG_DATA_HOME")
+        .map(PathBuf::from)
+        .filter(|p| p.is_absolute())
+        .or_else(|| std::env::var_os("HOME").map(|home| Path::new(&home).join(".local/share")));
+    match data {
+        Some(dir) => dir.join("rmuq").join("server.db"),
+        None => PathBuf::from("rmuq-server.db"),
+    }
+}
+
+/// How log lines are written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum LogFormat {
+    /// Human-readable lines.
+    #[default]
+    Text,
+    /// One JSON object per line, for log collectors.
+    Json,
+}
+
+/// The TOML configuration file: every key optional, unknown keys refused.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigFile {
+    pub listen: Option<SocketAddr>,
+    pub db: Option<PathBuf>,
+    pub threads: Option<usize>,
+    pub max_running: Option<usize>,
+    pub log_format: Option<LogFormat>,
+    /// Seconds.
+    pub shutdown_grace: Option<f64>,
+    #[serde(default)]
+    pub limits: Option<Limits>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {source}")]
+    Read { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {source}")]
+    Parse { path: PathBuf, source: toml::de::Error },
+    #[error("{path}: shutdown_grace must be a non-negative number of seconds")]
+    Grace { path: PathBuf },
+}
+
+impl ConfigFile {
+    pub fn read(path: &Path) -> Result<ConfigFile, ConfigError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
+        let file: ConfigFile =
+            toml::from_str(&text).map_err(|source| ConfigError::Parse { path: path.to_owned(), source })?;
+        if file.shutdown_grace.is_some_and(|s| !(s >= 0.0 && s.is_finite())) {
+            return Err(ConfigError::Grace { path: path.to_owned() });
+        }
+        Ok(file)
+    }
+
+    /// `config` with this file's settings applied.
+    pub fn apply(&self, mut config: Config) -> Config {
+        config.listen = self.listen.unwrap_or(config.listen);
+        config.db = self.db.clone().unwrap_or(config.db);
+        config.threads = self.threads.unwrap_or(config.threads);
+        config.max_running = self.max_running.unwrap_or(config.max_running);
+        config.shutdown_grace = self.shutdown_grace.map_or(config.shutdown_grace, Duration::from_secs_f64);
+        config.limits = self.limits.unwrap_or(config.limits);
+        config
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_file_parses_and_applies() {
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/rmuq-server.toml"));
+        let file = ConfigFile::read(path).unwrap();
+        let config = file.apply(Config::default());
+        assert!(config.listen.ip().is_loopback());
+        assert_eq!(config.db, PathBuf::from("/var/lib/rmuq/rmuq.db"));
+        assert_eq!(file.log_format, Some(LogFormat::Json));
+        assert!(config.limits.max_samples > 0);
+    }
+
+    #[test]
+    fn partial_limits_keep_the_other_defaults_and_typos_are_refused() {
+        let file: ConfigFile = toml::from_str("[limits]\nmax_watchers = 3").unwrap();
+        let limits = file.apply(Config::default()).limits;
+        assert_eq!(limits, Limits { max_watchers: 3, ..Limits::default() });
+        assert!(toml::from_str::<ConfigFile>("max_runing = 2").is_err());
+        assert!(toml::from_str::<ConfigFile>("[limits]\nmax_sample = 2").is_err());
+    }
+
+    #[test]
+    fn defaults_listen_on_loopback() {
+        let config = Config::default();
+        assert_eq!(config.listen.to_string(), "127.0.0.1:50051");
+        assert_eq!((config.threads, config.max_running), (0, 1));
+    }
+}

@@ -1,0 +1,76 @@
+//! A stored study as the API shows it (`rmuq.v1.StudyRecord`).
+//!
+//! The store keeps encoded blobs so it never depends on the message types;
+//! this is where they are opened again, in one place for Get, List, Create,
+//! Cancel and the watch snapshot alike.
+
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use prost::Message;
+use rmuq_proto::{STUDY_PREFIX, v1};
+use tonic_types::pb::Status as RpcStatus;
+
+use crate::store::{Nanos, StudyId, StudyRow};
+
+/// The wall clock, as stored.
+pub fn now() -> Nanos {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as Nanos)
+}
+
+pub fn timestamp(nanos: Nanos) -> prost_types::Timestamp {
+    prost_types::Timestamp { seconds: nanos.div_euclid(1_000_000_000), nanos: nanos.rem_euclid(1_000_000_000) as i32 }
+}
+
+/// `studies/{id}`.
+pub fn name(id: StudyId) -> String {
+    format!("{STUDY_PREFIX}{id}")
+}
+
+/// The id in `studies/{id}`, or `None` if `name` is not a study name.
+pub fn parse_name(name: &str) -> Option<StudyId> {
+    let id = name.strip_prefix(STUDY_PREFIX)?;
+    if id.is_empty() || !id.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    id.parse().ok().filter(|id| *id > 0)
+}
+
+/// The API view of a stored study. Blobs that do not decode (they were
+/// written by this server, so that means a damaged file) show as absent.
+pub fn record(row: &StudyRow) -> v1::StudyRecord {
+    v1::StudyRecord {
+        name: name(row.id),
+        owner: row.owner.clone(),
+        state: row.state as i32,
+        study: v1::Study::decode(row.spec.as_slice()).ok(),
+        priority: row.priority,
+        request_id: row.request_id.clone(),
+        create_time: Some(timestamp(row.create_time)),
+        start_time: row.start_time.map(timestamp),
+        end_time: row.end_time.map(timestamp),
+        steps_done: row.steps_done,
+        total_steps: row.total_steps,
+        attempts: row.attempts,
+        error: row.error.as_deref().and_then(|e| RpcStatus::decode(e).ok()),
+        summary: row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_junk_is_refused() {
+        assert_eq!(parse_name(&name(42)), Some(42));
+        for bad in ["", "studies/", "studies/0", "studies/-1", "studies/+1", "studies/1x", "jobs/1", "42"] {
+            assert_eq!(parse_name(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn timestamps_split_seconds_and_nanos() {
+        let t = timestamp(1_700_000_000_123_456_789);
+        assert_eq!((t.seconds, t.nanos), (1_700_000_000, 123_456_789));
+    }
+}

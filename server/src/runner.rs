@@ -1,0 +1,188 @@
+//! One study on the engine.
+//!
+//! The engine is synchronous and CPU-bound, so it runs on a thread of its
+//! own (which hands the heavy work to the server's rayon pool) and never on
+//! the tokio runtime. Its windows come back through a small bounded channel
+//! to this task, which stores each one and only then broadcasts it: the
+//! engine may wait for the database (a window must be stored before anyone
+//! sees it), but never for a watcher.
+//!
+//! A rerun after a restart recomputes the study from step 0. The engine is
+//! deterministic, so the windows already stored come out identical; they are
+//! compared with the stored bytes instead of being stored or sent again, and
+//! a mismatch fails the study rather than show a watcher two versions of a
+//! step.
+
+use std::panic::AssertUnwindSafe;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use prost::Message;
+use rmuq::{RunError, RunOptions, RunSummary, Window};
+use rmuq_proto::error::{self, reason};
+use rmuq_proto::v1::{self, State};
+use tokio::sync::mpsc;
+use tonic::Code;
+use tracing::{Instrument, error, info, info_span, warn};
+
+use crate::Shared;
+use crate::live::{self, Event};
+use crate::queue::Command;
+use crate::record::{self, now};
+use crate::store::{Nanos, Outcome, StoreError, StoredWindow, StudyId};
+
+/// A study the queue has started.
+pub struct Run {
+    pub id: StudyId,
+    pub shared: Arc<Shared>,
+    /// Set by a cancel or a shutdown; the engine checks it between windows.
+    pub cancel: Arc<AtomicBool>,
+    pub events: live::Sender,
+    /// Tells the queue when the study has stopped.
+    pub done: mpsc::Sender<Command>,
+}
+
+/// What the engine thread sends back.
+enum FromEngine {
+    Window(Window),
+    Done(Result<Result<RunSummary, RunError>, String>),
+}
+
+pub fn spawn(run: Run) {
+    let span = info_span!("study", study = run.id);
+    tokio::spawn(
+        async move {
+            if let Err(e) = drive(&run).await {
+                // The store is failing: stop the engine and leave the study
+                // as it is stored, so the next start reruns it.
+                error!(error = %e, "study stopped: the store failed");
+                run.cancel.store(true, Ordering::Relaxed);
+            }
+            let _ = run.done.send(Command::Finished { id: run.id }).await;
+        }
+        .instrument(span),
+    );
+}
+
+async fn drive(run: &Run) -> Result<(), StoreError> {
+    let store = &run.shared.store;
+    let started = now();
+    let row = store.start(run.id, started).await?;
+    send_state(run, State::Running, started);
+    info!(attempt = row.attempts, steps_stored = row.steps_done, "running");
+    let study = rmuq::Study::from(v1::Study::decode(row.spec.as_slice()).unwrap_or_default());
+    let plan = match rmuq::validate(&study, &run.shared.limits.study()) {
+        Ok(plan) => plan,
+        // Stored under other limits (the server was restarted with smaller ones).
+        Err(invalid) => return fail(run, error::invalid_study(&invalid)).await,
+    };
+    let stored = row.steps_done;
+    let mut from_engine = start_engine(run, plan);
+    while let Some(message) = from_engine.recv().await {
+        match message {
+            FromEngine::Window(window) => {
+                if !record_window(run, &window, stored, row.total_steps).await? {
+                    run.cancel.store(true, Ordering::Relaxed);
+                    let message =
+                        format!("the rerun's window at step {} differs from the stored one", window.first_step());
+                    return fail(run, error::status(Code::Internal, reason::STORE_FAILED, message)).await;
+                }
+            }
+            FromEngine::Done(Ok(Ok(summary))) => return succeed(run, &summary).await,
+            FromEngine::Done(Ok(Err(RunError::Cancelled(step)))) if run.shared.stopping.load(Ordering::Relaxed) => {
+                store.requeue(run.id).await?;
+                info!(step, "stopped for shutdown; it reruns at the next start");
+                return Ok(());
+            }
+            FromEngine::Done(Ok(Err(RunError::Cancelled(step)))) => {
+                let status = error::status(Code::Cancelled, reason::CANCELLED, format!("cancelled at step {step}"));
+                return finish(run, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), status).await;
+            }
+            FromEngine::Done(Err(panic)) => {
+                return fail(run, tonic::Status::internal(format!("the engine stopped: {panic}"))).await;
+            }
+        }
+    }
+    fail(run, tonic::Status::internal("the engine thread ended without a result")).await
+}
+
+/// Runs the engine on its own thread; its windows and result come back on the channel.
+fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
+    let (tx, rx) = mpsc::channel(2);
+    let pool = run.shared.pool.clone();
+    let cancel = run.cancel.clone();
+    let span = tracing::Span::current();
+    std::thread::Builder::new()
+        .name(format!("rmuq-study-{}", run.id))
+        .spawn(move || {
+            let _span = span.enter();
+            let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
+                    if tx.blocking_send(FromEngine::Window(w)).is_err() {
+                        // Nobody is recording: computing on is wasted work.
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                })
+            }));
+            let result = result.map_err(|panic| {
+                panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "panic".into())
+            });
+            let _ = tx.blocking_send(FromEngine::Done(result));
+        })
+        .expect("a study thread starts");
+    rx
+}
+
+/// Stores and broadcasts a new window, or checks a recomputed one against
+/// the store. False if a recomputed window differs.
+async fn record_window(run: &Run, window: &Window, stored: u64, total: u64) -> Result<bool, StoreError> {
+    let pb = v1::Window::from(window);
+    let body = pb.encode_to_vec();
+    let (first, end) = (window.first_step(), window.end_step());
+    let store = &run.shared.store;
+    if first < stored {
+        let same = store.window_at(run.id, first).await?.is_some_and(|w| w.end_step == end && w.body == body);
+        if same {
+            let _ = run.events.send(Event::Progress(v1::Progress { steps_done: end, total_steps: total }));
+        } else {
+            warn!(first, end, "a recomputed window differs from the stored one");
+        }
+        return Ok(same);
+    }
+    store.put_window(run.id, StoredWindow { first_step: first, end_step: end, body }).await?;
+    let _ = run.events.send(Event::Window(Arc::new(pb)));
+    Ok(true)
+}
+
+async fn succeed(run: &Run, summary: &RunSummary) -> Result<(), StoreError> {
+    let pb = v1::Summary::from(summary);
+    let time = now();
+    run.shared.store.finish(run.id, Outcome::Succeeded(pb.encode_to_vec()), time).await?;
+    info!(wall_seconds = summary.wall_seconds, sample_steps = summary.sample_steps, "succeeded");
+    send_state(run, State::Succeeded, time);
+    let _ = run.events.send(Event::Summary(Arc::new(pb)));
+    Ok(())
+}
+
+async fn fail(run: &Run, status: tonic::Status) -> Result<(), StoreError> {
+    let rpc = error::to_rpc(&status);
+    finish(run, Outcome::Failed(rpc.encode_to_vec()), status).await
+}
+
+async fn finish(run: &Run, outcome: Outcome, status: tonic::Status) -> Result<(), StoreError> {
+    let state = outcome.state();
+    let time = now();
+    run.shared.store.finish(run.id, outcome, time).await?;
+    info!(state = state.as_str_name(), reason = status.message(), "finished");
+    send_state(run, state, time);
+    let _ = run.events.send(Event::Error(Arc::new(error::to_rpc(&status))));
+    Ok(())
+}
+
+fn send_state(run: &Run, state: State, time: Nanos) {
+    let _ = run.events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
+}

@@ -1,0 +1,148 @@
+//! The store: where studies, their specs and every window of statistics live.
+//!
+//! The server's promise is that nothing a client was told is lost: a study is
+//! acknowledged only once it is stored, and a window is streamed only once it
+//! is stored. Everything else (the queue order, the live broadcast) can be
+//! rebuilt from here after a crash. The trait is deliberately small and
+//! speaks in encoded protobuf blobs, so that a PostgreSQL backend is one more
+//! file beside [`sqlite`]; it is object-safe (boxed futures) so the server
+//! holds an `Arc<dyn Store>` without making every type generic.
+
+pub mod sqlite;
+
+use std::future::Future;
+use std::pin::Pin;
+
+use rmuq_proto::v1::State;
+
+/// The numeric part of a study's name (`studies/{id}`).
+pub type StudyId = i64;
+
+/// Time as nanoseconds since the Unix epoch.
+pub type Nanos = i64;
+
+/// A study as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudyRow {
+    pub id: StudyId,
+    pub owner: String,
+    pub state: State,
+    pub priority: i32,
+    pub request_id: String,
+    /// The `rmuq.v1.Study` as submitted, canonically encoded.
+    pub spec: Vec<u8>,
+    pub create_time: Nanos,
+    pub start_time: Option<Nanos>,
+    pub end_time: Option<Nanos>,
+    /// One past the last stored step.
+    pub steps_done: u64,
+    pub total_steps: u64,
+    pub attempts: u32,
+    /// Encoded `google.rpc.Status` (FAILED, CANCELLED).
+    pub error: Option<Vec<u8>>,
+    /// Encoded `rmuq.v1.Summary` (SUCCEEDED).
+    pub summary: Option<Vec<u8>>,
+}
+
+impl StudyRow {
+    pub fn is_final(&self) -> bool {
+        is_final(self.state)
+    }
+}
+
+/// Whether a study in `state` will never change again.
+pub fn is_final(state: State) -> bool {
+    matches!(state, State::Succeeded | State::Failed | State::Cancelled)
+}
+
+/// What a new study is stored with.
+#[derive(Clone, Debug)]
+pub struct NewStudy {
+    pub owner: String,
+    pub priority: i32,
+    pub request_id: String,
+    pub spec: Vec<u8>,
+    pub total_steps: u64,
+    pub create_time: Nanos,
+}
+
+/// One engine window of statistics: steps `first_step .. end_step`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StoredWindow {
+    pub first_step: u64,
+    pub end_step: u64,
+    /// The `rmuq.v1.Window`, encoded.
+    pub body: Vec<u8>,
+}
+
+/// A page of a listing, newest first.
+#[derive(Clone, Debug, Default)]
+pub struct ListQuery {
+    /// Only studies with a smaller id (the previous page's last).
+    pub before: Option<StudyId>,
+    pub limit: u32,
+    pub state: Option<State>,
+    pub owner: Option<String>,
+}
+
+/// How a study ended.
+#[derive(Clone, Debug)]
+pub enum Outcome {
+    /// With the encoded `rmuq.v1.Summary`.
+    Succeeded(Vec<u8>),
+    /// With the encoded `google.rpc.Status`.
+    Failed(Vec<u8>),
+    /// With the encoded `google.rpc.Status`.
+    Cancelled(Vec<u8>),
+}
+
+impl Outcome {
+    pub fn state(&self) -> State {
+        match self {
+            Outcome::Succeeded(_) => State::Succeeded,
+            Outcome::Failed(_) => State::Failed,
+            Outcome::Cancelled(_) => State::Cancelled,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("database: {0}")]
+    Db(#[from] sqlx::Error),
+    #[error("database schema: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    #[error("database holds an unknown state {0}")]
+    BadState(i32),
+    #[error("study {0} is not in the database")]
+    Missing(StudyId),
+}
+
+pub type StoreFuture<'a, T> = Pin<Box<dyn Future<Output = Result<T, StoreError>> + Send + 'a>>;
+
+/// Persistent studies and windows.
+pub trait Store: Send + Sync + 'static {
+    /// Stores a new QUEUED study and gives it its id.
+    fn insert(&self, new: NewStudy) -> StoreFuture<'_, StudyRow>;
+    fn get(&self, id: StudyId) -> StoreFuture<'_, Option<StudyRow>>;
+    fn by_request_id<'a>(&'a self, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>>;
+    fn list(&self, query: ListQuery) -> StoreFuture<'_, Vec<StudyRow>>;
+    /// QUEUED and RUNNING studies, oldest first: the queue after a restart.
+    fn unfinished(&self) -> StoreFuture<'_, Vec<StudyRow>>;
+    /// Marks a study RUNNING for one more attempt.
+    fn start(&self, id: StudyId, time: Nanos) -> StoreFuture<'_, StudyRow>;
+    /// Puts a study back in the queue; its stored windows stay.
+    fn requeue(&self, id: StudyId) -> StoreFuture<'_, ()>;
+    /// Stores a window and advances `steps_done` to its end, atomically.
+    fn put_window(&self, id: StudyId, window: StoredWindow) -> StoreFuture<'_, ()>;
+    /// Up to `limit` stored windows that end after `from_step`, in step order.
+    fn windows(&self, id: StudyId, from_step: u64, limit: u32) -> StoreFuture<'_, Vec<StoredWindow>>;
+    /// The stored window starting at `first_step`.
+    fn window_at(&self, id: StudyId, first_step: u64) -> StoreFuture<'_, Option<StoredWindow>>;
+    /// Records a final state.
+    fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()>;
+    /// Deletes a study and its windows; false if there was none.
+    fn delete(&self, id: StudyId) -> StoreFuture<'_, bool>;
+    /// Flushes and closes.
+    fn close(&self) -> StoreFuture<'_, ()>;
+}

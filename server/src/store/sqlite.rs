@@ -1,0 +1,335 @@
+//! The embedded store: one SQLite file, in WAL mode.
+//!
+//! WAL lets watchers read while a study writes; `synchronous = FULL` makes a
+//! committed window survive a power cut, not only a killed process, because
+//! a window is streamed (and so seen) right after its commit. The schema is
+//! in `server/migrations/`, applied on open, so a new file needs no set-up.
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use rmuq_proto::v1::State;
+use sqlx::Row;
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteRow, SqliteSynchronous,
+};
+
+use super::{ListQuery, Nanos, NewStudy, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow};
+
+/// A [`Store`] in a SQLite database file.
+#[derive(Clone, Debug)]
+pub struct SqliteStore {
+    pool: SqlitePool,
+}
+
+const COLUMNS: &str = "id, owner, state, priority, request_id, spec, create_time, start_time, end_time, \
+                       steps_done, total_steps, attempts, error, summary";
+
+impl SqliteStore {
+    /// Opens (creating if needed) the database at `path` and brings its schema up to date.
+    pub async fn open(path: &Path) -> Result<SqliteStore, StoreError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| StoreError::Db(sqlx::Error::Io(e)))?;
+        }
+        let options = SqliteConnectOptions::from_str("sqlite:")?
+            .filename(path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Full)
+            .foreign_keys(true)
+            .busy_timeout(Duration::from_secs(10));
+        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        sqlx::migrate!("./migrations").run(&pool).await?;
+        Ok(SqliteStore { pool })
+    }
+}
+
+fn state_of(value: i32) -> Result<State, StoreError> {
+    State::try_from(value).map_err(|_| StoreError::BadState(value))
+}
+
+fn row_of(r: &SqliteRow) -> Result<StudyRow, StoreError> {
+    Ok(StudyRow {
+        id: r.try_get("id")?,
+        owner: r.try_get("owner")?,
+        state: state_of(r.try_get("state")?)?,
+        priority: r.try_get("priority")?,
+        request_id: r.try_get("request_id")?,
+        spec: r.try_get("spec")?,
+        create_time: r.try_get("create_time")?,
+        start_time: r.try_get("start_time")?,
+        end_time: r.try_get("end_time")?,
+        steps_done: r.try_get::<i64, _>("steps_done")? as u64,
+        total_steps: r.try_get::<i64, _>("total_steps")? as u64,
+        attempts: r.try_get::<i64, _>("attempts")? as u32,
+        error: r.try_get("error")?,
+        summary: r.try_get("summary")?,
+    })
+}
+
+fn window_of(r: &SqliteRow) -> Result<StoredWindow, StoreError> {
+    Ok(StoredWindow {
+        first_step: r.try_get::<i64, _>("first_step")? as u64,
+        end_step: r.try_get::<i64, _>("end_step")? as u64,
+        body: r.try_get("body")?,
+    })
+}
+
+impl SqliteStore {
+    async fn get_row(&self, id: StudyId) -> Result<Option<StudyRow>, StoreError> {
+        let sql = sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE id = ?1"));
+        sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?.as_ref().map(row_of).transpose()
+    }
+
+    async fn existing(&self, id: StudyId) -> Result<StudyRow, StoreError> {
+        self.get_row(id).await?.ok_or(StoreError::Missing(id))
+    }
+}
+
+impl Store for SqliteStore {
+    fn insert(&self, new: NewStudy) -> StoreFuture<'_, StudyRow> {
+        Box::pin(async move {
+            let id: i64 = sqlx::query(
+                "INSERT INTO studies (owner, state, priority, request_id, spec, create_time, total_steps) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING id",
+            )
+            .bind(&new.owner)
+            .bind(State::Queued as i32)
+            .bind(new.priority)
+            .bind(&new.request_id)
+            .bind(&new.spec)
+            .bind(new.create_time)
+            .bind(new.total_steps as i64)
+            .fetch_one(&self.pool)
+            .await?
+            .try_get("id")?;
+            self.existing(id).await
+        })
+    }
+
+    fn get(&self, id: StudyId) -> StoreFuture<'_, Option<StudyRow>> {
+        Box::pin(self.get_row(id))
+    }
+
+    fn by_request_id<'a>(&'a self, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE request_id = ?1"));
+            sqlx::query(sql).bind(request_id).fetch_optional(&self.pool).await?.as_ref().map(row_of).transpose()
+        })
+    }
+
+    fn list(&self, q: ListQuery) -> StoreFuture<'_, Vec<StudyRow>> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!(
+                "SELECT {COLUMNS} FROM studies \
+                 WHERE (?1 IS NULL OR id < ?1) AND (?2 IS NULL OR state = ?2) AND (?3 IS NULL OR owner = ?3) \
+                 ORDER BY id DESC LIMIT ?4"
+            ));
+            let rows = sqlx::query(sql)
+                .bind(q.before)
+                .bind(q.state.map(|s| s as i32))
+                .bind(q.owner)
+                .bind(i64::from(q.limit))
+                .fetch_all(&self.pool)
+                .await?;
+            rows.iter().map(row_of).collect()
+        })
+    }
+
+    fn unfinished(&self) -> StoreFuture<'_, Vec<StudyRow>> {
+        Box::pin(async move {
+            let sql =
+                sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE state IN (?1, ?2) ORDER BY id ASC"));
+            let rows =
+                sqlx::query(sql).bind(State::Queued as i32).bind(State::Running as i32).fetch_all(&self.pool).await?;
+            rows.iter().map(row_of).collect()
+        })
+    }
+
+    fn start(&self, id: StudyId, time: Nanos) -> StoreFuture<'_, StudyRow> {
+        Box::pin(async move {
+            sqlx::query("UPDATE studies SET state = ?2, start_time = ?3, attempts = attempts + 1 WHERE id = ?1")
+                .bind(id)
+                .bind(State::Running as i32)
+                .bind(time)
+                .execute(&self.pool)
+                .await?;
+            self.existing(id).await
+        })
+    }
+
+    fn requeue(&self, id: StudyId) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            sqlx::query("UPDATE studies SET state = ?2 WHERE id = ?1")
+                .bind(id)
+                .bind(State::Queued as i32)
+                .execute(&self.pool)
+                .await?;
+            Ok(())
+        })
+    }
+
+    fn put_window(&self, id: StudyId, w: StoredWindow) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let mut tx = self.pool.begin().await?;
+            sqlx::query("INSERT INTO windows (study_id, first_step, end_step, body) VALUES (?1, ?2, ?3, ?4)")
+                .bind(id)
+                .bind(w.first_step as i64)
+                .bind(w.end_step as i64)
+                .bind(&w.body)
+                .execute(&mut *tx)
+                .await?;
+            sqlx::query("UPDATE studies SET steps_done = ?2 WHERE id = ?1")
+                .bind(id)
+                .bind(w.end_step as i64)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(())
+        })
+    }
+
+    fn windows(&self, id: StudyId, from_step: u64, limit: u32) -> StoreFuture<'_, Vec<StoredWindow>> {
+        Box::pin(async move {
+            let rows = sqlx::query(
+                "SELECT first_step, end_step, body FROM windows WHERE study_id = ?1 AND end_step > ?2 \
+                 ORDER BY first_step LIMIT ?3",
+            )
+            .bind(id)
+            .bind(from_step as i64)
+            .bind(i64::from(limit))
+            .fetch_all(&self.pool)
+            .await?;
+            rows.iter().map(window_of).collect()
+        })
+    }
+
+    fn window_at(&self, id: StudyId, first_step: u64) -> StoreFuture<'_, Option<StoredWindow>> {
+        Box::pin(async move {
+            let row =
+                sqlx::query("SELECT first_step, end_step, body FROM windows WHERE study_id = ?1 AND first_step = ?2")
+                    .bind(id)
+                    .bind(first_step as i64)
+                    .fetch_optional(&self.pool)
+                    .await?;
+            row.as_ref().map(window_of).transpose()
+        })
+    }
+
+    fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let state = outcome.state() as i32;
+            let (error, summary) = match outcome {
+                Outcome::Succeeded(s) => (None, Some(s)),
+                Outcome::Failed(e) | Outcome::Cancelled(e) => (Some(e), None),
+            };
+            sqlx::query("UPDATE studies SET state = ?2, end_time = ?3, error = ?4, summary = ?5 WHERE id = ?1")
+                .bind(id)
+                .bind(state)
+                .bind(time)
+                .bind(error)
+                .bind(summary)
+                .execute(&self.pool)
+                .await?;
+            Ok(())
+        })
+    }
+
+    fn delete(&self, id: StudyId) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            let done = sqlx::query("DELETE FROM studies WHERE id = ?1").bind(id).execute(&self.pool).await?;
+            Ok(done.rows_affected() > 0)
+        })
+    }
+
+    fn close(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            self.pool.close().await;
+            Ok(())
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn new_study(owner: &str, request_id: &str) -> NewStudy {
+        NewStudy {
+            owner: owner.into(),
+            priority: 0,
+            request_id: request_id.into(),
+            spec: vec![1, 2, 3],
+            total_steps: 11,
+            create_time: 5,
+        }
+    }
+
+    async fn store() -> (tempfile::TempDir, SqliteStore) {
+        let dir = tempfile::tempdir().unwrap();
+        let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
+        (dir, store)
+    }
+
+    #[tokio::test]
+    async fn a_study_goes_through_its_life_and_survives_reopening() {
+        let (dir, store) = store().await;
+        let row = store.insert(new_study("ann", "r1")).await.unwrap();
+        assert_eq!((row.state, row.attempts, row.steps_done), (State::Queued, 0, 0));
+        let row = store.start(row.id, 7).await.unwrap();
+        assert_eq!((row.state, row.attempts, row.start_time), (State::Running, 1, Some(7)));
+        for (a, b) in [(0, 4), (4, 8), (8, 11)] {
+            store.put_window(row.id, StoredWindow { first_step: a, end_step: b, body: vec![a as u8] }).await.unwrap();
+        }
+        let from5 = store.windows(row.id, 5, 10).await.unwrap();
+        assert_eq!(from5.iter().map(|w| w.first_step).collect::<Vec<_>>(), vec![4, 8]);
+        assert_eq!(store.windows(row.id, 0, 1).await.unwrap().len(), 1);
+        assert_eq!(store.window_at(row.id, 8).await.unwrap().unwrap().body, vec![8]);
+        store.close().await.unwrap();
+
+        let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
+        let unfinished = store.unfinished().await.unwrap();
+        assert_eq!(unfinished.len(), 1);
+        assert_eq!(unfinished[0].steps_done, 11);
+        assert_eq!(store.by_request_id("r1").await.unwrap().unwrap().id, row.id);
+        store.finish(row.id, Outcome::Succeeded(vec![9]), 8).await.unwrap();
+        let done = store.get(row.id).await.unwrap().unwrap();
+        assert_eq!((done.state, done.summary, done.end_time), (State::Succeeded, Some(vec![9]), Some(8)));
+        assert!(store.unfinished().await.unwrap().is_empty());
+        assert!(store.delete(row.id).await.unwrap());
+        assert!(!store.delete(row.id).await.unwrap());
+        assert!(store.windows(row.id, 0, 10).await.unwrap().is_empty(), "windows go with their study");
+    }
+
+    #[tokio::test]
+    async fn request_ids_are_unique_but_empty_ones_are_not_ids() {
+        let (_dir, store) = store().await;
+        store.insert(new_study("ann", "")).await.unwrap();
+        store.insert(new_study("ann", "")).await.unwrap();
+        store.insert(new_study("ann", "x")).await.unwrap();
+        assert!(store.insert(new_study("bob", "x")).await.is_err());
+    }
+
+    #[tokio::test]
+    async fn listing_pages_newest_first_with_filters() {
+        let (_dir, store) = store().await;
+        for i in 0..5 {
+            store.insert(new_study(if i % 2 == 0 { "ann" } else { "bob" }, "")).await.unwrap();
+        }
+        let page = |before, owner: Option<&str>| ListQuery {
+            before,
+            limit: 2,
+            state: Some(State::Queued),
+            owner: owner.map(Into::into),
+        };
+        let first = store.list(page(None, None)).await.unwrap();
+        assert_eq!(first.iter().map(|r| r.id).collect::<Vec<_>>(), vec![5, 4]);
+        let second = store.list(page(Some(4), None)).await.unwrap();
+        assert_eq!(second.iter().map(|r| r.id).collect::<Vec<_>>(), vec![3, 2]);
+        let ann = store.list(page(None, Some("ann"))).await.unwrap();
+        assert_eq!(ann.iter().map(|r| r.id).collect::<Vec<_>>(), vec![5, 3]);
+        let running = store.list(ListQuery { state: Some(State::Running), limit: 10, ..Default::default() });
+        assert!(running.await.unwrap().is_empty());
+    }
+}

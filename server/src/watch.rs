@@ -1,0 +1,199 @@
+//! WatchStudy: one task per stream, reading at its client's pace.
+//!
+//! A watcher subscribes to the study's broadcast *before* it reads the
+//! store, so every window is either already stored when it looks or arrives
+//! on the broadcast afterwards (runners store before they broadcast). It
+//! keeps `next`, the first step it has not sent, and sends each step exactly
+//! once: stored windows are replayed from `from_step`, live windows that end
+//! before `next` are skipped, and whenever the broadcast cannot vouch for
+//! continuity (the watcher lagged and events were dropped, or a window
+//! starts after `next`) it catches up from the store again. That is how a
+//! slow client costs only itself, and how a resumed watch has no gap and no
+//! duplicate, across restarts too, since windows are step ranges covering
+//! every series of the study.
+
+use std::sync::Arc;
+
+use prost::Message;
+use rmuq_proto::v1::{self, State, watch_study_response::Event as Out};
+use tokio::sync::broadcast::error::RecvError;
+use tokio::sync::{OwnedSemaphorePermit, mpsc, watch};
+use tonic::Status;
+use tracing::{Instrument, debug, info_span};
+
+use crate::live::{self, Event};
+use crate::record::{self, timestamp};
+use crate::status::{not_found, shutting_down, store_failed};
+use crate::store::{Store, StudyId, StudyRow};
+
+/// Steps per streamed message: engine windows can hold up to 100 000
+/// steps, far more than a message may carry, so they are sent in pieces.
+pub const MAX_STEPS_PER_MESSAGE: usize = 1_000;
+/// Stored windows read per query while replaying.
+const REPLAY_BATCH: u32 = 16;
+
+pub type Item = Result<v1::WatchStudyResponse, Status>;
+
+pub struct Watcher {
+    pub id: StudyId,
+    pub from_step: u64,
+    pub store: Arc<dyn Store>,
+    pub shutdown: watch::Receiver<bool>,
+    /// Held for the life of the stream (the concurrent-watcher limit).
+    pub permit: OwnedSemaphorePermit,
+}
+
+enum Stop {
+    /// The client went away.
+    Gone,
+    /// End the stream with this status.
+    Fail(Status),
+}
+
+/// Starts the stream's task. `live` was subscribed before `row` was read.
+pub fn spawn(watcher: Watcher, live: Option<live::Receiver>, row: StudyRow) -> mpsc::Receiver<Item> {
+    let (tx, rx) = mpsc::channel(4);
+    let span = info_span!("watch", study = watcher.id, from_step = watcher.from_step);
+    tokio::spawn(
+        async move {
+            let mut stream = Stream { w: watcher, out: tx };
+            match stream.follow(live, row).await {
+                Ok(()) => debug!("watch ended"),
+                Err(Stop::Gone) => debug!("watcher left"),
+                Err(Stop::Fail(status)) => {
+                    debug!(status = %status.message(), "watch failed");
+                    let _ = stream.out.try_send(Err(status));
+                }
+            }
+            drop(stream.w.permit);
+        }
+        .instrument(span),
+    );
+    rx
+}
+
+struct Stream {
+    w: Watcher,
+    out: mpsc::Sender<Item>,
+}
+
+impl Stream {
+    async fn follow(&mut self, mut live: Option<live::Receiver>, mut row: StudyRow) -> Result<(), Stop> {
+        self.send(Out::Snapshot(record::record(&row))).await?;
+        let mut next = self.w.from_step;
+        let mut state = row.state;
+        loop {
+            next = self.replay(next).await?;
+            if row.is_final() {
+                return self.send_end(&row).await;
+            }
+            let Some(rx) = live.as_mut() else {
+                // Unfinished without a broadcast: its runner stopped for a shutdown.
+                return Err(Stop::Fail(shutting_down()));
+            };
+            loop {
+                let event = tokio::select! {
+                    event = rx.recv() => event,
+                    _ = self.w.shutdown.wait_for(|stop| *stop) => return Err(Stop::Fail(shutting_down())),
+                    _ = self.out.closed() => return Err(Stop::Gone),
+                };
+                match event {
+                    Ok(Event::Window(window)) => {
+                        let (first, end) = span(&window);
+                        if end <= next {
+                            continue;
+                        }
+                        if first > next {
+                            break;
+                        }
+                        self.send_window(&window, next).await?;
+                        next = end;
+                    }
+                    Ok(Event::Progress(p)) => self.send(Out::Progress(p)).await?,
+                    Ok(Event::State(change)) => {
+                        state = State::try_from(change.state).unwrap_or(state);
+                        self.send(Out::StateChange(change)).await?;
+                    }
+                    Ok(Event::Summary(summary)) => return self.send(Out::Summary((*summary).clone())).await,
+                    Ok(Event::Error(status)) => return self.send(Out::Error((*status).clone())).await,
+                    Err(RecvError::Lagged(skipped)) => {
+                        debug!(skipped, "lagged; catching up from the store");
+                        break;
+                    }
+                    Err(RecvError::Closed) => {
+                        live = None;
+                        break;
+                    }
+                }
+            }
+            row = self
+                .w
+                .store
+                .get(self.w.id)
+                .await
+                .map_err(|e| Stop::Fail(store_failed(e)))?
+                .ok_or_else(|| Stop::Fail(not_found(self.w.id)))?;
+            if row.state != state {
+                state = row.state;
+                let time = row.end_time.or(row.start_time).map(timestamp);
+                self.send(Out::StateChange(v1::StateChange { state: state as i32, time })).await?;
+            }
+        }
+    }
+
+    /// Sends the stored windows from `next` on; returns the new `next`.
+    async fn replay(&mut self, mut next: u64) -> Result<u64, Stop> {
+        loop {
+            let stored =
+                self.w.store.windows(self.w.id, next, REPLAY_BATCH).await.map_err(|e| Stop::Fail(store_failed(e)))?;
+            if stored.is_empty() {
+                return Ok(next);
+            }
+            for s in stored {
+                let window = v1::Window::decode(s.body.as_slice())
+                    .map_err(|e| Stop::Fail(Status::internal(format!("a stored window does not decode: {e}"))))?;
+                self.send_window(&window, next).await?;
+                next = next.max(s.end_step);
+            }
+        }
+    }
+
+    /// The last event of a finished study, from its stored record.
+    async fn send_end(&mut self, row: &StudyRow) -> Result<(), Stop> {
+        let end = match (&row.summary, &row.error) {
+            (Some(summary), _) => v1::Summary::decode(summary.as_slice()).map(Out::Summary).ok(),
+            (None, Some(error)) => tonic_types::pb::Status::decode(error.as_slice()).map(Out::Error).ok(),
+            (None, None) => None,
+        };
+        match end {
+            Some(end) => self.send(end).await,
+            None => Err(Stop::Fail(Status::internal("the stored result of this study does not decode"))),
+        }
+    }
+
+    /// Sends the steps of `window` from `next` on, in pieces small enough for one message.
+    async fn send_window(&mut self, window: &v1::Window, next: u64) -> Result<(), Stop> {
+        let steps: Vec<&v1::StepStats> = window.steps.iter().filter(|s| s.step >= next).collect();
+        for piece in steps.chunks(MAX_STEPS_PER_MESSAGE) {
+            let piece =
+                v1::Window { total_steps: window.total_steps, steps: piece.iter().map(|s| (*s).clone()).collect() };
+            self.send(Out::Window(piece)).await?;
+        }
+        Ok(())
+    }
+
+    async fn send(&mut self, event: Out) -> Result<(), Stop> {
+        let item = Ok(v1::WatchStudyResponse { event: Some(event) });
+        tokio::select! {
+            sent = self.out.send(item) => sent.map_err(|_| Stop::Gone),
+            _ = self.w.shutdown.wait_for(|stop| *stop) => Err(Stop::Fail(shutting_down())),
+        }
+    }
+}
+
+/// First and one-past-last step of a non-empty window.
+fn span(window: &v1::Window) -> (u64, u64) {
+    let first = window.steps.first().map_or(0, |s| s.step);
+    let end = window.steps.last().map_or(0, |s| s.step + 1);
+    (first, end)
+}

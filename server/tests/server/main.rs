@@ -1,0 +1,6 @@
+//! Integration tests of rmuq-server over real loopback TCP: each test starts
+//! its own server on port 0 with its own database.
+
+mod support;
+
+mod create_watch;

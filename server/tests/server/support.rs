@@ -1,0 +1,200 @@
+//! What every server test needs: a server on a loopback port 0 with its own
+//! database, a client, and a watch collected to its end.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use rmuq::{RunSummary, Window};
+use rmuq_proto::v1::{self, watch_study_response::Event};
+use rmuq_proto::{OWNER_HEADER, StudiesClient};
+use rmuq_server::{Config, ServerHandle};
+use tonic::transport::Channel;
+use tonic::{Request, Status};
+
+pub type Client = StudiesClient<Channel>;
+
+pub struct TestServer {
+    pub handle: ServerHandle,
+    pub dir: tempfile::TempDir,
+}
+
+impl TestServer {
+    pub async fn start(configure: impl FnOnce(&mut Config)) -> TestServer {
+        let dir = tempfile::tempdir().unwrap();
+        let mut config = Config {
+            listen: "127.0.0.1:0".parse().unwrap(),
+            db: dir.path().join("rmuq.db"),
+            threads: 2,
+            ..Config::default()
+        };
+        configure(&mut config);
+        let handle = rmuq_server::start(config).await.unwrap();
+        TestServer { handle, dir }
+    }
+
+    pub fn url(&self) -> String {
+        format!("http://{}", self.handle.local_addr())
+    }
+
+    pub async fn client(&self) -> Client {
+        connect(&self.url()).await
+    }
+}
+
+pub async fn connect(url: &str) -> Client {
+    let channel = Channel::from_shared(url.to_string()).unwrap().connect().await.unwrap();
+    StudiesClient::new(channel)
+}
+
+/// A request from `owner`.
+pub fn from<T>(owner: &str, message: T) -> Request<T> {
+    let mut request = Request::new(message);
+    request.metadata_mut().insert(OWNER_HEADER, owner.parse().unwrap());
+    request
+}
+
+pub fn study(toml: &str) -> v1::Study {
+    v1::Study::from(&rmuq::Study::from_toml(toml).unwrap())
+}
+
+pub fn create_request(toml: &str) -> v1::CreateStudyRequest {
+    v1::CreateStudyRequest { study: Some(study(toml)), ..Default::default() }
+}
+
+pub async fn create(client: &mut Client, owner: &str, toml: &str) -> v1::StudyRecord {
+    client.create_study(from(owner, create_request(toml))).await.unwrap().into_inner()
+}
+
+/// The same study run directly on the engine, in this process.
+pub fn direct(toml: &str) -> (Vec<Window>, RunSummary) {
+    let plan = rmuq::validate(&rmuq::Study::from_toml(toml).unwrap(), &rmuq::Limits::default()).unwrap();
+    let pool = rmuq::thread_pool(1);
+    let mut windows = Vec::new();
+    let summary =
+        rmuq::run(&plan, &pool, &AtomicBool::new(false), &rmuq::RunOptions::default(), &mut |w| windows.push(w))
+            .unwrap();
+    (windows, summary)
+}
+
+/// `stats.csv` and `schedule.csv` bytes of `windows`: what a user compares.
+pub fn csv(windows: &[Window]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for w in windows {
+        rmuq::report::write_stats(&mut out, w).unwrap();
+        rmuq::report::write_schedule(&mut out, w).unwrap();
+    }
+    out
+}
+
+/// Every step of `windows`, flattened (window boundaries do not matter to a reader).
+pub fn steps(windows: &[Window]) -> Vec<rmuq::stats::StepStats> {
+    windows.iter().flat_map(|w| w.steps.iter().cloned()).collect()
+}
+
+/// A watch stream, read to its end.
+#[derive(Debug, Default)]
+pub struct Watched {
+    pub snapshot: Option<v1::StudyRecord>,
+    pub windows: Vec<Window>,
+    pub states: Vec<v1::State>,
+    pub progress: Vec<v1::Progress>,
+    pub summary: Option<v1::Summary>,
+    pub error: Option<tonic_types::pb::Status>,
+    /// Set when the stream itself failed (not the study).
+    pub status: Option<Status>,
+}
+
+impl Watched {
+    pub fn summary(&self) -> RunSummary {
+        RunSummary::try_from(self.summary.clone().expect("the study succeeded")).unwrap()
+    }
+}
+
+pub async fn watch(client: &mut Client, name: &str, from_step: u64) -> Watched {
+    let request = v1::WatchStudyRequest { name: name.into(), from_step };
+    let mut stream = client.watch_study(request).await.unwrap().into_inner();
+    let mut watched = Watched::default();
+    let read = async {
+        loop {
+            match stream.message().await {
+                Ok(Some(message)) => record(&mut watched, message.event.expect("every message has an event")),
+                Ok(None) => break,
+                Err(status) => {
+                    watched.status = Some(status);
+                    break;
+                }
+            }
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(60), read).await.expect("the watch ends within a minute");
+    watched
+}
+
+pub fn record(watched: &mut Watched, event: Event) {
+    match event {
+        Event::Snapshot(s) => {
+            assert!(watched.snapshot.is_none(), "one snapshot, first");
+            watched.snapshot = Some(s);
+        }
+        e => {
+            assert!(watched.snapshot.is_some(), "the snapshot comes first");
+            assert!(watched.summary.is_none() && watched.error.is_none(), "nothing after the end: {e:?}");
+            match e {
+                Event::Window(w) => watched.windows.push(Window::try_from(w).unwrap()),
+                Event::StateChange(c) => watched.states.push(v1::State::try_from(c.state).unwrap()),
+                Event::Progress(p) => watched.progress.push(p),
+                Event::Summary(s) => watched.summary = Some(s),
+                Event::Error(e) => watched.error = Some(e),
+                Event::Snapshot(_) => unreachable!(),
+            }
+        }
+    }
+}
+
+pub async fn get(client: &mut Client, name: &str) -> v1::StudyRecord {
+    client.get_study(v1::GetStudyRequest { name: name.into() }).await.unwrap().into_inner()
+}
+
+/// Polls until the study is in `state` (or panics after a while).
+pub async fn wait_for(client: &mut Client, name: &str, state: v1::State) -> v1::StudyRecord {
+    for _ in 0..600 {
+        let record = get(client, name).await;
+        if record.state == state as i32 {
+            return record;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("{name} never reached {state:?}");
+}
+
+/// A small study of every series: quick, but with calibration, redraws and windows.
+pub const SMALL: &str = r#"
+name = "small"
+samples = 12
+seed = 5
+window_steps = 10
+[task]
+t_end = 0.5
+[uncertainty]
+model = "compare"
+[uncertainty.calibration]
+samples = 6
+"#;
+
+/// A study that runs for a while (seconds) on one thread, in many windows.
+pub fn long(seed: u64) -> String {
+    format!(
+        r#"
+name = "long"
+samples = 60
+seed = {seed}
+window_steps = 10
+[task]
+t_end = 3.0
+[uncertainty]
+model = "compare"
+[uncertainty.calibration]
+samples = 60
+"#
+    )
+}
