@@ -5,12 +5,15 @@
 //! command line: [`local`] runs a study in-process, [`output`] writes the
 //! files of a run, [`results`] reads them back and [`figures`] draws them.
 
+pub mod blocking;
 pub mod cli;
+pub mod client;
 pub mod error;
 pub mod figures;
 pub mod local;
 pub mod output;
 pub mod progress;
+pub mod record;
 pub mod results;
 pub mod study_file;
 

@@ -5,15 +5,19 @@
 //! client); this module only turns arguments into calls and errors into a
 //! single line and an exit code.
 
+mod connect;
+mod manage;
 mod plot;
 mod run;
+mod watch;
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::figures::Figure;
+use crate::record::State;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -46,6 +50,50 @@ pub struct Global {
 pub enum Command {
     /// Run a study to the end and write stats.csv, schedule.csv, summary.json and figures into a directory.
     Run(RunArgs),
+    /// Queue a study on the server and print its id.
+    Submit {
+        /// The study file (TOML).
+        study: PathBuf,
+        /// Higher runs first.
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+        priority: i32,
+        /// Idempotency key: submitting again with the same key and study returns the same id.
+        #[arg(long)]
+        request_id: Option<String>,
+    },
+    /// Follow a study to its end, showing progress (and writing its files with --out).
+    Watch {
+        id: String,
+        /// Also write stats.csv, schedule.csv, summary.json and figures into this directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Show one study: state, progress, times, error or summary.
+    Status { id: String },
+    /// List studies, newest first.
+    List {
+        /// Only studies in this state.
+        #[arg(long, value_enum)]
+        state: Option<State>,
+        /// Only studies of this owner (default: everyone's).
+        #[arg(long = "of")]
+        of_owner: Option<String>,
+        /// Only my studies (those of --owner).
+        #[arg(long, conflicts_with = "of_owner")]
+        mine: bool,
+    },
+    /// Cancel a queued or running study.
+    Cancel { id: String },
+    /// Delete a finished study and its results.
+    Delete { id: String },
+    /// Write a study's per-step statistics to a file.
+    Export {
+        id: String,
+        #[arg(long, value_enum)]
+        format: watch::Format,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Draw a figure from an output directory or a server study.
     Plot(PlotArgs),
 }
@@ -102,8 +150,30 @@ pub fn main() -> i32 {
 }
 
 pub fn execute(cli: Cli) -> Result<()> {
+    let g = &cli.global;
     match cli.command {
-        Command::Run(args) => run::run(&cli.global, &args),
-        Command::Plot(args) => plot::plot(&cli.global, &args),
+        Command::Run(args) => run::run(g, &args),
+        Command::Plot(args) => plot::plot(g, &args),
+        Command::Submit { study, priority, request_id } => block_on(manage::submit(g, &study, priority, request_id)),
+        Command::Watch { id, out } => block_on(watch::watch(g, &id, out.as_deref())),
+        Command::Status { id } => block_on(manage::status(g, &id)),
+        Command::List { state, of_owner, mine } => {
+            let owner = if mine { Some(g.owner.clone()) } else { of_owner };
+            block_on(manage::list(g, state, owner))
+        }
+        Command::Cancel { id } => block_on(manage::cancel(g, &id)),
+        Command::Delete { id } => block_on(manage::delete(g, &id)),
+        Command::Export { id, format, out } => block_on(watch::export(g, &id, format, &out)),
     }
+}
+
+/// Runs a command that talks to a server. The runtime has several workers
+/// because an embedded server shares it with the command.
+fn block_on<T>(command: impl Future<Output = Result<T>>) -> Result<T> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| Error::Failure(format!("cannot start the async runtime: {e}")))?
+        .block_on(command)
 }

@@ -1,9 +1,9 @@
-//! `rmuq plot`: one figure from an output directory (or a server study).
+//! `rmuq plot`: one figure from an output directory or a server study.
 
 use std::path::Path;
 
 use super::{Global, PlotArgs};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::figures::{self, Figure};
 use crate::results::Results;
 
@@ -12,7 +12,7 @@ pub fn plot(global: &Global, args: &PlotArgs) -> Result<()> {
     let results = if dir.is_dir() {
         Results::from_dir(dir)?
     } else {
-        return Err(Error::Invalid(format!("{}: no such output directory", args.source)));
+        super::block_on(super::watch::results(global, &args.source))?
     };
     let figure = args.figure.unwrap_or_else(|| Figure::default_for(&results));
     figures::render(&results, figure, &args.out, (args.width, args.height))?;

@@ -1,11 +1,14 @@
-//! `rmuq run`: a study to the end, into an output directory.
+//! `rmuq run`: a study to the end, into an output directory, in-process or on a server.
 
 use std::path::Path;
 
-use rmuq::{Plan, RunSummary, Window};
+use rmuq::{Plan, RunSummary, Study, Window};
 
+use super::connect::connect;
+use super::watch::{Follower, follow};
 use super::{Global, RunArgs};
-use crate::error::Result;
+use crate::client::CreateOptions;
+use crate::error::{Error, Result};
 use crate::figures;
 use crate::local;
 use crate::output::OutputDir;
@@ -14,35 +17,65 @@ use crate::results::Results;
 use crate::study_file;
 
 pub fn run(global: &Global, args: &RunArgs) -> Result<()> {
-    let (_study, plan) = study_file::load(&args.study)?;
-    let mut sink = RunSink::create(&args.out, &plan, args.trace > 0, Mode::detect(global.quiet))?;
-    let summary = local::run(&plan, args.threads, args.trace, &mut |w| sink.window(w))?;
-    sink.finish(&summary, !args.no_figures)
+    let (study, plan) = study_file::load(&args.study)?;
+    let mut progress = Progress::new(Mode::detect(global.quiet));
+    if args.local {
+        let mut sink = RunSink::create(&args.out, &plan, args.trace > 0)?;
+        let summary = local::run(&plan, args.threads, args.trace, &mut |w| {
+            progress.window(w);
+            sink.window(w)
+        })?;
+        return sink.finish(&summary, !args.no_figures, &progress);
+    }
+    if args.trace > 0 {
+        return Err(Error::Invalid("--trace needs --local: per-sample paths are not part of the server API".into()));
+    }
+    super::block_on(remote(global, args, &study, &plan, &mut progress))
 }
 
-/// Where the windows of a run go: the output files and the progress display.
+/// Creates the study on a server (embedded if need be) and follows it to the end.
+async fn remote(global: &Global, args: &RunArgs, study: &Study, plan: &Plan, progress: &mut Progress) -> Result<()> {
+    let client = &connect(global).await?;
+    let record = client.create(study, &CreateOptions::default()).await?;
+    progress.note(&format!("study {} created on {}", record.id, client.address()));
+    let mut sink = RunSink::create(&args.out, plan, false)?;
+    let followed = tokio::select! {
+        followed = follow(client, &record.id, progress, &mut sink) => followed,
+        _ = tokio::signal::ctrl_c() => {
+            client.cancel(&record.id).await?;
+            Err(Error::Cancelled(format!("interrupted: study {} cancelled", record.id)))
+        }
+    };
+    followed.and_then(|summary| sink.finish(&summary, !args.no_figures, progress))
+}
+
+impl Follower for RunSink {
+    fn window(&mut self, progress: &mut Progress, window: &Window) -> Result<()> {
+        progress.window(window);
+        self.out.write(window)
+    }
+}
+
+/// Where the windows of a run go.
 pub struct RunSink {
     out: OutputDir,
-    pub progress: Progress,
 }
 
 impl RunSink {
-    pub fn create(dir: &Path, plan: &Plan, trace: bool, mode: Mode) -> Result<RunSink> {
-        Ok(RunSink { out: OutputDir::create(dir, plan, trace)?, progress: Progress::new(mode) })
+    pub fn create(dir: &Path, plan: &Plan, trace: bool) -> Result<RunSink> {
+        Ok(RunSink { out: OutputDir::create(dir, plan, trace)? })
     }
 
     pub fn window(&mut self, window: &Window) -> Result<()> {
-        self.out.write(window)?;
-        self.progress.window(window);
-        Ok(())
+        self.out.write(window)
     }
 
     /// Writes `summary.json` and the figures, and tells the user what came out.
-    pub fn finish(self, summary: &RunSummary, draw: bool) -> Result<()> {
-        self.progress.finish();
+    pub fn finish(self, summary: &RunSummary, draw: bool, progress: &Progress) -> Result<()> {
+        progress.finish();
         let dir = self.out.dir().to_path_buf();
         self.out.finish(summary)?;
-        let mut files = vec!["stats.csv", "summary.json"].into_iter().map(|f| dir.join(f)).collect::<Vec<_>>();
+        let mut files: Vec<_> = ["stats.csv", "summary.json"].into_iter().map(|f| dir.join(f)).collect();
         for optional in ["schedule.csv", "paths.csv"] {
             if dir.join(optional).exists() {
                 files.push(dir.join(optional));
@@ -56,14 +89,14 @@ impl RunSink {
                 (Some(m), Some(sd)) => format!("{m:.3e} ± {sd:.2e} m"),
                 _ => "no sample left".into(),
             };
-            self.progress.note(&format!(
+            progress.note(&format!(
                 "{:>13}: final e_x {final_e_x}, integral of mean e_x {:.4e} m s, {} lost",
                 s.series.name(),
                 s.e_x_mean_integral,
                 s.lost
             ));
         }
-        self.progress.note(&format!(
+        progress.note(&format!(
             "{} sample-steps in {:.2} s; wrote {}",
             summary.sample_steps,
             summary.wall_seconds,

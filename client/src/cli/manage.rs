@@ -1,0 +1,91 @@
+//! `submit`, `status`, `list`, `cancel`, `delete`: one call each.
+
+use std::path::Path;
+
+use super::Global;
+use super::connect::connect;
+use crate::client::{CreateOptions, ListFilter};
+use crate::error::Result;
+use crate::record::{State, StudyInfo, format_time};
+use crate::study_file;
+
+pub async fn submit(global: &Global, path: &Path, priority: i32, request_id: Option<String>) -> Result<()> {
+    let (study, _plan) = study_file::load(path)?;
+    let client = connect(global).await?;
+    let options = CreateOptions { priority, request_id: request_id.unwrap_or_default() };
+    let record = client.create(&study, &options).await?;
+    println!("{}", record.id);
+    Ok(())
+}
+
+pub async fn status(global: &Global, id: &str) -> Result<()> {
+    let record = connect(global).await?.get(id).await?;
+    print!("{}", describe(&record));
+    Ok(())
+}
+
+pub async fn list(global: &Global, state: Option<State>, owner: Option<String>) -> Result<()> {
+    let client = connect(global).await?;
+    let studies = client.list(&ListFilter { state, owner, page_size: 0 }).await?;
+    println!("{:<36}  {:<9}  {:<12}  {:>11}  {:<20}  NAME", "ID", "STATE", "OWNER", "STEPS", "CREATED");
+    for s in &studies {
+        println!(
+            "{:<36}  {:<9}  {:<12}  {:>11}  {:<20}  {}",
+            s.id,
+            s.state.name(),
+            s.owner,
+            format!("{}/{}", s.steps_done, s.total_steps),
+            s.create_time.map(format_time).unwrap_or_default(),
+            s.study.name.as_deref().unwrap_or("")
+        );
+    }
+    Ok(())
+}
+
+pub async fn cancel(global: &Global, id: &str) -> Result<()> {
+    let record = connect(global).await?.cancel(id).await?;
+    println!("{}: {}", record.id, record.state.name());
+    Ok(())
+}
+
+pub async fn delete(global: &Global, id: &str) -> Result<()> {
+    let client = connect(global).await?;
+    client.delete(id).await?;
+    println!("{}: deleted", crate::client::study_name(id).trim_start_matches(rmuq_proto::STUDY_PREFIX));
+    Ok(())
+}
+
+/// The `status` report: one `key: value` line each.
+fn describe(s: &StudyInfo) -> String {
+    let mut lines = vec![
+        ("id", s.id.clone()),
+        ("name", s.study.name.clone().unwrap_or_default()),
+        ("owner", s.owner.clone()),
+        ("state", s.state.name().to_string()),
+        ("steps", format!("{}/{}", s.steps_done, s.total_steps)),
+        ("priority", s.priority.to_string()),
+        ("attempts", s.attempts.to_string()),
+    ];
+    for (key, time) in [("created", s.create_time), ("started", s.start_time), ("ended", s.end_time)] {
+        if let Some(t) = time {
+            lines.push((key, format_time(t)));
+        }
+    }
+    if let Some(error) = &s.error {
+        lines.push(("error", error.clone()));
+    }
+    if let Some(summary) = &s.summary {
+        for series in &summary.series {
+            let final_e_x = match (series.final_e_x_mean, series.final_e_x_std) {
+                (Some(m), Some(sd)) => format!("final e_x {m:.6e} ± {sd:.3e} m"),
+                _ => "no sample left".into(),
+            };
+            lines.push((
+                series.series.name(),
+                format!("{final_e_x}, integral of mean e_x {:.6e} m s, {} lost", series.e_x_mean_integral, series.lost),
+            ));
+        }
+        lines.push(("wall time", format!("{:.3} s", summary.wall_seconds)));
+    }
+    lines.iter().map(|(k, v)| format!("{k:>13}: {v}\n")).collect()
+}

@@ -1,0 +1,398 @@
+//! The async client of the `rmuq.v1.Studies` service.
+//!
+//! It speaks the core's types ([`rmuq::Study`], [`rmuq::Window`],
+//! [`rmuq::RunSummary`]) through `rmuq_proto::convert`, so a Rust caller
+//! never touches a generated message. Unary calls carry a deadline; a watch
+//! survives a dropped connection by reopening the stream from the step after
+//! the last one it delivered, so its consumer sees every step exactly once.
+
+use std::time::Duration;
+
+use rmuq::{RunSummary, Study, Window};
+use rmuq_proto::v1::{self, watch_study_response::Event as PbEvent};
+use rmuq_proto::{OWNER_HEADER, STUDY_PREFIX, StudiesClient};
+use tonic::transport::{Channel, Endpoint};
+use tonic::{Code, Request};
+
+use crate::error::{Error, Result};
+use crate::record::{State, StudyInfo};
+
+/// Where `rmuq` looks for a server when none is named.
+pub const DEFAULT_SERVER: &str = "http://127.0.0.1:50051";
+
+/// Connection settings.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Sent as the `x-rmuq-owner` header.
+    pub owner: String,
+    /// Deadline of each unary call.
+    pub deadline: Duration,
+    /// Time allowed to open a connection.
+    pub connect_timeout: Duration,
+    /// Reconnection attempts in a row before a watch gives up.
+    pub watch_retries: u32,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            owner: rmuq_proto::DEFAULT_OWNER.into(),
+            deadline: Duration::from_secs(30),
+            connect_timeout: Duration::from_secs(3),
+            watch_retries: 8,
+        }
+    }
+}
+
+/// How a study is queued.
+#[derive(Clone, Debug, Default)]
+pub struct CreateOptions {
+    /// Higher runs first.
+    pub priority: i32,
+    /// Idempotency key: the same key and body return the same study.
+    pub request_id: String,
+}
+
+/// Which studies to list.
+#[derive(Clone, Debug, Default)]
+pub struct ListFilter {
+    pub state: Option<State>,
+    /// Only this owner's studies (`None`: everyone's).
+    pub owner: Option<String>,
+    /// Studies per page (0: the server's default).
+    pub page_size: i32,
+}
+
+/// One event of a watch.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// The study as it was when the watch opened (sent once).
+    Snapshot(Box<StudyInfo>),
+    /// Statistics for consecutive steps, never overlapping an earlier window.
+    Window(Window),
+    /// Steps computed by a rerun that recomputes stored steps.
+    Progress { steps_done: u64, total_steps: u64 },
+    /// The study entered a new state.
+    State(State),
+    /// The connection dropped and the watch reopened from `from_step`.
+    Resumed { from_step: u64 },
+    /// Last event of a succeeded study.
+    Finished(Box<RunSummary>),
+}
+
+/// A finished study: every window in step order, and its summary.
+#[derive(Clone, Debug)]
+pub struct StudyResult {
+    pub id: String,
+    pub windows: Vec<Window>,
+    pub summary: RunSummary,
+}
+
+/// A connection to one server.
+#[derive(Clone, Debug)]
+pub struct Client {
+    inner: StudiesClient<Channel>,
+    options: Options,
+    address: String,
+}
+
+/// `127.0.0.1:50051` or `http://127.0.0.1:50051`: the URI to dial.
+pub fn normalize_address(address: &str) -> String {
+    if address.contains("://") { address.to_string() } else { format!("http://{address}") }
+}
+
+/// `abc` or `studies/abc`: the resource name.
+pub fn study_name(id: &str) -> String {
+    if id.starts_with(STUDY_PREFIX) { id.to_string() } else { format!("{STUDY_PREFIX}{id}") }
+}
+
+impl Client {
+    /// Connects to `address`; fails at once when nothing answers there.
+    pub async fn connect(address: &str, options: Options) -> Result<Client> {
+        let address = normalize_address(address);
+        let endpoint = Endpoint::from_shared(address.clone())
+            .map_err(|e| Error::Invalid(format!("bad server address {address:?}: {e}")))?
+            .connect_timeout(options.connect_timeout)
+            .http2_keep_alive_interval(Duration::from_secs(10))
+            .keep_alive_timeout(Duration::from_secs(20))
+            .keep_alive_while_idle(true);
+        let channel = endpoint
+            .connect()
+            .await
+            .map_err(|e| Error::Unreachable(format!("no rmuq server answers at {address}: {}", transport_cause(&e))))?;
+        Ok(Client { inner: StudiesClient::new(channel), options, address })
+    }
+
+    pub fn address(&self) -> &str {
+        &self.address
+    }
+
+    fn request<T>(&self, message: T, deadline: bool) -> Request<T> {
+        let mut request = Request::new(message);
+        if deadline {
+            request.set_timeout(self.options.deadline);
+        }
+        if let Ok(owner) = self.options.owner.parse() {
+            request.metadata_mut().insert(OWNER_HEADER, owner);
+        }
+        request
+    }
+
+    /// Queues `study`; returns its record (state QUEUED).
+    pub async fn create(&self, study: &Study, options: &CreateOptions) -> Result<StudyInfo> {
+        let message = v1::CreateStudyRequest {
+            study: Some(v1::Study::from(study)),
+            priority: options.priority,
+            request_id: options.request_id.clone(),
+        };
+        let record = self.inner.clone().create_study(self.request(message, true)).await.map_err(from_status)?;
+        StudyInfo::from_pb(record.into_inner())
+    }
+
+    pub async fn get(&self, id: &str) -> Result<StudyInfo> {
+        let message = v1::GetStudyRequest { name: study_name(id) };
+        let record = self.inner.clone().get_study(self.request(message, true)).await.map_err(from_status)?;
+        StudyInfo::from_pb(record.into_inner())
+    }
+
+    /// Every study that passes `filter`, newest first (all pages).
+    pub async fn list(&self, filter: &ListFilter) -> Result<Vec<StudyInfo>> {
+        let mut studies = Vec::new();
+        let mut page_token = String::new();
+        loop {
+            let message = v1::ListStudiesRequest {
+                page_size: filter.page_size,
+                page_token: page_token.clone(),
+                state: filter.state.map_or(v1::State::Unspecified, State::to_pb) as i32,
+                owner: filter.owner.clone().unwrap_or_default(),
+            };
+            let page =
+                self.inner.clone().list_studies(self.request(message, true)).await.map_err(from_status)?.into_inner();
+            for record in page.studies {
+                studies.push(StudyInfo::from_pb(record)?);
+            }
+            if page.next_page_token.is_empty() {
+                return Ok(studies);
+            }
+            page_token = page.next_page_token;
+        }
+    }
+
+    pub async fn cancel(&self, id: &str) -> Result<StudyInfo> {
+        let message = v1::CancelStudyRequest { name: study_name(id) };
+        let record = self.inner.clone().cancel_study(self.request(message, true)).await.map_err(from_status)?;
+        StudyInfo::from_pb(record.into_inner())
+    }
+
+    pub async fn delete(&self, id: &str) -> Result<()> {
+        let message = v1::DeleteStudyRequest { name: study_name(id) };
+        self.inner.clone().delete_study(self.request(message, true)).await.map_err(from_status)?;
+        Ok(())
+    }
+
+    /// Watches a study from `from_step` on.
+    pub fn watch(&self, id: &str, from_step: u64) -> Watch {
+        Watch {
+            client: self.clone(),
+            name: study_name(id),
+            next_step: from_step,
+            stream: None,
+            snapshot_sent: false,
+            failures: 0,
+            done: false,
+        }
+    }
+
+    /// Creates `study`, watches it to the end and returns all its windows and its summary.
+    pub async fn run(&self, study: &Study) -> Result<StudyResult> {
+        let record = self.create(study, &CreateOptions::default()).await?;
+        let mut watch = self.watch(&record.id, 0);
+        let mut windows = Vec::new();
+        while let Some(event) = watch.next().await {
+            match event? {
+                Event::Window(w) => windows.push(w),
+                Event::Finished(summary) => return Ok(StudyResult { id: record.id, windows, summary: *summary }),
+                _ => {}
+            }
+        }
+        Err(Error::Failure(format!("the watch of {} ended without a result", record.id)))
+    }
+}
+
+/// A watch stream that reconnects and resumes where it left off.
+pub struct Watch {
+    client: Client,
+    name: String,
+    /// The first step not yet delivered.
+    next_step: u64,
+    stream: Option<tonic::Streaming<v1::WatchStudyResponse>>,
+    snapshot_sent: bool,
+    /// Failed attempts since the last event received.
+    failures: u32,
+    done: bool,
+}
+
+impl Watch {
+    /// The first step not yet delivered (where a resume starts).
+    pub fn next_step(&self) -> u64 {
+        self.next_step
+    }
+
+    /// The next event; `None` after the final one (summary or error).
+    pub async fn next(&mut self) -> Option<Result<Event>> {
+        loop {
+            if self.done {
+                return None;
+            }
+            let Some(stream) = self.stream.as_mut() else {
+                let message = v1::WatchStudyRequest { name: self.name.clone(), from_step: self.next_step };
+                match self.client.inner.clone().watch_study(self.client.request(message, false)).await {
+                    Ok(response) => {
+                        self.stream = Some(response.into_inner());
+                        if self.snapshot_sent {
+                            return Some(Ok(Event::Resumed { from_step: self.next_step }));
+                        }
+                    }
+                    Err(status) => {
+                        if let Err(e) = self.retry(status).await {
+                            return Some(Err(e));
+                        }
+                    }
+                }
+                continue;
+            };
+            match stream.message().await {
+                Ok(Some(response)) => {
+                    self.failures = 0;
+                    if let Some(event) = self.event(response) {
+                        return Some(event);
+                    }
+                }
+                // A stream that ends before its final event was cut, not finished.
+                Ok(None) => {
+                    if let Err(e) = self.retry(tonic::Status::unavailable("the stream ended early")).await {
+                        return Some(Err(e));
+                    }
+                }
+                Err(status) => {
+                    if let Err(e) = self.retry(status).await {
+                        return Some(Err(e));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Drops the stream and waits before the next attempt, or gives up.
+    async fn retry(&mut self, status: tonic::Status) -> Result<()> {
+        self.stream = None;
+        self.failures += 1;
+        if !retryable(&status) || self.failures > self.client.options.watch_retries {
+            self.done = true;
+            return Err(from_status(status));
+        }
+        let backoff = Duration::from_millis(100 << self.failures.min(5));
+        tokio::time::sleep(backoff).await;
+        Ok(())
+    }
+
+    /// Turns one response into an event; `None` for what the consumer has already seen.
+    fn event(&mut self, response: v1::WatchStudyResponse) -> Option<Result<Event>> {
+        let event = match response.event? {
+            PbEvent::Snapshot(record) => {
+                if std::mem::replace(&mut self.snapshot_sent, true) {
+                    return None;
+                }
+                StudyInfo::from_pb(record).map(|info| Event::Snapshot(Box::new(info)))
+            }
+            PbEvent::Window(w) => return self.window(w),
+            PbEvent::Progress(p) => Ok(Event::Progress { steps_done: p.steps_done, total_steps: p.total_steps }),
+            PbEvent::StateChange(c) => Ok(Event::State(State::from_pb(c.state))),
+            PbEvent::Summary(s) => {
+                self.done = true;
+                RunSummary::try_from(s)
+                    .map(|s| Event::Finished(Box::new(s)))
+                    .map_err(|e| Error::Failure(format!("the server sent a malformed summary: {e}")))
+            }
+            PbEvent::Error(rpc) => {
+                self.done = true;
+                Err(from_status(rmuq_proto::error::from_rpc(&rpc)))
+            }
+        };
+        Some(event)
+    }
+
+    /// Keeps only steps not delivered yet; a gap is an error, never silently skipped.
+    fn window(&mut self, w: v1::Window) -> Option<Result<Event>> {
+        let mut window = match Window::try_from(w) {
+            Ok(w) => w,
+            Err(e) => {
+                self.done = true;
+                return Some(Err(Error::Failure(format!("the server sent a malformed window: {e}"))));
+            }
+        };
+        window.steps.retain(|s| s.step >= self.next_step);
+        let first = window.steps.first()?.step;
+        if first != self.next_step {
+            self.done = true;
+            return Some(Err(Error::Failure(format!(
+                "the server skipped steps {}..{first} of {}",
+                self.next_step, self.name
+            ))));
+        }
+        self.next_step = window.end_step();
+        Some(Ok(Event::Window(window)))
+    }
+}
+
+/// Whether a failed watch is worth reopening: the connection, not the request, failed.
+fn retryable(status: &tonic::Status) -> bool {
+    match status.code() {
+        Code::Unavailable => true,
+        Code::Unknown | Code::Internal | Code::Cancelled | Code::Aborted | Code::DeadlineExceeded => {
+            rmuq_proto::error::reason_of(status).is_none()
+        }
+        _ => false,
+    }
+}
+
+fn transport_cause(e: &tonic::transport::Error) -> String {
+    let mut cause = e.to_string();
+    let mut source = std::error::Error::source(e);
+    while let Some(s) = source {
+        cause = s.to_string();
+        source = s.source();
+    }
+    cause
+}
+
+/// One line for a refusal: the reason, and every refused field of an invalid study.
+pub fn from_status(status: tonic::Status) -> Error {
+    let fields = rmuq_proto::error::field_errors(&status);
+    let reason = rmuq_proto::error::reason_of(&status);
+    let message = if fields.is_empty() {
+        status.message().to_string()
+    } else {
+        let fields: Vec<String> = fields.iter().map(|f| f.to_string()).collect();
+        format!("invalid study: {}", fields.join("; "))
+    };
+    let tagged = match &reason {
+        Some(r) if fields.is_empty() => format!("{message} ({r})"),
+        _ => message,
+    };
+    match status.code() {
+        Code::InvalidArgument => Error::Invalid(format!("server: {tagged}")),
+        Code::Unavailable if reason.is_none() => Error::Unreachable(format!("server unavailable: {tagged}")),
+        Code::NotFound
+        | Code::AlreadyExists
+        | Code::FailedPrecondition
+        | Code::ResourceExhausted
+        | Code::PermissionDenied
+        | Code::Unavailable
+        | Code::OutOfRange => Error::Refused(format!("server: {tagged}")),
+        Code::Cancelled if reason.as_deref() == Some(rmuq_proto::error::reason::CANCELLED) => {
+            Error::Cancelled(format!("server: {tagged}"))
+        }
+        code => Error::Failure(format!("server: {tagged} [{code:?}]")),
+    }
+}

@@ -1,0 +1,139 @@
+//! A study as the server holds it, in the client's terms.
+
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use rmuq::{RunSummary, Study};
+use rmuq_proto::{STUDY_PREFIX, v1};
+
+use crate::error::{Error, Result};
+
+/// The lifecycle of a study (AIP-216).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum State {
+    Queued,
+    Running,
+    Succeeded,
+    Failed,
+    Cancelled,
+    #[value(skip)]
+    Unspecified,
+}
+
+impl State {
+    pub fn from_pb(value: i32) -> State {
+        match v1::State::try_from(value) {
+            Ok(v1::State::Queued) => State::Queued,
+            Ok(v1::State::Running) => State::Running,
+            Ok(v1::State::Succeeded) => State::Succeeded,
+            Ok(v1::State::Failed) => State::Failed,
+            Ok(v1::State::Cancelled) => State::Cancelled,
+            _ => State::Unspecified,
+        }
+    }
+
+    pub fn to_pb(self) -> v1::State {
+        match self {
+            State::Queued => v1::State::Queued,
+            State::Running => v1::State::Running,
+            State::Succeeded => v1::State::Succeeded,
+            State::Failed => v1::State::Failed,
+            State::Cancelled => v1::State::Cancelled,
+            State::Unspecified => v1::State::Unspecified,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            State::Queued => "queued",
+            State::Running => "running",
+            State::Succeeded => "succeeded",
+            State::Failed => "failed",
+            State::Cancelled => "cancelled",
+            State::Unspecified => "unspecified",
+        }
+    }
+
+    pub fn is_final(self) -> bool {
+        matches!(self, State::Succeeded | State::Failed | State::Cancelled)
+    }
+}
+
+/// One study on the server.
+#[derive(Clone, Debug)]
+pub struct StudyInfo {
+    /// The id (the resource name without `studies/`).
+    pub id: String,
+    pub owner: String,
+    pub state: State,
+    /// The study exactly as submitted.
+    pub study: Study,
+    pub priority: i32,
+    pub create_time: Option<SystemTime>,
+    pub start_time: Option<SystemTime>,
+    pub end_time: Option<SystemTime>,
+    pub steps_done: u64,
+    pub total_steps: u64,
+    pub attempts: u32,
+    /// Why it failed or was cancelled.
+    pub error: Option<String>,
+    pub summary: Option<RunSummary>,
+}
+
+impl StudyInfo {
+    pub fn from_pb(r: v1::StudyRecord) -> Result<StudyInfo> {
+        let summary = r
+            .summary
+            .map(RunSummary::try_from)
+            .transpose()
+            .map_err(|e| Error::Failure(format!("the server sent a malformed summary: {e}")))?;
+        Ok(StudyInfo {
+            id: r.name.strip_prefix(STUDY_PREFIX).unwrap_or(&r.name).to_string(),
+            owner: r.owner,
+            state: State::from_pb(r.state),
+            study: r.study.map(Study::from).unwrap_or_default(),
+            priority: r.priority,
+            create_time: r.create_time.map(time),
+            start_time: r.start_time.map(time),
+            end_time: r.end_time.map(time),
+            steps_done: r.steps_done,
+            total_steps: r.total_steps,
+            attempts: r.attempts,
+            error: r.error.map(|e| e.message),
+            summary,
+        })
+    }
+}
+
+fn time(t: prost_types::Timestamp) -> SystemTime {
+    let offset = Duration::new(t.seconds.unsigned_abs(), t.nanos.clamp(0, 999_999_999) as u32);
+    if t.seconds >= 0 { UNIX_EPOCH + offset } else { UNIX_EPOCH - offset }
+}
+
+/// `2026-12-13T03:40:30Z`: a time in UTC, to the second.
+pub fn format_time(t: SystemTime) -> String {
+    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn times_format_as_utc() {
+        assert_eq!(format_time(UNIX_EPOCH), "1970-01-01T00:00:00Z");
+        assert_eq!(format_time(UNIX_EPOCH + Duration::from_secs(1_797_133_230)), "2026-12-13T03:40:30Z");
+        assert_eq!(format_time(UNIX_EPOCH + Duration::from_secs(951_782_400)), "2000-02-29T00:00:00Z");
+    }
+}

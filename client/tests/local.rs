@@ -1,0 +1,186 @@
+//! `rmuq run --local`, `rmuq plot DIR` and the command line's refusals:
+//! everything that needs no server.
+
+mod common;
+
+use common::*;
+
+#[test]
+fn a_local_run_writes_statistics_schedule_summary_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let out = dir.path().join("out");
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    ok(&o);
+
+    let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    let mut lines = stats.lines();
+    assert_eq!(lines.next(), Some(rmuq::report::STATS_HEADER));
+    // Three series, six metrics, every step.
+    assert_eq!(lines.count(), 3 * 6 * TINY_STEPS);
+    assert!(stats.contains("\nrandom_matrix,60,0.3,e_phi,"), "the last step is there");
+
+    let schedule = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
+    assert_eq!(schedule.lines().next(), Some(rmuq::report::SCHEDULE_HEADER));
+    assert_eq!(schedule.lines().count(), 1 + TINY_STEPS);
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["study"]["name"], "tiny-compare");
+    assert_eq!(summary["seed"], 5);
+    assert_eq!(summary["steps"], 60);
+    assert_eq!(summary["series"].as_array().unwrap().len(), 3);
+
+    for fig in ["fig2-nominal", "fig3-schedule", "fig4-errors"] {
+        assert_eq!(png_size(&out.join(format!("{fig}.png"))), (1200, 800), "{fig}");
+        assert_eq!(svg_size(&out.join(format!("{fig}.svg"))), (1200, 800), "{fig}");
+    }
+    assert!(!out.join("paths.csv").exists());
+    // Not a terminal here: plain progress lines, and the files named at the end.
+    let text = stdout(&o);
+    assert!(text.contains("step 61/61 (100%)"), "{text}");
+    assert!(text.contains("stats.csv"), "{text}");
+}
+
+#[test]
+fn thread_count_does_not_change_a_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let mut files = Vec::new();
+    for threads in ["1", "3"] {
+        let out = dir.path().join(format!("out{threads}"));
+        let o = run(&[
+            "run",
+            "--local",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--quiet",
+            "--no-figures",
+        ]);
+        ok(&o);
+        assert!(stdout(&o).is_empty(), "--quiet prints nothing: {}", stdout(&o));
+        files.push(std::fs::read(out.join("stats.csv")).unwrap());
+    }
+    assert_eq!(files[0], files[1]);
+}
+
+#[test]
+fn constant_dispersions_write_no_schedule_and_traces_write_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(
+        dir.path(),
+        "rm.toml",
+        "samples = 4\n[task]\nt_end = 0.1\n[uncertainty]\nmodel = \"random_matrix\"\n\
+         [uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.2\nsigma_e = 0.05\n",
+    );
+    let out = dir.path().join("out");
+    // A schedule left by an earlier run in the same directory must not survive.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("schedule.csv"), "stale").unwrap();
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--trace", "2", "-q"]);
+    ok(&o);
+    assert!(!out.join("schedule.csv").exists());
+    assert!(!out.join("fig3-schedule.png").exists());
+    let paths = std::fs::read_to_string(out.join("paths.csv")).unwrap();
+    assert_eq!(paths.lines().next(), Some(rmuq::report::TRACE_HEADER));
+    // Two traced samples of the random-matrix series (and the nominal one) at 21 steps.
+    let rm_rows = paths.lines().filter(|l| l.starts_with("random_matrix,")).count();
+    assert_eq!(rm_rows, 2 * 21);
+}
+
+#[test]
+fn an_unknown_field_is_refused_with_its_name_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "bad.toml", "samples = 3\n\n[uncertainty.random_matrix]\nsigma_x = 0.2\n");
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("bad.toml:4: uncertainty.random_matrix.sigma_x: unknown field `sigma_x`"), "{err}");
+    assert!(!dir.path().join("o").exists(), "nothing is written for a refused study");
+}
+
+#[test]
+fn a_sigma_out_of_range_is_refused_with_the_field_and_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(
+        dir.path(),
+        "bad.toml",
+        "[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = 1.5\n",
+    );
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("uncertainty.random_matrix.sigma_m: must satisfy 0 <= sigma < 1"), "{err}");
+    assert!(err.contains("(got 1.5)"), "{err}");
+}
+
+#[test]
+fn plot_draws_each_figure_at_the_requested_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let out = dir.path().join("out");
+    ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q", "--no-figures"]));
+    for (figure, file) in [("nominal", "a.png"), ("schedule", "b.svg"), ("errors", "c.png"), ("errors", "d.svg")] {
+        let path = dir.path().join(file);
+        let o = run(&[
+            "plot",
+            out.to_str().unwrap(),
+            "--out",
+            path.to_str().unwrap(),
+            "--figure",
+            figure,
+            "--width",
+            "640",
+            "--height",
+            "480",
+        ]);
+        ok(&o);
+        let size = if file.ends_with(".png") { png_size(&path) } else { svg_size(&path) };
+        assert_eq!(size, (640, 480), "{figure} {file}");
+    }
+    let svg = std::fs::read_to_string(dir.path().join("d.svg")).unwrap();
+    for label in ["t [s]", "e_x [m]", "parametric", "random_matrix", "nominal"] {
+        assert!(svg.contains(label), "the errors figure shows {label:?}");
+    }
+}
+
+#[test]
+fn plot_refuses_a_missing_figure_and_a_bad_extension() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "n.toml", "[task]\nt_end = 0.05\n");
+    let out = dir.path().join("out");
+    ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]));
+    assert!(out.join("fig2-nominal.png").exists());
+    assert!(out.join("fig4-errors.png").exists(), "the nominal errors are drawn too");
+    assert!(!out.join("fig3-schedule.png").exists());
+    let o = run(&[
+        "plot",
+        out.to_str().unwrap(),
+        "--out",
+        dir.path().join("s.png").to_str().unwrap(),
+        "--figure",
+        "schedule",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("schedule"), "{}", stderr(&o));
+    let o = run(&["plot", out.to_str().unwrap(), "--out", dir.path().join("s.pdf").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains(".png or .svg"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_unreachable_server_is_one_line_and_exit_code_3() {
+    let address = format!("http://127.0.0.1:{}", closed_port());
+    for args in [vec!["status", "42"], vec!["list"]] {
+        let o = rmuq().arg("--server").arg(&address).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(3), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(&format!("no rmuq server answers at {address}")), "{err}");
+    }
+}
