@@ -4,3 +4,8 @@
 mod support;
 
 mod create_watch;
+mod requests;
+mod scheduling;
+mod scratch;
+mod services;
+mod validation;

@@ -15,7 +15,8 @@ pub type Client = StudiesClient<Channel>;
 
 pub struct TestServer {
     pub handle: ServerHandle,
-    pub dir: tempfile::TempDir,
+    /// Holds the database until the server is dropped.
+    pub _dir: tempfile::TempDir,
 }
 
 impl TestServer {
@@ -29,7 +30,7 @@ impl TestServer {
         };
         configure(&mut config);
         let handle = rmuq_server::start(config).await.unwrap();
-        TestServer { handle, dir }
+        TestServer { handle, _dir: dir }
     }
 
     pub fn url(&self) -> String {
@@ -186,15 +187,15 @@ pub fn long(seed: u64) -> String {
     format!(
         r#"
 name = "long"
-samples = 60
+samples = 400
 seed = {seed}
-window_steps = 10
+window_steps = 20
 [task]
-t_end = 3.0
+t_end = 6.0
 [uncertainty]
 model = "compare"
 [uncertainty.calibration]
-samples = 60
+samples = 400
 "#
     )
 }
