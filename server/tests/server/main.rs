@@ -6,6 +6,5 @@ mod support;
 mod create_watch;
 mod requests;
 mod scheduling;
-mod scratch;
 mod services;
 mod validation;
