@@ -183,6 +183,10 @@ fn the_first_samples_of_a_larger_study_follow_the_same_paths() {
         }
         // The calibration does not depend on the number of samples either.
         assert!(small.schedule_csv() == large.schedule_csv());
+        // Another seed gives other paths.
+        let reseeded = run_traced(&plan(&text(20).replace("seed = 13", "seed = 14")), 2, 2);
+        assert_ne!(bits(&small.trace(Series::Parametric, 0)), bits(&reseeded.trace(Series::Parametric, 0)));
+        assert_ne!(bits(&small.trace(Series::RandomMatrix, 0)), bits(&reseeded.trace(Series::RandomMatrix, 0)));
         // Different samples do differ: the paths are random.
         assert_ne!(bits(&small.trace(Series::Parametric, 0)), bits(&small.trace(Series::Parametric, 1)));
         assert_ne!(bits(&small.trace(Series::RandomMatrix, 0)), bits(&small.trace(Series::RandomMatrix, 1)));
@@ -241,6 +245,34 @@ fn the_papers_nominal_response() {
     assert!((summary.e_x_mean_integral - integral).abs() < 1e-12, "{} vs {integral}", summary.e_x_mean_integral);
     assert_eq!(out.summary.steps, 1200);
     assert_eq!(out.summary.sample_steps, 1201);
+}
+
+#[test]
+fn the_nominal_series_is_the_closed_loop_of_the_model() {
+    // MODEL.md section 4, step by step: PD on the nominal E~ at the observed
+    // state, M~ zdd = E~ tau - C~ zd, semi-implicit Euler, matrices of step k
+    // held over the step.
+    let plan = plan("[task]\nt_end = 6.0");
+    let out = run_traced(&plan, 1, 1);
+    let path = out.trace(Series::Nominal, 0);
+    let p = Prrr3::params(&plan.nominal);
+    let (z0, z_end) = (Vector4::from_column_slice(&plan.task.z0), Vector4::from_column_slice(&plan.task.z_end));
+    let (kp, kd) = (Vector4::from_column_slice(&plan.task.kp), Vector4::from_column_slice(&plan.task.kd));
+    let (mut z, mut zd) = (z0, Vector4::zeros());
+    for (k, recorded) in path.iter().enumerate() {
+        let v = recorded.expect("the nominal sample runs to the end");
+        let want = [(z[0] - 0.4).hypot(z[1] - 0.4), z[2].abs(), z[0], z[1], z[2], z[3]];
+        for m in 0..METRICS.len() {
+            assert!((v[m] - want[m]).abs() < 1e-12, "step {k} {}: {} vs {}", METRICS[m], v[m], want[m]);
+        }
+        let r = Prrr3::reduced(&p, &z, &zd).expect("closes");
+        let (z_ref, zd_ref) = rmuq::control::reference(&plan.task, &z0, &z_end, k as f64 * plan.task.dt);
+        let demand = kd.component_mul(&(zd_ref - zd)) + kp.component_mul(&(z_ref - z));
+        let tau = r.e.try_inverse().expect("E~ is regular") * demand;
+        let zdd = r.m.cholesky().expect("M~ is SPD").solve(&(r.e * tau - r.c * zd));
+        zd += zdd * plan.task.dt;
+        z += zd * plan.task.dt;
+    }
 }
 
 #[test]
@@ -348,7 +380,7 @@ fn table_schedules_interpolate_and_hold() {
         "samples = 3\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n\
          [uncertainty.random_matrix]\nsigma_m = [[0.1, 0.1], [0.3, 0.3]]\nsigma_c = 0.25\nsigma_e = [[0.2, 0.05]]\n",
     ));
-    assert!(out.schedule_csv().len() > 0, "the dispersions are reported even when not calibrated");
+    assert!(!out.schedule_csv().is_empty(), "the dispersions are reported even when not calibrated");
     for (s, sigma) in out.steps().zip(out.sigmas()) {
         let want = if s.t <= 0.1 {
             0.1
