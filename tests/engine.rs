@@ -323,6 +323,18 @@ fn calibrated_dispersions_stay_within_sigma_max_and_clamps_are_counted() {
     }
 }
 
+#[test]
+fn dispersion_is_normalized_by_the_mean_and_zero_for_a_zero_mean() {
+    use rmuq::engine::dispersion;
+    let i = Matrix4::<f64>::identity();
+    // Mean 2I; squared deviations ||I||² = 4 each; ||2I||² = 16: sigma² = 1/4.
+    let pair = [i, i * 3.0];
+    assert!((dispersion(pair.iter()) - 0.5).abs() < 1e-15);
+    assert_eq!(dispersion([i, i, i].iter()), 0.0);
+    assert_eq!(dispersion([i, -i].iter()), 0.0, "a zero mean gives 0, not NaN");
+    assert_eq!(dispersion(std::iter::empty::<&Matrix4<f64>>()), 0.0);
+}
+
 /// Normalized dispersion of matrices about their sample mean (MODEL.md section 5).
 fn dispersion(matrices: &[Matrix4<f64>]) -> (f64, f64) {
     let n = matrices.len() as f64;

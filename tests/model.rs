@@ -332,8 +332,67 @@ fn unreachable_poses_do_not_close() {
     let centre = pivot - get(&p, "r", 1) * u(get(&p, "beta", 1));
     let fold = Vector4::new(centre.x, centre.y, 0.0, 0.05);
     assert!(!Prrr3::closes(&p, &fold), "a fold is not feasible");
-    // Just inside the fold margin (|cos psi| = 1 - 1e-4 < 1 - 1e-3 fails too).
-    assert!(!Prrr3::closes(&p, &Vector4::new(centre.x - 1e-5, centre.y - 1e-5, 0.0, 0.05)));
+    // The margin: |cos psi| < 1 - 1e-3 closes, anything nearer the fold does not.
+    let (l1, l2) = (get(&p, "l1", 1), get(&p, "l2", 1));
+    let at = |cos_psi: f64| {
+        let d = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * cos_psi).sqrt();
+        let c = dir * d - get(&p, "r", 1) * u(get(&p, "beta", 1));
+        Vector4::new(c.x, c.y, 0.0, 0.05)
+    };
+    assert!(Prrr3::closes(&p, &at(1.0 - 1.1e-3)));
+    assert!(!Prrr3::closes(&p, &at(1.0 - 0.9e-3)));
+    assert!(!Prrr3::closes(&p, &at(1.0 - 1e-6)));
+    // The same at the other fold, the limb folded back on itself (|d| = L_22 - L_21);
+    // limbs 1 and 3 close there.
+    assert!(Prrr3::closes(&p, &at(-1.0 + 1.1e-3)));
+    assert!(!Prrr3::closes(&p, &at(-1.0 + 0.9e-3)));
+}
+
+#[test]
+fn parameter_tables_are_the_papers() {
+    // MODEL.md section 1, Table I: (name, nominal, STD).
+    let beta = [90f64, 210.0, 330.0].map(f64::to_radians);
+    let want: [(&str, &[f64], &[f64]); 17] = [
+        ("l1", &[0.5; 3], &[0.01; 3]),
+        ("l2", &[0.6; 3], &[0.01; 3]),
+        ("m1", &[0.1; 3], &[0.0; 3]),
+        ("m2", &[0.1; 3], &[0.0; 3]),
+        ("a1", &[0.2; 3], &[0.01; 3]),
+        ("a2", &[0.3; 3], &[0.01; 3]),
+        ("r", &[0.107; 3], &[0.0; 3]),
+        ("beta", &beta, &[0.0; 3]),
+        ("elbow", &[1.0, 1.0, -1.0], &[0.0; 3]),
+        ("m_p", &[1.5], &[0.05]),
+        ("m_delta", &[1.0], &[0.0]),
+        ("alpha", &[0.0], &[0.1]),
+        ("g2", &[0.0, 0.0], &[0.01; 2]),
+        ("g3", &[0.7, 0.0], &[0.01; 2]),
+        ("gp", &[0.35, 0.7], &[0.01; 2]),
+        ("k_link", &[1.0 / 12.0], &[0.0]),
+        ("k_platform", &[0.5], &[0.0]),
+    ];
+    assert_eq!(Prrr3::TABLE.len(), want.len());
+    for (def, (name, nominal, std)) in Prrr3::TABLE.iter().zip(want) {
+        assert_eq!(def.name, name);
+        assert_eq!(def.std, std, "{name} STD");
+        for (g, w) in def.nominal.iter().zip(nominal) {
+            assert!((g - w).abs() < 1e-15, "{name}: {:?} vs {nominal:?}", def.nominal);
+        }
+        assert_eq!(def.len(), nominal.len());
+    }
+    // Twenty random parameters.
+    assert_eq!(Prrr3::std_values().iter().filter(|s| **s > 0.0).count(), 20);
+    // MODEL.md section 7.
+    let arm: [(&str, &[f64], &[f64]); 4] = [
+        ("l", &[0.5, 0.5], &[0.01; 2]),
+        ("m", &[1.0, 1.0], &[0.05; 2]),
+        ("a", &[0.25, 0.25], &[0.01; 2]),
+        ("k_link", &[1.0 / 12.0], &[0.0]),
+    ];
+    for (def, (name, nominal, std)) in Arm2r::TABLE.iter().zip(arm) {
+        assert_eq!((def.name, def.nominal, def.std), (name, nominal, std));
+    }
+    assert_eq!(Arm2r::TABLE.len(), 4);
 }
 
 #[test]
