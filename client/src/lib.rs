@@ -8,6 +8,7 @@
 pub mod blocking;
 pub mod cli;
 pub mod client;
+pub mod embedded;
 pub mod error;
 pub mod figures;
 pub mod local;

@@ -108,7 +108,7 @@ pub struct RunArgs {
     /// Run in this process instead of on a server.
     #[arg(long)]
     pub local: bool,
-    /// Worker threads for a local run (0: one per core).
+    /// Engine worker threads of a local run or an embedded server (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Also write paths.csv with the per-step values of the first K samples of each series (local runs).
@@ -117,6 +117,10 @@ pub struct RunArgs {
     /// Do not draw figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// Data directory of an embedded server: its database is DIR/server.db
+    /// (default: the standalone server's database, ~/.local/share/rmuq/server.db on Linux).
+    #[arg(long, value_name = "DIR", env = "RMUQ_DATA_DIR")]
+    pub data_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use rmuq::{Plan, RunSummary, Study, Window};
 
-use super::connect::connect;
+use super::connect::connect_or_embed;
 use super::watch::{Follower, follow};
 use super::{Global, RunArgs};
 use crate::client::CreateOptions;
@@ -35,7 +35,8 @@ pub fn run(global: &Global, args: &RunArgs) -> Result<()> {
 
 /// Creates the study on a server (embedded if need be) and follows it to the end.
 async fn remote(global: &Global, args: &RunArgs, study: &Study, plan: &Plan, progress: &mut Progress) -> Result<()> {
-    let client = &connect(global).await?;
+    let connection = connect_or_embed(global, args.data_dir.clone(), args.threads, progress).await?;
+    let client = &connection.client;
     let record = client.create(study, &CreateOptions::default()).await?;
     progress.note(&format!("study {} created on {}", record.id, client.address()));
     let mut sink = RunSink::create(&args.out, plan, false)?;
@@ -46,7 +47,11 @@ async fn remote(global: &Global, args: &RunArgs, study: &Study, plan: &Plan, pro
             Err(Error::Cancelled(format!("interrupted: study {} cancelled", record.id)))
         }
     };
-    followed.and_then(|summary| sink.finish(&summary, !args.no_figures, progress))
+    let finished = followed.and_then(|summary| sink.finish(&summary, !args.no_figures, progress));
+    if let Some(embedded) = connection.embedded {
+        embedded.stop().await;
+    }
+    finished
 }
 
 impl Follower for RunSink {

@@ -1,0 +1,106 @@
+//! A real rmuq server on a loopback port chosen by the system, for one test.
+
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpListener, TcpStream};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use rmuq_server::{Config, Limits, ServerHandle};
+
+pub struct TestServer {
+    runtime: tokio::runtime::Runtime,
+    handle: Option<ServerHandle>,
+    /// `http://127.0.0.1:PORT`
+    pub address: String,
+    pub dir: tempfile::TempDir,
+}
+
+impl TestServer {
+    pub fn start() -> TestServer {
+        TestServer::with_limits(Limits::default())
+    }
+
+    pub fn with_limits(limits: Limits) -> TestServer {
+        let dir = tempfile::tempdir().unwrap();
+        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+        let config = Config {
+            listen: "127.0.0.1:0".parse().unwrap(),
+            db: dir.path().join("server.db"),
+            threads: 2,
+            max_running: 1,
+            limits,
+            shutdown_grace: Duration::from_secs(2),
+        };
+        let handle = runtime.block_on(rmuq_server::start(config)).unwrap();
+        let address = format!("http://{}", handle.local_addr());
+        TestServer { runtime, handle: Some(handle), address, dir }
+    }
+
+    /// `host:port`, for the proxy.
+    pub fn socket(&self) -> String {
+        self.address.trim_start_matches("http://").to_string()
+    }
+}
+
+impl Drop for TestServer {
+    fn drop(&mut self) {
+        if let Some(handle) = self.handle.take() {
+            self.runtime.block_on(handle.shutdown());
+        }
+    }
+}
+
+/// A TCP proxy in front of a server that cuts each of its first `cuts`
+/// connections once `after_bytes` have gone from the server to the client:
+/// a client watching through it loses its connection mid-stream.
+pub struct CuttingProxy {
+    pub address: String,
+    /// Connections cut so far.
+    pub cut: Arc<AtomicUsize>,
+}
+
+impl CuttingProxy {
+    pub fn start(upstream: String, cuts: usize, after_bytes: usize) -> CuttingProxy {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = format!("http://{}", listener.local_addr().unwrap());
+        let cut = Arc::new(AtomicUsize::new(0));
+        let counter = cut.clone();
+        std::thread::spawn(move || {
+            for (i, client) in listener.incoming().enumerate() {
+                let Ok(client) = client else { return };
+                let Ok(server) = TcpStream::connect(&upstream) else { return };
+                let limit = if i < cuts { Some(after_bytes) } else { None };
+                let counter = counter.clone();
+                let (c2, s2) = (client.try_clone().unwrap(), server.try_clone().unwrap());
+                std::thread::spawn(move || pipe(c2, s2, None, None));
+                std::thread::spawn(move || pipe(server, client, limit, Some(counter)));
+            }
+        });
+        CuttingProxy { address, cut }
+    }
+}
+
+/// Copies `from` to `to`; with a `limit`, closes both ends once it is passed.
+fn pipe(mut from: TcpStream, mut to: TcpStream, limit: Option<usize>, counter: Option<Arc<AtomicUsize>>) {
+    let mut buf = [0u8; 4096];
+    let mut total = 0;
+    loop {
+        let n = match from.read(&mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(n) => n,
+        };
+        if to.write_all(&buf[..n]).is_err() {
+            break;
+        }
+        total += n;
+        if limit.is_some_and(|l| total >= l) {
+            if let Some(c) = &counter {
+                c.fetch_add(1, Ordering::SeqCst);
+            }
+            break;
+        }
+    }
+    let _ = from.shutdown(Shutdown::Both);
+    let _ = to.shutdown(Shutdown::Both);
+}

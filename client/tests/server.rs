@@ -1,0 +1,211 @@
+//! The command line against a real server started in the test (loopback, port 0).
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::server::{CuttingProxy, TestServer};
+use common::*;
+
+/// `rmuq --server ADDRESS args...`
+fn at(server: &str, args: &[&str]) -> std::process::Output {
+    rmuq().arg("--server").arg(server).args(args).output().unwrap()
+}
+
+/// A study long enough to still be running when it is cancelled.
+const LONG: &str = "name = \"long\"\nsamples = 400\n[uncertainty]\nmodel = \"compare\"\n\
+                    [uncertainty.calibration]\nsamples = 400\n";
+
+fn state(server: &str, id: &str) -> String {
+    let o = at(server, &["status", id]);
+    ok(&o);
+    stdout(&o).lines().find_map(|l| l.trim().strip_prefix("state: ").map(str::to_string)).unwrap()
+}
+
+fn wait_for_state(server: &str, id: &str, want: &str) {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while state(server, id) != want {
+        assert!(Instant::now() < deadline, "study {id} never reached {want}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// summary.json without the two fields that measure time.
+fn summary_without_timing(dir: &std::path::Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_seconds");
+    o.remove("sample_steps_per_second");
+    v
+}
+
+#[test]
+fn run_via_the_server_writes_the_same_bytes_as_a_local_run() {
+    let server = TestServer::start();
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let (remote, local) = (dir.path().join("remote"), dir.path().join("local"));
+    let o = at(&server.address, &["run", study.to_str().unwrap(), "--out", remote.to_str().unwrap()]);
+    ok(&o);
+    assert!(stdout(&o).contains(&format!("created on {}", server.address)), "{}", stdout(&o));
+    ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q"]));
+    for file in ["stats.csv", "schedule.csv"] {
+        let (a, b) = (std::fs::read(remote.join(file)).unwrap(), std::fs::read(local.join(file)).unwrap());
+        assert!(a == b, "{file} differs between the server run and the local run");
+    }
+    assert_eq!(summary_without_timing(&remote), summary_without_timing(&local));
+    for fig in ["fig2-nominal.png", "fig3-schedule.svg", "fig4-errors.png"] {
+        assert!(remote.join(fig).exists(), "{fig}");
+    }
+}
+
+#[test]
+fn submit_watch_status_list_export_plot_cancel_delete() {
+    let server = TestServer::start();
+    let s = server.address.as_str();
+    let dir = tempfile::tempdir().unwrap();
+    let tiny = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let long = study(dir.path(), "long.toml", LONG);
+
+    // submit prints the id alone; watch follows it to the end and writes its files.
+    let o = rmuq().args(["--server", s, "--owner", "alice", "submit", tiny.to_str().unwrap()]).output().unwrap();
+    ok(&o);
+    let id = stdout(&o).trim().to_string();
+    assert!(!id.is_empty() && !id.contains(char::is_whitespace), "{id:?}");
+    let watched = dir.path().join("watched");
+    let o = at(s, &["watch", &id, "--out", watched.to_str().unwrap()]);
+    ok(&o);
+    assert!(stdout(&o).contains("step 61/61"), "{}", stdout(&o));
+    let local = dir.path().join("local");
+    ok(&run(&["run", "--local", tiny.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));
+    assert!(std::fs::read(watched.join("stats.csv")).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
+
+    let status = stdout(&at(s, &["status", &id]));
+    for line in ["state: succeeded", "steps: 61/61", "owner: alice", "name: tiny-compare", "random_matrix: final e_x"] {
+        assert!(status.contains(line), "{line:?} in\n{status}");
+    }
+
+    // export: csv is stats.csv byte for byte; jsonl has one object per step.
+    let csv = dir.path().join("e.csv");
+    ok(&at(s, &["export", &id, "--format", "csv", "--out", csv.to_str().unwrap()]));
+    assert!(std::fs::read(&csv).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
+    let jsonl = dir.path().join("e.jsonl");
+    ok(&at(s, &["export", &id, "--format", "jsonl", "--out", jsonl.to_str().unwrap()]));
+    let steps: Vec<serde_json::Value> =
+        std::fs::read_to_string(&jsonl).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(steps.len(), TINY_STEPS);
+    for (k, step) in steps.iter().enumerate() {
+        assert_eq!(step["step"], k as u64);
+        assert_eq!(step["series"].as_array().unwrap().len(), 3);
+    }
+
+    // plot from the server, at the requested size.
+    let png = dir.path().join("fig.png");
+    ok(&at(s, &["plot", &id, "--out", png.to_str().unwrap(), "--width", "800", "--height", "600"]));
+    assert_eq!(png_size(&png), (800, 600));
+
+    // cancel: a running study, then a queued one behind a second long study.
+    let submit_long = |owner: &str| {
+        let o = rmuq().args(["--server", s, "--owner", owner, "submit", long.to_str().unwrap()]).output().unwrap();
+        ok(&o);
+        stdout(&o).trim().to_string()
+    };
+    let running = submit_long("bob");
+    let queued = submit_long("bob");
+    wait_for_state(s, &running, "running");
+    assert_eq!(state(s, &queued), "queued");
+    for id in [&queued, &running] {
+        let o = at(s, &["cancel", id]);
+        ok(&o);
+        assert_eq!(stdout(&o).trim(), format!("{id}: cancelled"));
+    }
+    // A finished study cannot be cancelled: one line, the reason, exit code 4.
+    let o = at(s, &["cancel", &id]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1);
+    assert!(stderr(&o).contains("STUDY_FINISHED"), "{}", stderr(&o));
+
+    // list: everyone's by default, filters by state and by owner.
+    let all = stdout(&at(s, &["list"]));
+    assert_eq!(all.lines().count(), 4, "a header and three studies:\n{all}");
+    let cancelled = stdout(&at(s, &["list", "--state", "cancelled"]));
+    assert_eq!(cancelled.lines().count(), 3, "{cancelled}");
+    let mine = stdout(&rmuq().args(["--server", s, "--owner", "alice", "list", "--mine"]).output().unwrap());
+    assert_eq!(mine.lines().count(), 2, "{mine}");
+    assert!(mine.contains("alice") && !mine.contains("bob"), "{mine}");
+
+    // delete, then the study is gone.
+    ok(&at(s, &["delete", &running]));
+    let o = at(s, &["status", &running]);
+    assert_eq!(o.status.code(), Some(4));
+    assert!(stderr(&o).contains("STUDY_NOT_FOUND"), "{}", stderr(&o));
+    // Watching a cancelled study ends with its reason and exit code 5.
+    let o = at(s, &["watch", &queued]);
+    assert_eq!(o.status.code(), Some(5), "{}\n{}", stdout(&o), stderr(&o));
+}
+
+#[test]
+fn a_study_the_server_refuses_is_one_line_naming_the_field() {
+    let limits = rmuq_server::Limits { max_samples: 10, ..rmuq_server::Limits::default() };
+    let server = TestServer::with_limits(limits);
+    let dir = tempfile::tempdir().unwrap();
+    // Valid on this machine (so the local check passes), too big for this server.
+    let study = study(dir.path(), "big.toml", "samples = 20\n[task]\nt_end = 0.05\n");
+    for args in [vec!["submit", study.to_str().unwrap()], vec!["run", study.to_str().unwrap(), "--out", "unused"]] {
+        let o = at(&server.address, &args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains("invalid study: samples: must be between 1 and 10 (got 20)"), "{err}");
+    }
+}
+
+#[test]
+fn a_watch_cut_mid_stream_resumes_without_gap_or_duplicate() {
+    let server = TestServer::start();
+    let dir = tempfile::tempdir().unwrap();
+    let text = TINY_COMPARE.replace("t_end = 0.3", "t_end = 1.0").replace("window_steps = 10", "window_steps = 5");
+    let study = study(dir.path(), "tiny.toml", &text);
+    let o = at(&server.address, &["submit", study.to_str().unwrap()]);
+    ok(&o);
+    let id = stdout(&o).trim().to_string();
+    // Two cuts, each after about 30 kB of the stream (the whole stream is several times that).
+    let proxy = CuttingProxy::start(server.socket(), 2, 30_000);
+    let watched = dir.path().join("watched");
+    let o = at(&proxy.address, &["watch", &id, "--out", watched.to_str().unwrap()]);
+    ok(&o);
+    assert_eq!(proxy.cut.load(std::sync::atomic::Ordering::SeqCst), 2, "the proxy cut both connections");
+    let resumed = stdout(&o).matches("resumed at step").count();
+    assert_eq!(resumed, 2, "{}", stdout(&o));
+    let local = dir.path().join("local");
+    ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));
+    let (a, b) = (std::fs::read(watched.join("stats.csv")).unwrap(), std::fs::read(local.join("stats.csv")).unwrap());
+    assert!(a == b, "the resumed watch wrote a gap or a duplicate ({} vs {} bytes)", a.len(), b.len());
+}
+
+#[test]
+fn run_with_no_server_starts_an_embedded_one() {
+    // The embedded path is taken only when nothing answers at the default address.
+    if std::net::TcpStream::connect("127.0.0.1:50051").is_ok() {
+        panic!("something listens on 127.0.0.1:50051; this test needs that port free");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let data = dir.path().join("data");
+    let out = dir.path().join("out");
+    let o = rmuq()
+        .env("RMUQ_DATA_DIR", &data)
+        .args(["run", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"])
+        .output()
+        .unwrap();
+    ok(&o);
+    let text = stdout(&o);
+    assert!(text.contains("no server answers at http://127.0.0.1:50051: started an embedded server at"), "{text}");
+    assert!(data.join("server.db").exists(), "the embedded server keeps its database in the data directory");
+    let local = dir.path().join("local");
+    ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));
+    assert!(std::fs::read(out.join("stats.csv")).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
+    assert!(std::fs::read(out.join("schedule.csv")).unwrap() == std::fs::read(local.join("schedule.csv")).unwrap());
+    assert_eq!(png_size(&out.join("fig4-errors.png")), (1200, 800));
+}
