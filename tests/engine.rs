@@ -537,3 +537,27 @@ fn windows_cover_every_step_once_in_order() {
     // Sample evaluations: 1 nominal + 2 x 4 samples + 500 calibration draws, at every step.
     assert_eq!(out.summary.sample_steps, (1 + 2 * 4 + 500) * 201);
 }
+
+#[test]
+#[ignore = "engine bug: once_per_sample discards the redraw counts of the initial draw (src/engine.rs, draw_once_per_sample)"]
+fn once_per_sample_redraws_are_counted() {
+    // The first attempt of sample j's robot uses the same numbers whatever
+    // max_redraws is: the samples lost at step 0 with no redraw allowed are
+    // exactly those whose robot needs at least one redraw.
+    let text = |max_redraws: u64| {
+        format!(
+            "samples = 30\nseed = 2\n[task]\nt_end = 0.2\n[uncertainty]\nmodel = \"parametric\"\n\
+             [uncertainty.parametric]\nresample = \"once_per_sample\"\nmax_redraws = {max_redraws}\n\
+             [uncertainty.parametric.std]\ngp = 0.2\n"
+        )
+    };
+    let strict = run(&plan(&text(0)));
+    let needing_redraws = strict.series(Series::Parametric)[0].lost;
+    assert!(needing_redraws > 0, "the test needs samples whose first draw fails");
+    let out = run(&plan(&text(1000)));
+    let steps = out.series(Series::Parametric);
+    assert_eq!(steps.last().copied().expect("steps").lost, 0, "redraws keep every sample");
+    assert!(steps[0].redraws >= needing_redraws, "step 0 reports {} redraws", steps[0].redraws);
+    assert!(steps[1..].iter().all(|s| s.redraws == 0), "a robot drawn once is not redrawn");
+    assert_eq!(out.summary.series[1].redraws, steps[0].redraws);
+}
