@@ -561,3 +561,29 @@ fn once_per_sample_redraws_are_counted() {
     assert!(steps[1..].iter().all(|s| s.redraws == 0), "a robot drawn once is not redrawn");
     assert_eq!(out.summary.series[1].redraws, steps[0].redraws);
 }
+
+#[test]
+fn long_windows_split_into_chunks_change_no_path() {
+    // A window holds at most 64 MiB of sample values; beyond that the engine
+    // advances it in shorter chunks. With the engine's present layout (7
+    // values and a redraw count, 60 bytes per sample and step) 4000 samples
+    // fit 279 steps: one window of 301 steps is advanced as 279 + 22. The
+    // first samples must not notice.
+    let text = |samples: u64| {
+        format!(
+            "samples = {samples}\nseed = 6\nwindow_steps = 1000\n[task]\nt_end = 1.5\n[uncertainty]\n\
+             model = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.3\nsigma_e = 0.1\n"
+        )
+    };
+    let large = run_traced(&plan(&text(4000)), 2, 3);
+    assert_eq!(large.windows.len(), 1);
+    assert_eq!(large.windows[0].steps.len(), 301);
+    let small = run_traced(&plan(&text(3)), 2, 3);
+    for j in 0..3 {
+        assert_eq!(
+            bits(&small.trace(Series::RandomMatrix, j)),
+            bits(&large.trace(Series::RandomMatrix, j)),
+            "sample {j}"
+        );
+    }
+}
