@@ -1,4 +1,4 @@
-//! The closed loop of MODEL.md section 4: the quintic reference, the PD law
+//! The closed loop of docs/model.md section 4: the quintic reference, the PD law
 //! on the nominal model, and the semi-implicit Euler step.
 
 use nalgebra::{Matrix4, Vector2, Vector4};

@@ -249,7 +249,7 @@ fn the_papers_nominal_response() {
 
 #[test]
 fn the_nominal_series_is_the_closed_loop_of_the_model() {
-    // MODEL.md section 4, step by step: PD on the nominal E~ at the observed
+    // docs/model.md section 4, step by step: PD on the nominal E~ at the observed
     // state, M~ zdd = E~ tau - C~ zd, semi-implicit Euler, matrices of step k
     // held over the step.
     let plan = plan("[task]\nt_end = 6.0");
@@ -335,7 +335,7 @@ fn dispersion_is_normalized_by_the_mean_and_zero_for_a_zero_mean() {
     assert_eq!(dispersion(std::iter::empty::<&Matrix4<f64>>()), 0.0);
 }
 
-/// Normalized dispersion of matrices about their sample mean (MODEL.md section 5).
+/// Normalized dispersion of matrices about their sample mean (docs/model.md section 5).
 fn dispersion(matrices: &[Matrix4<f64>]) -> (f64, f64) {
     let n = matrices.len() as f64;
     let mean = matrices.iter().fold(Matrix4::zeros(), |a, m| a + m) / n;

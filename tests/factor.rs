@@ -1,4 +1,4 @@
-//! The factorizations of the random-matrix model (MODEL.md section 5):
+//! The factorizations of the random-matrix model (docs/model.md section 5):
 //! Cholesky of `M~`, pivoted LU of `C~` and `E~`, including the zero and
 //! singular `C~` met at rest, where the germ product must give back the
 //! very same singular matrix.
@@ -16,7 +16,7 @@ fn gaussian(index: u64) -> Matrix4<f64> {
     Matrix4::from_fn(|_, _| StandardNormal.sample(&mut rng))
 }
 
-/// The reduced matrices at the paper's test state (MODEL.md section 3).
+/// The reduced matrices at the paper's test state (docs/model.md section 3).
 fn paper_matrices() -> rmuq::mechanism::Reduced<4> {
     let p = Prrr3::params(&Prrr3::nominal_values());
     Prrr3::reduced(&p, &Vector4::new(0.3, 0.3, 0.0, 0.05), &Vector4::new(0.1, -0.2, 0.3, 0.05)).expect("closes")

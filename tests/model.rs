@@ -1,4 +1,4 @@
-//! MODEL.md sections 1 to 3 and 7: the test vector, the closed forms of the
+//! docs/model.md sections 1 to 3 and 7: the test vector, the closed forms of the
 //! matrices, and the invariants any implementation must pass.
 //!
 //! The closed forms are checked against independent constructions written
@@ -125,7 +125,7 @@ fn n(a: f64) -> Vector2<f64> {
     Vector2::new(-a.sin(), a.cos())
 }
 
-/// `M(q)` of MODEL.md section 3, transcribed entry by entry.
+/// `M(q)` of docs/model.md section 3, transcribed entry by entry.
 fn mass10(p: &[f64], q: &Q) -> M10 {
     let mut m = M10::zeros();
     let k = get(p, "k_link", 0);
@@ -201,7 +201,7 @@ fn mass10_from_bodies(p: &[f64], q: &Q) -> M10 {
     m
 }
 
-/// `C(q, qd)` of MODEL.md section 3, transcribed entry by entry.
+/// `C(q, qd)` of docs/model.md section 3, transcribed entry by entry.
 fn coriolis10(p: &[f64], q: &Q, qd: &Q) -> M10 {
     let mut c = M10::zeros();
     for i in 0..3 {
@@ -350,7 +350,7 @@ fn unreachable_poses_do_not_close() {
 
 #[test]
 fn parameter_tables_are_the_papers() {
-    // MODEL.md section 1, Table I: (name, nominal, STD).
+    // docs/model.md section 1, Table I: (name, nominal, STD).
     let beta = [90f64, 210.0, 330.0].map(f64::to_radians);
     let want: [(&str, &[f64], &[f64]); 17] = [
         ("l1", &[0.5; 3], &[0.01; 3]),
@@ -382,7 +382,7 @@ fn parameter_tables_are_the_papers() {
     }
     // Twenty random parameters.
     assert_eq!(Prrr3::std_values().iter().filter(|s| **s > 0.0).count(), 20);
-    // MODEL.md section 7.
+    // docs/model.md section 7.
     let arm: [(&str, &[f64], &[f64]); 4] = [
         ("l", &[0.5, 0.5], &[0.01; 2]),
         ("m", &[1.0, 1.0], &[0.05; 2]),
@@ -471,6 +471,20 @@ fn reduced_matrices_are_the_projections_of_the_full_ones() {
 }
 
 #[test]
+fn input_matrix_alone_is_the_reduced_one() {
+    for (label, p) in parameter_sets() {
+        for (z, zd) in poses() {
+            let e = Prrr3::input_matrix(&p, &z).expect("closes");
+            let want = Prrr3::reduced(&p, &z, &zd).expect("closes").e;
+            assert_close(&e, &want, 1e-15, &format!("{label}: E~ at {z}"));
+        }
+    }
+    assert!(Prrr3::input_matrix(&nominal(), &Vector4::new(2.0, 2.0, 0.0, 0.05)).is_none());
+    let (z, zd) = arm_states()[0];
+    assert_eq!(Arm2r::input_matrix(&arm(), &z), Some(Arm2r::reduced(&arm(), &z, &zd).expect("no constraints").e));
+}
+
+#[test]
 fn reduced_mass_rate_minus_twice_coriolis_is_skew() {
     for (label, p) in parameter_sets() {
         for (z, zd) in poses() {
@@ -556,7 +570,7 @@ fn kinetic_energy_is_conserved_without_input() {
     }
 }
 
-// The planar 2R arm (MODEL.md section 7).
+// The planar 2R arm (docs/model.md section 7).
 
 fn arm() -> [f64; 7] {
     Arm2r::params(&Arm2r::nominal_values())

@@ -1,4 +1,4 @@
-//! Random streams (MODEL.md section 6): each (seed, model, sample, step)
+//! Random streams (docs/model.md section 6): each (seed, model, sample, step)
 //! has its own stream, so nothing depends on threads or study size.
 
 use rand::Rng;

@@ -1,4 +1,4 @@
-//! Per-step statistics (MODEL.md section 6): type-7 quantiles, the summary
+//! Per-step statistics (docs/model.md section 6): type-7 quantiles, the summary
 //! of one metric, and the degenerate cases a study meets (one sample left,
 //! none left).
 

@@ -1,4 +1,4 @@
-//! Wishart germs (MODEL.md section 5): the ensembles' parameters, and the
+//! Wishart germs (docs/model.md section 5): the ensembles' parameters, and the
 //! moments of Bartlett draws for both ensembles at sigma in {0.1, 0.3, 0.6}.
 //!
 //! Every moment is checked as the sample mean of a scalar statistic X over
