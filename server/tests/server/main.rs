@@ -5,6 +5,8 @@ mod support;
 
 mod create_watch;
 mod requests;
+mod restart;
 mod scheduling;
 mod services;
 mod validation;
+mod watchers;

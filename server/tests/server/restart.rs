@@ -1,0 +1,148 @@
+//! A server process killed or stopped mid-study: on the next start the study
+//! reruns and completes with the same bytes, and a resumed watch sees every
+//! step exactly once.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rmuq_proto::v1::{self, State};
+use tonic::Code;
+
+use crate::support::*;
+
+/// `rmuq-server` as a child process (killed when dropped).
+struct ServerProcess {
+    child: Option<Child>,
+    url: String,
+}
+
+impl ServerProcess {
+    fn start(db: &Path) -> ServerProcess {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rmuq-server"))
+            .args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"])
+            .arg(db)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("the server binary starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        let addr = line.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
+        ServerProcess { url: format!("http://{addr}"), child: Some(child) }
+    }
+
+    /// Sends signal `name` (`-TERM`, `-INT`) and waits for the exit, off the
+    /// runtime so that this process's clients keep answering meanwhile.
+    async fn stop(mut self, name: &str) -> (std::process::ExitStatus, Duration) {
+        let mut child = self.child.take().unwrap();
+        let asked = Instant::now();
+        let status = Command::new("kill").args([name, &child.id().to_string()]).status().unwrap();
+        assert!(status.success());
+        let exit = tokio::task::spawn_blocking(move || child.wait().unwrap()).await.unwrap();
+        (exit, asked.elapsed())
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Reads a watch until it has at least `steps` steps (or it ends).
+async fn watch_some(
+    client: &mut Client,
+    name: &str,
+    steps_wanted: usize,
+) -> (Watched, tonic::Streaming<v1::WatchStudyResponse>) {
+    let request = v1::WatchStudyRequest { name: name.into(), from_step: 0 };
+    let mut stream = client.watch_study(request).await.unwrap().into_inner();
+    let mut watched = Watched::default();
+    while steps(&watched.windows).len() < steps_wanted {
+        let message = stream.message().await.unwrap().expect("the study is still running");
+        record(&mut watched, message.event.unwrap());
+    }
+    (watched, stream)
+}
+
+/// The server's results for `name` equal a direct engine run.
+async fn assert_identical_to_direct(
+    client: &mut Client,
+    name: &str,
+    (windows, summary): &(Vec<rmuq::Window>, rmuq::RunSummary),
+) {
+    let replay = watch(client, name, 0).await;
+    assert_eq!(csv(&replay.windows), csv(&windows), "byte-identical statistics");
+    let mut got = replay.summary();
+    got.wall_seconds = summary.wall_seconds;
+    got.sample_steps_per_second = summary.sample_steps_per_second;
+    assert_eq!(got, *summary);
+}
+
+#[tokio::test]
+async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_duplicate() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("rmuq.db");
+    let study = long(7);
+    let first = ServerProcess::start(&db);
+    let mut client = connect(&first.url).await;
+    let created = create(&mut client, "ann", &study).await;
+    let (mut seen, _stream) = watch_some(&mut client, &created.name, 200).await;
+    drop(first); // SIGKILL, mid-study
+    let next = steps(&seen.windows).len() as u64;
+    assert!(next < 1201, "killed before the end");
+
+    let second = ServerProcess::start(&db);
+    let mut client = connect(&second.url).await;
+    let resumed = watch(&mut client, &created.name, next).await;
+    assert!(resumed.status.is_none(), "{:?}", resumed.status);
+    let snapshot = resumed.snapshot.as_ref().unwrap();
+    assert!(snapshot.steps_done >= next, "what was streamed had been stored");
+    assert!(resumed.summary.is_some());
+    seen.windows.extend(resumed.windows);
+    let engine = direct(&study);
+    assert_eq!(steps(&seen.windows), steps(&engine.0), "every step once, in order, unchanged");
+    let done = get(&mut client, &created.name).await;
+    assert_eq!((done.state, done.attempts, done.steps_done), (State::Succeeded as i32, 2, 1201));
+    assert_identical_to_direct(&mut client, &created.name, &engine).await;
+}
+
+#[tokio::test]
+async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("rmuq.db");
+    let study = long(8);
+    let first = ServerProcess::start(&db);
+    let mut client = connect(&first.url).await;
+    let created = create(&mut client, "ann", &study).await;
+    let (mut watched, mut stream) = watch_some(&mut client, &created.name, 100).await;
+    let stopped = tokio::spawn(first.stop("-TERM"));
+    let ended = loop {
+        match stream.message().await {
+            Ok(Some(message)) => record(&mut watched, message.event.unwrap()),
+            Ok(None) => panic!("the stream ended without a status"),
+            Err(status) => break status,
+        }
+    };
+    assert_eq!(ended.code(), Code::Unavailable, "{}", ended.message());
+    let (exit, took) = stopped.await.unwrap();
+    assert!(exit.success(), "{exit:?}");
+    assert!(took < Duration::from_secs(4), "stopped in {took:?}, within the grace period");
+
+    let second = ServerProcess::start(&db);
+    let mut client = connect(&second.url).await;
+    let resumed = watch(&mut client, &created.name, steps(&watched.windows).len() as u64).await;
+    watched.windows.extend(resumed.windows);
+    let engine = direct(&study);
+    assert_eq!(steps(&watched.windows), steps(&engine.0), "every step once, in order, unchanged");
+    let done = get(&mut client, &created.name).await;
+    assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2));
+    assert_identical_to_direct(&mut client, &created.name, &engine).await;
+    let (exit, took) = second.stop("-INT").await;
+    assert!(exit.success() && took < Duration::from_secs(4), "SIGINT stops it cleanly too ({exit:?}, {took:?})");
+}

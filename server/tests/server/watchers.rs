@@ -1,0 +1,58 @@
+//! Many watchers, and one that never reads, do not slow a study down.
+
+use rmuq_proto::v1::{self, State};
+
+use crate::support::*;
+
+const WATCHERS: usize = 50;
+/// Channels the watchers share (several streams per HTTP/2 connection, as
+/// real clients have them).
+const CHANNELS: usize = 5;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fifty_watchers_and_a_stalled_one_do_not_hurt_the_study() {
+    let server = TestServer::start(|c| c.max_running = 1).await;
+    let mut client = server.client().await;
+    let study = long(9);
+
+    let alone = create(&mut client, "ann", &study).await;
+    let baseline = watch(&mut client, &alone.name, 0).await.summary().wall_seconds;
+
+    let watched = create(&mut client, "ann", &study).await;
+    // A client that opens a stream and never reads it, on its own connection.
+    let mut stalled_client = server.client().await;
+    let request = v1::WatchStudyRequest { name: watched.name.clone(), from_step: 0 };
+    let stalled = stalled_client.watch_study(request).await.unwrap();
+    let mut channels = Vec::new();
+    for _ in 0..CHANNELS {
+        channels.push(server.client().await);
+    }
+    let watchers: Vec<_> = (0..WATCHERS)
+        .map(|i| {
+            let mut client = channels[i % CHANNELS].clone();
+            let name = watched.name.clone();
+            tokio::spawn(async move { watch(&mut client, &name, 0).await })
+        })
+        .collect();
+    let mut results = Vec::new();
+    for w in watchers {
+        results.push(w.await.unwrap());
+    }
+    let done = wait_for(&mut client, &watched.name, State::Succeeded).await;
+    let with_watchers = done.summary.as_ref().unwrap().wall_seconds;
+
+    eprintln!("wall time alone {baseline:.3} s, with watchers {with_watchers:.3} s");
+    let (windows, _) = direct(&study);
+    for r in &results {
+        assert!(r.status.is_none(), "{:?}", r.status);
+        assert_eq!(r.windows, windows, "every watcher saw every step once");
+    }
+    // Generous on purpose: the watchers share the machine's cores with the
+    // engine, but their cost must not grow into a multiple of the study.
+    assert!(
+        with_watchers <= 3.0 * baseline + 1.0,
+        "with {WATCHERS} watchers and a stalled one: {with_watchers:.2} s; alone: {baseline:.2} s"
+    );
+    drop(stalled);
+    server.handle.shutdown().await;
+}
