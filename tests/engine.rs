@@ -387,6 +387,50 @@ fn calibration_estimates_the_parametric_dispersion() {
 }
 
 #[test]
+fn random_matrix_plants_have_the_ensembles_mean() {
+    // One step from rest towards a step reference: z_1 - z_0 = dt² M⁻¹ E tau,
+    // linear in the perturbed E = (P L) A_E U and in M⁻¹ = L⁻ᵀ A_M⁻¹ L⁻¹. So
+    // the mean displacement is the nominal one times E[A] (germ on E) or
+    // E[A⁻¹] (germ on M): 1/sqrt(1 - sigma²) for both in the optimal
+    // ensemble; 1 and p / (p - n - 1) in the mean-matched one.
+    let sigma: f64 = 0.5;
+    let optimal = 1.0 / (1.0 - sigma * sigma).sqrt();
+    let p = 5.0 / (sigma * sigma);
+    let samples = 4000;
+    for (ensemble, germ, factor) in [
+        ("optimal", "sigma_m", optimal),
+        ("optimal", "sigma_e", optimal),
+        ("mean_matched", "sigma_m", p / (p - 5.0)),
+        ("mean_matched", "sigma_e", 1.0),
+    ] {
+        let text = format!(
+            "samples = {samples}\nseed = 31\n[task]\nt_end = 0.005\ntrajectory = \"step\"\n[uncertainty]\n\
+             model = \"random_matrix\"\n[uncertainty.random_matrix]\nensemble = \"{ensemble}\"\n\
+             sigma_m = 0\nsigma_c = 0\nsigma_e = 0\n{germ} = {sigma}\n"
+        )
+        .replace(&format!("{germ} = 0\n"), "");
+        let out = run(&plan(&text));
+        let start = out.series(Series::Nominal)[0].stats.clone().expect("running").metrics;
+        let nominal = out.series(Series::Nominal)[1].stats.clone().expect("running").metrics;
+        let step = out.series(Series::RandomMatrix)[1];
+        assert_eq!(step.n, samples);
+        let perturbed = step.stats.clone().expect("running").metrics;
+        // x_E, y_E, phi_E, delta: the sample mean is within 5 standard errors.
+        for m in 2..6 {
+            let want = factor * (nominal[m].mean - start[m].mean);
+            let got = perturbed[m].mean - start[m].mean;
+            let se = perturbed[m].std / (samples as f64).sqrt();
+            let what = format!("{ensemble} {germ}: {}", METRICS[m]);
+            assert!((got - want).abs() < 5.0 * se, "{what}: mean step {got:e}, want {want:e} (se {se:e})");
+            // x_E and y_E carry the reference step; phi_E and delta move only by coupling.
+            if factor != 1.0 && m < 4 {
+                assert!((factor - 1.0) * (want / factor).abs() > 5.0 * se, "{what}: the test resolves the factor");
+            }
+        }
+    }
+}
+
+#[test]
 fn table_schedules_interpolate_and_hold() {
     let out = run(&plan(
         "samples = 3\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n\
