@@ -631,3 +631,42 @@ fn long_windows_split_into_chunks_change_no_path() {
         );
     }
 }
+
+#[test]
+fn the_summary_is_rebuilt_from_the_windows_alone() {
+    let plan = plan(
+        "samples = 12\nseed = 3\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"compare\"\n\
+         [uncertainty.calibration]\nsamples = 10\nsigma_max = 0.05\n",
+    );
+    let out = run(&plan);
+    let mut tally = rmuq::summary::Tally::new(&plan);
+    for w in &out.windows {
+        tally.add(w);
+    }
+    assert_eq!(tally.finish(out.summary.wall_seconds), out.summary);
+    assert!(out.summary.clamped > 0);
+    // summary.json holds what the issue lists.
+    let json: serde_json::Value = serde_json::from_str(&rmuq::report::summary_json(&out.summary)).expect("JSON");
+    for key in ["study", "seed", "series", "clamped", "wall_seconds", "sample_steps_per_second"] {
+        assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(json["seed"], 3);
+    assert_eq!(json["study"]["uncertainty"]["calibration"]["sigma_max"], 0.05);
+    assert_eq!(json["study"]["task"]["dt"], 0.005, "defaults are filled in");
+    let series = json["series"].as_array().expect("an array");
+    assert_eq!(series.len(), 3);
+    for s in series {
+        for key in [
+            "final_e_x_mean",
+            "final_e_x_std",
+            "final_e_phi_mean",
+            "final_e_phi_std",
+            "e_x_mean_integral",
+            "lost",
+            "redraws",
+        ] {
+            assert!(s.get(key).is_some(), "summary.json series lacks {key}");
+        }
+    }
+    assert_eq!(series[2]["series"], "random_matrix");
+}
