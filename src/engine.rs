@@ -91,8 +91,9 @@ struct Germs<const N: usize> {
 struct SeriesRun<P, const N: usize> {
     series: Series,
     states: Vec<State<N>>,
-    /// Parameters drawn once per sample (parametric, `once_per_sample` only).
-    params: Vec<P>,
+    /// Parameters drawn once per sample, with the redraws they took
+    /// (parametric, `once_per_sample` only).
+    params: Vec<(P, u32)>,
     /// Per block: `[step][value][sample in block]`, NaN for a lost sample.
     values: Vec<f64>,
     /// Per block: `[step][sample in block]`.
@@ -209,7 +210,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         for (state, d) in run.states.iter_mut().zip(&drawn) {
             state.alive &= d.is_some();
         }
-        run.params = drawn.into_iter().map(|d| d.map_or(self.nominal, |(p, _)| p)).collect();
+        run.params = drawn.into_iter().map(|d| d.unwrap_or((self.nominal, 0))).collect();
     }
 
     /// Advances every series over `steps` and appends their statistics to `window`.
@@ -312,7 +313,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         k: u64,
         state: &mut State<N>,
         germs: Option<&Germs<N>>,
-        once: Option<&M::Params>,
+        once: Option<&(M::Params, u32)>,
     ) -> Option<([f64; VALUES], u32)> {
         if !state.alive {
             return None;
@@ -331,7 +332,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         k: u64,
         state: &mut State<N>,
         germs: Option<&Germs<N>>,
-        once: Option<&M::Params>,
+        once: Option<&(M::Params, u32)>,
     ) -> Option<([f64; VALUES], u32)> {
         let (z, zd) = (state.z, state.zd);
         if !(z.iter().chain(zd.iter()).all(|x| x.is_finite())) {
@@ -352,7 +353,8 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let (tau, cond) = pd_torque(&e_lu, &nominal_e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
         let (plant, redraws) = match (series, nominal) {
             (Series::Parametric, _) => match once {
-                Some(p) => (M::reduced(p, &z, &zd)?, 0),
+                // The robot's own redraws are reported at step 0, when it was drawn.
+                Some((p, redraws)) => (M::reduced(p, &z, &zd)?, if k == 0 { *redraws } else { 0 }),
                 None => self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?,
             },
             (Series::RandomMatrix, Some(nominal)) => {

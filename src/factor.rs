@@ -20,6 +20,8 @@ pub struct Lu<const N: usize> {
 
 impl<const N: usize> Lu<N> {
     /// LU with partial pivoting (largest magnitude in the column).
+    // Elimination reads as the textbook's index loops.
+    #[allow(clippy::needless_range_loop)]
     pub fn new(a: &SMatrix<f64, N, N>) -> Lu<N> {
         // Row-major working copy: eliminations then run along contiguous rows.
         let mut w: [[f64; N]; N] = std::array::from_fn(|r| std::array::from_fn(|c| a[(r, c)]));

@@ -108,6 +108,8 @@ impl<const N: usize> Germ<N> {
 
 impl<const N: usize> Bartlett<N> {
     /// `A = s T Tᵀ` with `T` lower triangular, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`.
+    // The triangular product reads as its index formula.
+    #[allow(clippy::needless_range_loop)]
     fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> SMatrix<f64, N, N> {
         let mut t = [[0.0; N]; N];
         for j in 0..N {

@@ -583,7 +583,6 @@ fn windows_cover_every_step_once_in_order() {
 }
 
 #[test]
-#[ignore = "engine bug: once_per_sample discards the redraw counts of the initial draw (src/engine.rs, draw_once_per_sample)"]
 fn once_per_sample_redraws_are_counted() {
     // The first attempt of sample j's robot uses the same numbers whatever
     // max_redraws is: the samples lost at step 0 with no redraw allowed are
