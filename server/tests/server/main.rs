@@ -3,7 +3,11 @@
 
 mod support;
 
+#[path = "../../../tests/support/python.rs"]
+mod python;
+
 mod create_watch;
+mod python_client;
 mod requests;
 mod restart;
 mod scheduling;

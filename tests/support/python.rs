@@ -1,0 +1,166 @@
+//! Python for Rust tests: finds `python3`, makes sure the pinned packages of
+//! `python/requirements.txt` are importable, and runs scripts with them.
+//!
+//! Packages already installed (as `.ci/run` does) are used as they are;
+//! otherwise they are installed once from PyPI with
+//! `python3 -m pip install --target <workspace>/target/python-deps`, so a
+//! test never changes the system's Python. Shared by the server's and the
+//! client's tests through `#[path = ".../tests/support/python.rs"] mod python;`.
+
+#![allow(dead_code)]
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+/// A Python interpreter with the pinned packages on its path.
+#[derive(Clone, Debug)]
+pub struct Python {
+    pub exe: PathBuf,
+    /// `PYTHONPATH` entries, first wins.
+    pub path: Vec<PathBuf>,
+}
+
+/// The workspace root: the first ancestor of this crate with `python/requirements.txt`.
+pub fn workspace_root() -> PathBuf {
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    here.ancestors()
+        .find(|d| d.join("python/requirements.txt").is_file())
+        .expect("python/requirements.txt above the crate")
+        .to_path_buf()
+}
+
+pub fn requirements() -> PathBuf {
+    workspace_root().join("python/requirements.txt")
+}
+
+/// Where missing packages are installed.
+pub fn deps_dir() -> PathBuf {
+    workspace_root().join("target/python-deps")
+}
+
+/// The interpreter, with every pinned package importable (installed on first use).
+pub fn python() -> Python {
+    static READY: OnceLock<Result<Python, String>> = OnceLock::new();
+    READY.get_or_init(prepare).clone().unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn prepare() -> Result<Python, String> {
+    let exe = find_python3()?;
+    let python = Python { exe, path: vec![deps_dir()] };
+    if python.has_pins()? {
+        return Ok(python);
+    }
+    install(&python)?;
+    match python.has_pins()? {
+        true => Ok(python),
+        false => Err(format!("installed {} but the pinned versions still do not import", requirements().display())),
+    }
+}
+
+fn find_python3() -> Result<PathBuf, String> {
+    let candidates = std::env::var_os("PYTHON3").map(PathBuf::from).into_iter().chain([PathBuf::from("python3")]);
+    for exe in candidates {
+        if Command::new(&exe).arg("--version").output().is_ok_and(|o| o.status.success()) {
+            return Ok(exe);
+        }
+    }
+    Err("these tests need python3 (on PATH, or named by $PYTHON3)".into())
+}
+
+/// Checks every `name==version` line of the requirements against what imports.
+const CHECK: &str = r##"
+import sys, importlib.metadata as md
+bad = []
+for line in open(sys.argv[1]):
+    line = line.split("#")[0].strip()
+    if not line:
+        continue
+    name, _, want = line.partition("==")
+    try:
+        have = md.version(name.strip())
+    except md.PackageNotFoundError:
+        have = None
+    if have != want.strip():
+        bad.append(f"{name.strip()}: want {want.strip()}, have {have}")
+import grpc, grpc_tools.protoc, grpc_health.v1.health_pb2, google.protobuf
+print("; ".join(bad))
+sys.exit(1 if bad else 0)
+"##;
+
+impl Python {
+    /// `python3` with this path, ready for arguments.
+    pub fn command(&self) -> Command {
+        let mut command = Command::new(&self.exe);
+        let mut path: Vec<PathBuf> = self.path.clone();
+        if let Some(existing) = std::env::var_os("PYTHONPATH") {
+            path.extend(std::env::split_paths(&existing));
+        }
+        command.env("PYTHONPATH", std::env::join_paths(path).expect("PYTHONPATH entries are valid"));
+        command.env("PYTHONDONTWRITEBYTECODE", "1");
+        command
+    }
+
+    /// The same interpreter with `dir` first on its path.
+    pub fn with_path(&self, dir: impl Into<PathBuf>) -> Python {
+        let mut python = self.clone();
+        python.path.insert(0, dir.into());
+        python
+    }
+
+    /// Runs `script` with `args`; panics with its output unless it exits 0.
+    pub fn run(&self, script: &Path, args: &[&OsStr]) -> Output {
+        let output = self.command().arg(script).args(args).output().expect("python3 runs");
+        if !output.status.success() {
+            panic!(
+                "{} failed ({}):\n--- stdout\n{}\n--- stderr\n{}",
+                script.display(),
+                output.status,
+                String::from_utf8_lossy(&output.stdout),
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        output
+    }
+
+    fn has_pins(&self) -> Result<bool, String> {
+        let output = self
+            .command()
+            .args(["-c", CHECK])
+            .arg(requirements())
+            .output()
+            .map_err(|e| format!("running python3: {e}"))?;
+        Ok(output.status.success())
+    }
+}
+
+/// Installs the requirements into a fresh directory and moves it into place,
+/// so that a concurrent test never sees a half-installed tree.
+fn install(python: &Python) -> Result<(), String> {
+    let target = deps_dir();
+    let staging = target.with_file_name(format!("python-deps.{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    let output = Command::new(&python.exe)
+        .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-input", "--target"])
+        .arg(&staging)
+        .arg("-r")
+        .arg(requirements())
+        .output()
+        .map_err(|e| format!("running pip: {e}"))?;
+    if !output.status.success() {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(format!(
+            "pip could not install {} from PyPI:\n{}",
+            requirements().display(),
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    if python.has_pins().unwrap_or(false) {
+        // Another test process finished first.
+        let _ = std::fs::remove_dir_all(&staging);
+        return Ok(());
+    }
+    let _ = std::fs::remove_dir_all(&target);
+    std::fs::rename(&staging, &target).map_err(|e| format!("moving {} into place: {e}", staging.display()))
+}
