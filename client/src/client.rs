@@ -138,6 +138,19 @@ impl Client {
         request
     }
 
+    /// A failed unary call; a call cut by its deadline says which.
+    fn fail(&self, status: tonic::Status) -> Error {
+        let timed_out = matches!(status.code(), Code::Cancelled | Code::DeadlineExceeded)
+            && rmuq_proto::error::reason_of(&status).is_none();
+        if timed_out {
+            return Error::Unreachable(format!(
+                "{} did not answer within the deadline of {:?}",
+                self.address, self.options.deadline
+            ));
+        }
+        from_status(status)
+    }
+
     /// Queues `study`; returns its record (state QUEUED).
     pub async fn create(&self, study: &Study, options: &CreateOptions) -> Result<StudyInfo> {
         let message = v1::CreateStudyRequest {
@@ -145,13 +158,13 @@ impl Client {
             priority: options.priority,
             request_id: options.request_id.clone(),
         };
-        let record = self.inner.clone().create_study(self.request(message, true)).await.map_err(from_status)?;
+        let record = self.inner.clone().create_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
         StudyInfo::from_pb(record.into_inner())
     }
 
     pub async fn get(&self, id: &str) -> Result<StudyInfo> {
         let message = v1::GetStudyRequest { name: study_name(id) };
-        let record = self.inner.clone().get_study(self.request(message, true)).await.map_err(from_status)?;
+        let record = self.inner.clone().get_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
         StudyInfo::from_pb(record.into_inner())
     }
 
@@ -166,8 +179,13 @@ impl Client {
                 state: filter.state.map_or(v1::State::Unspecified, State::to_pb) as i32,
                 owner: filter.owner.clone().unwrap_or_default(),
             };
-            let page =
-                self.inner.clone().list_studies(self.request(message, true)).await.map_err(from_status)?.into_inner();
+            let page = self
+                .inner
+                .clone()
+                .list_studies(self.request(message, true))
+                .await
+                .map_err(|s| self.fail(s))?
+                .into_inner();
             for record in page.studies {
                 studies.push(StudyInfo::from_pb(record)?);
             }
@@ -180,13 +198,13 @@ impl Client {
 
     pub async fn cancel(&self, id: &str) -> Result<StudyInfo> {
         let message = v1::CancelStudyRequest { name: study_name(id) };
-        let record = self.inner.clone().cancel_study(self.request(message, true)).await.map_err(from_status)?;
+        let record = self.inner.clone().cancel_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
         StudyInfo::from_pb(record.into_inner())
     }
 
     pub async fn delete(&self, id: &str) -> Result<()> {
         let message = v1::DeleteStudyRequest { name: study_name(id) };
-        self.inner.clone().delete_study(self.request(message, true)).await.map_err(from_status)?;
+        self.inner.clone().delete_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
         Ok(())
     }
 
