@@ -300,9 +300,11 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
     let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
     let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
+    // Reachability means nothing with a refused robot: judge the poses only on a valid one.
+    let robot_ok = ck.errors.is_empty() || ck.errors.iter().all(|e| !e.field.starts_with("mechanism."));
     let model =
         ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
-    let task = check_task(&mut ck, &study.task, mechanism, &nominal, limits);
+    let task = check_task(&mut ck, &study.task, mechanism, robot_ok.then_some(nominal.as_slice()), limits);
     let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, mechanism);
     let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
     let calibration =
@@ -383,7 +385,7 @@ fn check_task(
     ck: &mut Checker,
     spec: &TaskSpec,
     kind: MechanismKind,
-    nominal: &[f64],
+    robot: Option<&[f64]>,
     limits: &Limits,
 ) -> Option<Task> {
     let n = kind.dof();
@@ -391,7 +393,7 @@ fn check_task(
     let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
         let v = given.clone().unwrap_or(default);
         let v = ck.vector(field, &Numbers::List(v), n)?;
-        if !kind.closes(nominal, &v) {
+        if robot.is_some_and(|nominal| !kind.closes(nominal, &v)) {
             ck.refuse(
                 field,
                 format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()),

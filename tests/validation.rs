@@ -300,9 +300,9 @@ fn vectors_must_have_the_right_length() {
 #[test]
 fn parameters_must_stay_in_their_domain() {
     refused("[mechanism.parameters]\nm1 = [0.1, 0, 0.1]", "mechanism.parameters.m1[1]", &["must be > 0 kg"]);
-    // A zero link also leaves the default poses out of reach, which is said too.
+    // Reachability is only judged on a valid robot: the zero link alone is refused.
     let errors = refusals("[mechanism.parameters]\nl1 = [0.5, 0, 0.5]");
-    assert_refused(&errors, &["mechanism.parameters.l1[1]", "task.z0", "task.z_end"], &["must be > 0 m"]);
+    assert_refused(&errors, &["mechanism.parameters.l1[1]"], &["must be > 0 m"]);
     refused("[mechanism.parameters]\nm_p = -1", "mechanism.parameters.m_p[0]", &["must be > 0 kg"]);
     refused("[mechanism.parameters]\nelbow = [1, 1, 0]", "mechanism.parameters.elbow[2]", &["must be +1 or -1"]);
     refused("[uncertainty.parametric.std]\nalpha = -0.1", "uncertainty.parametric.std.alpha[0]", &["must be >= 0 rad"]);
