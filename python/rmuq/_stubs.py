@@ -9,6 +9,7 @@ path the generated code itself uses.
 
 import os
 import pathlib
+import shutil
 import sys
 
 _HERE = pathlib.Path(__file__).resolve().parent
@@ -32,7 +33,11 @@ def _stale(root):
 
 
 def generate(force=False):
-    """Generates the stubs into _generated/ (only when missing or stale, unless forced)."""
+    """Generates the stubs into _generated/ (only when missing or stale, unless forced).
+
+    They are written to a private directory first and renamed into place, so
+    that processes starting at the same time never import half-written stubs.
+    """
     root = proto_dir()
     if not force and not _stale(root):
         return _OUT
@@ -40,17 +45,32 @@ def generate(force=False):
     from grpc_tools import protoc
 
     well_known = pathlib.Path(grpc_tools.__file__).resolve().parent / "_proto"
-    _OUT.mkdir(exist_ok=True)
+    fresh = _HERE / f"_generated.tmp-{os.getpid()}"
+    shutil.rmtree(fresh, ignore_errors=True)
+    fresh.mkdir()
     args = [
         "grpc_tools.protoc",
         f"-I{root}",
         f"-I{well_known}",
-        f"--python_out={_OUT}",
-        f"--grpc_python_out={_OUT}",
+        f"--python_out={fresh}",
+        f"--grpc_python_out={fresh}",
         *_PROTOS,
     ]
     if protoc.main(args) != 0:
+        shutil.rmtree(fresh, ignore_errors=True)
         raise RuntimeError(f"generating the rmuq stubs from {root} failed")
+    if _OUT.exists():
+        old = _HERE / f"_generated.old-{os.getpid()}"
+        try:
+            os.rename(_OUT, old)
+        except OSError:
+            pass
+        shutil.rmtree(old, ignore_errors=True)
+    try:
+        os.rename(fresh, _OUT)
+    except OSError:
+        # Another process put the same fresh stubs in place first.
+        shutil.rmtree(fresh, ignore_errors=True)
     return _OUT
 
 
