@@ -32,6 +32,7 @@ pub mod reason {
     pub const CANCELLED: &str = "CANCELLED";
     pub const SHUTTING_DOWN: &str = "SHUTTING_DOWN";
     pub const STORE_FAILED: &str = "STORE_FAILED";
+    pub const ENGINE_FAILED: &str = "ENGINE_FAILED";
 }
 
 /// A status with an `ErrorInfo` of `reason`.

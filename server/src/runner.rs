@@ -45,7 +45,7 @@ pub struct Run {
 /// What the engine thread sends back.
 enum FromEngine {
     Window(Window),
-    Done(Result<Result<RunSummary, RunError>, String>),
+    Done(Box<Result<Result<RunSummary, RunError>, String>>),
 }
 
 pub fn spawn(run: Run) {
@@ -79,27 +79,33 @@ async fn drive(run: &Run) -> Result<(), StoreError> {
     let stored = row.steps_done;
     let mut from_engine = start_engine(run, plan);
     while let Some(message) = from_engine.recv().await {
-        match message {
+        let done = match message {
             FromEngine::Window(window) => {
                 if !record_window(run, &window, stored, row.total_steps).await? {
                     run.cancel.store(true, Ordering::Relaxed);
                     let message =
                         format!("the rerun's window at step {} differs from the stored one", window.first_step());
-                    return fail(run, error::status(Code::Internal, reason::STORE_FAILED, message)).await;
+                    return fail(run, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
                 }
+                continue;
             }
-            FromEngine::Done(Ok(Ok(summary))) => return succeed(run, &summary).await,
-            FromEngine::Done(Ok(Err(RunError::Cancelled(step)))) if run.shared.stopping.load(Ordering::Relaxed) => {
+            FromEngine::Done(done) => *done,
+        };
+        match done {
+            Ok(Ok(summary)) => return succeed(run, &summary).await,
+            Ok(Err(RunError::Cancelled(step))) if run.shared.stopping.load(Ordering::Relaxed) => {
                 store.requeue(run.id).await?;
                 info!(step, "stopped for shutdown; it reruns at the next start");
                 return Ok(());
             }
-            FromEngine::Done(Ok(Err(RunError::Cancelled(step)))) => {
+            Ok(Err(RunError::Cancelled(step))) => {
                 let status = error::status(Code::Cancelled, reason::CANCELLED, format!("cancelled at step {step}"));
                 return finish(run, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), status).await;
             }
-            FromEngine::Done(Err(panic)) => {
-                return fail(run, tonic::Status::internal(format!("the engine stopped: {panic}"))).await;
+            Err(panic) => {
+                let status =
+                    error::status(Code::Internal, reason::ENGINE_FAILED, format!("the engine stopped: {panic}"));
+                return fail(run, status).await;
             }
         }
     }
@@ -131,7 +137,7 @@ fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
                     .or_else(|| panic.downcast_ref::<String>().cloned())
                     .unwrap_or_else(|| "panic".into())
             });
-            let _ = tx.blocking_send(FromEngine::Done(result));
+            let _ = tx.blocking_send(FromEngine::Done(Box::new(result)));
         })
         .expect("a study thread starts");
     rx

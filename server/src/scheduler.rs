@@ -103,7 +103,8 @@ mod tests {
     #[test]
     fn priority_comes_before_fair_share_and_age() {
         let mut s = queue(&[(1, "ann", 0), (2, "bob", 0), (3, "ann", 5), (4, "ann", 5), (5, "bob", -1)]);
-        assert_eq!(order(&mut s), vec![3, 4, 1, 2, 5]);
+        // ann's urgent studies first; then bob, who has waited without a turn.
+        assert_eq!(order(&mut s), vec![3, 4, 2, 1, 5]);
     }
 
     #[test]

@@ -77,7 +77,7 @@ async fn assert_identical_to_direct(
     (windows, summary): &(Vec<rmuq::Window>, rmuq::RunSummary),
 ) {
     let replay = watch(client, name, 0).await;
-    assert_eq!(csv(&replay.windows), csv(&windows), "byte-identical statistics");
+    assert_eq!(csv(&replay.windows), csv(windows), "byte-identical statistics");
     let mut got = replay.summary();
     got.wall_seconds = summary.wall_seconds;
     got.sample_steps_per_second = summary.sample_steps_per_second;
@@ -86,6 +86,7 @@ async fn assert_identical_to_direct(
 
 #[tokio::test]
 async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_duplicate() {
+    let _turn = heavy().await;
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
     let study = long(7);
@@ -114,6 +115,7 @@ async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_dupl
 
 #[tokio::test]
 async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
+    let _turn = heavy().await;
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
     let study = long(8);
@@ -145,4 +147,56 @@ async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
     assert_identical_to_direct(&mut client, &created.name, &engine).await;
     let (exit, took) = second.stop("-INT").await;
     assert!(exit.success() && took < Duration::from_secs(4), "SIGINT stops it cleanly too ({exit:?}, {took:?})");
+}
+
+#[tokio::test]
+async fn a_rerun_that_would_change_a_streamed_step_fails_instead() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("rmuq.db");
+    let configure = |c: &mut rmuq_server::Config| {
+        c.listen = "127.0.0.1:0".parse().unwrap();
+        c.db = db.clone();
+        c.threads = 1;
+    };
+    let mut config = rmuq_server::Config::default();
+    configure(&mut config);
+    let first = rmuq_server::start(config.clone()).await.unwrap();
+    let mut client = connect(&format!("http://{}", first.local_addr())).await;
+    let created = create(&mut client, "ann", &long(10)).await;
+    let (_, stream) = watch_some(&mut client, &created.name, 40).await;
+    first.shutdown().await;
+    drop((stream, client));
+
+    // Damage the stored first window, as a bug or a changed engine would.
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite:{}", db.display())).await.unwrap();
+    let id: i64 = created.name.trim_start_matches("studies/").parse().unwrap();
+    let body: Vec<u8> = sqlx::query_scalar("SELECT body FROM windows WHERE study_id = ?1 AND first_step = 0")
+        .bind(id)
+        .fetch_one(&pool)
+        .await
+        .unwrap();
+    let mut window = <v1::Window as prost::Message>::decode(body.as_slice()).unwrap();
+    window.steps[3].series[1].stats.as_mut().unwrap().metrics[0].mean += 1e-9;
+    sqlx::query("UPDATE windows SET body = ?2 WHERE study_id = ?1 AND first_step = 0")
+        .bind(id)
+        .bind(prost::Message::encode_to_vec(&window))
+        .execute(&pool)
+        .await
+        .unwrap();
+    pool.close().await;
+
+    let second = rmuq_server::start(config).await.unwrap();
+    let mut client = connect(&format!("http://{}", second.local_addr())).await;
+    let failed = wait_for(&mut client, &created.name, State::Failed).await;
+    let error = tonic_types::pb::Status::clone(failed.error.as_ref().unwrap());
+    assert_eq!(
+        rmuq_proto::error::reason_of(&rmuq_proto::error::from_rpc(&error)).as_deref(),
+        Some(rmuq_proto::error::reason::ENGINE_FAILED),
+        "{}",
+        error.message
+    );
+    assert!(failed.steps_done < failed.total_steps, "nothing was added after the mismatch");
+    let watched = watch(&mut client, &created.name, 0).await;
+    assert_eq!(watched.error.as_ref().map(|e| e.code), Some(Code::Internal as i32));
+    second.shutdown().await;
 }

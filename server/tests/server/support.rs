@@ -13,6 +13,13 @@ use tonic::{Request, Status};
 
 pub type Client = StudiesClient<Channel>;
 
+/// Tests that keep the cores busy for seconds take turns, so that the one
+/// that compares wall times does not measure the others.
+pub async fn heavy() -> tokio::sync::MutexGuard<'static, ()> {
+    static HEAVY: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+    HEAVY.lock().await
+}
+
 pub struct TestServer {
     pub handle: ServerHandle,
     /// Holds the database until the server is dropped.

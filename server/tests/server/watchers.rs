@@ -11,6 +11,7 @@ const CHANNELS: usize = 5;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn fifty_watchers_and_a_stalled_one_do_not_hurt_the_study() {
+    let _turn = heavy().await;
     let server = TestServer::start(|c| c.max_running = 1).await;
     let mut client = server.client().await;
     let study = long(9);
