@@ -20,7 +20,7 @@ use rayon::ThreadPool;
 use rayon::prelude::*;
 
 use crate::control::{pd_torque, reference, semi_implicit_euler};
-use crate::factor::{Lu, cholesky, spd_solve};
+use crate::factor::{Lu, cholesky, cholesky_solve, spd_solve};
 use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced};
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
@@ -351,24 +351,30 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let e_lu = Lu::new(&nominal_e);
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t);
         let (tau, cond) = pd_torque(&e_lu, &nominal_e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
-        let (plant, redraws) = match (series, nominal) {
+        let (load, redraws) = match (series, nominal) {
             (Series::Parametric, _) => match once {
                 // The robot's own redraws are reported at step 0, when it was drawn.
-                Some((p, redraws)) => (M::reduced(p, &z, &zd)?, if k == 0 { *redraws } else { 0 }),
-                None => self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?,
+                Some((p, redraws)) => {
+                    (Load::of(&M::reduced(p, &z, &zd)?, &tau, &zd), if k == 0 { *redraws } else { 0 })
+                }
+                None => {
+                    let (plant, redraws) =
+                        self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?;
+                    (Load::of(&plant, &tau, &zd), redraws)
+                }
             },
             (Series::RandomMatrix, Some(nominal)) => {
                 let germs = germs.expect("random-matrix steps have germs");
                 let mut rng = rng::stream(&self.random_matrix_key, j as u64, k);
-                (random_plant(&nominal, &e_lu, germs, &mut rng)?, 0)
+                (random_load(&nominal, &e_lu, germs, &mut rng, &tau, &zd)?, 0)
             }
-            (_, nominal) => (nominal.expect("the nominal model is evaluated for this series"), 0),
+            (_, nominal) => (Load::of(&nominal.expect("the nominal model is evaluated for this series"), &tau, &zd), 0),
         };
         let mut values = [0.0; VALUES];
         values[..METRICS.len()].copy_from_slice(&self.metrics(&z));
         values[METRICS.len()] = cond;
         if k < self.plan.task.steps as u64 {
-            let zdd = spd_solve(&plant.m, &(plant.e * tau - plant.c * zd))?;
+            let zdd = load.acceleration()?;
             semi_implicit_euler(&mut state.z, &mut state.zd, &zdd, self.plan.task.dt);
         }
         Some((values, redraws))
@@ -481,29 +487,64 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 }
 
-/// The random-matrix plant (docs/model.md Eq. 15, 16): `M = L A_M Lᵀ`,
-/// `C = (P L) A_C U`, `E = (P L) A_E U`. An identity germ leaves its
-/// matrix exactly nominal. `None` if `M~` is not positive definite.
-fn random_plant<const N: usize, R: Rng>(
+/// What the integrator needs of a plant at one step: `M~ zdd = force`.
+struct Load<const N: usize> {
+    mass: Mass<N>,
+    /// `E~ tau - C~ zd`.
+    force: SVector<f64, N>,
+}
+
+/// The plant's `M~`, or already its Cholesky factor.
+enum Mass<const N: usize> {
+    Matrix(SMatrix<f64, N, N>),
+    Cholesky(SMatrix<f64, N, N>),
+}
+
+impl<const N: usize> Load<N> {
+    fn of(plant: &Reduced<N>, tau: &SVector<f64, N>, zd: &SVector<f64, N>) -> Load<N> {
+        Load { mass: Mass::Matrix(plant.m), force: plant.e * tau - plant.c * zd }
+    }
+
+    /// `zdd`, or `None` if `M~` is not positive definite.
+    fn acceleration(&self) -> Option<SVector<f64, N>> {
+        match &self.mass {
+            Mass::Matrix(m) => spd_solve(m, &self.force),
+            Mass::Cholesky(l) => Some(cholesky_solve(l, &self.force)),
+        }
+    }
+}
+
+/// The random-matrix plant (docs/model.md Eq. 15, 16), `M = L A_M Lᵀ`,
+/// `C = (P L) A_C U`, `E = (P L) A_E U`, as the integrator uses it. The
+/// germs stay factored (`A = s T Tᵀ`): `C zd` and `E tau` are products of
+/// triangular factors with vectors, and the Cholesky factor of `M` is
+/// `sqrt(s) L T`, so no perturbed matrix is ever formed or factorized again.
+/// An identity germ leaves its matrix exactly nominal. `None` if `M~` is not
+/// positive definite.
+fn random_load<const N: usize, R: Rng>(
     nominal: &Reduced<N>,
     e_lu: &Lu<N>,
     germs: &Germs<N>,
     rng: &mut R,
-) -> Option<Reduced<N>> {
-    let m = if germs.m.is_identity() {
-        nominal.m
-    } else {
-        let l = cholesky(&nominal.m)?;
-        l * germs.m.draw(rng) * l.transpose()
+    tau: &SVector<f64, N>,
+    zd: &SVector<f64, N>,
+) -> Option<Load<N>> {
+    let mass = match germs.m.draw_factor(rng) {
+        None => Mass::Matrix(nominal.m),
+        Some(a) => Mass::Cholesky(a.congruence_cholesky(&cholesky(&nominal.m)?)?),
     };
-    let c = if germs.c.is_identity() {
-        nominal.c
-    } else {
-        let lu = Lu::new(&nominal.c);
-        lu.pl() * germs.c.draw(rng) * lu.u
+    let c_zd = match germs.c.draw_factor(rng) {
+        None => nominal.c * zd,
+        Some(a) => {
+            let lu = Lu::new(&nominal.c);
+            lu.pl_mul(&a.apply(&lu.u_mul(zd)))
+        }
     };
-    let e = if germs.e.is_identity() { nominal.e } else { e_lu.pl() * germs.e.draw(rng) * e_lu.u };
-    Some(Reduced { m, c, e })
+    let e_tau = match germs.e.draw_factor(rng) {
+        None => nominal.e * tau,
+        Some(a) => e_lu.pl_mul(&a.apply(&e_lu.u_mul(tau))),
+    };
+    Some(Load { mass, force: e_tau - c_zd })
 }
 
 /// Normalized dispersion `sqrt(mean ||A_j - mean||^2_F / ||mean||^2_F)` (0 for a zero mean).

@@ -67,6 +67,32 @@ impl<const N: usize> Lu<N> {
         pl
     }
 
+    /// `(P L) v`, without forming `P L`.
+    pub fn pl_mul(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut out = SVector::<f64, N>::zeros();
+        for r in 0..N {
+            let mut x = v[r];
+            for j in 0..r {
+                x += self.l[(r, j)] * v[j];
+            }
+            out[self.perm[r]] = x;
+        }
+        out
+    }
+
+    /// `U v`.
+    pub fn u_mul(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut out = SVector::<f64, N>::zeros();
+        for r in 0..N {
+            let mut x = 0.0;
+            for j in r..N {
+                x += self.u[(r, j)] * v[j];
+            }
+            out[r] = x;
+        }
+        out
+    }
+
     /// Solves `A x = b`; `None` when `A` is singular.
     pub fn solve(&self, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
         let mut y = SVector::<f64, N>::zeros();

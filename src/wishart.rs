@@ -6,7 +6,7 @@
 //! decomposition, which works for any real `p > n - 1`: the degrees of
 //! freedom that come out of a dispersion are rarely integers.
 
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, SVector};
 use rand::Rng;
 use rand_distr::{Distribution, Gamma, StandardNormal};
 
@@ -99,26 +99,32 @@ impl<const N: usize> Germ<N> {
 
     /// One germ; the identity (without touching `rng`) when `sigma = 0`.
     pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> SMatrix<f64, N, N> {
-        match &self.bartlett {
-            None => SMatrix::identity(),
-            Some(b) => b.draw(rng),
-        }
+        self.draw_factor(rng).map_or_else(SMatrix::identity, |f| f.matrix())
+    }
+
+    /// One germ as its Bartlett factor; `None` (without touching `rng`) when
+    /// `sigma = 0`. The same draw as [`Germ::draw`] from the same stream.
+    pub fn draw_factor<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<GermFactor<N>> {
+        self.bartlett.as_ref().map(|b| b.draw(rng))
     }
 }
 
-impl<const N: usize> Bartlett<N> {
-    /// `A = s T Tᵀ` with `T` lower triangular, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`.
-    // The triangular product reads as its index formula.
-    #[allow(clippy::needless_range_loop)]
-    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> SMatrix<f64, N, N> {
-        let mut t = [[0.0; N]; N];
-        for j in 0..N {
-            t[j][j] = self.chi2[j].sample(rng).sqrt();
-            for k in 0..j {
-                t[j][k] = StandardNormal.sample(rng);
-            }
-        }
-        // (T Tᵀ)_ij = sum over k <= min(i, j) of T_ik T_jk; symmetric.
+/// A drawn germ `A = scale T Tᵀ`, kept in factored form: the plant only ever
+/// needs `A v` and the Cholesky factor of `L A Lᵀ`, and both come cheaper
+/// from `T` than from `A`.
+#[derive(Clone, Copy, Debug)]
+pub struct GermFactor<const N: usize> {
+    /// Lower triangular, positive diagonal; row-major.
+    t: [[f64; N]; N],
+    scale: f64,
+}
+
+// The triangular products read as their index formulas.
+#[allow(clippy::needless_range_loop)]
+impl<const N: usize> GermFactor<N> {
+    /// `A = s T Tᵀ`; `(T Tᵀ)_ij` sums over `k <= min(i, j)`, and `A` is symmetric.
+    pub fn matrix(&self) -> SMatrix<f64, N, N> {
+        let t = &self.t;
         let mut a = SMatrix::<f64, N, N>::zeros();
         for i in 0..N {
             for j in 0..=i {
@@ -131,5 +137,63 @@ impl<const N: usize> Bartlett<N> {
             }
         }
         a
+    }
+
+    /// `A v = s T (Tᵀ v)`.
+    pub fn apply(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+        let t = &self.t;
+        let mut w = [0.0; N];
+        for k in 0..N {
+            for i in k..N {
+                w[k] += t[i][k] * v[i];
+            }
+        }
+        let mut out = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            let mut x = 0.0;
+            for k in 0..=i {
+                x += t[i][k] * w[k];
+            }
+            out[i] = x * self.scale;
+        }
+        out
+    }
+
+    /// The Cholesky factor of `L A Lᵀ` for lower triangular `l`: `sqrt(s) L T`,
+    /// since `L A Lᵀ = (sqrt(s) L T)(sqrt(s) L T)ᵀ` and the product of lower
+    /// triangular factors is lower triangular. `None` unless its diagonal is
+    /// positive (so that it is the factor of a positive definite matrix).
+    pub fn congruence_cholesky(&self, l: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let root = self.scale.sqrt();
+        let mut out = SMatrix::<f64, N, N>::zeros();
+        for i in 0..N {
+            for j in 0..=i {
+                let mut x = 0.0;
+                for k in j..=i {
+                    x += l[(i, k)] * self.t[k][j];
+                }
+                out[(i, j)] = x * root;
+            }
+            if !(out[(i, i)] > 0.0) {
+                return None;
+            }
+        }
+        Some(out)
+    }
+}
+
+impl<const N: usize> Bartlett<N> {
+    /// `T` lower triangular, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`.
+    // Bartlett's construction reads as its index formula.
+    #[allow(clippy::needless_range_loop)]
+    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> GermFactor<N> {
+        let mut t = [[0.0; N]; N];
+        for j in 0..N {
+            t[j][j] = self.chi2[j].sample(rng).sqrt();
+            for k in 0..j {
+                t[j][k] = StandardNormal.sample(rng);
+            }
+        }
+        GermFactor { t, scale: self.scale }
     }
 }
