@@ -48,19 +48,28 @@ pub struct Progress {
     started: Instant,
     first_step: Option<u64>,
     tracks: Vec<Track>,
+    /// Once the bars are done, notes go below them instead of above.
+    finished: std::cell::Cell<bool>,
 }
 
 impl Progress {
     pub fn new(mode: Mode) -> Progress {
         let multi = (mode == Mode::Bars).then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stdout()));
-        Progress { mode, multi, started: Instant::now(), first_step: None, tracks: Vec::new() }
+        Progress {
+            mode,
+            multi,
+            started: Instant::now(),
+            first_step: None,
+            tracks: Vec::new(),
+            finished: std::cell::Cell::new(false),
+        }
     }
 
     /// A message that does not tear the bars.
     pub fn note(&self, line: &str) {
         match (&self.mode, &self.multi) {
             (Mode::Quiet, _) => {}
-            (_, Some(multi)) => {
+            (_, Some(multi)) if !self.finished.get() => {
                 let _ = multi.println(line);
             }
             _ => println!("{line}"),
@@ -140,6 +149,7 @@ impl Progress {
     }
 
     pub fn finish(&self) {
+        self.finished.set(true);
         for track in &self.tracks {
             if let Some(bar) = &track.bar {
                 bar.finish();

@@ -80,14 +80,15 @@ impl RunSink {
         progress.finish();
         let dir = self.out.dir().to_path_buf();
         self.out.finish(summary)?;
-        let mut files: Vec<_> = ["stats.csv", "summary.json"].into_iter().map(|f| dir.join(f)).collect();
+        let mut files: Vec<String> = vec!["stats.csv".into(), "summary.json".into()];
         for optional in ["schedule.csv", "paths.csv"] {
             if dir.join(optional).exists() {
-                files.push(dir.join(optional));
+                files.push(optional.into());
             }
         }
         if draw {
-            files.extend(figures::write_all(&Results::from_dir(&dir)?, &dir)?);
+            let figures = figures::write_all(&Results::from_dir(&dir)?, &dir)?;
+            files.extend(figures.iter().filter_map(|f| f.file_name()).map(|f| f.to_string_lossy().into_owned()));
         }
         for s in &summary.series {
             let final_e_x = match (s.final_e_x_mean, s.final_e_x_std) {
@@ -101,12 +102,8 @@ impl RunSink {
                 s.lost
             ));
         }
-        progress.note(&format!(
-            "{} sample-steps in {:.2} s; wrote {}",
-            summary.sample_steps,
-            summary.wall_seconds,
-            files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")
-        ));
+        progress.note(&format!("{} sample-steps in {:.2} s", summary.sample_steps, summary.wall_seconds));
+        progress.note(&format!("wrote {}: {}", dir.display(), files.join(", ")));
         Ok(())
     }
 }
