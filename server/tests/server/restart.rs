@@ -20,13 +20,13 @@ struct ServerProcess {
 
 impl ServerProcess {
     fn start(db: &Path) -> ServerProcess {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_rmuq-server"))
-            .args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"])
-            .arg(db)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .spawn()
-            .expect("the server binary starts");
+        let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
+        command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"]).arg(db);
+        ServerProcess::spawn(command.env("RUST_LOG", "warn"))
+    }
+
+    fn spawn(command: &mut Command) -> ServerProcess {
+        let mut child = command.stdout(Stdio::piped()).spawn().expect("the server binary starts");
         let mut line = String::new();
         BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
         let addr = line.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
@@ -199,4 +199,38 @@ async fn a_rerun_that_would_change_a_streamed_step_fails_instead() {
     let watched = watch(&mut client, &created.name, 0).await;
     assert_eq!(watched.error.as_ref().map(|e| e.code), Some(Code::Internal as i32));
     second.shutdown().await;
+}
+
+#[tokio::test]
+async fn a_config_file_sets_json_logs_that_name_the_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("server.toml");
+    let db = dir.path().join("data/rmuq.db");
+    let text = format!("listen = \"127.0.0.1:0\"\ndb = {:?}\nlog_format = \"json\"\n[limits]\nmax_samples = 50\n", db);
+    std::fs::write(&config, text).unwrap();
+    let log = std::fs::File::create(dir.path().join("log")).unwrap();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
+    command.arg("--config").arg(&config).env("RUST_LOG", "info").stderr(log);
+    let server = ServerProcess::spawn(&mut command);
+    let mut client = connect(&server.url).await;
+    let refused = client.create_study(create_request("samples = 51")).await.unwrap_err();
+    assert_eq!(rmuq_proto::error::field_errors(&refused)[0].field, "samples", "the file's limit applies");
+    let created = create(&mut client, "ann", SMALL).await;
+    wait_for(&mut client, &created.name, State::Succeeded).await;
+    drop(client);
+    let (exit, _) = server.stop("-TERM").await;
+    assert!(exit.success());
+    assert!(db.is_file(), "the database is where the file says");
+
+    let id: u64 = created.name.trim_start_matches("studies/").parse().unwrap();
+    let log = std::fs::read_to_string(dir.path().join("log")).unwrap();
+    let lines: Vec<serde_json::Value> =
+        log.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}"))).collect();
+    let about_study =
+        |l: &&serde_json::Value| l["span"]["study"].as_u64() == Some(id) || l["fields"]["study"].as_u64() == Some(id);
+    let messages: Vec<&str> =
+        lines.iter().filter(about_study).filter_map(|l| l["fields"]["message"].as_str()).collect();
+    for want in ["queued", "running", "succeeded"] {
+        assert!(messages.contains(&want), "{want:?} logged with study={id}: {messages:?}");
+    }
 }
