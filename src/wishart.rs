@@ -8,7 +8,7 @@
 
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
-use rand_distr::{Distribution, Gamma, StandardNormal};
+use rand_distr::{Distribution, StandardNormal};
 
 /// How `(p, s)` follow from the dispersion `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -70,8 +70,8 @@ pub struct Germ<const N: usize> {
 #[derive(Clone, Debug)]
 struct Bartlett<const N: usize> {
     scale: f64,
-    /// `chi2(p - j)` as `Gamma((p - j)/2, 2)`, j = 0 .. N-1.
-    chi2: [Gamma<f64>; N],
+    /// `chi2(p - j)`, j = 0 .. N-1.
+    chi2: [ChiSquared; N],
 }
 
 impl<const N: usize> Germ<N> {
@@ -86,9 +86,8 @@ impl<const N: usize> Germ<N> {
             return Germ::identity();
         }
         let (p, scale) = ensemble.parameters(N, sigma);
-        let chi2 = std::array::from_fn(|j| {
-            Gamma::new((p - j as f64) / 2.0, 2.0).expect("validated dispersion gives p > n - 1")
-        });
+        assert!(p > N as f64 - 1.0, "validated dispersion gives p > n - 1");
+        let chi2 = std::array::from_fn(|j| ChiSquared::new(p - j as f64));
         Germ { bartlett: Some(Bartlett { scale, chi2 }) }
     }
 
@@ -196,4 +195,54 @@ impl<const N: usize> Bartlett<N> {
         }
         GermFactor { t, scale: self.scale }
     }
+}
+
+/// `chi2(k) = 2 Gamma(k / 2)` for real `k > 0`, by Marsaglia and Tsang's
+/// squeeze method ("A simple method for generating gamma variables", 2000):
+/// exact, and about one normal and one uniform per draw, the logarithm only
+/// on the rare draws the squeeze does not accept. Shapes below one (the
+/// mean-matched ensemble near its limit) use `Gamma(a) = Gamma(a + 1) U^(1/a)`.
+/// Twelve of these per random-matrix sample-step make it worth its own code.
+#[derive(Clone, Copy, Debug)]
+struct ChiSquared {
+    d: f64,
+    c: f64,
+    /// `1 / a` when the shape `a` is below one.
+    boost: Option<f64>,
+}
+
+impl ChiSquared {
+    fn new(k: f64) -> ChiSquared {
+        let a = k / 2.0;
+        let (shape, boost) = if a < 1.0 { (a + 1.0, Some(1.0 / a)) } else { (a, None) };
+        let d = shape - 1.0 / 3.0;
+        ChiSquared { d, c: 1.0 / (9.0 * d).sqrt(), boost }
+    }
+
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        let gamma = loop {
+            let x: f64 = StandardNormal.sample(rng);
+            let v = 1.0 + self.c * x;
+            if v <= 0.0 {
+                continue;
+            }
+            let v = v * v * v;
+            let u = open_unit(rng);
+            let x2 = x * x;
+            if u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + self.d * (1.0 - v + v.ln()) {
+                break self.d * v;
+            }
+        };
+        let gamma = match self.boost {
+            Some(inverse_shape) => gamma * open_unit(rng).powf(inverse_shape),
+            None => gamma,
+        };
+        2.0 * gamma
+    }
+}
+
+/// Uniform on the open interval (0, 1), from the top 53 bits of one word.
+#[inline]
+fn open_unit<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
 }
