@@ -24,7 +24,9 @@ use crate::factor::{Lu, cholesky, cholesky_solve, spd_solve};
 use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced};
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
-use crate::stats::{METRICS, Series, SeriesStep, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window};
+use crate::stats::{
+    Extent, METRICS, Series, SeriesStep, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window,
+};
 use crate::summary::{RunSummary, Tally};
 use crate::wishart::Germ;
 
@@ -222,20 +224,50 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         options: &RunOptions,
         window: &mut Window,
     ) {
-        let nominal_states = self.advance_nominal(&mut runs[0], steps.clone());
-        let sigmas = self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone()));
+        let (nominal, uncertain) = runs.split_first_mut().expect("the nominal series always runs");
+        let nominal_states = self.advance_nominal(nominal, steps.clone());
+        let (mut parametric, mut random_matrix) = (None, None);
+        for run in uncertain.iter_mut() {
+            match run.series {
+                Series::Parametric => parametric = Some(run),
+                _ => random_matrix = Some(run),
+            }
+        }
+        // The parametric series needs no dispersion: it runs beside the
+        // calibration, in one parallel pass with one barrier.
+        let (sigmas, ()) = pool.install(|| {
+            rayon::join(
+                || self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone())),
+                || {
+                    if let Some(run) = parametric.as_deref_mut() {
+                        self.advance_series(pool, run, steps.clone(), &[]);
+                    }
+                },
+            )
+        });
         let germs: Vec<Germs<N>> = match &sigmas {
             Some(sigmas) => sigmas.iter().map(|s| self.germs(s)).collect(),
             None => Vec::new(),
         };
-        for run in runs.iter_mut().skip(1) {
+        if let Some(run) = random_matrix.as_deref_mut() {
             self.advance_series(pool, run, steps.clone(), &germs);
         }
         let len = (steps.end - steps.start) as usize;
         let tasks: Vec<(usize, usize, usize)> =
             (0..len).flat_map(|s| (0..runs.len()).flat_map(move |r| (0..VALUES).map(move |v| (s, r, v)))).collect();
-        let columns: Vec<Option<Summary>> =
-            pool.install(|| tasks.par_iter().map(|&(s, r, v)| Summary::of(&mut column(&runs[r], len, s, v))).collect());
+        let columns: Vec<Column> = pool.install(|| {
+            tasks
+                .par_iter()
+                .map(|&(s, r, v)| {
+                    let mut values = column(&runs[r], len, s, v);
+                    if v < METRICS.len() {
+                        Column::Metric(Summary::of(&mut values))
+                    } else {
+                        Column::Diagnostic(Extent::of(&values))
+                    }
+                })
+                .collect()
+        });
         let mut columns = columns.chunks(VALUES);
         for (s, k) in steps.clone().enumerate() {
             let series = runs
@@ -562,6 +594,14 @@ pub fn dispersion<'m, const N: usize>(matrices: impl Iterator<Item = &'m SMatrix
     (spread / scale).sqrt()
 }
 
+/// The statistics of one recorded value at one step: a metric's full
+/// summary, or the mean and range of the condition number.
+#[derive(Clone, Copy)]
+enum Column {
+    Metric(Option<Summary>),
+    Diagnostic(Option<Extent>),
+}
+
 /// Writes one sample's record at chunk step `s` into its block's buffers.
 fn record(
     values: &mut [f64],
@@ -606,12 +646,7 @@ fn trace_values<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, 
 }
 
 /// Assembles one series' statistics at chunk step `s` from its column summaries.
-fn series_step<P, const N: usize>(
-    run: &SeriesRun<P, N>,
-    len: usize,
-    s: usize,
-    columns: &[Option<Summary>],
-) -> SeriesStep {
+fn series_step<P, const N: usize>(run: &SeriesRun<P, N>, len: usize, s: usize, columns: &[Column]) -> SeriesStep {
     let samples = run.states.len();
     let n = column_count(run, len, s);
     let mut redraws = 0u64;
@@ -620,8 +655,14 @@ fn series_step<P, const N: usize>(
         let base = b * BLOCK * len + s * width;
         redraws += run.redraws[base..base + width].iter().map(|&r| u64::from(r)).sum::<u64>();
     }
-    let stats = columns[..METRICS.len()].iter().copied().collect::<Option<Vec<Summary>>>().map(|m| {
-        let cond = columns[METRICS.len()].expect("cond is present whenever metrics are");
+    let metrics = columns[..METRICS.len()].iter().map(|c| match c {
+        Column::Metric(summary) => *summary,
+        Column::Diagnostic(_) => unreachable!("metrics come first"),
+    });
+    let stats = metrics.collect::<Option<Vec<Summary>>>().map(|m| {
+        let Column::Diagnostic(Some(cond)) = columns[METRICS.len()] else {
+            unreachable!("cond is present whenever metrics are")
+        };
         StepSummary { metrics: m.try_into().expect("six metrics"), cond_mean: cond.mean, cond_max: cond.max }
     });
     SeriesStep { series: run.series, n: n as u64, lost: (samples - n) as u64, redraws, stats }

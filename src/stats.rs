@@ -62,16 +62,39 @@ impl Summary {
         if n == 0 {
             return None;
         }
-        let mean = values.iter().sum::<f64>() / n as f64;
+        let Extent { mean, min, max } = Extent::of(values)?;
         let std = if n > 1 {
             (values.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64).sqrt()
         } else {
             0.0
         };
-        let min = values.iter().copied().fold(f64::INFINITY, f64::min);
-        let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let [p05, p50, p95] = quantiles(values, [0.05, 0.50, 0.95]);
         Some(Summary { mean, std, min, max, p05, p50, p95 })
+    }
+}
+
+/// Mean and range of a diagnostic, for which no quantiles are reported
+/// (so none are computed: selection is most of the cost of a [`Summary`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Extent {
+    pub mean: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Extent {
+    /// In one pass, summing in sample order; `None` when empty.
+    pub fn of(values: &[f64]) -> Option<Extent> {
+        if values.is_empty() {
+            return None;
+        }
+        let (mut sum, mut min, mut max) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for &x in values {
+            sum += x;
+            min = min.min(x);
+            max = max.max(x);
+        }
+        Some(Extent { mean: sum / values.len() as f64, min, max })
     }
 }
 
