@@ -15,10 +15,10 @@ async fn the_same_request_id_and_body_return_the_same_study() {
     let again = client.create_study(from("ann", request())).await.unwrap().into_inner();
     assert_eq!(again.name, first.name);
     assert_eq!(again.request_id, "9b1d-1");
-    // The same study written differently (a map's order, an explicit empty
+    // The same study written differently (here with an explicit empty
     // section) is the same body.
     let mut reordered = request();
-    reordered.study.as_mut().unwrap().uncertainty.as_mut().unwrap().parametric = None;
+    reordered.study.as_mut().unwrap().uncertainty.as_mut().unwrap().parametric = Some(v1::Parametric::default());
     assert_eq!(client.create_study(from("ann", reordered)).await.unwrap().into_inner().name, first.name);
 
     let listed = client.list_studies(v1::ListStudiesRequest::default()).await.unwrap().into_inner();

@@ -57,3 +57,28 @@ async fn fifty_watchers_and_a_stalled_one_do_not_hurt_the_study() {
     drop(stalled);
     server.handle.shutdown().await;
 }
+
+#[tokio::test]
+async fn a_watcher_that_falls_behind_catches_up_from_the_store() {
+    let server = TestServer::start(|_| {}).await;
+    let mut client = server.client().await;
+    // One step per window: far more events than the live broadcast keeps.
+    let study = "samples = 10\nwindow_steps = 1\n[task]\nt_end = 3.0\n[uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 4";
+    let created = create(&mut client, "ann", study).await;
+    // A small flow-control window: the server can only push a little ahead
+    // of this client, so its watcher falls far behind the broadcast.
+    let endpoint = tonic::transport::Endpoint::from_shared(server.url()).unwrap();
+    let endpoint = endpoint.initial_stream_window_size(Some(16 << 10)).initial_connection_window_size(Some(16 << 10));
+    let mut late = rmuq_proto::StudiesClient::new(endpoint.connect().await.unwrap());
+    let request = v1::WatchStudyRequest { name: created.name.clone(), from_step: 0 };
+    let mut stream = late.watch_study(request).await.unwrap().into_inner();
+    wait_for(&mut client, &created.name, State::Succeeded).await;
+    let mut watched = Watched::default();
+    while let Some(message) = stream.message().await.unwrap() {
+        record(&mut watched, message.event.unwrap());
+    }
+    let (windows, _) = direct(study);
+    assert_eq!(steps(&watched.windows), steps(&windows), "every step once, in order");
+    assert!(watched.summary.is_some());
+    server.handle.shutdown().await;
+}
