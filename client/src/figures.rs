@@ -195,8 +195,41 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.05 * hi.abs().max(1e-3) };
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { (0.05 * hi.abs()).max(1e-3) };
     (lo - pad, hi + pad)
+}
+
+/// Tick labels with as many decimals as the tick spacing needs (and no `-0`).
+fn tick_label(y: f64, span: f64) -> String {
+    let step = span / 10.0;
+    let decimals = if step > 0.0 { (-step.log10().floor()).max(0.0) as usize } else { 3 };
+    let text = format!("{y:.decimals$}");
+    if text.trim_start_matches(['-', '0', '.']).is_empty() { format!("{:.decimals$}", 0.0) } else { text }
+}
+
+/// The corner of the plot where the fewest points lie, for the legend.
+fn legend_corner(lines: &[Line], x_span: (f64, f64), y_span: (f64, f64)) -> SeriesLabelPosition {
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let unit = |v: f64, (a, b): (f64, f64)| if b > a { (v - a) / (b - a) } else { 0.5 };
+    let points = lines.iter().flat_map(|l| {
+        let band = l.band.iter().flat_map(|(lo, hi)| l.t.iter().zip(lo).chain(l.t.iter().zip(hi)));
+        l.t.iter().zip(&l.y).chain(band).map(|(t, y)| (unit(*t, x_span), unit(*y, y_span)))
+    });
+    let mut counts = [0usize; 4];
+    for (x, y) in points {
+        for (count, (_, right, upper)) in counts.iter_mut().zip(&corners) {
+            let in_x = if *right { x > 0.65 } else { x < 0.35 };
+            let in_y = if *upper { y > 0.7 } else { y < 0.3 };
+            *count += usize::from(in_x && in_y);
+        }
+    }
+    let best = (0..4).min_by_key(|&i| (counts[i], i)).expect("four corners");
+    corners.into_iter().nth(best).expect("four corners").0
 }
 
 fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines: &[Line]) -> Drawn {
@@ -216,6 +249,7 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
+        .y_label_formatter(&|y| tick_label(*y, y1 - y0))
         .draw()
         .map_err(err)?;
     for line in lines {
@@ -243,7 +277,29 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
         .label_font(("sans-serif", 14))
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(160, 160, 160))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend_corner(lines, (0.0, t_end), (y0, y1)))
         .draw()
         .map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_carry_the_decimals_the_spacing_needs() {
+        assert_eq!(tick_label(0.00002, 0.0001), "0.00002");
+        assert_eq!(tick_label(-0.0000001, 0.0001), "0.00000");
+        assert_eq!(tick_label(0.35, 0.1), "0.35");
+        assert_eq!(tick_label(12.0, 50.0), "12");
+    }
+
+    #[test]
+    fn the_legend_goes_where_the_curves_are_not() {
+        let t: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
+        let rising: Vec<f64> = t.iter().map(|x| x / 10.0).collect();
+        let line = Line::plain("rising", RGBColor(0, 0, 0), &t, &rising);
+        let corner = legend_corner(&[line], (0.0, 10.0), (0.0, 1.0));
+        assert!(matches!(corner, SeriesLabelPosition::UpperLeft), "a rising curve leaves the upper left free");
+    }
 }

@@ -27,17 +27,29 @@ pub async fn status(global: &Global, id: &str) -> Result<()> {
 pub async fn list(global: &Global, state: Option<State>, owner: Option<String>) -> Result<()> {
     let client = connect(global).await?;
     let studies = client.list(&ListFilter { state, owner, page_size: 0 }).await?;
-    println!("{:<36}  {:<9}  {:<12}  {:>11}  {:<20}  NAME", "ID", "STATE", "OWNER", "STEPS", "CREATED");
-    for s in &studies {
-        println!(
-            "{:<36}  {:<9}  {:<12}  {:>11}  {:<20}  {}",
-            s.id,
-            s.state.name(),
-            s.owner,
-            format!("{}/{}", s.steps_done, s.total_steps),
-            s.create_time.map(format_time).unwrap_or_default(),
-            s.study.name.as_deref().unwrap_or("")
-        );
+    let rows: Vec<[String; 6]> = studies
+        .iter()
+        .map(|s| {
+            [
+                s.id.clone(),
+                s.state.name().to_string(),
+                s.owner.clone(),
+                format!("{}/{}", s.steps_done, s.total_steps),
+                s.create_time.map(format_time).unwrap_or_default(),
+                s.study.name.clone().unwrap_or_default(),
+            ]
+        })
+        .collect();
+    let header = ["ID", "STATE", "OWNER", "STEPS", "CREATED", "NAME"].map(String::from);
+    let mut widths = header.clone().map(|h| h.len());
+    for row in &rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    for row in std::iter::once(&header).chain(&rows) {
+        let cells: Vec<String> = row.iter().zip(widths).map(|(c, w)| format!("{c:<w$}")).collect();
+        println!("{}", cells.join("  ").trim_end());
     }
     Ok(())
 }
