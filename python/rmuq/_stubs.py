@@ -86,7 +86,3 @@ def load():
     from rmuq.v1 import stats_pb2, studies_pb2, studies_pb2_grpc, study_pb2  # noqa: F401
 
     return study_pb2, stats_pb2, studies_pb2, studies_pb2_grpc
-
-
-if __name__ == "__main__":
-    print(generate(force=True))
