@@ -2,8 +2,17 @@
 //!
 //! The library is what the `rmuq` binary is made of, so that a Rust program
 //! (a design-optimisation loop, a test) gets the same behaviour as the
-//! command line: [`local`] runs a study in-process, [`output`] writes the
-//! files of a run, [`results`] reads them back and [`figures`] draws them.
+//! command line:
+//!
+//! - [`client`]: the async client of the `rmuq.v1.Studies` service (deadlines
+//!   on unary calls, a watch that resumes after a dropped connection), and
+//!   [`blocking`], the same for plain loops: `client.run(&study)?`;
+//! - [`local`]: a study run in this process, the reference a server run is
+//!   compared against byte for byte;
+//! - [`output`] writes the files of a run window by window, [`results`] reads
+//!   them back and [`figures`] draws the paper's figures from them;
+//! - [`embedded`]: the server started in-process when `rmuq run` finds none;
+//! - [`cli`]: argument parsing and the thin commands over all of the above.
 
 pub mod blocking;
 pub mod cli;
