@@ -93,8 +93,8 @@ struct Germs<const N: usize> {
 struct SeriesRun<P, const N: usize> {
     series: Series,
     states: Vec<State<N>>,
-    /// Parameters drawn once per sample, with the redraws they took
-    /// (parametric, `once_per_sample` only).
+    /// Parameters drawn once per sample, prepared, with the redraws they
+    /// took (parametric, `once_per_sample` only).
     params: Vec<(P, u32)>,
     /// Per block: `[step][value][sample in block]`, NaN for a lost sample.
     values: Vec<f64>,
@@ -113,6 +113,7 @@ struct Perturbed {
 struct Engine<'a, M: Mechanism<N>, const N: usize> {
     plan: &'a Plan,
     nominal: M::Params,
+    prepared: M::Prepared,
     perturbed: Vec<Perturbed>,
     z0: SVector<f64, N>,
     z_end: SVector<f64, N>,
@@ -143,6 +144,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         Engine {
             plan,
             nominal,
+            prepared: M::prepare(&nominal, None),
             perturbed,
             z0: vector(&plan.task.z0),
             z_end,
@@ -192,34 +194,37 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         Ok(())
     }
 
-    fn series_run(&self, series: Series, samples: usize) -> SeriesRun<M::Params, N> {
+    fn series_run(&self, series: Series, samples: usize) -> SeriesRun<M::Prepared, N> {
         let start = State { z: self.z0, zd: SVector::zeros(), alive: true };
         SeriesRun { series, states: vec![start; samples], params: Vec::new(), values: Vec::new(), redraws: Vec::new() }
     }
 
     /// In `once_per_sample` mode each parametric sample draws its robot before step 0.
-    fn draw_once_per_sample(&self, pool: &ThreadPool, runs: &mut [SeriesRun<M::Params, N>]) {
+    fn draw_once_per_sample(&self, pool: &ThreadPool, runs: &mut [SeriesRun<M::Prepared, N>]) {
         if self.plan.parametric.resample != Resample::OncePerSample {
             return;
         }
         let Some(run) = runs.iter_mut().find(|r| r.series == Series::Parametric) else { return };
-        let drawn: Vec<Option<(M::Params, u32)>> = pool.install(|| {
+        let drawn: Vec<Option<(M::Prepared, u32)>> = pool.install(|| {
             (0..run.states.len())
                 .into_par_iter()
-                .map(|j| self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, 0), &self.z0))
+                .map(|j| {
+                    let drawn = self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, 0), &self.z0);
+                    drawn.map(|(p, redraws)| (M::prepare(&p, Some(&self.prepared)), redraws))
+                })
                 .collect()
         });
         for (state, d) in run.states.iter_mut().zip(&drawn) {
             state.alive &= d.is_some();
         }
-        run.params = drawn.into_iter().map(|d| d.unwrap_or((self.nominal, 0))).collect();
+        run.params = drawn.into_iter().map(|d| d.unwrap_or((self.prepared, 0))).collect();
     }
 
     /// Advances every series over `steps` and appends their statistics to `window`.
     fn advance_chunk(
         &self,
         pool: &ThreadPool,
-        runs: &mut [SeriesRun<M::Params, N>],
+        runs: &mut [SeriesRun<M::Prepared, N>],
         steps: Range<u64>,
         options: &RunOptions,
         window: &mut Window,
@@ -290,7 +295,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 
     /// The nominal sample over `steps`; returns its state at the start of each step.
-    fn advance_nominal(&self, run: &mut SeriesRun<M::Params, N>, steps: Range<u64>) -> Vec<State<N>> {
+    fn advance_nominal(&self, run: &mut SeriesRun<M::Prepared, N>, steps: Range<u64>) -> Vec<State<N>> {
         let len = (steps.end - steps.start) as usize;
         run.values.resize(len * VALUES, f64::NAN);
         run.redraws.resize(len, 0);
@@ -307,7 +312,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     fn advance_series(
         &self,
         pool: &ThreadPool,
-        run: &mut SeriesRun<M::Params, N>,
+        run: &mut SeriesRun<M::Prepared, N>,
         steps: Range<u64>,
         germs: &[Germs<N>],
     ) {
@@ -345,7 +350,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         k: u64,
         state: &mut State<N>,
         germs: Option<&Germs<N>>,
-        once: Option<&(M::Params, u32)>,
+        once: Option<&(M::Prepared, u32)>,
     ) -> Option<([f64; VALUES], u32)> {
         if !state.alive {
             return None;
@@ -364,7 +369,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         k: u64,
         state: &mut State<N>,
         germs: Option<&Germs<N>>,
-        once: Option<&(M::Params, u32)>,
+        once: Option<&(M::Prepared, u32)>,
     ) -> Option<([f64; VALUES], u32)> {
         let (z, zd) = (state.z, state.zd);
         if !(z.iter().chain(zd.iter()).all(|x| x.is_finite())) {
@@ -374,11 +379,11 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         // The controller needs only the nominal E~; the parametric plant is its own robot.
         let nominal = match series {
             Series::Parametric => None,
-            _ => Some(M::reduced(&self.nominal, &z, &zd)?),
+            _ => Some(M::reduced_with(&self.prepared, &z, &zd)?),
         };
         let nominal_e = match &nominal {
             Some(r) => r.e,
-            None => M::input_matrix(&self.nominal, &z)?,
+            None => M::input_matrix_with(&self.prepared, &z)?,
         };
         let e_lu = Lu::new(&nominal_e);
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t);
@@ -387,7 +392,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             (Series::Parametric, _) => match once {
                 // The robot's own redraws are reported at step 0, when it was drawn.
                 Some((p, redraws)) => {
-                    (Load::of(&M::reduced(p, &z, &zd)?, &tau, &zd), if k == 0 { *redraws } else { 0 })
+                    (Load::of(&M::reduced_with(p, &z, &zd)?, &tau, &zd), if k == 0 { *redraws } else { 0 })
                 }
                 None => {
                     let (plant, redraws) =
@@ -445,7 +450,9 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     /// loop closes (the reduced matrices exist exactly when it does).
     fn draw_plant<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<(Reduced<N>, u32)> {
         (0..=self.plan.parametric.max_redraws).find_map(|attempt| {
-            self.perturb(rng).and_then(|p| M::reduced(&p, z, zd)).map(|plant| (plant, attempt as u32))
+            self.perturb(rng)
+                .and_then(|p| M::reduced_with(&M::prepare(&p, Some(&self.prepared)), z, zd))
+                .map(|plant| (plant, attempt as u32))
         })
     }
 

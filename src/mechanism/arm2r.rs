@@ -55,6 +55,8 @@ const TABLE: &[ParamDef] = &[
 
 impl Mechanism<2> for Arm2r {
     type Params = [f64; COUNT];
+    /// Nothing to prepare: the arm has no parameter angles.
+    type Prepared = [f64; COUNT];
 
     const NAME: &'static str = "arm2r";
     const COORDINATES: [&'static str; 2] = ["theta_1 (rad)", "theta_2 (rad)"];
@@ -71,7 +73,11 @@ impl Mechanism<2> for Arm2r {
         z.iter().all(|x| x.is_finite())
     }
 
-    fn reduced(p: &[f64; COUNT], z: &Vector2<f64>, zd: &Vector2<f64>) -> Option<Reduced<2>> {
+    fn prepare(p: &[f64; COUNT], _base: Option<&[f64; COUNT]>) -> [f64; COUNT] {
+        *p
+    }
+
+    fn reduced_with(p: &[f64; COUNT], z: &Vector2<f64>, zd: &Vector2<f64>) -> Option<Reduced<2>> {
         let k = p[K_LINK];
         let i1 = k * p[M] * p[L] * p[L];
         let i2 = k * p[M + 1] * p[L + 1] * p[L + 1];

@@ -96,13 +96,35 @@ pub trait Mechanism<const N: usize>: Send + Sync + 'static {
     /// (away from folds, see docs/model.md section 2).
     fn closes(p: &Self::Params, z: &SVector<f64, N>) -> bool;
 
+    /// A parameter set made ready for [`Mechanism::reduced_with`]: whatever
+    /// depends on the parameters alone (for the 3-(P)RRR, the sines and
+    /// cosines of its angles), worked out once per set instead of at every
+    /// state. Every sample-step evaluates the model at least once, so this
+    /// is paid for many times over.
+    type Prepared: Copy + Send + Sync;
+
+    /// Prepares `p`, reusing the work done for `base` (typically the nominal
+    /// set, of which `p` is a perturbation) wherever `p` agrees with it. The
+    /// result is the same, bit for bit, with or without `base`.
+    fn prepare(p: &Self::Params, base: Option<&Self::Prepared>) -> Self::Prepared;
+
     /// The reduced matrices at `(z, zd)`, or `None` where the loops cannot close.
-    fn reduced(p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>>;
+    fn reduced_with(p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>>;
 
     /// `E~` alone (what the controller needs), or `None` where the loops cannot close.
     /// It does not depend on the rates.
+    fn input_matrix_with(p: &Self::Prepared, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        Self::reduced_with(p, z, &SVector::zeros()).map(|r| r.e)
+    }
+
+    /// [`Mechanism::reduced_with`] for a parameter set used once.
+    fn reduced(p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
+        Self::reduced_with(&Self::prepare(p, None), z, zd)
+    }
+
+    /// [`Mechanism::input_matrix_with`] for a parameter set used once.
     fn input_matrix(p: &Self::Params, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
-        Self::reduced(p, z, &SVector::zeros()).map(|r| r.e)
+        Self::input_matrix_with(&Self::prepare(p, None), z)
     }
 
     /// Task-space outputs at `z`, computed with the (nominal) parameters `p`.

@@ -206,8 +206,34 @@ struct Angles {
 }
 
 impl Angles {
-    fn new(p: &[f64; COUNT], z: &Vector4<f64>) -> Angles {
-        Angles { u_alpha: u(p[ALPHA]), u_pivot: std::array::from_fn(|i| u(z[2] + p[BETA + i])) }
+    /// `u(phi_E + beta_i)` by turning `u(phi_E)`: one sine and cosine per state.
+    fn new(prepared: &Prepared, z: &Vector4<f64>) -> Angles {
+        let u_phi = u(z[2]);
+        let turn = |b: &Vector2<f64>| Vector2::new(u_phi.x * b.x - u_phi.y * b.y, u_phi.y * b.x + u_phi.x * b.y);
+        Angles { u_alpha: prepared.u_alpha, u_pivot: prepared.u_beta.each_ref().map(turn) }
+    }
+
+    /// For a parameter set used once.
+    fn of(p: &[f64; COUNT], z: &Vector4<f64>) -> Angles {
+        Angles::new(&<Prrr3 as Mechanism<4>>::prepare(p, None), z)
+    }
+}
+
+/// A 3-(P)RRR parameter set with the unit vectors of its fixed angles
+/// (`alpha`, `beta_i`), which would otherwise cost four sines and cosines
+/// at every state.
+#[derive(Clone, Copy, Debug)]
+pub struct Prepared {
+    p: [f64; COUNT],
+    u_alpha: Vector2<f64>,
+    u_beta: [Vector2<f64>; 3],
+}
+
+/// `u(angle)`, taken from `base` when it was prepared for the same angle.
+fn unit(angle: f64, base: Option<(f64, Vector2<f64>)>) -> Vector2<f64> {
+    match base {
+        Some((a, v)) if a.to_bits() == angle.to_bits() => v,
+        _ => u(angle),
     }
 }
 
@@ -305,7 +331,7 @@ impl Prrr3 {
     /// The joint angles q_D = (theta_1, psi_1, ..., theta_3, psi_3) at `z`,
     /// by the formulas of docs/model.md section 2 (angles are not wrapped).
     pub fn dependent(p: &[f64; COUNT], z: &Vector4<f64>) -> Option<[f64; 6]> {
-        let angles = Angles::new(p, z);
+        let angles = Angles::of(p, z);
         let mut q = [0.0; 6];
         for i in 0..3 {
             let d = Self::reach(p, i, z, &angles);
@@ -323,7 +349,7 @@ impl Prrr3 {
 
     /// Loop-closure residual `f_i` of limb `i` at joint angles `(theta, psi)`.
     pub fn closure_residual(p: &[f64; COUNT], i: usize, z: &Vector4<f64>, theta: f64, psi: f64) -> Vector2<f64> {
-        let angles = Angles::new(p, z);
+        let angles = Angles::of(p, z);
         p[L1 + i] * u(theta) + p[L2 + i] * u(theta + psi) - Self::reach(p, i, z, &angles)
     }
 
@@ -372,7 +398,7 @@ impl Prrr3 {
         z: &Vector4<f64>,
         zd: &Vector4<f64>,
     ) -> Option<(SMatrix<f64, 10, 4>, SMatrix<f64, 10, 4>)> {
-        let angles = Angles::new(p, z);
+        let angles = Angles::of(p, z);
         let mut r = SMatrix::<f64, 10, 4>::zeros();
         let mut r_dot = SMatrix::<f64, 10, 4>::zeros();
         r[(0, 3)] = 1.0;
@@ -431,6 +457,7 @@ impl Prrr3 {
 
 impl Mechanism<4> for Prrr3 {
     type Params = [f64; COUNT];
+    type Prepared = Prepared;
 
     const NAME: &'static str = "prrr3";
     const COORDINATES: [&'static str; 4] = ["x_E (m)", "y_E (m)", "phi_E (rad)", "delta (m)"];
@@ -443,12 +470,21 @@ impl Mechanism<4> for Prrr3 {
     }
 
     fn closes(p: &[f64; COUNT], z: &Vector4<f64>) -> bool {
-        let angles = Angles::new(p, z);
+        let angles = Angles::of(p, z);
         (0..3).all(|i| Self::elbow_cos(p, i, &Self::reach(p, i, z, &angles)).abs() < 1.0 - FOLD_MARGIN)
     }
 
-    fn reduced(p: &[f64; COUNT], z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<Reduced<4>> {
-        let angles = Angles::new(p, z);
+    fn prepare(p: &[f64; COUNT], base: Option<&Prepared>) -> Prepared {
+        Prepared {
+            p: *p,
+            u_alpha: unit(p[ALPHA], base.map(|b| (b.p[ALPHA], b.u_alpha))),
+            u_beta: std::array::from_fn(|i| unit(p[BETA + i], base.map(|b| (b.p[BETA + i], b.u_beta[i])))),
+        }
+    }
+
+    fn reduced_with(prepared: &Prepared, z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<Reduced<4>> {
+        let p = &prepared.p;
+        let angles = Angles::new(prepared, z);
         let mut m = [[0.0; 4]; 4];
         let mut c = [[0.0; 4]; 4];
         let mut e = Matrix4::zeros();
@@ -496,8 +532,9 @@ impl Mechanism<4> for Prrr3 {
         Some(Reduced { m, c, e })
     }
 
-    fn input_matrix(p: &[f64; COUNT], z: &Vector4<f64>) -> Option<Matrix4<f64>> {
-        let angles = Angles::new(p, z);
+    fn input_matrix_with(prepared: &Prepared, z: &Vector4<f64>) -> Option<Matrix4<f64>> {
+        let p = &prepared.p;
+        let angles = Angles::new(prepared, z);
         let mut e = Matrix4::zeros();
         for i in 0..3 {
             let map = Self::limb_map(&Self::limb(p, i, z, &angles)?)?;
