@@ -100,22 +100,43 @@ impl Extent {
 
 /// Several quantiles (type 7) of non-empty `values`, for increasing `qs`.
 /// Each selection only searches to the right of the previous one, since
-/// everything left of it is already smaller.
+/// everything left of it is already smaller. Selection compares integer
+/// keys in `f64::total_cmp` order (the values are keyed in place and
+/// restored): one integer comparison instead of a float ordering per step
+/// of the partition, which is most of the cost of the per-step statistics.
 pub fn quantiles<const Q: usize>(values: &mut [f64], qs: [f64; Q]) -> [f64; Q] {
+    let key = |x: &f64| x.to_bits() as i64;
+    for x in values.iter_mut() {
+        *x = f64::from_bits(order_key(*x) as u64);
+    }
     let mut from = 0;
-    qs.map(|q| {
+    let out = qs.map(|q| {
         let h = (values.len() - 1) as f64 * q;
         let lo = h.floor() as usize;
-        let (_, &mut x_lo, upper) = values[from..].select_nth_unstable_by(lo - from, f64::total_cmp);
+        let (_, x_lo, upper) = values[from..].select_nth_unstable_by_key(lo - from, key);
+        let x_lo = from_key(key(x_lo));
         let frac = h - lo as f64;
-        let x = if frac == 0.0 || upper.is_empty() {
-            x_lo
-        } else {
-            x_lo + frac * (upper.iter().copied().fold(f64::INFINITY, f64::min) - x_lo)
-        };
         from = lo;
-        x
-    })
+        match upper.iter().map(key).min() {
+            Some(next) if frac != 0.0 => x_lo + frac * (from_key(next) - x_lo),
+            _ => x_lo,
+        }
+    });
+    for x in values.iter_mut() {
+        *x = from_key(key(x));
+    }
+    out
+}
+
+/// An integer ordered as `f64::total_cmp` orders `x`: negative values have
+/// their magnitude bits flipped. The map is its own inverse.
+fn order_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ (((bits >> 63) as u64) >> 1) as i64
+}
+
+fn from_key(key: i64) -> f64 {
+    f64::from_bits((key ^ (((key >> 63) as u64) >> 1) as i64) as u64)
 }
 
 /// The `q` quantile of non-empty `values` (type 7), by selection.
