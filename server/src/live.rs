@@ -9,6 +9,8 @@
 use std::sync::Arc;
 
 use rmuq_proto::v1;
+
+use crate::store::Nanos;
 use tonic_types::pb::Status as RpcStatus;
 
 /// Events kept for a slow receiver before it lags and falls back to the store.
@@ -16,8 +18,8 @@ pub const CAPACITY: usize = 64;
 
 #[derive(Clone, Debug)]
 pub enum Event {
-    /// A stored window.
-    Window(Arc<v1::Window>),
+    /// A stored window, and when the engine finished it.
+    Window(Arc<v1::Window>, Nanos),
     /// Steps recomputed by a rerun that were already stored.
     Progress(v1::Progress),
     /// A stored state change.

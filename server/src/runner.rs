@@ -44,7 +44,8 @@ pub struct Run {
 
 /// What the engine thread sends back.
 enum FromEngine {
-    Window(Window),
+    /// A window, and when the engine finished it.
+    Window(Window, Nanos),
     Done(Box<Result<Result<RunSummary, RunError>, String>>),
 }
 
@@ -80,8 +81,8 @@ async fn drive(run: &Run) -> Result<(), StoreError> {
     let mut from_engine = start_engine(run, plan);
     while let Some(message) = from_engine.recv().await {
         let done = match message {
-            FromEngine::Window(window) => {
-                if !record_window(run, &window, stored, row.total_steps).await? {
+            FromEngine::Window(window, computed) => {
+                if !record_window(run, &window, computed, stored, row.total_steps).await? {
                     run.cancel.store(true, Ordering::Relaxed);
                     let message =
                         format!("the rerun's window at step {} differs from the stored one", window.first_step());
@@ -124,7 +125,7 @@ fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
             let _span = span.enter();
             let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
                 rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
-                    if tx.blocking_send(FromEngine::Window(w)).is_err() {
+                    if tx.blocking_send(FromEngine::Window(w, now())).is_err() {
                         // Nobody is recording: computing on is wasted work.
                         cancel.store(true, Ordering::Relaxed);
                     }
@@ -145,7 +146,13 @@ fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
 
 /// Stores and broadcasts a new window, or checks a recomputed one against
 /// the store. False if a recomputed window differs.
-async fn record_window(run: &Run, window: &Window, stored: u64, total: u64) -> Result<bool, StoreError> {
+async fn record_window(
+    run: &Run,
+    window: &Window,
+    computed: Nanos,
+    stored: u64,
+    total: u64,
+) -> Result<bool, StoreError> {
     let pb = v1::Window::from(window);
     let body = pb.encode_to_vec();
     let (first, end) = (window.first_step(), window.end_step());
@@ -160,7 +167,7 @@ async fn record_window(run: &Run, window: &Window, stored: u64, total: u64) -> R
         return Ok(same);
     }
     store.put_window(run.id, StoredWindow { first_step: first, end_step: end, body }).await?;
-    let _ = run.events.send(Event::Window(Arc::new(pb)));
+    let _ = run.events.send(Event::Window(Arc::new(pb), computed));
     Ok(true)
 }
 

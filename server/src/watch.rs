@@ -24,7 +24,7 @@ use tracing::{Instrument, debug, info_span};
 use crate::live::{self, Event};
 use crate::record::{self, timestamp};
 use crate::status::{not_found, shutting_down, store_failed};
-use crate::store::{Store, StudyId, StudyRow};
+use crate::store::{Nanos, Store, StudyId, StudyRow};
 
 /// Steps per streamed message: engine windows can hold up to 100 000
 /// steps, far more than a message may carry, so they are sent in pieces.
@@ -98,7 +98,7 @@ impl Stream {
                     _ = self.out.closed() => return Err(Stop::Gone),
                 };
                 match event {
-                    Ok(Event::Window(window)) => {
+                    Ok(Event::Window(window, computed)) => {
                         let (first, end) = span(&window);
                         if end <= next {
                             continue;
@@ -106,7 +106,7 @@ impl Stream {
                         if first > next {
                             break;
                         }
-                        self.send_window(&window, next).await?;
+                        self.send_window(&window, next, Some(computed)).await?;
                         next = end;
                     }
                     Ok(Event::Progress(p)) => self.send(Out::Progress(p)).await?,
@@ -152,7 +152,7 @@ impl Stream {
             for s in stored {
                 let window = v1::Window::decode(s.body.as_slice())
                     .map_err(|e| Stop::Fail(Status::internal(format!("a stored window does not decode: {e}"))))?;
-                self.send_window(&window, next).await?;
+                self.send_window(&window, next, None).await?;
                 next = next.max(s.end_step);
             }
         }
@@ -171,19 +171,24 @@ impl Stream {
         }
     }
 
-    /// Sends the steps of `window` from `next` on, in pieces small enough for one message.
-    async fn send_window(&mut self, window: &v1::Window, next: u64) -> Result<(), Stop> {
+    /// Sends the steps of `window` from `next` on, in pieces small enough for one message;
+    /// `computed` is when the engine finished a live window.
+    async fn send_window(&mut self, window: &v1::Window, next: u64, computed: Option<Nanos>) -> Result<(), Stop> {
         let steps: Vec<&v1::StepStats> = window.steps.iter().filter(|s| s.step >= next).collect();
         for piece in steps.chunks(MAX_STEPS_PER_MESSAGE) {
             let piece =
                 v1::Window { total_steps: window.total_steps, steps: piece.iter().map(|s| (*s).clone()).collect() };
-            self.send(Out::Window(piece)).await?;
+            self.send_at(Out::Window(piece), computed).await?;
         }
         Ok(())
     }
 
     async fn send(&mut self, event: Out) -> Result<(), Stop> {
-        let item = Ok(v1::WatchStudyResponse { event: Some(event) });
+        self.send_at(event, None).await
+    }
+
+    async fn send_at(&mut self, event: Out, computed: Option<Nanos>) -> Result<(), Stop> {
+        let item = Ok(v1::WatchStudyResponse { event: Some(event), computed_at: computed.map(timestamp) });
         tokio::select! {
             sent = self.out.send(item) => sent.map_err(|_| Stop::Gone),
             _ = self.w.shutdown.wait_for(|stop| *stop) => Err(Stop::Fail(shutting_down())),

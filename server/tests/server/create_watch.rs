@@ -48,3 +48,26 @@ async fn watch_from_step_k_sends_steps_k_on_only() {
     }
     server.handle.shutdown().await;
 }
+
+#[tokio::test]
+async fn live_windows_say_when_they_were_computed_and_replays_do_not() {
+    let server = TestServer::start(|_| {}).await;
+    let mut client = server.client().await;
+    // Long enough (many windows, some seconds) that the watch below joins while it runs.
+    let study = "samples = 400\nseed = 3\nwindow_steps = 10\n[task]\nt_end = 3.0\n[uncertainty]\n\
+                 model = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.3\nsigma_e = 0.1\n";
+    let record = create(&mut client, "ann", study).await;
+    let live = watch(&mut client, &record.name, 0).await;
+    assert!(live.summary.is_some(), "{:?}", live.status);
+    assert!(!live.computed_at.is_empty(), "a watch that follows a running study gets timestamped windows");
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs() as i64;
+    for t in &live.computed_at {
+        assert!(t.seconds <= now && t.seconds > now - 120, "computed_at {t:?} is not a recent time");
+    }
+    let sorted = live.computed_at.windows(2).all(|w| (w[0].seconds, w[0].nanos) <= (w[1].seconds, w[1].nanos));
+    assert!(sorted, "windows are computed in step order");
+    let replay = watch(&mut client, &record.name, 0).await;
+    assert_eq!(replay.windows, live.windows);
+    assert!(replay.computed_at.is_empty(), "replayed windows carry no computed_at");
+    server.handle.shutdown().await;
+}

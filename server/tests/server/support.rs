@@ -110,6 +110,8 @@ pub struct Watched {
     pub error: Option<tonic_types::pb::Status>,
     /// Set when the stream itself failed (not the study).
     pub status: Option<Status>,
+    /// `computed_at` of each window message that carried one.
+    pub computed_at: Vec<prost_types::Timestamp>,
 }
 
 impl Watched {
@@ -125,7 +127,10 @@ pub async fn watch(client: &mut Client, name: &str, from_step: u64) -> Watched {
     let read = async {
         loop {
             match stream.message().await {
-                Ok(Some(message)) => record(&mut watched, message.event.expect("every message has an event")),
+                Ok(Some(message)) => {
+                    watched.computed_at.extend(message.computed_at);
+                    record(&mut watched, message.event.expect("every message has an event"))
+                }
                 Ok(None) => break,
                 Err(status) => {
                     watched.status = Some(status);
