@@ -244,7 +244,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             rayon::join(
                 || self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone())),
                 || {
-                    if let Some(run) = parametric.as_deref_mut() {
+                    if let Some(run) = parametric {
                         self.advance_series(pool, run, steps.clone(), &[]);
                     }
                 },
@@ -254,7 +254,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             Some(sigmas) => sigmas.iter().map(|s| self.germs(s)).collect(),
             None => Vec::new(),
         };
-        if let Some(run) = random_matrix.as_deref_mut() {
+        if let Some(run) = random_matrix {
             self.advance_series(pool, run, steps.clone(), &germs);
         }
         let len = (steps.end - steps.start) as usize;
