@@ -30,8 +30,11 @@ use crate::stats::{
 use crate::summary::{RunSummary, Tally};
 use crate::wishart::Germ;
 
-/// Samples per parallel task. Fixed, so that nothing depends on the pool size.
-const BLOCK: usize = 64;
+/// Samples per parallel task. Fixed, so that nothing depends on the pool
+/// size; small enough that a few hundred samples still split evenly over
+/// the threads (a block is tens of microseconds per step, far above the cost
+/// of a task).
+const BLOCK: usize = 16;
 /// Values recorded per sample and step: the metrics, then cond(E~).
 const VALUES: usize = METRICS.len() + 1;
 /// Upper bound on the per-window sample buffer, bytes; larger studies are
