@@ -114,7 +114,11 @@ fn main() {
         let worst = delays.iter().copied().fold(0.0, f64::max);
         println!("| {samples}-sample windows (10 steps each) | live windows | median delay (ms) | max delay (ms) |");
         println!("|---|---|---|---|");
-        println!("| computed -> received by the watcher | {count} | {:.2} | {:.2} |", median(delays) * 1e3, worst * 1e3);
+        println!(
+            "| computed -> received by the watcher | {count} | {:.2} | {:.2} |",
+            median(delays) * 1e3,
+            worst * 1e3
+        );
         server.shutdown().await;
     });
     drop(dir);
