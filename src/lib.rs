@@ -37,6 +37,16 @@ pub use stats::{Series, Window};
 pub use study::Study;
 pub use summary::RunSummary;
 
+/// Runs `plan` to the end on `pool` and keeps every window: the one call for
+/// a caller that wants all the numbers at once (memory then grows with the
+/// steps, which streaming through [`run`] avoids).
+pub fn run_to_end(plan: &Plan, pool: &rayon::ThreadPool) -> Result<(Vec<Window>, RunSummary), RunError> {
+    let mut windows = Vec::new();
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let summary = run(plan, pool, &never, &RunOptions::default(), &mut |w| windows.push(w))?;
+    Ok((windows, summary))
+}
+
 /// A rayon pool with `threads` workers (0: one per core), for callers that
 /// do not already own one.
 pub fn thread_pool(threads: usize) -> rayon::ThreadPool {

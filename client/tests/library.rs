@@ -3,12 +3,11 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use common::TINY_COMPARE;
 use common::server::{CuttingProxy, TestServer};
-use rmuq::{Limits, RunOptions, Study, Window};
+use rmuq::{Limits, Study, Window};
 use rmuq_client::Error;
 use rmuq_client::blocking;
 use rmuq_client::client::{Client, Event, ListFilter, Options};
@@ -28,10 +27,7 @@ fn csv(windows: &[Window]) -> Vec<u8> {
 
 fn engine_windows(study: &Study) -> Vec<Window> {
     let plan = rmuq::validate(study, &Limits::default()).unwrap();
-    let mut windows = Vec::new();
-    rmuq::run(&plan, &rmuq::thread_pool(1), &AtomicBool::new(false), &RunOptions::default(), &mut |w| windows.push(w))
-        .unwrap();
-    windows
+    rmuq::run_to_end(&plan, &rmuq::thread_pool(1)).unwrap().0
 }
 
 #[test]

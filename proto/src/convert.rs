@@ -414,7 +414,6 @@ pub fn field_errors(bad: &BadRequest) -> InvalidStudy {
 mod tests {
     use super::*;
     use prost::Message;
-    use std::sync::atomic::AtomicBool;
 
     /// Round trip through the message *and* its wire bytes.
     fn wire_study(s: &Study) -> Study {
@@ -555,12 +554,7 @@ mod tests {
     /// Windows from a real engine run, so every shape the engine makes is covered.
     fn engine_run(toml: &str) -> (Vec<Window>, RunSummary) {
         let plan = rmuq::validate(&Study::from_toml(toml).unwrap(), &rmuq::Limits::default()).unwrap();
-        let pool = rmuq::thread_pool(1);
-        let mut windows = Vec::new();
-        let summary =
-            rmuq::run(&plan, &pool, &AtomicBool::new(false), &rmuq::RunOptions::default(), &mut |w| windows.push(w))
-                .unwrap();
-        (windows, summary)
+        rmuq::run_to_end(&plan, &rmuq::thread_pool(1)).unwrap()
     }
 
     const COMPARE: &str = r#"

@@ -1,7 +1,6 @@
 //! What every server test needs: a server on a loopback port 0 with its own
 //! database, a client, and a watch collected to its end.
 
-use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use rmuq::{RunSummary, Window};
@@ -76,12 +75,7 @@ pub async fn create(client: &mut Client, owner: &str, toml: &str) -> v1::StudyRe
 /// The same study run directly on the engine, in this process.
 pub fn direct(toml: &str) -> (Vec<Window>, RunSummary) {
     let plan = rmuq::validate(&rmuq::Study::from_toml(toml).unwrap(), &rmuq::Limits::default()).unwrap();
-    let pool = rmuq::thread_pool(1);
-    let mut windows = Vec::new();
-    let summary =
-        rmuq::run(&plan, &pool, &AtomicBool::new(false), &rmuq::RunOptions::default(), &mut |w| windows.push(w))
-            .unwrap();
-    (windows, summary)
+    rmuq::run_to_end(&plan, &rmuq::thread_pool(1)).unwrap()
 }
 
 /// `stats.csv` and `schedule.csv` bytes of `windows`: what a user compares.
