@@ -66,11 +66,19 @@ fn main() {
         Sizes { runs: 5, samples: 500, scaling: vec![100, 1_000, 10_000, 100_000], memory: vec![100_000, 1_000_000] }
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("machine: {cores} cores; medians of {} runs after a warm-up\n", sizes.runs);
+    println!("machine: {cores} cores; medians of {} runs after a warm-up; load {}\n", sizes.runs, load());
     series_rates(&sizes, cores);
     paper(&sizes, quick);
     scaling(&sizes, cores);
     memory(&sizes);
+    println!("load at the end: {}", load());
+}
+
+/// The 1, 5 and 15 minute load averages: wall figures mean little on a
+/// machine that other work keeps busy, so every report says how busy it was.
+fn load() -> String {
+    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    text.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
 }
 
 /// Sample-steps per second of each series alone.
