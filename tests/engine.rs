@@ -123,7 +123,7 @@ fn zero_dispersion_zero_std_and_nominal_give_the_same_trajectory_bit_for_bit() {
 
 #[test]
 fn stats_are_byte_identical_on_one_two_and_three_threads() {
-    // 130 samples make three blocks of the engine's fixed size (64), so the
+    // 130 samples make several of the engine's fixed-size blocks, so the
     // pools really split the work; windows of 37 steps do not divide 201.
     let text = "samples = 130\nseed = 5\nwindow_steps = 37\n[task]\nt_end = 1.0\n[uncertainty]\nmodel = \"compare\"\n\
                 [uncertainty.calibration]\nsamples = 30\n";
