@@ -111,12 +111,15 @@ fn main() {
             delays.extend(through_server(&mut client, &latency).await.1);
         }
         let count = delays.len();
-        let worst = delays.iter().copied().fold(0.0, f64::max);
-        println!("| {samples}-sample windows (10 steps each) | live windows | median delay (ms) | max delay (ms) |");
-        println!("|---|---|---|---|");
+        delays.sort_by(f64::total_cmp);
+        let p95 = delays[(count * 95 / 100).min(count - 1)];
+        let worst = delays[count - 1];
+        println!("| {samples}-sample windows (10 steps each) | live windows | median (ms) | p95 (ms) | max (ms) |");
+        println!("|---|---|---|---|---|");
         println!(
-            "| computed -> received by the watcher | {count} | {:.2} | {:.2} |",
+            "| computed -> received by the watcher | {count} | {:.2} | {:.2} | {:.2} |",
             median(delays) * 1e3,
+            p95 * 1e3,
             worst * 1e3
         );
         server.shutdown().await;
