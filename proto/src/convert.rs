@@ -242,14 +242,18 @@ impl TryFrom<v1::Window> for Window {
     type Error = ConvertError;
 
     fn try_from(w: v1::Window) -> Result<Window, ConvertError> {
-        let steps = w
-            .steps
-            .into_iter()
-            .enumerate()
-            .map(|(i, s)| step_from_pb(&format!("window.steps[{i}]"), s))
-            .collect::<Result<_, _>>()?;
+        let steps = each("window.steps", w.steps, step_from_pb)?;
         Ok(Window { total_steps: w.total_steps, steps, traces: Vec::new() })
     }
+}
+
+/// Converts every element of a repeated field; a refused one is named by its index.
+fn each<T, U>(
+    field: &str,
+    items: Vec<T>,
+    convert: impl Fn(&str, T) -> Result<U, ConvertError>,
+) -> Result<Vec<U>, ConvertError> {
+    items.into_iter().enumerate().map(|(i, x)| convert(&format!("{field}[{i}]"), x)).collect()
 }
 
 fn step_to_pb(s: &StepStats) -> v1::StepStats {
@@ -267,12 +271,7 @@ fn step_to_pb(s: &StepStats) -> v1::StepStats {
 }
 
 fn step_from_pb(field: &str, s: v1::StepStats) -> Result<StepStats, ConvertError> {
-    let series = s
-        .series
-        .into_iter()
-        .enumerate()
-        .map(|(i, x)| series_step_from_pb(&format!("{field}.series[{i}]"), x))
-        .collect::<Result<_, _>>()?;
+    let series = each(&format!("{field}.series"), s.series, series_step_from_pb)?;
     let sigma =
         s.sigma.map(|g| SigmaStep { sigma_m: g.sigma_m, sigma_c: g.sigma_c, sigma_e: g.sigma_e, clamped: g.clamped });
     Ok(StepStats { step: s.step, t: s.t, series, sigma })
@@ -344,12 +343,7 @@ impl TryFrom<v1::Summary> for RunSummary {
     type Error = ConvertError;
 
     fn try_from(s: v1::Summary) -> Result<RunSummary, ConvertError> {
-        let series = s
-            .series
-            .into_iter()
-            .enumerate()
-            .map(|(i, x)| series_summary_from_pb(&format!("summary.series[{i}]"), x))
-            .collect::<Result<_, _>>()?;
+        let series = each("summary.series", s.series, series_summary_from_pb)?;
         Ok(RunSummary {
             study: s.study.map(Study::from).unwrap_or_default(),
             seed: s.seed,
