@@ -36,11 +36,42 @@ def generate(force=False):
     """Generates the stubs into _generated/ (only when missing or stale, unless forced).
 
     They are written to a private directory first and renamed into place, so
-    that processes starting at the same time never import half-written stubs.
+    that no process imports half-written stubs; and processes starting at the
+    same time take turns (a lock file), so that a second one finds the first
+    one's stubs fresh instead of swapping the directory under its imports.
     """
     root = proto_dir()
     if not force and not _stale(root):
         return _OUT
+    with _exclusive(_HERE / ".generate.lock"):
+        if not force and not _stale(root):
+            return _OUT
+        return _write(root)
+
+
+class _exclusive:
+    """An exclusive lock on `path` where the platform has fcntl (else no lock)."""
+
+    def __init__(self, path):
+        self.path = path
+        self.file = None
+
+    def __enter__(self):
+        try:
+            import fcntl
+        except ImportError:
+            return self
+        self.file = open(self.path, "a")
+        fcntl.flock(self.file, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        if self.file is not None:
+            self.file.close()
+        return False
+
+
+def _write(root):
     import grpc_tools
     from grpc_tools import protoc
 
