@@ -7,10 +7,11 @@
 //! turns the same list into gRPC field violations.
 
 use std::fmt;
+use std::ops::Range;
 
 use serde::Serialize;
 
-use crate::mechanism::{Domain, MechanismKind};
+use crate::mechanism::{Domain, MechanismKind, ParamDef};
 use crate::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, UncertaintySpec,
 };
@@ -327,6 +328,15 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     })
 }
 
+/// Each parameter group of `kind` with its range in the flat value array.
+fn groups(kind: MechanismKind) -> impl Iterator<Item = (&'static ParamDef, Range<usize>)> {
+    kind.table().iter().scan(0, |offset, def| {
+        let range = *offset..*offset + def.len();
+        *offset = range.end;
+        Some((def, range))
+    })
+}
+
 /// Resolves a parameter table: `values` (flat defaults) with `overrides` by name.
 fn apply_overrides(
     ck: &mut Checker,
@@ -335,23 +345,15 @@ fn apply_overrides(
     overrides: &std::collections::BTreeMap<String, Numbers>,
     values: &mut [f64],
 ) {
-    let table = kind.table();
     for (name, given) in overrides {
         let field = format!("{section}.{name}");
-        let mut offset = 0;
-        let Some(def) = table.iter().find(|d| {
-            let hit = d.name == name;
-            if !hit {
-                offset += d.len();
-            }
-            hit
-        }) else {
-            let allowed: Vec<&str> = table.iter().map(|d| d.name).collect();
+        let Some((def, range)) = groups(kind).find(|(d, _)| d.name == name) else {
+            let allowed: Vec<&str> = kind.table().iter().map(|d| d.name).collect();
             ck.refuse(field, format!("unknown parameter of {}; allowed: {}", kind.name(), allowed.join(", ")));
             continue;
         };
         if let Some(v) = ck.vector(&field, given, def.len()) {
-            values[offset..offset + def.len()].copy_from_slice(&v);
+            values[range].copy_from_slice(&v);
         }
     }
 }
@@ -366,9 +368,8 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Ve
     );
     let mut nominal: Vec<f64> = kind.table().iter().flat_map(|d| d.nominal.iter().copied()).collect();
     apply_overrides(ck, "mechanism.parameters", kind, &spec.parameters, &mut nominal);
-    let mut offset = 0;
-    for def in kind.table() {
-        for (i, x) in nominal[offset..offset + def.len()].iter().enumerate() {
+    for (def, range) in groups(kind) {
+        for (i, x) in nominal[range].iter().enumerate() {
             let field = format!("mechanism.parameters.{}[{i}]", def.name);
             match def.domain {
                 Domain::Positive if !(*x > 0.0) => ck.refuse(field, format!("must be > 0 {} (got {x})", def.unit)),
@@ -376,7 +377,6 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Ve
                 _ => {}
             }
         }
-        offset += def.len();
     }
     (kind, nominal)
 }
@@ -466,9 +466,8 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind
         ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
     let mut std: Vec<f64> = kind.table().iter().flat_map(|d| d.std.iter().copied()).collect();
     apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
-    let mut offset = 0;
-    for def in kind.table() {
-        for (i, s) in std[offset..offset + def.len()].iter().enumerate() {
+    for (def, range) in groups(kind) {
+        for (i, s) in std[range].iter().enumerate() {
             if *s < 0.0 {
                 ck.refuse(
                     format!("uncertainty.parametric.std.{}[{i}]", def.name),
@@ -476,7 +475,6 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind
                 );
             }
         }
-        offset += def.len();
     }
     Parametric { resample, max_redraws, std }
 }
@@ -563,13 +561,9 @@ impl Plan {
             Schedule::Calibrated => Sigma::Calibrated,
         };
         let by_name = |values: &[f64]| {
-            let mut offset = 0;
-            self.mechanism
-                .table()
-                .iter()
-                .map(|d| {
-                    let v = values[offset..offset + d.len()].to_vec();
-                    offset += d.len();
+            groups(self.mechanism)
+                .map(|(d, range)| {
+                    let v = values[range].to_vec();
                     (d.name.to_string(), if v.len() == 1 { Numbers::Scalar(v[0]) } else { Numbers::List(v) })
                 })
                 .collect()
