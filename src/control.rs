@@ -1,8 +1,12 @@
 //! The closed loop of docs/model.md section 4: reference, PD law, integrator.
+//!
+//! The law and the integrator are written over [`Real`], for one sample or
+//! a batch; [`pd_torque`] is the same law for one `nalgebra` matrix.
 
 use nalgebra::SVector;
 
-use crate::factor::{Lu, norm1};
+use crate::factor::{Lu, Square, mul_rows, norm1_rows, rows};
+use crate::lanes::Real;
 use crate::plan::{Task, Trajectory};
 
 /// Desired coordinates and rates at time `t`.
@@ -29,8 +33,23 @@ pub fn reference<const N: usize>(
 }
 
 /// The PD law on the nominal model, `tau = E~^-1 (Kd edot + Kp e)`, and the
-/// 1-norm condition number of the nominal `E~` (a by-product of its inverse).
-/// `None` when the nominal `E~` is singular.
+/// 1-norm condition number of the nominal `E~` (a by-product of its inverse),
+/// with whether the nominal `E~` is regular.
+#[inline(always)]
+pub fn pd_law<T: Real, const N: usize>(
+    e_lu: &Lu<N, T>,
+    e: &Square<T, N>,
+    kp: &[f64; N],
+    kd: &[f64; N],
+    error: &[T; N],
+    error_rate: &[T; N],
+) -> ([T; N], T, T::Mask) {
+    let (inverse, regular) = e_lu.inverse_rows();
+    let demand = std::array::from_fn(|i| error_rate[i] * kd[i] + error[i] * kp[i]);
+    (mul_rows(&inverse, &demand), norm1_rows(e) * norm1_rows(&inverse), regular)
+}
+
+/// [`pd_law`] for one sample; `None` when the nominal `E~` is singular.
 pub fn pd_torque<const N: usize>(
     e_nominal: &Lu<N>,
     e_matrix: &nalgebra::SMatrix<f64, N, N>,
@@ -39,19 +58,17 @@ pub fn pd_torque<const N: usize>(
     error: &SVector<f64, N>,
     error_rate: &SVector<f64, N>,
 ) -> Option<(SVector<f64, N>, f64)> {
-    let inverse = e_nominal.inverse()?;
-    let demand = kd.component_mul(error_rate) + kp.component_mul(error);
-    Some((inverse * demand, norm1(e_matrix) * norm1(&inverse)))
+    let array = |v: &SVector<f64, N>| std::array::from_fn(|i| v[i]);
+    let (tau, cond, regular) =
+        pd_law(e_nominal, &rows(e_matrix), &array(kp), &array(kd), &array(error), &array(error_rate));
+    regular.then(|| (SVector::from_column_slice(&tau), cond))
 }
 
 /// One semi-implicit Euler step: rates first, then coordinates with the new rates.
-#[inline]
-pub fn semi_implicit_euler<const N: usize>(
-    z: &mut SVector<f64, N>,
-    zd: &mut SVector<f64, N>,
-    zdd: &SVector<f64, N>,
-    dt: f64,
-) {
-    *zd += zdd * dt;
-    *z += *zd * dt;
+#[inline(always)]
+pub fn semi_implicit_euler<T: Real, const N: usize>(z: &mut [T; N], zd: &mut [T; N], zdd: &[T; N], dt: f64) {
+    for i in 0..N {
+        zd[i] += zdd[i] * dt;
+        z[i] += zd[i] * dt;
+    }
 }

@@ -9,7 +9,7 @@
 //! bit-identical for any number of threads, and memory proportional to the
 //! number of samples, not to samples x steps.
 
-use std::ops::Range;
+use std::ops::{Range, RangeInclusive};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -19,16 +19,17 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
-use crate::control::{pd_torque, reference, semi_implicit_euler};
-use crate::factor::{Lu, cholesky, cholesky_solve, spd_solve};
-use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced};
+use crate::control::{pd_law, reference, semi_implicit_euler};
+use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
+use crate::lanes::{LANES, Lanes, Real};
+use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced, ReducedBatch};
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
 use crate::stats::{
     Extent, METRICS, Series, SeriesStep, SigmaStep, StepStats, StepSummary, Summary, TracePoint, Window,
 };
 use crate::summary::{RunSummary, Tally};
-use crate::wishart::Germ;
+use crate::wishart::{Germ, GermFactor};
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
 /// size; small enough that a few hundred samples still split evenly over
@@ -85,6 +86,28 @@ struct State<const N: usize> {
     alive: bool,
 }
 
+/// Whether a sample still runs; a non-finite state loses it.
+fn ready<const N: usize>(state: &mut State<N>) -> bool {
+    state.alive &= state.z.iter().chain(state.zd.iter()).all(|x| x.is_finite());
+    state.alive
+}
+
+/// The plants of a batch at one step, with what the controller needs.
+struct Plants<const N: usize> {
+    /// The nominal `E~` of each lane, all the controller knows, and whether it exists.
+    e: Square<Lanes, N>,
+    e_closes: [bool; LANES],
+    /// What each lane integrates: the nominal robot (nominal and random-matrix
+    /// series, whose germs perturb it later) or a drawn one.
+    plant: ReducedBatch<N>,
+    /// Truncation redraws of each lane's drawn robot.
+    redraws: [u32; LANES],
+}
+
+/// What a batch records at a step: per lane, the values and redraws, or
+/// `None` for a lane without a running sample.
+type Records = [Option<([f64; VALUES], u32)>; LANES];
+
 /// The germ samplers of one step.
 struct Germs<const N: usize> {
     m: Germ<N>,
@@ -117,15 +140,17 @@ struct Engine<'a, M: Mechanism<N>, const N: usize> {
     plan: &'a Plan,
     nominal: M::Params,
     prepared: M::Prepared,
+    /// The nominal robot in every lane.
+    nominal_batch: M::Batch,
     perturbed: Vec<Perturbed>,
     z0: SVector<f64, N>,
     z_end: SVector<f64, N>,
-    kp: SVector<f64, N>,
-    kd: SVector<f64, N>,
+    kp: [f64; N],
+    kd: [f64; N],
     target: Pose,
-    parametric_key: [u8; 32],
-    random_matrix_key: [u8; 32],
-    calibration_key: [u8; 32],
+    parametric_key: rng::Key,
+    random_matrix_key: rng::Key,
+    calibration_key: rng::Key,
 }
 
 impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
@@ -144,15 +169,17 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         }
         let vector = |v: &[f64]| SVector::<f64, N>::from_column_slice(v);
         let z_end = vector(&plan.task.z_end);
+        let prepared = M::prepare(&nominal, None);
         Engine {
             plan,
             nominal,
-            prepared: M::prepare(&nominal, None),
+            prepared,
+            nominal_batch: M::batch([&prepared; LANES]),
             perturbed,
             z0: vector(&plan.task.z0),
             z_end,
-            kp: vector(&plan.task.kp),
-            kd: vector(&plan.task.kd),
+            kp: plan.task.kp.as_slice().try_into().expect("validated gains have N elements"),
+            kd: plan.task.kd.as_slice().try_into().expect("validated gains have N elements"),
             target: M::pose(&nominal, &z_end),
             parametric_key: rng::key(plan.seed, Purpose::Parametric),
             random_matrix_key: rng::key(plan.seed, Purpose::RandomMatrix),
@@ -305,13 +332,14 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let mut seen = Vec::with_capacity(len);
         for (s, k) in steps.enumerate() {
             seen.push(run.states[0]);
-            let recorded = self.sample_step(Series::Nominal, 0, k, &mut run.states[0], None, None);
+            let [recorded, ..] = self.advance_group(Series::Nominal, 0, k, &mut run.states[..1], &[], None);
             record(&mut run.values, &mut run.redraws, len, 1, s, 0, recorded);
         }
         seen
     }
 
     /// Every sample of an uncertain series over `steps`, in parallel blocks.
+    /// A block advances step by step, its samples [`LANES`] at a time.
     fn advance_series(
         &self,
         pool: &ThreadPool,
@@ -333,91 +361,116 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
                 .enumerate()
                 .for_each(|(b, ((states, values), redraws))| {
                     let width = states.len();
-                    for (jj, state) in states.iter_mut().enumerate() {
-                        let j = b * BLOCK + jj;
-                        for (s, k) in steps.clone().enumerate() {
-                            let recorded = self.sample_step(series, j, k, state, germs.get(s), params.get(j));
-                            record(values, redraws, len, width, s, jj, recorded);
+                    for (s, k) in steps.clone().enumerate() {
+                        for (g, group) in states.chunks_mut(LANES).enumerate() {
+                            let first = b * BLOCK + g * LANES;
+                            let once = params.get(first..).unwrap_or_default();
+                            let records = self.advance_group(series, first, k, group, once, germs.get(s));
+                            for (l, recorded) in records.into_iter().enumerate().take(group.len()) {
+                                record(values, redraws, len, width, s, g * LANES + l, recorded);
+                            }
                         }
                     }
                 });
         });
     }
 
-    /// Records sample `j`'s state at step `k` and advances it to `k + 1`.
-    /// Returns the recorded values and redraws, or `None` once it is lost.
-    fn sample_step(
+    /// Records up to [`LANES`] samples of `series` at step `k` (sample
+    /// `first` in lane 0) and advances them to `k + 1`, all lanes at once.
+    /// `once` holds the robots drawn once per sample, from sample `first` on.
+    fn advance_group(
         &self,
         series: Series,
-        j: usize,
+        first: usize,
         k: u64,
-        state: &mut State<N>,
+        group: &mut [State<N>],
+        once: &[(M::Prepared, u32)],
         germs: Option<&Germs<N>>,
-        once: Option<&(M::Prepared, u32)>,
-    ) -> Option<([f64; VALUES], u32)> {
-        if !state.alive {
-            return None;
-        }
-        let outcome = self.try_step(series, j, k, state, germs, once);
-        if outcome.is_none() {
-            state.alive = false;
-        }
-        outcome
+    ) -> Records {
+        let live: [bool; LANES] = std::array::from_fn(|l| group.get_mut(l).is_some_and(ready));
+        // Lanes without a running sample compute at the start, and are thrown away.
+        let z_each: [SVector<f64, N>; LANES] = std::array::from_fn(|l| if live[l] { group[l].z } else { self.z0 });
+        let zd_each: [SVector<f64, N>; LANES] =
+            std::array::from_fn(|l| if live[l] { group[l].zd } else { SVector::zeros() });
+        let (z, zd) = (lanes_of(&z_each), lanes_of(&zd_each));
+        let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
+        let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k, live));
+        let dt = self.plan.task.dt;
+        let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
+        let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
+        let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
+        // The controller knows only the nominal robot.
+        let e_lu = Lu::of(&plants.e);
+        let (tau, cond, regular) = pd_law(&e_lu, &plants.e, &self.kp, &self.kd, &error, &error_rate);
+        let (mass, force, positive) = match &factors {
+            Some(factors) => random_load(&plants.plant, &e_lu, factors, &tau, &zd),
+            None => plant_load(&plants.plant, &tau, &zd),
+        };
+        let zdd = cholesky_solve_rows(&mass, &force);
+        let (mut z_next, mut zd_next) = (z, zd);
+        semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
+        let integrate = k < self.plan.task.steps as u64;
+        std::array::from_fn(|l| {
+            let state = group.get_mut(l).filter(|_| live[l])?;
+            if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l] && positive[l]) {
+                state.alive = false;
+                return None;
+            }
+            let mut values = [0.0; VALUES];
+            values[..METRICS.len()].copy_from_slice(&self.metrics(&z_each[l]));
+            values[METRICS.len()] = cond.0[l];
+            if integrate {
+                state.z = lane(&z_next, l);
+                state.zd = lane(&zd_next, l);
+            }
+            Some((values, plants.redraws[l]))
+        })
     }
 
-    fn try_step(
+    /// The plants of a batch of `series` at step `k`, at the states given
+    /// both sample by sample and as lanes.
+    #[allow(clippy::too_many_arguments)]
+    fn plants(
         &self,
         series: Series,
-        j: usize,
+        first: usize,
         k: u64,
-        state: &mut State<N>,
-        germs: Option<&Germs<N>>,
-        once: Option<&(M::Prepared, u32)>,
-    ) -> Option<([f64; VALUES], u32)> {
-        let (z, zd) = (state.z, state.zd);
-        if !(z.iter().chain(zd.iter()).all(|x| x.is_finite())) {
-            return None;
+        each: (&[SVector<f64, N>; LANES], &[SVector<f64, N>; LANES]),
+        (z, zd): (&[Lanes; N], &[Lanes; N]),
+        live: [bool; LANES],
+        once: &[(M::Prepared, u32)],
+    ) -> Plants<N> {
+        if series != Series::Parametric {
+            let plant = M::reduced_batch(&self.nominal_batch, z, zd);
+            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES] };
         }
-        let t = k as f64 * self.plan.task.dt;
-        // The controller needs only the nominal E~; the parametric plant is its own robot.
-        let nominal = match series {
-            Series::Parametric => None,
-            _ => Some(M::reduced_with(&self.prepared, &z, &zd)?),
+        let (e, e_closes) = M::input_matrix_batch(&self.nominal_batch, z);
+        let (plant, redraws) = if once.is_empty() {
+            let index = std::array::from_fn(|l| (first + l) as u64);
+            self.draw_plants(&self.parametric_key, index, k, each, (z, zd), live)
+        } else {
+            let sets = std::array::from_fn(|l| once.get(l).map_or(&self.prepared, |(p, _)| p));
+            // A robot drawn once reports its redraws at step 0, when it was drawn.
+            let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
+            (M::reduced_batch(&M::batch(sets), z, zd), redraws)
         };
-        let nominal_e = match &nominal {
-            Some(r) => r.e,
-            None => M::input_matrix_with(&self.prepared, &z)?,
-        };
-        let e_lu = Lu::new(&nominal_e);
-        let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t);
-        let (tau, cond) = pd_torque(&e_lu, &nominal_e, &self.kp, &self.kd, &(z_ref - z), &(zd_ref - zd))?;
-        let (load, redraws) = match (series, nominal) {
-            (Series::Parametric, _) => match once {
-                // The robot's own redraws are reported at step 0, when it was drawn.
-                Some((p, redraws)) => {
-                    (Load::of(&M::reduced_with(p, &z, &zd)?, &tau, &zd), if k == 0 { *redraws } else { 0 })
+        Plants { e, e_closes, plant, redraws }
+    }
+
+    /// The germ factors of a random-matrix batch at step `k`, `None` for an
+    /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` from its own stream.
+    fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64, live: [bool; LANES]) -> GermFactors<N> {
+        let mut drawn = [[GermFactor::unit(); LANES]; 3];
+        let all = [&germs.m, &germs.c, &germs.e];
+        for l in (0..LANES).filter(|&l| live[l]) {
+            let mut rng = rng::stream(&self.random_matrix_key, (first + l) as u64, k);
+            for (g, germ) in all.iter().enumerate() {
+                if let Some(factor) = germ.draw_factor(&mut rng) {
+                    drawn[g][l] = factor;
                 }
-                None => {
-                    let (plant, redraws) =
-                        self.draw_plant(&mut rng::stream(&self.parametric_key, j as u64, k), &z, &zd)?;
-                    (Load::of(&plant, &tau, &zd), redraws)
-                }
-            },
-            (Series::RandomMatrix, Some(nominal)) => {
-                let germs = germs.expect("random-matrix steps have germs");
-                let mut rng = rng::stream(&self.random_matrix_key, j as u64, k);
-                (random_load(&nominal, &e_lu, germs, &mut rng, &tau, &zd)?, 0)
             }
-            (_, nominal) => (Load::of(&nominal.expect("the nominal model is evaluated for this series"), &tau, &zd), 0),
-        };
-        let mut values = [0.0; VALUES];
-        values[..METRICS.len()].copy_from_slice(&self.metrics(&z));
-        values[METRICS.len()] = cond;
-        if k < self.plan.task.steps as u64 {
-            let zdd = load.acceleration()?;
-            semi_implicit_euler(&mut state.z, &mut state.zd, &zdd, self.plan.task.dt);
         }
-        Some((values, redraws))
+        std::array::from_fn(|g| (!all[g].is_identity()).then(|| GermFactor::batch(&drawn[g])))
     }
 
     /// The reported metrics at `z`, in [`METRICS`] order.
@@ -450,13 +503,53 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 
     /// The plant of a truncated-Gaussian draw at `(z, zd)`: redrawn until every
-    /// loop closes (the reduced matrices exist exactly when it does).
-    fn draw_plant<R: Rng>(&self, rng: &mut R, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<(Reduced<N>, u32)> {
-        (0..=self.plan.parametric.max_redraws).find_map(|attempt| {
+    /// loop closes (the reduced matrices exist exactly when it does), trying
+    /// the draws numbered `attempts`.
+    fn draw_plant<R: Rng>(
+        &self,
+        rng: &mut R,
+        z: &SVector<f64, N>,
+        zd: &SVector<f64, N>,
+        attempts: RangeInclusive<u32>,
+    ) -> Option<(Reduced<N>, u32)> {
+        attempts.into_iter().find_map(|attempt| {
             self.perturb(rng)
                 .and_then(|p| M::reduced_with(&M::prepare(&p, Some(&self.prepared)), z, zd))
-                .map(|plant| (plant, attempt as u32))
+                .map(|plant| (plant, attempt))
         })
+    }
+
+    /// [`Engine::draw_plant`] for the streams `index` at step `k`, with the
+    /// first draw of every lane in one batch; a lane that is not `live` does
+    /// not close.
+    fn draw_plants(
+        &self,
+        key: &rng::Key,
+        index: [u64; LANES],
+        k: u64,
+        (z_each, zd_each): (&[SVector<f64, N>; LANES], &[SVector<f64, N>; LANES]),
+        (z, zd): (&[Lanes; N], &[Lanes; N]),
+        live: [bool; LANES],
+    ) -> (ReducedBatch<N>, [u32; LANES]) {
+        let mut rngs = index.map(|i| rng::stream(key, i, k));
+        let drawn: [Option<M::Prepared>; LANES] = std::array::from_fn(|l| {
+            let p = if live[l] { self.perturb(&mut rngs[l]) } else { None };
+            p.map(|p| M::prepare(&p, Some(&self.prepared)))
+        });
+        let sets = std::array::from_fn(|l| drawn[l].as_ref().unwrap_or(&self.prepared));
+        let mut plants = M::reduced_batch(&M::batch(sets), z, zd);
+        let mut redraws = [0; LANES];
+        for l in 0..LANES {
+            if !live[l] {
+                plants.closes[l] = false;
+            } else if drawn[l].is_none() || !plants.closes[l] {
+                let max = self.plan.parametric.max_redraws as u32;
+                let redrawn = self.draw_plant(&mut rngs[l], &z_each[l], &zd_each[l], 1..=max);
+                plants.set(l, redrawn.as_ref().map(|(plant, _)| plant));
+                redraws[l] = redrawn.map_or(0, |(_, n)| n);
+            }
+        }
+        (plants, redraws)
     }
 
     /// The dispersions of every step in `steps`, calibrating where asked.
@@ -491,25 +584,27 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     /// Raw (unclamped) calibrated dispersions of M~, C~, E~ at each step's nominal state.
     fn calibrate(&self, pool: &ThreadPool, nominal_states: &[State<N>], steps: Range<u64>) -> Vec<[f64; 3]> {
         let draws = self.plan.calibration.samples;
+        let groups = draws.div_ceil(LANES);
         let first = steps.start;
-        let plants: Vec<Option<Reduced<N>>> = pool.install(|| {
-            (0..nominal_states.len() * draws)
+        let plants: Vec<ReducedBatch<N>> = pool.install(|| {
+            (0..nominal_states.len() * groups)
                 .into_par_iter()
                 .map(|i| {
-                    let (s, d) = (i / draws, i % draws);
+                    let (s, g) = (i / groups, i % groups);
                     let state = &nominal_states[s];
-                    if !state.alive {
-                        return None;
-                    }
-                    let mut rng = rng::stream(&self.calibration_key, d as u64, first + s as u64);
-                    self.draw_plant(&mut rng, &state.z, &state.zd).map(|(plant, _)| plant)
+                    let live = std::array::from_fn(|l| state.alive && g * LANES + l < draws);
+                    let index = std::array::from_fn(|l| (g * LANES + l) as u64);
+                    let each = ([state.z; LANES], [state.zd; LANES]);
+                    let lanes = (lanes_of(&each.0), lanes_of(&each.1));
+                    let key = &self.calibration_key;
+                    self.draw_plants(key, index, first + s as u64, (&each.0, &each.1), (&lanes.0, &lanes.1), live).0
                 })
                 .collect()
         });
         plants
-            .chunks(draws)
+            .chunks(groups)
             .map(|step| {
-                let ok: Vec<&Reduced<N>> = step.iter().flatten().collect();
+                let ok: Vec<Reduced<N>> = step.iter().flat_map(|b| (0..LANES).filter_map(|l| b.get(l))).collect();
                 [
                     dispersion(ok.iter().map(|r| &r.m)),
                     dispersion(ok.iter().map(|r| &r.c)),
@@ -529,31 +624,19 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 }
 
-/// What the integrator needs of a plant at one step: `M~ zdd = force`.
-struct Load<const N: usize> {
-    mass: Mass<N>,
-    /// `E~ tau - C~ zd`.
-    force: SVector<f64, N>,
-}
+/// The germ factors of `A_M`, `A_C`, `A_E` for a batch; `None` for an identity germ.
+type GermFactors<const N: usize> = [Option<GermFactor<N, Lanes>>; 3];
 
-/// The plant's `M~`, or already its Cholesky factor.
-enum Mass<const N: usize> {
-    Matrix(SMatrix<f64, N, N>),
-    Cholesky(SMatrix<f64, N, N>),
-}
+/// What the integrator needs of a batch of plants, `M~ zdd = force`: the
+/// Cholesky factor of `M~`, the force `E~ tau - C~ zd`, and whether `M~` is
+/// positive definite.
+type Load<const N: usize> = (Square<Lanes, N>, [Lanes; N], [bool; LANES]);
 
-impl<const N: usize> Load<N> {
-    fn of(plant: &Reduced<N>, tau: &SVector<f64, N>, zd: &SVector<f64, N>) -> Load<N> {
-        Load { mass: Mass::Matrix(plant.m), force: plant.e * tau - plant.c * zd }
-    }
-
-    /// `zdd`, or `None` if `M~` is not positive definite.
-    fn acceleration(&self) -> Option<SVector<f64, N>> {
-        match &self.mass {
-            Mass::Matrix(m) => spd_solve(m, &self.force),
-            Mass::Cholesky(l) => Some(cholesky_solve(l, &self.force)),
-        }
-    }
+/// The load of plants used as they are.
+fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[Lanes; N]) -> Load<N> {
+    let (mass, positive) = cholesky_rows(&plant.m);
+    let (e_tau, c_zd) = (mul_rows(&plant.e, tau), mul_rows(&plant.c, zd));
+    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i]), positive)
 }
 
 /// The random-matrix plant (docs/model.md Eq. 15, 16), `M = L A_M Lᵀ`,
@@ -561,32 +644,44 @@ impl<const N: usize> Load<N> {
 /// germs stay factored (`A = s T Tᵀ`): `C zd` and `E tau` are products of
 /// triangular factors with vectors, and the Cholesky factor of `M` is
 /// `sqrt(s) L T`, so no perturbed matrix is ever formed or factorized again.
-/// An identity germ leaves its matrix exactly nominal. `None` if `M~` is not
-/// positive definite.
-fn random_load<const N: usize, R: Rng>(
-    nominal: &Reduced<N>,
-    e_lu: &Lu<N>,
-    germs: &Germs<N>,
-    rng: &mut R,
-    tau: &SVector<f64, N>,
-    zd: &SVector<f64, N>,
-) -> Option<Load<N>> {
-    let mass = match germs.m.draw_factor(rng) {
-        None => Mass::Matrix(nominal.m),
-        Some(a) => Mass::Cholesky(a.congruence_cholesky(&cholesky(&nominal.m)?)?),
-    };
-    let c_zd = match germs.c.draw_factor(rng) {
-        None => nominal.c * zd,
+/// An identity germ leaves its matrix exactly nominal.
+fn random_load<const N: usize>(
+    nominal: &ReducedBatch<N>,
+    e_lu: &Lu<N, Lanes>,
+    [a_m, a_c, a_e]: &GermFactors<N>,
+    tau: &[Lanes; N],
+    zd: &[Lanes; N],
+) -> Load<N> {
+    let (l, positive) = cholesky_rows(&nominal.m);
+    let (mass, positive) = match a_m {
+        None => (l, positive),
         Some(a) => {
-            let lu = Lu::new(&nominal.c);
-            lu.pl_mul(&a.apply(&lu.u_mul(zd)))
+            let (factor, diagonal) = a.congruence_cholesky(&l);
+            (factor, Lanes::and(positive, diagonal))
         }
     };
-    let e_tau = match germs.e.draw_factor(rng) {
-        None => nominal.e * tau,
-        Some(a) => e_lu.pl_mul(&a.apply(&e_lu.u_mul(tau))),
+    let c_zd = match a_c {
+        None => mul_rows(&nominal.c, zd),
+        Some(a) => {
+            let lu = Lu::of(&nominal.c);
+            lu.pl_times(&a.apply(&lu.u_times(zd)))
+        }
     };
-    Some(Load { mass, force: e_tau - c_zd })
+    let e_tau = match a_e {
+        None => mul_rows(&nominal.e, tau),
+        Some(a) => e_lu.pl_times(&a.apply(&e_lu.u_times(tau))),
+    };
+    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i]), positive)
+}
+
+/// The lanes of a batch of vectors.
+fn lanes_of<const N: usize>(v: &[SVector<f64, N>; LANES]) -> [Lanes; N] {
+    std::array::from_fn(|i| Lanes(std::array::from_fn(|l| v[l][i])))
+}
+
+/// Lane `l` of a batch of vectors.
+fn lane<const N: usize>(v: &[Lanes; N], l: usize) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| v[i].0[l])
 }
 
 /// Normalized dispersion `sqrt(mean ||A_j - mean||^2_F / ||mean||^2_F)` (0 for a zero mean).

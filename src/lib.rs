@@ -22,6 +22,7 @@
 pub mod control;
 pub mod engine;
 pub mod factor;
+pub mod lanes;
 pub mod mechanism;
 pub mod plan;
 pub mod report;

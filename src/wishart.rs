@@ -6,9 +6,12 @@
 //! decomposition, which works for any real `p > n - 1`: the degrees of
 //! freedom that come out of a dispersion are rarely integers.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+
+use crate::factor::Square;
+use crate::lanes::{LANES, Lanes, Real};
 
 /// How `(p, s)` follow from the dispersion `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -110,17 +113,23 @@ impl<const N: usize> Germ<N> {
 
 /// A drawn germ `A = scale T Tᵀ`, kept in factored form: the plant only ever
 /// needs `A v` and the Cholesky factor of `L A Lᵀ`, and both come cheaper
-/// from `T` than from `A`.
+/// from `T` than from `A`. Drawn for one sample; [`GermFactor::batch`] puts
+/// the germs of a batch side by side.
 #[derive(Clone, Copy, Debug)]
-pub struct GermFactor<const N: usize> {
+pub struct GermFactor<const N: usize, T = f64> {
     /// Lower triangular, positive diagonal; row-major.
-    t: [[f64; N]; N],
-    scale: f64,
+    t: Square<T, N>,
+    scale: T,
 }
 
 // The triangular products read as their index formulas.
 #[allow(clippy::needless_range_loop)]
 impl<const N: usize> GermFactor<N> {
+    /// `A = I`, for a batch lane without a sample.
+    pub fn unit() -> GermFactor<N> {
+        GermFactor { t: std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 })), scale: 1.0 }
+    }
+
     /// `A = s T Tᵀ`; `(T Tᵀ)_ij` sums over `k <= min(i, j)`, and `A` is symmetric.
     pub fn matrix(&self) -> SMatrix<f64, N, N> {
         let t = &self.t;
@@ -138,46 +147,57 @@ impl<const N: usize> GermFactor<N> {
         a
     }
 
+    /// The germs of a batch, lane `j` from `factors[j]`.
+    pub fn batch(factors: &[GermFactor<N>; LANES]) -> GermFactor<N, Lanes> {
+        GermFactor {
+            t: std::array::from_fn(|i| std::array::from_fn(|j| Lanes(std::array::from_fn(|l| factors[l].t[i][j])))),
+            scale: Lanes(std::array::from_fn(|l| factors[l].scale)),
+        }
+    }
+}
+
+// The triangular products read as their index formulas.
+#[allow(clippy::needless_range_loop)]
+impl<const N: usize, T: Real> GermFactor<N, T> {
     /// `A v = s T (Tᵀ v)`.
-    pub fn apply(&self, v: &SVector<f64, N>) -> SVector<f64, N> {
+    #[inline(always)]
+    pub fn apply(&self, v: &[T; N]) -> [T; N] {
         let t = &self.t;
-        let mut w = [0.0; N];
+        let mut w = [T::zero(); N];
         for k in 0..N {
             for i in k..N {
                 w[k] += t[i][k] * v[i];
             }
         }
-        let mut out = SVector::<f64, N>::zeros();
-        for i in 0..N {
-            let mut x = 0.0;
+        std::array::from_fn(|i| {
+            let mut x = T::zero();
             for k in 0..=i {
                 x += t[i][k] * w[k];
             }
-            out[i] = x * self.scale;
-        }
-        out
+            x * self.scale
+        })
     }
 
     /// The Cholesky factor of `L A Lᵀ` for lower triangular `l`: `sqrt(s) L T`,
     /// since `L A Lᵀ = (sqrt(s) L T)(sqrt(s) L T)ᵀ` and the product of lower
-    /// triangular factors is lower triangular. `None` unless its diagonal is
+    /// triangular factors is lower triangular; with whether its diagonal is
     /// positive (so that it is the factor of a positive definite matrix).
-    pub fn congruence_cholesky(&self, l: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    #[inline(always)]
+    pub fn congruence_cholesky(&self, l: &Square<T, N>) -> (Square<T, N>, T::Mask) {
         let root = self.scale.sqrt();
-        let mut out = SMatrix::<f64, N, N>::zeros();
+        let mut out = [[T::zero(); N]; N];
+        let mut positive = T::all();
         for i in 0..N {
             for j in 0..=i {
-                let mut x = 0.0;
+                let mut x = T::zero();
                 for k in j..=i {
-                    x += l[(i, k)] * self.t[k][j];
+                    x += l[i][k] * self.t[k][j];
                 }
-                out[(i, j)] = x * root;
+                out[i][j] = x * root;
             }
-            if !(out[(i, i)] > 0.0) {
-                return None;
-            }
+            positive = T::and(positive, out[i][i].positive());
         }
-        Some(out)
+        (out, positive)
     }
 }
 

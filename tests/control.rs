@@ -93,9 +93,10 @@ fn pd_law_inverts_the_nominal_input_matrix() {
 
 #[test]
 fn semi_implicit_euler_updates_the_rate_first() {
-    let (mut z, mut zd) = (Vector2::new(1.0, 2.0), Vector2::new(0.5, -0.5));
-    semi_implicit_euler(&mut z, &mut zd, &Vector2::new(10.0, 20.0), 0.1);
+    let (mut z, mut zd) = ([1.0, 2.0], [0.5, -0.5]);
+    semi_implicit_euler(&mut z, &mut zd, &[10.0, 20.0], 0.1);
     // zd = zd + dt zdd = (1.5, 1.5); z = z + dt zd(new) = (1.15, 2.15).
-    assert_eq!(zd, Vector2::new(1.5, 1.5));
+    assert_eq!(zd, [1.5, 1.5]);
+    let z = Vector2::from(z);
     assert!((z - Vector2::new(1.15, 2.15)).abs().max() < 1e-15, "{z}");
 }

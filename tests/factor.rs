@@ -47,14 +47,14 @@ fn assert_upper(u: &Matrix4<f64>) {
 /// `P L U = A`, with the factors of the right shape and `|L_ij| <= 1` (partial pivoting).
 fn assert_lu_reconstructs(a: &Matrix4<f64>, what: &str) -> Lu<4> {
     let lu = Lu::new(a);
-    assert_lower_unit(&lu.l);
-    assert_upper(&lu.u);
-    assert!(lu.l.abs().max() <= 1.0, "{what}: pivoting keeps |L| <= 1: {}", lu.l);
-    let mut perm = lu.perm;
+    assert_lower_unit(&lu.l());
+    assert_upper(&lu.u());
+    assert!(lu.l().abs().max() <= 1.0, "{what}: pivoting keeps |L| <= 1: {}", lu.l());
+    let mut perm = lu.perm();
     perm.sort();
     assert_eq!(perm, [0, 1, 2, 3], "{what}: perm is a permutation");
     let scale = a.abs().max().max(f64::MIN_POSITIVE);
-    assert_close(&(lu.pl() * lu.u), a, 1e-14 * scale, &format!("{what}: P L U"));
+    assert_close(&(lu.pl() * lu.u()), a, 1e-14 * scale, &format!("{what}: P L U"));
     lu
 }
 
@@ -116,9 +116,9 @@ fn lu_reconstructs_general_matrices() {
 fn lu_of_the_zero_matrix_is_exact() {
     let zero = Matrix4::<f64>::zeros();
     let lu = assert_lu_reconstructs(&zero, "zero");
-    assert_eq!(lu.l, Matrix4::identity());
-    assert_eq!(lu.u, zero);
-    assert_eq!(lu.pl() * lu.u, zero, "exactly zero, no NaN");
+    assert_eq!(lu.l(), Matrix4::identity());
+    assert_eq!(lu.u(), zero);
+    assert_eq!(lu.pl() * lu.u(), zero, "exactly zero, no NaN");
     assert!(lu.solve(&Vector4::repeat(1.0)).is_none());
     assert!(lu.inverse().is_none());
 }
@@ -160,7 +160,7 @@ fn singular_matrices() -> Vec<(&'static str, Matrix4<f64>)> {
 fn lu_of_singular_matrices_reconstructs_and_refuses_to_solve() {
     for (what, a) in singular_matrices() {
         let lu = assert_lu_reconstructs(&a, what);
-        assert!(lu.pl().iter().chain(lu.u.iter()).all(|x| x.is_finite()), "{what}: finite factors");
+        assert!(lu.pl().iter().chain(lu.u().iter()).all(|x| x.is_finite()), "{what}: finite factors");
         assert!(lu.inverse().is_none(), "{what} has no inverse");
     }
 }
@@ -171,13 +171,13 @@ fn identity_germ_gives_back_the_same_singular_matrix() {
     let mut rng = rng::stream(&rng::key(3, Purpose::RandomMatrix), 0, 0);
     for (what, a) in singular_matrices() {
         let lu = Lu::new(&a);
-        let sample = lu.pl() * germ.draw(&mut rng) * lu.u;
+        let sample = lu.pl() * germ.draw(&mut rng) * lu.u();
         assert_close(&sample, &a, 1e-14 * a.abs().max().max(f64::MIN_POSITIVE), what);
     }
     // Zero stays exactly zero under any germ.
     let zero = Lu::new(&Matrix4::zeros());
     let a = Germ::<4>::new(Ensemble::Optimal, 0.5).draw(&mut rng);
-    assert_eq!(zero.pl() * a * zero.u, Matrix4::zeros());
+    assert_eq!(zero.pl() * a * zero.u(), Matrix4::zeros());
 }
 
 #[test]
@@ -206,7 +206,7 @@ fn lu_pivots_on_the_largest_magnitude() {
         0.0, 0.0, 1.0, 0.0,
         0.0, 0.0, 0.0, 1.0);
     let lu = Lu::new(&a);
-    assert_eq!(lu.perm[0], 1, "row 1 pivots first");
+    assert_eq!(lu.perm()[0], 1, "row 1 pivots first");
     let x = lu.solve(&Vector4::new(1.0, 2.0, 3.0, 4.0)).expect("regular");
     // Exact solution: x1 = (1 - 2e-12) / (1 - 1e-12) ≈ 1, x0 = 2 - x1.
     assert!((x[0] - 1.0).abs() < 1e-11 && (x[1] - 1.0).abs() < 1e-11, "{x}");

@@ -98,7 +98,10 @@ fn zero_dispersion_is_exactly_the_identity_and_draws_nothing() {
         }
         assert_eq!(used.next_u64(), fresh.next_u64(), "the identity germ must not consume randomness");
     }
-    assert_eq!(Germ::<N>::identity().draw(&mut rng::stream(&[0; 32], 0, 0)), Matrix4::identity());
+    assert_eq!(
+        Germ::<N>::identity().draw(&mut rng::stream(&rng::key(0, Purpose::RandomMatrix), 0, 0)),
+        Matrix4::identity()
+    );
     assert!(!Germ::<N>::new(Ensemble::Optimal, 0.1).is_identity());
 }
 

@@ -6,7 +6,9 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::{Domain, Mechanism, ParamDef, Pose, Reduced, chain_blocks};
+use super::{Domain, Mechanism, ParamDef, Pose, Reduced, ReducedBatch, chain_blocks};
+use crate::factor::Square;
+use crate::lanes::{LANES, Lanes, Real};
 
 /// The planar 2R arm.
 #[derive(Clone, Copy, Debug, Default)]
@@ -84,6 +86,24 @@ impl Mechanism<2> for Arm2r {
         let (m, c) = chain_blocks(p[L], p[M], p[M + 1], p[A], p[A + 1], i1, i2, (z[1].cos(), z[1].sin()), zd[0], zd[1]);
         let block = |b: [[f64; 2]; 2]| Matrix2::new(b[0][0], b[0][1], b[1][0], b[1][1]);
         Some(Reduced { m: block(m), c: block(c), e: Matrix2::identity() })
+    }
+
+    /// The arm is too small to gain from SIMD lanes: a batch is its samples one by one.
+    type Batch = [[f64; COUNT]; LANES];
+
+    fn batch(sets: [&[f64; COUNT]; LANES]) -> Self::Batch {
+        sets.map(|s| *s)
+    }
+
+    fn reduced_batch(p: &Self::Batch, z: &[Lanes; 2], zd: &[Lanes; 2]) -> ReducedBatch<2> {
+        let lane = |v: &[Lanes; 2], j: usize| Vector2::new(v[0].0[j], v[1].0[j]);
+        ReducedBatch::of(&std::array::from_fn(|j| Self::reduced_with(&p[j], &lane(z, j), &lane(zd, j))))
+    }
+
+    fn input_matrix_batch(p: &Self::Batch, z: &[Lanes; 2]) -> (Square<Lanes, 2>, [bool; LANES]) {
+        let zero = [Lanes::zero(); 2];
+        let batch = Self::reduced_batch(p, z, &zero);
+        (batch.e, batch.closes)
     }
 
     /// Tool-tip position and orientation from the given (nominal) link lengths.

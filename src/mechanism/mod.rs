@@ -15,6 +15,9 @@ pub use prrr3::Prrr3;
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::factor::Square;
+use crate::lanes::{LANES, Lanes, Real};
+
 /// One named group of physical parameters (`l1`, three elements, one per limb).
 #[derive(Clone, Copy, Debug)]
 pub struct ParamDef {
@@ -56,6 +59,53 @@ pub struct Reduced<const N: usize> {
     pub m: SMatrix<f64, N, N>,
     pub c: SMatrix<f64, N, N>,
     pub e: SMatrix<f64, N, N>,
+}
+
+/// The reduced matrices of a batch of samples, as rows of [`Lanes`]: lane
+/// `j` belongs to sample `j`, and `closes[j]` says whether its loops close
+/// (where they do not, its lane is garbage).
+#[derive(Clone, Copy, Debug)]
+pub struct ReducedBatch<const N: usize> {
+    pub m: Square<Lanes, N>,
+    pub c: Square<Lanes, N>,
+    pub e: Square<Lanes, N>,
+    pub closes: [bool; LANES],
+}
+
+impl<const N: usize> ReducedBatch<N> {
+    /// The batch of `LANES` one-sample results.
+    pub fn of(lanes: &[Option<Reduced<N>>; LANES]) -> ReducedBatch<N> {
+        let mut batch = ReducedBatch {
+            m: [[Lanes::zero(); N]; N],
+            c: [[Lanes::zero(); N]; N],
+            e: [[Lanes::zero(); N]; N],
+            closes: [false; LANES],
+        };
+        for (j, r) in lanes.iter().enumerate() {
+            batch.set(j, r.as_ref());
+        }
+        batch
+    }
+
+    /// Lane `j`, if its loops close.
+    pub fn get(&self, j: usize) -> Option<Reduced<N>> {
+        let lane = |a: &Square<Lanes, N>| SMatrix::from_fn(|r, c| a[r][c].0[j]);
+        self.closes[j].then(|| Reduced { m: lane(&self.m), c: lane(&self.c), e: lane(&self.e) })
+    }
+
+    /// Puts `r` in lane `j`; `None` marks the lane as not closing.
+    pub fn set(&mut self, j: usize, r: Option<&Reduced<N>>) {
+        self.closes[j] = r.is_some();
+        if let Some(r) = r {
+            for row in 0..N {
+                for col in 0..N {
+                    self.m[row][col].0[j] = r.m[(row, col)];
+                    self.c[row][col].0[j] = r.c[(row, col)];
+                    self.e[row][col].0[j] = r.e[(row, col)];
+                }
+            }
+        }
+    }
 }
 
 /// Task-space outputs that the statistics report for every sample.
@@ -116,6 +166,21 @@ pub trait Mechanism<const N: usize>: Send + Sync + 'static {
     fn input_matrix_with(p: &Self::Prepared, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
         Self::reduced_with(p, z, &SVector::zeros()).map(|r| r.e)
     }
+
+    /// [`LANES`] prepared sets side by side, for the batched model: each
+    /// sample of a batch may be its own robot.
+    type Batch: Copy + Send + Sync;
+
+    fn batch(sets: [&Self::Prepared; LANES]) -> Self::Batch;
+
+    /// [`Mechanism::reduced_with`] for [`LANES`] samples at once, lane `j`
+    /// with robot `j` of `p` at `(z[j], zd[j])`. Each lane gets exactly the
+    /// bits the one-sample call gives it; only the speed differs.
+    fn reduced_batch(p: &Self::Batch, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N>;
+
+    /// [`Mechanism::input_matrix_with`] for [`LANES`] samples at once, with
+    /// whether each lane's loops close.
+    fn input_matrix_batch(p: &Self::Batch, z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]);
 
     /// [`Mechanism::reduced_with`] for a parameter set used once.
     fn reduced(p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
@@ -213,24 +278,24 @@ pub(crate) fn u(a: f64) -> nalgebra::Vector2<f64> {
 /// for the elbow angle's `(cos psi, sin psi)` and joint rates `(theta_dot, psi_dot)`.
 /// `i1`, `i2` are the links' inertias about their centres of mass.
 #[allow(clippy::too_many_arguments)]
-#[inline]
-pub(crate) fn chain_blocks(
-    l1: f64,
-    m1: f64,
-    m2: f64,
-    a1: f64,
-    a2: f64,
-    i1: f64,
-    i2: f64,
-    (c, s): (f64, f64),
-    theta_dot: f64,
-    psi_dot: f64,
-) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
-    let m_tt = i1 + m1 * a1 * a1 + i2 + m2 * (l1 * l1 + a2 * a2 + 2.0 * l1 * a2 * c);
+#[inline(always)]
+pub(crate) fn chain_blocks<T: Real>(
+    l1: T,
+    m1: T,
+    m2: T,
+    a1: T,
+    a2: T,
+    i1: T,
+    i2: T,
+    (c, s): (T, T),
+    theta_dot: T,
+    psi_dot: T,
+) -> ([[T; 2]; 2], [[T; 2]; 2]) {
+    let m_tt = i1 + m1 * a1 * a1 + i2 + m2 * (l1 * l1 + a2 * a2 + l1 * a2 * c * 2.0);
     let m_tp = i2 + m2 * (a2 * a2 + l1 * a2 * c);
     let m_pp = i2 + m2 * a2 * a2;
     let h = m2 * l1 * a2 * s;
     let mass = [[m_tt, m_tp], [m_tp, m_pp]];
-    let coriolis = [[-h * psi_dot, -h * (theta_dot + psi_dot)], [h * theta_dot, 0.0]];
+    let coriolis = [[-(h * psi_dot), -(h * (theta_dot + psi_dot))], [h * theta_dot, T::zero()]];
     (mass, coriolis)
 }
