@@ -1,0 +1,190 @@
+//! Batches change the speed, never a number: every lane of a batched
+//! evaluation carries exactly the bits of the same evaluation on one sample,
+//! whatever the other lanes hold (other robots, other states, loops that do
+//! not close, singular or indefinite matrices).
+
+use nalgebra::{Matrix4, Vector4};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rmuq::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, rows};
+use rmuq::lanes::{LANES, Lanes, Real};
+use rmuq::mechanism::{Arm2r, Mechanism, Prrr3, ReducedBatch};
+use rmuq::rng::{self, Purpose};
+use rmuq::wishart::{Ensemble, Germ, GermFactor};
+
+fn normal(rng: &mut impl Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// A 3-(P)RRR robot with every parameter moved by a few percent of its size.
+fn robot(rng: &mut impl Rng) -> <Prrr3 as Mechanism<4>>::Prepared {
+    let mut p = Prrr3::params(&Prrr3::nominal_values());
+    for (x, std) in p.iter_mut().zip(Prrr3::std_values()) {
+        *x += std * normal(rng);
+    }
+    Prrr3::prepare(&p, None)
+}
+
+/// A state near the task; `far` puts it where the loops cannot close.
+fn state(rng: &mut impl Rng, far: bool) -> (Vector4<f64>, Vector4<f64>) {
+    let reach = if far { 5.0 } else { 0.0 };
+    let z = Vector4::new(0.35 + reach + 0.03 * normal(rng), 0.35 + 0.03 * normal(rng), 0.1 * normal(rng), 0.05);
+    (z, Vector4::from_fn(|_, _| 0.3 * normal(rng)))
+}
+
+fn lanes<const N: usize>(each: &[[f64; N]; LANES]) -> [Lanes; N] {
+    std::array::from_fn(|i| Lanes(std::array::from_fn(|l| each[l][i])))
+}
+
+fn square_lanes<const N: usize>(each: &[Square<f64, N>; LANES]) -> Square<Lanes, N> {
+    std::array::from_fn(|r| std::array::from_fn(|c| Lanes(std::array::from_fn(|l| each[l][r][c]))))
+}
+
+fn bits(x: f64) -> u64 {
+    x.to_bits()
+}
+
+fn assert_lane<const N: usize>(batch: &Square<Lanes, N>, l: usize, one: &Square<f64, N>, what: &str) {
+    for r in 0..N {
+        for c in 0..N {
+            assert_eq!(bits(batch[r][c].0[l]), bits(one[r][c]), "{what}, lane {l}, ({r}, {c})");
+        }
+    }
+}
+
+#[test]
+fn the_batched_model_gives_each_lane_its_own_bits() {
+    let mut rng = rng::stream(&rng::key(11, Purpose::Parametric), 0, 0);
+    for round in 0..200 {
+        let robots: [_; LANES] = std::array::from_fn(|_| robot(&mut rng));
+        // One lane in eight cannot close its loops.
+        let states: [_; LANES] = std::array::from_fn(|l| state(&mut rng, (round + l) % 8 == 0));
+        let z = lanes(&states.map(|s| s.0.into()));
+        let zd = lanes(&states.map(|s| s.1.into()));
+        let batch = Prrr3::reduced_batch(&Prrr3::batch(robots.each_ref()), &z, &zd);
+        let (e, e_closes) = Prrr3::input_matrix_batch(&Prrr3::batch(robots.each_ref()), &z);
+        for l in 0..LANES {
+            let one = Prrr3::reduced_with(&robots[l], &states[l].0, &states[l].1);
+            assert_eq!(batch.closes[l], one.is_some(), "round {round}, lane {l}");
+            assert_eq!(e_closes[l], one.is_some(), "round {round}, lane {l}");
+            if let Some(one) = one {
+                assert_lane(&batch.m, l, &rows(&one.m), "M~");
+                assert_lane(&batch.c, l, &rows(&one.c), "C~");
+                assert_lane(&batch.e, l, &rows(&one.e), "E~");
+                assert_lane(&e, l, &rows(&one.e), "E~ alone");
+                assert_eq!(batch.get(l), Some(one));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_batch_of_one_sample_robots_round_trips() {
+    let p = Arm2r::params(&Arm2r::nominal_values());
+    let one = |x: f64| Arm2r::reduced_with(&p, &nalgebra::Vector2::new(0.1, x), &nalgebra::Vector2::new(0.2, -x));
+    let each: [_; LANES] = std::array::from_fn(|l| one(0.5 + l as f64));
+    let batch = ReducedBatch::of(&each);
+    for (l, r) in each.iter().enumerate() {
+        assert_eq!(batch.get(l), *r);
+    }
+    let mut cleared = batch;
+    cleared.set(2, None);
+    assert_eq!(cleared.get(2), None);
+    assert_eq!(cleared.get(1), each[1]);
+}
+
+/// Matrices that exercise every branch of the factorizations: regular,
+/// exactly zero, rank-deficient, and a tiny leading entry that must pivot.
+fn awkward(rng: &mut impl Rng, kind: usize) -> Square<f64, 4> {
+    let mut a: Square<f64, 4> = std::array::from_fn(|_| std::array::from_fn(|_| normal(rng)));
+    match kind % 4 {
+        1 => a = [[0.0; 4]; 4],
+        2 => a[3] = a[0].map(|x| 2.0 * x),
+        3 => a[0][0] = 1e-14,
+        _ => {}
+    }
+    a
+}
+
+#[test]
+fn batched_factorizations_give_each_lane_its_own_bits() {
+    let mut rng = rng::stream(&rng::key(12, Purpose::RandomMatrix), 0, 0);
+    for round in 0..100 {
+        let each: [Square<f64, 4>; LANES] = std::array::from_fn(|l| awkward(&mut rng, round + l));
+        let b: [[f64; 4]; LANES] = std::array::from_fn(|_| std::array::from_fn(|_| normal(&mut rng)));
+        let (lu, inverse) = (Lu::of(&square_lanes(&each)), Lu::of(&square_lanes(&each)).inverse_rows());
+        let solved = lu.solve_rows(&lanes(&b));
+        let (pl_b, u_b) = (lu.pl_times(&lanes(&b)), lu.u_times(&lanes(&b)));
+        // Symmetric, and positive definite in some lanes only.
+        let spd: [Square<f64, 4>; LANES] = each.map(|a| {
+            let m = Matrix4::from_fn(|r, c| a[r][c]);
+            rows(&(m * m.transpose() - Matrix4::identity() * 0.5))
+        });
+        let (chol, positive) = cholesky_rows(&square_lanes(&spd));
+        let chol_solved = cholesky_solve_rows(&chol, &lanes(&b));
+        for l in 0..LANES {
+            let one = Lu::of(&each[l]);
+            let (x, regular) = one.solve_rows(&b[l]);
+            assert_eq!(solved.1[l], regular, "round {round}, lane {l}");
+            assert_eq!(inverse.1[l], regular);
+            if regular {
+                assert_eq!(solved.0.map(|v| bits(v.0[l])), x.map(bits), "solve, round {round}, lane {l}");
+                assert_lane(&inverse.0, l, &one.inverse_rows().0, "inverse");
+            }
+            assert_eq!(pl_b.map(|v| bits(v.0[l])), one.pl_times(&b[l]).map(bits), "P L b");
+            assert_eq!(u_b.map(|v| bits(v.0[l])), one.u_times(&b[l]).map(bits), "U b");
+            let (c, ok) = cholesky_rows(&spd[l]);
+            assert_eq!(positive[l], ok, "round {round}, lane {l}");
+            if ok {
+                assert_lane(&chol, l, &c, "Cholesky factor");
+                let x = cholesky_solve_rows(&c, &b[l]);
+                assert_eq!(chol_solved.map(|v| bits(v.0[l])), x.map(bits), "Cholesky solve");
+            }
+        }
+    }
+}
+
+#[test]
+fn batched_germs_give_each_lane_its_own_bits() {
+    let germ = Germ::<4>::new(Ensemble::Optimal, 0.4);
+    let mut rng = rng::stream(&rng::key(13, Purpose::RandomMatrix), 0, 0);
+    for _ in 0..100 {
+        let factors: [GermFactor<4>; LANES] =
+            std::array::from_fn(|_| germ.draw_factor(&mut rng).expect("sigma > 0 draws a germ"));
+        let batch = GermFactor::batch(&factors);
+        let v: [[f64; 4]; LANES] = std::array::from_fn(|_| std::array::from_fn(|_| normal(&mut rng)));
+        let l_each: [Square<f64, 4>; LANES] = std::array::from_fn(|_| {
+            let m = Matrix4::from_fn(|_, _| normal(&mut rng));
+            rows(&(m * m.transpose() + Matrix4::identity())).map(|r| r.map(f64::abs))
+        });
+        let applied = batch.apply(&lanes(&v));
+        let (congruent, positive) = batch.congruence_cholesky(&square_lanes(&l_each));
+        for l in 0..LANES {
+            assert_eq!(applied.map(|x| bits(x.0[l])), factors[l].apply(&v[l]).map(bits), "A v, lane {l}");
+            let (one, ok) = factors[l].congruence_cholesky(&l_each[l]);
+            assert_eq!(positive[l], ok);
+            assert_lane(&congruent, l, &one, "sqrt(s) L T");
+        }
+    }
+}
+
+#[test]
+fn lane_operations_are_the_scalar_operations() {
+    let a = Lanes([1.5, -0.0, f64::NAN, 3.0]);
+    let b = Lanes([0.25, 2.0, 1.0, f64::INFINITY]);
+    for l in 0..LANES {
+        let (x, y) = (a.0[l], b.0[l]);
+        assert_eq!(bits((a + b).0[l]), bits(x + y));
+        assert_eq!(bits((a - b).0[l]), bits(x - y));
+        assert_eq!(bits((a * b).0[l]), bits(x * y));
+        assert_eq!(bits((a / b).0[l]), bits(x / y));
+        assert_eq!(bits(a.sqrt().0[l]), bits(x.sqrt()));
+        assert_eq!(bits(a.max(b).0[l]), bits(x.max(y)));
+        assert_eq!(a.gt(b)[l], x > y);
+        assert_eq!(a.positive()[l], x > 0.0);
+        assert_eq!(a.abs_below(2.0)[l], x.abs() < 2.0);
+        assert_eq!(bits(Lanes::select(a.gt(b), a, b).0[l]), bits(if x > y { x } else { y }));
+        let (s, c) = a.sin_cos();
+        assert_eq!((bits(s.0[l]), bits(c.0[l])), (bits(x.sin_cos().0), bits(x.sin_cos().1)));
+    }
+}
