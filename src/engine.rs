@@ -15,14 +15,14 @@ use std::time::Instant;
 
 use nalgebra::{SMatrix, SVector};
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
 use crate::control::{pd_law, reference, semi_implicit_euler};
 use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
-use crate::lanes::{LANES, Lanes, Real};
+use crate::lanes::{LANES, Lanes, Real, has_avx2};
 use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced, ReducedBatch};
+use crate::normal::normal;
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
 use crate::stats::{
@@ -399,20 +399,18 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
         let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
         let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
-        // The controller knows only the nominal robot.
-        let e_lu = Lu::of(&plants.e);
-        let (tau, cond, regular) = pd_law(&e_lu, &plants.e, &self.kp, &self.kd, &error, &error_rate);
-        let (mass, force, positive) = match &factors {
-            Some(factors) => random_load(&plants.plant, &e_lu, factors, &tau, &zd),
-            None => plant_load(&plants.plant, &tau, &zd),
+        let gains = (&self.kp, &self.kd);
+        let step = if has_avx2() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { closed_loop_avx2(&plants, factors.as_ref(), (z, zd), (error, error_rate), gains, dt) }
+        } else {
+            closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), gains, dt)
         };
-        let zdd = cholesky_solve_rows(&mass, &force);
-        let (mut z_next, mut zd_next) = (z, zd);
-        semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
+        let (z_next, zd_next, cond, regular) = step;
         let integrate = k < self.plan.task.steps as u64;
         std::array::from_fn(|l| {
             let state = group.get_mut(l).filter(|_| live[l])?;
-            if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l] && positive[l]) {
+            if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l]) {
                 state.alive = false;
                 return None;
             }
@@ -487,8 +485,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let values = p.as_mut();
         let mut admissible = true;
         for q in &self.perturbed {
-            let normal: f64 = StandardNormal.sample(rng);
-            let x = values[q.index] + q.std * normal;
+            let x = values[q.index] + q.std * normal(rng);
             admissible &= !q.positive || x > 0.0;
             values[q.index] = x;
         }
@@ -624,6 +621,48 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 }
 
+/// The coordinates and rates of a batch, and their errors from the reference.
+type Pair<const N: usize> = ([Lanes; N], [Lanes; N]);
+
+/// One step of the closed loop for a batch: the PD law on the nominal `E~`,
+/// the plant's load, and the integrator. Returns the next coordinates and
+/// rates, cond(E~), and whether each lane's step exists (regular `E~`,
+/// positive definite `M~`).
+#[inline(always)]
+fn closed_loop<const N: usize>(
+    plants: &Plants<N>,
+    factors: Option<&GermFactors<N>>,
+    (z, zd): Pair<N>,
+    (error, error_rate): Pair<N>,
+    (kp, kd): (&[f64; N], &[f64; N]),
+    dt: f64,
+) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
+    // The controller knows only the nominal robot.
+    let e_lu = Lu::of(&plants.e);
+    let (tau, cond, regular) = pd_law(&e_lu, &plants.e, kp, kd, &error, &error_rate);
+    let (mass, force, positive) = match factors {
+        Some(factors) => random_load(&plants.plant, &e_lu, factors, &tau, &zd),
+        None => plant_load(&plants.plant, &tau, &zd),
+    };
+    let zdd = cholesky_solve_rows(&mass, &force);
+    let (mut z_next, mut zd_next) = (z, zd);
+    semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
+    (z_next, zd_next, cond, Lanes::and(regular, positive))
+}
+
+/// The same code with 256-bit vectors (same operations, same bits).
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+fn closed_loop_avx2<const N: usize>(
+    plants: &Plants<N>,
+    factors: Option<&GermFactors<N>>,
+    state: Pair<N>,
+    errors: Pair<N>,
+    gains: (&[f64; N], &[f64; N]),
+    dt: f64,
+) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
+    closed_loop(plants, factors, state, errors, gains, dt)
+}
+
 /// The germ factors of `A_M`, `A_C`, `A_E` for a batch; `None` for an identity germ.
 type GermFactors<const N: usize> = [Option<GermFactor<N, Lanes>>; 3];
 
@@ -633,6 +672,7 @@ type GermFactors<const N: usize> = [Option<GermFactor<N, Lanes>>; 3];
 type Load<const N: usize> = (Square<Lanes, N>, [Lanes; N], [bool; LANES]);
 
 /// The load of plants used as they are.
+#[inline(always)]
 fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[Lanes; N]) -> Load<N> {
     let (mass, positive) = cholesky_rows(&plant.m);
     let (e_tau, c_zd) = (mul_rows(&plant.e, tau), mul_rows(&plant.c, zd));
@@ -645,6 +685,7 @@ fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[L
 /// triangular factors with vectors, and the Cholesky factor of `M` is
 /// `sqrt(s) L T`, so no perturbed matrix is ever formed or factorized again.
 /// An identity germ leaves its matrix exactly nominal.
+#[inline(always)]
 fn random_load<const N: usize>(
     nominal: &ReducedBatch<N>,
     e_lu: &Lu<N, Lanes>,

@@ -16,6 +16,21 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 /// Samples per batch: four `f64` fill one 256-bit vector register.
 pub const LANES: usize = 4;
 
+/// Whether this CPU runs the 256-bit builds of the batched code (the
+/// `*_avx2` twins of the hot functions: the same source compiled for wider
+/// registers, so the same operations and the same bits).
+#[inline]
+pub fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// What the model needs of a number.
 pub trait Real:
     Copy

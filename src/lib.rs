@@ -24,6 +24,7 @@ pub mod engine;
 pub mod factor;
 pub mod lanes;
 pub mod mechanism;
+pub mod normal;
 pub mod plan;
 pub mod report;
 pub mod rng;

@@ -8,10 +8,10 @@
 
 use nalgebra::SMatrix;
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
+use crate::normal::{normal, open_unit};
 
 /// How `(p, s)` follow from the dispersion `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -210,7 +210,7 @@ impl<const N: usize> Bartlett<N> {
         for j in 0..N {
             t[j][j] = self.chi2[j].sample(rng).sqrt();
             for k in 0..j {
-                t[j][k] = StandardNormal.sample(rng);
+                t[j][k] = normal(rng);
             }
         }
         GermFactor { t, scale: self.scale }
@@ -239,9 +239,10 @@ impl ChiSquared {
         ChiSquared { d, c: 1.0 / (9.0 * d).sqrt(), boost }
     }
 
+    #[inline(always)]
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         let gamma = loop {
-            let x: f64 = StandardNormal.sample(rng);
+            let x = normal(rng);
             let v = 1.0 + self.c * x;
             if v <= 0.0 {
                 continue;
@@ -259,10 +260,4 @@ impl ChiSquared {
         };
         2.0 * gamma
     }
-}
-
-/// Uniform on the open interval (0, 1), from the top 53 bits of one word.
-#[inline]
-fn open_unit<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
 }

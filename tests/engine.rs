@@ -470,12 +470,15 @@ fn assert_lost_accounting(out: &Outcome, series: Series, samples: u64) {
 
 #[test]
 fn samples_that_cannot_close_are_lost_without_nan_or_panic() {
-    // The slider origin drawn with a 0.2 m STD and no redraws: limb 1 often
-    // cannot close, and such a sample is stopped at that step.
+    // The slider origin drawn with a 0.5 m STD and no redraws: limb 1 often
+    // cannot close, and such a sample is stopped at that step. About one
+    // draw in six fails at the start and one in six at each later step, so
+    // some of the 40 samples fail at once, some run, and the chance that any
+    // is still running at step 100 is below 10^-6.
     let samples = 40;
     let text = format!(
         "samples = {samples}\nseed = 1\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"parametric\"\n\
-         [uncertainty.parametric]\nmax_redraws = 0\n[uncertainty.parametric.std]\ngp = 0.2\n"
+         [uncertainty.parametric]\nmax_redraws = 0\n[uncertainty.parametric.std]\ngp = 0.5\n"
     );
     let out = run_traced(&plan(&text), 2, samples as usize);
     assert_lost_accounting(&out, Series::Parametric, samples);

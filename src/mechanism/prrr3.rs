@@ -10,7 +10,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{Matrix4, SMatrix, Vector2, Vector4};
 
 use super::{Domain, Mechanism, ParamDef, Pose, Reduced, ReducedBatch, chain_blocks, u};
-use crate::lanes::{LANES, Lanes, Real, V2};
+use crate::lanes::{LANES, Lanes, Real, V2, has_avx2};
 
 /// Limb closure fails within this margin of `|cos psi| = 1` (fold singularity).
 pub const FOLD_MARGIN: f64 = 1e-3;
@@ -586,8 +586,7 @@ fn reduced_lanes(p: &PreparedOf<Lanes>, z: &[Lanes; 4], zd: &[Lanes; 4]) -> Redu
 }
 
 /// The same code with 256-bit vectors (same operations, same bits).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
 fn reduced_lanes_avx2(p: &PreparedOf<Lanes>, z: &[Lanes; 4], zd: &[Lanes; 4]) -> ReducedBatch<4> {
     reduced_lanes(p, z, zd)
 }
@@ -597,22 +596,9 @@ fn input_matrix_lanes(p: &PreparedOf<Lanes>, z: &[Lanes; 4]) -> ([[Lanes; 4]; 4]
     Prrr3::input_matrix_of(p, z)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
 fn input_matrix_lanes_avx2(p: &PreparedOf<Lanes>, z: &[Lanes; 4]) -> ([[Lanes; 4]; 4], [bool; LANES]) {
     input_matrix_lanes(p, z)
-}
-
-/// Whether the 256-bit build of the batched model may run here.
-fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 impl Mechanism<4> for Prrr3 {
