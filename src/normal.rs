@@ -17,7 +17,7 @@ use rand::Rng;
 const LAYERS: usize = 256;
 /// Where the tail starts, and the area of each layer, for 256 layers of
 /// `exp(-x²/2)` (the values that make the top layer end exactly at 0).
-const TAIL: f64 = 3.654_152_885_361_008_8;
+const TAIL: f64 = 3.654_152_885_361_009;
 const AREA: f64 = 0.004_928_673_233_99;
 
 /// The layer boundaries `x[i]` (decreasing, `x[256] = 0`; `x[0]` is the

@@ -69,7 +69,7 @@ fn the_distribution_function_matches_everywhere_including_the_tails() {
     assert!(d * n.sqrt() < 2.2, "KS statistic sqrt(n) D = {}", d * n.sqrt());
     // The tail beyond the base layer (3.654) and a far tail are sampled exactly:
     // binomial counts within five standard deviations.
-    for cut in [2.0, 3.0, 3.654_152_885_361_008_8, 4.0, 4.5] {
+    for cut in [2.0, 3.0, 3.654_152_885_361_009, 4.0, 4.5] {
         let p = 2.0 * (1.0 - phi(cut));
         let count = x.iter().filter(|v| v.abs() > cut).count() as f64;
         let sd = (n * p * (1.0 - p)).sqrt();
