@@ -5,7 +5,8 @@
 //! `compare` study wall time at 1 and 2 threads, scaling in samples and in
 //! threads, and peak resident memory at 10^5 and 10^6 samples (each in a
 //! fresh child process, read from `/proc/self/status`). `quick` shrinks
-//! every size so that CI can run it as a smoke test.
+//! every size so that CI can run it as a smoke test; `profile SERIES SAMPLES`
+//! runs one series once on one thread, for `perf` or callgrind.
 
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
@@ -59,6 +60,10 @@ fn main() {
         memory_child(args[i + 1].parse().expect("sample count"));
         return;
     }
+    if let Some(i) = args.iter().position(|a| a == "profile") {
+        profile(args.get(i + 1).map_or("random_matrix", String::as_str), args.get(i + 2).map_or(Ok(100), |n| n.parse()));
+        return;
+    }
     let quick = args.iter().any(|a| a == "quick");
     let sizes = if quick {
         Sizes { runs: 1, samples: 20, scaling: vec![10, 40], memory: vec![1_000] }
@@ -81,23 +86,35 @@ fn load() -> String {
     text.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
 }
 
+/// The study of one series as [`series_rates`] runs it: (plan, evaluations per step).
+fn series_study(name: &str, samples: u64) -> (Plan, u64) {
+    match name {
+        "nominal" => (study("nominal", 1, 6.0, ""), 1),
+        "parametric" => (study("parametric", samples, 6.0, ""), samples),
+        "random_matrix" => (study("random_matrix", samples, 6.0, CONSTANT_SIGMAS), samples),
+        // One random-matrix sample: the run is the calibration pass (its draws per step).
+        "calibration" => (
+            study("random_matrix", 1, 6.0, &format!("{CALIBRATED}[uncertainty.calibration]\nsamples = {samples}\n")),
+            samples,
+        ),
+        other => panic!("no series {other:?}: nominal, parametric, random_matrix or calibration"),
+    }
+}
+
+/// One run of one series on one thread, for a profiler (`profile SERIES SAMPLES`).
+fn profile(name: &str, samples: Result<u64, std::num::ParseIntError>) {
+    let (plan, evaluations) = series_study(name, samples.expect("SAMPLES is a whole number"));
+    let seconds = wall(&plan, 1);
+    let work = evaluations as f64 * (plan.task.steps + 1) as f64;
+    println!("{name}: {work} sample-steps in {seconds:.4} s on 1 thread");
+}
+
 /// Sample-steps per second of each series alone.
 fn series_rates(sizes: &Sizes, cores: usize) {
     println!("| series | samples x steps | 1 thread (sample-steps/s) | {cores} threads (sample-steps/s) |");
     println!("|---|---|---|---|");
-    let s = sizes.samples;
-    let cases = [
-        ("nominal", study("nominal", 1, 6.0, ""), 1),
-        ("parametric", study("parametric", s, 6.0, ""), s),
-        ("random_matrix", study("random_matrix", s, 6.0, CONSTANT_SIGMAS), s),
-        // One random-matrix sample: the run is the calibration pass (its draws per step).
-        (
-            "calibration",
-            study("random_matrix", 1, 6.0, &format!("{CALIBRATED}[uncertainty.calibration]\nsamples = {s}\n")),
-            s,
-        ),
-    ];
-    for (name, plan, evaluations) in cases {
+    for name in ["nominal", "parametric", "random_matrix", "calibration"] {
+        let (plan, evaluations) = series_study(name, sizes.samples);
         let steps = (plan.task.steps + 1) as f64;
         let work = evaluations as f64 * steps;
         let one = work / median_wall(&plan, 1, sizes.runs);

@@ -474,21 +474,32 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     /// The reported metrics at `z`, in [`METRICS`] order.
     fn metrics(&self, z: &SVector<f64, N>) -> [f64; 6] {
         let pose = M::pose(&self.nominal, z);
-        let e_x = (pose.x - self.target.x).hypot(pose.y - self.target.y);
+        let (dx, dy) = (pose.x - self.target.x, pose.y - self.target.y);
+        // Errors are far from overflow: the plain root, not the slower `hypot`.
+        let e_x = (dx * dx + dy * dy).sqrt();
         let e_phi = (pose.phi - self.target.phi).abs();
         [e_x, e_phi, pose.x, pose.y, pose.phi, pose.delta]
+    }
+
+    /// One draw of the perturbed parameters, handed to `put` as (index,
+    /// value) in table order; `false` if a positive one came out non-positive.
+    /// The one place that says how a robot is drawn from its stream.
+    #[inline(always)]
+    fn perturb_each<R: Rng>(&self, rng: &mut R, mut put: impl FnMut(usize, f64)) -> bool {
+        let nominal = self.nominal.as_ref();
+        let mut admissible = true;
+        for q in &self.perturbed {
+            let x = nominal[q.index] + q.std * normal(rng);
+            admissible &= !q.positive || x > 0.0;
+            put(q.index, x);
+        }
+        admissible
     }
 
     /// One draw of the perturbed parameters; `None` if a positive one came out non-positive.
     fn perturb<R: Rng>(&self, rng: &mut R) -> Option<M::Params> {
         let mut p = self.nominal;
-        let values = p.as_mut();
-        let mut admissible = true;
-        for q in &self.perturbed {
-            let x = values[q.index] + q.std * normal(rng);
-            admissible &= !q.positive || x > 0.0;
-            values[q.index] = x;
-        }
+        let admissible = self.perturb_each(rng, |i, x| p.as_mut()[i] = x);
         admissible.then_some(p)
     }
 
@@ -529,17 +540,20 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         live: [bool; LANES],
     ) -> (ReducedBatch<N>, [u32; LANES]) {
         let mut rngs = index.map(|i| rng::stream(key, i, k));
-        let drawn: [Option<M::Prepared>; LANES] = std::array::from_fn(|l| {
-            let p = if live[l] { self.perturb(&mut rngs[l]) } else { None };
-            p.map(|p| M::prepare(&p, Some(&self.prepared)))
-        });
-        let sets = std::array::from_fn(|l| drawn[l].as_ref().unwrap_or(&self.prepared));
-        let mut plants = M::reduced_batch(&M::batch(sets), z, zd);
+        // Each lane's first draw goes straight into the nominal batch; a lane
+        // that is not admissible holds garbage until it is redrawn below.
+        let mut batch = self.nominal_batch;
+        let mut admissible = [false; LANES];
+        for l in (0..LANES).filter(|&l| live[l]) {
+            admissible[l] = self.perturb_each(&mut rngs[l], |i, x| M::set_lane_param(&mut batch, l, i, x));
+            M::prepare_lane(&mut batch, l, &self.prepared);
+        }
+        let mut plants = M::reduced_batch(&batch, z, zd);
         let mut redraws = [0; LANES];
         for l in 0..LANES {
             if !live[l] {
                 plants.closes[l] = false;
-            } else if drawn[l].is_none() || !plants.closes[l] {
+            } else if !admissible[l] || !plants.closes[l] {
                 let max = self.plan.parametric.max_redraws as u32;
                 let redrawn = self.draw_plant(&mut rngs[l], &z_each[l], &zd_each[l], 1..=max);
                 plants.set(l, redrawn.as_ref().map(|(plant, _)| plant));
@@ -583,32 +597,27 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         let draws = self.plan.calibration.samples;
         let groups = draws.div_ceil(LANES);
         let first = steps.start;
-        let plants: Vec<ReducedBatch<N>> = pool.install(|| {
-            (0..nominal_states.len() * groups)
-                .into_par_iter()
-                .map(|i| {
-                    let (s, g) = (i / groups, i % groups);
-                    let state = &nominal_states[s];
-                    let live = std::array::from_fn(|l| state.alive && g * LANES + l < draws);
-                    let index = std::array::from_fn(|l| (g * LANES + l) as u64);
+        // One task per step, each reusing its thread's buffer of draws: a
+        // chunk's draws all at once would be megabytes allocated and
+        // page-faulted afresh at every chunk.
+        pool.install(|| {
+            nominal_states
+                .par_iter()
+                .enumerate()
+                .map_init(Vec::new, |plants: &mut Vec<ReducedBatch<N>>, (s, state)| {
                     let each = ([state.z; LANES], [state.zd; LANES]);
                     let lanes = (lanes_of(&each.0), lanes_of(&each.1));
                     let key = &self.calibration_key;
-                    self.draw_plants(key, index, first + s as u64, (&each.0, &each.1), (&lanes.0, &lanes.1), live).0
+                    plants.clear();
+                    plants.extend((0..groups).map(|g| {
+                        let live = std::array::from_fn(|l| state.alive && g * LANES + l < draws);
+                        let index = std::array::from_fn(|l| (g * LANES + l) as u64);
+                        self.draw_plants(key, index, first + s as u64, (&each.0, &each.1), (&lanes.0, &lanes.1), live).0
+                    }));
+                    dispersions(plants)
                 })
                 .collect()
-        });
-        plants
-            .chunks(groups)
-            .map(|step| {
-                let ok: Vec<Reduced<N>> = step.iter().flat_map(|b| (0..LANES).filter_map(|l| b.get(l))).collect();
-                [
-                    dispersion(ok.iter().map(|r| &r.m)),
-                    dispersion(ok.iter().map(|r| &r.c)),
-                    dispersion(ok.iter().map(|r| &r.e)),
-                ]
-            })
-            .collect()
+        })
     }
 
     fn germs(&self, sigma: &SigmaStep) -> Germs<N> {
@@ -738,6 +747,53 @@ pub fn dispersion<'m, const N: usize>(matrices: impl Iterator<Item = &'m SMatrix
     }
     let spread = matrices.map(|a| (a - mean).norm_squared()).sum::<f64>() / count as f64;
     (spread / scale).sqrt()
+}
+
+/// [`dispersion`] of `M~`, `C~` and `E~` over the lanes of `batches` whose
+/// loops close, summed lane-wise where the batches hold them (no matrix is
+/// copied out of its lanes). The order of every sum is fixed by the batches
+/// alone, so the result does not depend on the threads either.
+pub fn dispersions<const N: usize>(batches: &[ReducedBatch<N>]) -> [f64; 3] {
+    let count = batches.iter().flat_map(|b| b.closes).filter(|&c| c).count();
+    fn part<const N: usize>(b: &ReducedBatch<N>, which: usize) -> &Square<Lanes, N> {
+        match which {
+            0 => &b.m,
+            1 => &b.c,
+            _ => &b.e,
+        }
+    }
+    // A lane that does not close holds garbage (perhaps NaN): its bits are
+    // masked to +0, never scaled by 0.
+    let masks: Vec<[u64; LANES]> = batches.iter().map(|b| b.closes.map(|c| if c { u64::MAX } else { 0 })).collect();
+    let closing = |mask: &[u64; LANES], x: Lanes| Lanes(std::array::from_fn(|l| f64::from_bits(x.0[l].to_bits() & mask[l])));
+    let total = |x: Lanes| x.0.iter().sum::<f64>();
+    std::array::from_fn(|which| {
+        let mut sum = [[Lanes::zero(); N]; N];
+        for (b, mask) in batches.iter().zip(&masks) {
+            let a = part(b, which);
+            for (row, a_row) in sum.iter_mut().zip(a) {
+                for (s, &x) in row.iter_mut().zip(a_row) {
+                    *s += closing(mask, x);
+                }
+            }
+        }
+        let mean = sum.map(|row| row.map(|s| total(s) / count as f64));
+        let scale: f64 = mean.iter().flatten().map(|x| x * x).sum();
+        if count == 0 || scale == 0.0 {
+            return 0.0;
+        }
+        let mut spread = Lanes::zero();
+        for (b, mask) in batches.iter().zip(&masks) {
+            let a = part(b, which);
+            for (a_row, mean_row) in a.iter().zip(&mean) {
+                for (&x, &m) in a_row.iter().zip(mean_row) {
+                    let d = closing(mask, x - Lanes::splat(m));
+                    spread += d * d;
+                }
+            }
+        }
+        (total(spread) / count as f64 / scale).sqrt()
+    })
 }
 
 /// The statistics of one recorded value at one step: a metric's full

@@ -11,25 +11,41 @@ use crate::error::{Error, Result};
 
 /// Runs `plan` on `threads` workers (0: one per core), handing every window
 /// to `on_window`. The first error from `on_window` stops the run and is returned.
+///
+/// `on_window` runs on a thread of its own, fed through a short queue: the
+/// engine goes on with the next window while the last one is written, instead
+/// of leaving its workers idle for every file write.
 pub fn run(
     plan: &Plan,
     threads: usize,
     trace: usize,
-    on_window: &mut dyn FnMut(&Window) -> Result<()>,
+    on_window: &mut (dyn FnMut(&Window) -> Result<()> + Send),
 ) -> Result<RunSummary> {
     let pool = rmuq::thread_pool(threads);
     let stop = AtomicBool::new(false);
-    let mut failed = None;
-    let outcome = rmuq::run(plan, &pool, &stop, &RunOptions { trace }, &mut |w: Window| {
-        if failed.is_none()
-            && let Err(e) = on_window(&w)
-        {
-            failed = Some(e);
-            stop.store(true, Ordering::Relaxed);
-        }
+    let (outcome, written) = std::thread::scope(|scope| {
+        let (windows, queue) = std::sync::mpsc::sync_channel::<Window>(QUEUED_WINDOWS);
+        let stop = &stop;
+        let writer = scope.spawn(move || {
+            for w in queue {
+                if let Err(e) = on_window(&w) {
+                    stop.store(true, Ordering::Relaxed);
+                    return Err(e);
+                }
+            }
+            Ok(())
+        });
+        // A send fails only once the writer has failed; its error is reported below.
+        let outcome = rmuq::run(plan, &pool, stop, &RunOptions { trace }, &mut |w: Window| {
+            let _ = windows.send(w);
+        });
+        drop(windows);
+        (outcome, writer.join().expect("the window writer does not panic"))
     });
-    if let Some(e) = failed {
-        return Err(e);
-    }
+    written?;
     outcome.map_err(|RunError::Cancelled(step)| Error::Cancelled(format!("the run stopped before step {step}")))
 }
+
+/// Windows computed but not yet written: enough to ride out a slow write,
+/// few enough that memory stays a few windows' worth.
+const QUEUED_WINDOWS: usize = 4;

@@ -95,6 +95,12 @@ impl Mechanism<2> for Arm2r {
         sets.map(|s| *s)
     }
 
+    fn set_lane_param(batch: &mut Self::Batch, lane: usize, index: usize, value: f64) {
+        batch[lane][index] = value;
+    }
+
+    fn prepare_lane(_batch: &mut Self::Batch, _lane: usize, _base: &[f64; COUNT]) {}
+
     fn reduced_batch(p: &Self::Batch, z: &[Lanes; 2], zd: &[Lanes; 2]) -> ReducedBatch<2> {
         let lane = |v: &[Lanes; 2], j: usize| Vector2::new(v[0].0[j], v[1].0[j]);
         ReducedBatch::of(&std::array::from_fn(|j| Self::reduced_with(&p[j], &lane(z, j), &lane(zd, j))))

@@ -173,6 +173,17 @@ pub trait Mechanism<const N: usize>: Send + Sync + 'static {
 
     fn batch(sets: [&Self::Prepared; LANES]) -> Self::Batch;
 
+    /// Sets parameter `index` (flat-array order) of lane `lane`'s robot in a
+    /// batch. The lane's derived values are stale until
+    /// [`Mechanism::prepare_lane`]: a perturbed robot is written straight
+    /// into its lane, without a parameter set of its own to copy and transpose.
+    fn set_lane_param(batch: &mut Self::Batch, lane: usize, index: usize, value: f64);
+
+    /// Re-derives lane `lane` of a batch after [`Mechanism::set_lane_param`],
+    /// reusing `base`'s work where the lane agrees with it: the lane then
+    /// holds the bits that [`Mechanism::prepare`] and [`Mechanism::batch`] give.
+    fn prepare_lane(batch: &mut Self::Batch, lane: usize, base: &Self::Prepared);
+
     /// [`Mechanism::reduced_with`] for [`LANES`] samples at once, lane `j`
     /// with robot `j` of `p` at `(z[j], zd[j])`. Each lane gets exactly the
     /// bits the one-sample call gives it; only the speed differs.
