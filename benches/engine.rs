@@ -61,7 +61,10 @@ fn main() {
         return;
     }
     if let Some(i) = args.iter().position(|a| a == "profile") {
-        profile(args.get(i + 1).map_or("random_matrix", String::as_str), args.get(i + 2).map_or(Ok(100), |n| n.parse()));
+        profile(
+            args.get(i + 1).map_or("random_matrix", String::as_str),
+            args.get(i + 2).map_or(Ok(100), |n| n.parse()),
+        );
         return;
     }
     let quick = args.iter().any(|a| a == "quick");

@@ -22,7 +22,7 @@ use crate::control::{pd_law, reference, semi_implicit_euler};
 use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
 use crate::lanes::{LANES, Lanes, Real, has_avx2};
 use crate::mechanism::{Arm2r, Domain, Mechanism, MechanismKind, Pose, Prrr3, Reduced, ReducedBatch};
-use crate::normal::normal;
+use crate::normal::Normal;
 use crate::plan::{Plan, Resample, Schedule};
 use crate::rng::{self, Purpose};
 use crate::stats::{
@@ -458,17 +458,17 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     /// The germ factors of a random-matrix batch at step `k`, `None` for an
     /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` from its own stream.
     fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64, live: [bool; LANES]) -> GermFactors<N> {
-        let mut drawn = [[GermFactor::unit(); LANES]; 3];
         let all = [&germs.m, &germs.c, &germs.e];
+        let mut drawn: GermFactors<N> = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
         for l in (0..LANES).filter(|&l| live[l]) {
             let mut rng = rng::stream(&self.random_matrix_key, (first + l) as u64, k);
-            for (g, germ) in all.iter().enumerate() {
-                if let Some(factor) = germ.draw_factor(&mut rng) {
-                    drawn[g][l] = factor;
+            for (germ, batch) in all.iter().zip(&mut drawn) {
+                if let Some(batch) = batch {
+                    germ.draw_lane(&mut rng, batch, l);
                 }
             }
         }
-        std::array::from_fn(|g| (!all[g].is_identity()).then(|| GermFactor::batch(&drawn[g])))
+        drawn
     }
 
     /// The reported metrics at `z`, in [`METRICS`] order.
@@ -486,10 +486,10 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     /// The one place that says how a robot is drawn from its stream.
     #[inline(always)]
     fn perturb_each<R: Rng>(&self, rng: &mut R, mut put: impl FnMut(usize, f64)) -> bool {
-        let nominal = self.nominal.as_ref();
+        let (nominal, normal) = (self.nominal.as_ref(), Normal::new());
         let mut admissible = true;
         for q in &self.perturbed {
-            let x = nominal[q.index] + q.std * normal(rng);
+            let x = nominal[q.index] + q.std * normal.draw(rng);
             admissible &= !q.positive || x > 0.0;
             put(q.index, x);
         }
@@ -765,7 +765,8 @@ pub fn dispersions<const N: usize>(batches: &[ReducedBatch<N>]) -> [f64; 3] {
     // A lane that does not close holds garbage (perhaps NaN): its bits are
     // masked to +0, never scaled by 0.
     let masks: Vec<[u64; LANES]> = batches.iter().map(|b| b.closes.map(|c| if c { u64::MAX } else { 0 })).collect();
-    let closing = |mask: &[u64; LANES], x: Lanes| Lanes(std::array::from_fn(|l| f64::from_bits(x.0[l].to_bits() & mask[l])));
+    let closing =
+        |mask: &[u64; LANES], x: Lanes| Lanes(std::array::from_fn(|l| f64::from_bits(x.0[l].to_bits() & mask[l])));
     let total = |x: Lanes| x.0.iter().sum::<f64>();
     std::array::from_fn(|which| {
         let mut sum = [[Lanes::zero(); N]; N];

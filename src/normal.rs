@@ -62,18 +62,42 @@ pub fn open_unit<R: Rng + ?Sized>(rng: &mut R) -> f64 {
 /// One standard normal draw.
 #[inline(always)]
 pub fn normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    let z = ziggurat();
-    loop {
-        // Bits 0-7 pick the layer, bit 8 the sign, bits 12-63 the point.
-        let word = rng.next_u64();
-        let i = (word & 0xff) as usize;
-        let sign = if word & 0x100 == 0 { 1.0 } else { -1.0 };
-        let x = unit_52(word) * z.x[i];
-        if x < z.x[i + 1] {
-            return sign * x;
-        }
-        if let Some(x) = beyond_the_core(rng, z, i, x) {
-            return sign * x;
+    Normal::new().draw(rng)
+}
+
+/// The standard normal sampler, holding its tables: code that draws many
+/// normals in a row looks them up once instead of at every draw.
+#[derive(Clone, Copy)]
+pub struct Normal(&'static Ziggurat);
+
+impl Default for Normal {
+    fn default() -> Normal {
+        Normal::new()
+    }
+}
+
+impl Normal {
+    #[inline(always)]
+    pub fn new() -> Normal {
+        Normal(ziggurat())
+    }
+
+    /// One standard normal draw, the same as [`normal`].
+    #[inline(always)]
+    pub fn draw<R: Rng + ?Sized>(self, rng: &mut R) -> f64 {
+        let z = self.0;
+        loop {
+            // Bits 0-7 pick the layer, bit 8 the sign, bits 12-63 the point.
+            let word = rng.next_u64();
+            let i = (word & 0xff) as usize;
+            let sign = if word & 0x100 == 0 { 1.0 } else { -1.0 };
+            let x = unit_52(word) * z.x[i];
+            if x < z.x[i + 1] {
+                return sign * x;
+            }
+            if let Some(x) = beyond_the_core(rng, z, i, x) {
+                return sign * x;
+            }
         }
     }
 }

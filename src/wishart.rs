@@ -11,7 +11,7 @@ use rand::Rng;
 
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
-use crate::normal::{normal, open_unit};
+use crate::normal::{Normal, open_unit};
 
 /// How `(p, s)` follow from the dispersion `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -107,7 +107,21 @@ impl<const N: usize> Germ<N> {
     /// One germ as its Bartlett factor; `None` (without touching `rng`) when
     /// `sigma = 0`. The same draw as [`Germ::draw`] from the same stream.
     pub fn draw_factor<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<GermFactor<N>> {
-        self.bartlett.as_ref().map(|b| b.draw(rng))
+        self.bartlett.as_ref().map(|b| {
+            let mut t = [[0.0; N]; N];
+            b.draw(rng, |j, k, x| t[j][k] = x);
+            GermFactor { t, scale: b.scale }
+        })
+    }
+
+    /// [`Germ::draw_factor`] into lane `lane` of a batch of factors (which
+    /// keeps its identity lanes when `sigma = 0`): the same draw, written
+    /// where the batch holds it instead of copied there afterwards.
+    pub fn draw_lane<R: Rng + ?Sized>(&self, rng: &mut R, batch: &mut GermFactor<N, Lanes>, lane: usize) {
+        if let Some(b) = &self.bartlett {
+            b.draw(rng, |j, k, x| batch.t[j][k].0[lane] = x);
+            batch.scale.0[lane] = b.scale;
+        }
     }
 }
 
@@ -145,6 +159,12 @@ impl<const N: usize> GermFactor<N> {
             }
         }
         a
+    }
+
+    /// `A = I` in every lane.
+    pub fn unit_lanes() -> GermFactor<N, Lanes> {
+        let unit = GermFactor::<N>::unit();
+        GermFactor { t: unit.t.map(|row| row.map(Lanes::splat)), scale: Lanes::splat(1.0) }
     }
 
     /// The germs of a batch, lane `j` from `factors[j]`.
@@ -202,18 +222,17 @@ impl<const N: usize, T: Real> GermFactor<N, T> {
 }
 
 impl<const N: usize> Bartlett<N> {
-    /// `T` lower triangular, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`.
-    // Bartlett's construction reads as its index formula.
-    #[allow(clippy::needless_range_loop)]
-    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> GermFactor<N> {
-        let mut t = [[0.0; N]; N];
+    /// The lower triangle of `T`, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`,
+    /// each element handed to `put` as `(j, k, T_jk)` in drawing order.
+    #[inline(always)]
+    fn draw<R: Rng + ?Sized>(&self, rng: &mut R, mut put: impl FnMut(usize, usize, f64)) {
+        let normal = Normal::new();
         for j in 0..N {
-            t[j][j] = self.chi2[j].sample(rng).sqrt();
+            put(j, j, self.chi2[j].sample(normal, rng).sqrt());
             for k in 0..j {
-                t[j][k] = normal(rng);
+                put(j, k, normal.draw(rng));
             }
         }
-        GermFactor { t, scale: self.scale }
     }
 }
 
@@ -240,9 +259,9 @@ impl ChiSquared {
     }
 
     #[inline(always)]
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+    fn sample<R: Rng + ?Sized>(&self, normal: Normal, rng: &mut R) -> f64 {
         let gamma = loop {
-            let x = normal(rng);
+            let x = normal.draw(rng);
             let v = 1.0 + self.c * x;
             if v <= 0.0 {
                 continue;

@@ -6,9 +6,10 @@
 use nalgebra::{Matrix4, Vector4};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rmuq::engine::{dispersion, dispersions};
 use rmuq::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, rows};
 use rmuq::lanes::{LANES, Lanes, Real};
-use rmuq::mechanism::{Arm2r, Mechanism, Prrr3, ReducedBatch};
+use rmuq::mechanism::{Arm2r, Mechanism, Prrr3, Reduced, ReducedBatch};
 use rmuq::rng::{self, Purpose};
 use rmuq::wishart::{Ensemble, Germ, GermFactor};
 
@@ -76,6 +77,44 @@ fn the_batched_model_gives_each_lane_its_own_bits() {
             }
         }
     }
+}
+
+#[test]
+fn robots_written_into_their_lanes_are_the_robots_batched() {
+    let nominal = Prrr3::params(&Prrr3::nominal_values());
+    let base = Prrr3::prepare(&nominal, None);
+    let mut rng = rng::stream(&rng::key(14, Purpose::Parametric), 0, 0);
+    for round in 0..50 {
+        let mut written = Prrr3::batch([&base; LANES]);
+        let robots: [_; LANES] = std::array::from_fn(|l| {
+            let mut p = nominal;
+            // Lane 0 keeps the nominal robot: its prepared values come from `base`.
+            for (i, std) in Prrr3::std_values().into_iter().enumerate().filter(|_| l > 0) {
+                p[i] += std * normal(&mut rng);
+                Prrr3::set_lane_param(&mut written, l, i, p[i]);
+            }
+            Prrr3::prepare_lane(&mut written, l, &base);
+            Prrr3::prepare(&p, None)
+        });
+        let states: [_; LANES] = std::array::from_fn(|_| state(&mut rng, false));
+        let (z, zd) = (lanes(&states.map(|s| s.0.into())), lanes(&states.map(|s| s.1.into())));
+        let (a, b) =
+            (Prrr3::reduced_batch(&written, &z, &zd), Prrr3::reduced_batch(&Prrr3::batch(robots.each_ref()), &z, &zd));
+        assert_eq!(a.closes, b.closes, "round {round}");
+        for l in (0..LANES).filter(|&l| b.closes[l]) {
+            assert_eq!(a.get(l), b.get(l), "round {round}, lane {l}");
+        }
+    }
+    let p = Arm2r::params(&Arm2r::nominal_values());
+    let mut written = Arm2r::batch([&p; LANES]);
+    let mut moved = p;
+    moved[0] *= 1.1;
+    Arm2r::set_lane_param(&mut written, 3, 0, moved[0]);
+    Arm2r::prepare_lane(&mut written, 3, &p);
+    let z = [Lanes::splat(0.1), Lanes::splat(0.7)];
+    let (a, b) =
+        (Arm2r::reduced_batch(&written, &z, &z), Arm2r::reduced_batch(&Arm2r::batch([&p, &p, &p, &moved]), &z, &z));
+    assert!((0..LANES).all(|l| a.get(l) == b.get(l)));
 }
 
 #[test]
@@ -166,6 +205,57 @@ fn batched_germs_give_each_lane_its_own_bits() {
             assert_lane(&congruent, l, &one, "sqrt(s) L T");
         }
     }
+}
+
+#[test]
+fn germs_drawn_into_their_lanes_are_the_germs_batched() {
+    let key = rng::key(15, Purpose::RandomMatrix);
+    let v = lanes(&[[1.0, -2.0, 0.5, 3.0]; LANES]);
+    for sigma in [0.0, 0.2, 0.7] {
+        let germ = Germ::<4>::new(Ensemble::Optimal, sigma);
+        let mut written = GermFactor::unit_lanes();
+        let factors: [GermFactor<4>; LANES] = std::array::from_fn(|l| {
+            germ.draw_lane(&mut rng::stream(&key, l as u64, 0), &mut written, l);
+            germ.draw_factor(&mut rng::stream(&key, l as u64, 0)).unwrap_or_else(GermFactor::unit)
+        });
+        let batched = GermFactor::batch(&factors);
+        assert_eq!(written.apply(&v).map(|x| x.0.map(bits)), batched.apply(&v).map(|x| x.0.map(bits)), "sigma {sigma}");
+        if sigma == 0.0 {
+            assert_eq!(written.apply(&v).map(|x| x.0.map(bits)), v.map(|x| x.0.map(bits)), "the identity germ");
+        }
+    }
+}
+
+#[test]
+fn dispersions_over_lanes_are_the_dispersion_of_the_closing_samples() {
+    let mut rng = rng::stream(&rng::key(16, Purpose::Calibration), 0, 0);
+    let mut batches = Vec::new();
+    for b in 0..25 {
+        let each: [Option<Reduced<4>>; LANES] = std::array::from_fn(|l| {
+            let m = |rng: &mut rng::Stream| Matrix4::identity() + Matrix4::from_fn(|_, _| 0.1 * normal(rng));
+            ((b + l) % 5 != 0).then(|| Reduced { m: m(&mut rng), c: m(&mut rng), e: m(&mut rng) })
+        });
+        let mut batch = ReducedBatch::of(&each);
+        // What a lane that does not close holds must not matter.
+        for l in (0..LANES).filter(|&l| !batch.closes[l]) {
+            batch.m[0][0].0[l] = f64::NAN;
+            batch.e[1][2].0[l] = f64::INFINITY;
+        }
+        batches.push(batch);
+    }
+    let closing: Vec<Reduced<4>> = batches.iter().flat_map(|b| (0..LANES).filter_map(|l| b.get(l))).collect();
+    assert_eq!(closing.len(), 80);
+    let want = [
+        dispersion(closing.iter().map(|r| &r.m)),
+        dispersion(closing.iter().map(|r| &r.c)),
+        dispersion(closing.iter().map(|r| &r.e)),
+    ];
+    let got = dispersions(&batches);
+    for (g, w) in got.iter().zip(want) {
+        // The same sums in another order: a few rounding errors of 80 terms apart.
+        assert!((g - w).abs() <= 1e-13 * w, "{got:?} vs {want:?}");
+    }
+    assert_eq!(dispersions::<4>(&[]), [0.0; 3]);
 }
 
 #[test]

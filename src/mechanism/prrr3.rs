@@ -650,8 +650,11 @@ impl Mechanism<4> for Prrr3 {
     fn prepare_lane(batch: &mut PreparedOf<Lanes>, lane: usize, base: &Prepared) {
         let angle = |i: usize| batch.p[i].0[lane];
         let alpha = unit(angle(ALPHA), Some((base.p[ALPHA], base.u_alpha)));
-        let beta: [V2<f64>; 3] = std::array::from_fn(|i| unit(angle(BETA + i), Some((base.p[BETA + i], base.u_beta[i]))));
-        for (slot, v) in std::iter::once(&mut batch.u_alpha).chain(&mut batch.u_beta).zip(std::iter::once(alpha).chain(beta)) {
+        let beta: [V2<f64>; 3] =
+            std::array::from_fn(|i| unit(angle(BETA + i), Some((base.p[BETA + i], base.u_beta[i]))));
+        for (slot, v) in
+            std::iter::once(&mut batch.u_alpha).chain(&mut batch.u_beta).zip(std::iter::once(alpha).chain(beta))
+        {
             slot.x.0[lane] = v.x;
             slot.y.0[lane] = v.y;
         }
