@@ -132,8 +132,20 @@ struct SeriesRun<P, const N: usize> {
 #[derive(Clone, Copy)]
 struct Perturbed {
     index: usize,
+    nominal: f64,
     std: f64,
     positive: bool,
+}
+
+impl Perturbed {
+    /// The drawn value for the standard normal `z`, and whether it is
+    /// admissible (a positive parameter must stay positive): the one place
+    /// that says how a robot is drawn.
+    #[inline(always)]
+    fn value(&self, z: f64) -> (f64, bool) {
+        let x = self.nominal + self.std * z;
+        (x, !self.positive || x > 0.0)
+    }
 }
 
 struct Engine<'a, M: Mechanism<N>, const N: usize> {
@@ -162,7 +174,8 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             for _ in 0..def.len() {
                 let std = plan.parametric.std[index];
                 if std > 0.0 {
-                    perturbed.push(Perturbed { index, std, positive: def.domain == Domain::Positive });
+                    let positive = def.domain == Domain::Positive;
+                    perturbed.push(Perturbed { index, nominal: plan.nominal[index], std, positive });
                 }
                 index += 1;
             }
@@ -394,7 +407,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
             std::array::from_fn(|l| if live[l] { group[l].zd } else { SVector::zeros() });
         let (z, zd) = (lanes_of(&z_each), lanes_of(&zd_each));
         let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
-        let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k, live));
+        let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
         let dt = self.plan.task.dt;
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
         let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
@@ -456,17 +469,18 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
     }
 
     /// The germ factors of a random-matrix batch at step `k`, `None` for an
-    /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` from its own stream.
-    fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64, live: [bool; LANES]) -> GermFactors<N> {
+    /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` from its own
+    /// stream; the lanes draw in lockstep (a lane without a sample draws a
+    /// germ that nobody uses).
+    fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64) -> GermFactors<N> {
+        let mut streams = rng::streams(&self.random_matrix_key, std::array::from_fn(|l| (first + l) as u64), k);
         let all = [&germs.m, &germs.c, &germs.e];
         let mut drawn: GermFactors<N> = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
-        for l in (0..LANES).filter(|&l| live[l]) {
-            let mut rng = rng::stream(&self.random_matrix_key, (first + l) as u64, k);
-            for (germ, batch) in all.iter().zip(&mut drawn) {
-                if let Some(batch) = batch {
-                    germ.draw_lane(&mut rng, batch, l);
-                }
-            }
+        if has_avx2() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { draw_germs_avx2(all, &mut streams, &mut drawn) }
+        } else {
+            draw_germs(all, &mut streams, &mut drawn)
         }
         drawn
     }
@@ -481,25 +495,46 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         [e_x, e_phi, pose.x, pose.y, pose.phi, pose.delta]
     }
 
-    /// One draw of the perturbed parameters, handed to `put` as (index,
-    /// value) in table order; `false` if a positive one came out non-positive.
-    /// The one place that says how a robot is drawn from its stream.
+    /// [`Engine::perturb`] in every lane of `streams` at once (the normals
+    /// drawn in lockstep), written into the `live` lanes of `batch`; whether
+    /// each lane's draw is admissible.
     #[inline(always)]
-    fn perturb_each<R: Rng>(&self, rng: &mut R, mut put: impl FnMut(usize, f64)) -> bool {
-        let (nominal, normal) = (self.nominal.as_ref(), Normal::new());
-        let mut admissible = true;
+    fn perturb_lanes(&self, streams: &mut rng::Streams, live: [bool; LANES], batch: &mut M::Batch) -> [bool; LANES] {
+        let normal = Normal::new();
+        let mut admissible = [true; LANES];
         for q in &self.perturbed {
-            let x = nominal[q.index] + q.std * normal.draw(rng);
-            admissible &= !q.positive || x > 0.0;
-            put(q.index, x);
+            let z = normal.draw_lanes(streams);
+            for l in 0..LANES {
+                let (x, ok) = q.value(z[l]);
+                admissible[l] &= ok;
+                if live[l] {
+                    M::set_lane_param(batch, l, q.index, x);
+                }
+            }
         }
         admissible
     }
 
+    /// The same code with 256-bit vectors (same operations, same bits).
+    #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+    fn perturb_lanes_avx2(
+        &self,
+        streams: &mut rng::Streams,
+        live: [bool; LANES],
+        batch: &mut M::Batch,
+    ) -> [bool; LANES] {
+        self.perturb_lanes(streams, live, batch)
+    }
+
     /// One draw of the perturbed parameters; `None` if a positive one came out non-positive.
     fn perturb<R: Rng>(&self, rng: &mut R) -> Option<M::Params> {
-        let mut p = self.nominal;
-        let admissible = self.perturb_each(rng, |i, x| p.as_mut()[i] = x);
+        let (mut p, normal) = (self.nominal, Normal::new());
+        let mut admissible = true;
+        for q in &self.perturbed {
+            let (x, ok) = q.value(normal.draw(rng));
+            admissible &= ok;
+            p.as_mut()[q.index] = x;
+        }
         admissible.then_some(p)
     }
 
@@ -539,13 +574,17 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
         (z, zd): (&[Lanes; N], &[Lanes; N]),
         live: [bool; LANES],
     ) -> (ReducedBatch<N>, [u32; LANES]) {
-        let mut rngs = index.map(|i| rng::stream(key, i, k));
+        let mut streams = rng::streams(key, index, k);
         // Each lane's first draw goes straight into the nominal batch; a lane
         // that is not admissible holds garbage until it is redrawn below.
         let mut batch = self.nominal_batch;
-        let mut admissible = [false; LANES];
+        let admissible = if has_avx2() {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { self.perturb_lanes_avx2(&mut streams, live, &mut batch) }
+        } else {
+            self.perturb_lanes(&mut streams, live, &mut batch)
+        };
         for l in (0..LANES).filter(|&l| live[l]) {
-            admissible[l] = self.perturb_each(&mut rngs[l], |i, x| M::set_lane_param(&mut batch, l, i, x));
             M::prepare_lane(&mut batch, l, &self.prepared);
         }
         let mut plants = M::reduced_batch(&batch, z, zd);
@@ -555,7 +594,7 @@ impl<'a, M: Mechanism<N>, const N: usize> Engine<'a, M, N> {
                 plants.closes[l] = false;
             } else if !admissible[l] || !plants.closes[l] {
                 let max = self.plan.parametric.max_redraws as u32;
-                let redrawn = self.draw_plant(&mut rngs[l], &z_each[l], &zd_each[l], 1..=max);
+                let redrawn = self.draw_plant(&mut streams.lane(l), &z_each[l], &zd_each[l], 1..=max);
                 plants.set(l, redrawn.as_ref().map(|(plant, _)| plant));
                 redraws[l] = redrawn.map_or(0, |(_, n)| n);
             }
@@ -670,6 +709,22 @@ fn closed_loop_avx2<const N: usize>(
     dt: f64,
 ) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
     closed_loop(plants, factors, state, errors, gains, dt)
+}
+
+/// Draws the germs `all` of a batch, in order, into `drawn`.
+#[inline(always)]
+fn draw_germs<const N: usize>(all: [&Germ<N>; 3], streams: &mut rng::Streams, drawn: &mut GermFactors<N>) {
+    for (germ, batch) in all.iter().zip(drawn) {
+        if let Some(batch) = batch {
+            germ.draw_lanes(streams, batch);
+        }
+    }
+}
+
+/// The same code with 256-bit vectors (same operations, same bits).
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+fn draw_germs_avx2<const N: usize>(all: [&Germ<N>; 3], streams: &mut rng::Streams, drawn: &mut GermFactors<N>) {
+    draw_germs(all, streams, drawn)
 }
 
 /// The germ factors of `A_M`, `A_C`, `A_E` for a batch; `None` for an identity germ.

@@ -13,6 +13,9 @@ use std::sync::OnceLock;
 
 use rand::Rng;
 
+use crate::lanes::LANES;
+use crate::rng::Streams;
+
 /// Layers of the ziggurat.
 const LAYERS: usize = 256;
 /// Where the tail starts, and the area of each layer, for 256 layers of
@@ -56,7 +59,13 @@ fn unit_52(word: u64) -> f64 {
 /// Uniform on the open interval (0, 1), from the top 53 bits of one word.
 #[inline(always)]
 pub fn open_unit<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
+    open_unit_of(rng.next_u64())
+}
+
+/// [`open_unit`] of a given word.
+#[inline(always)]
+pub fn open_unit_of(word: u64) -> f64 {
+    ((word >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
 }
 
 /// One standard normal draw.
@@ -85,21 +94,64 @@ impl Normal {
     /// One standard normal draw, the same as [`normal`].
     #[inline(always)]
     pub fn draw<R: Rng + ?Sized>(self, rng: &mut R) -> f64 {
-        let z = self.0;
         loop {
-            // Bits 0-7 pick the layer, bit 8 the sign, bits 12-63 the point.
-            let word = rng.next_u64();
-            let i = (word & 0xff) as usize;
-            let sign = if word & 0x100 == 0 { 1.0 } else { -1.0 };
-            let x = unit_52(word) * z.x[i];
-            if x < z.x[i + 1] {
-                return sign * x;
+            let core = self.core(rng.next_u64());
+            if core.inside {
+                return core.value;
             }
-            if let Some(x) = beyond_the_core(rng, z, i, x) {
-                return sign * x;
+            if let Some(x) = beyond_the_core(rng, self.0, core.layer, core.x) {
+                return core.sign * x;
             }
         }
     }
+
+    /// One draw in every lane of `streams`: lane `l` gets the draw that
+    /// [`Normal::draw`] makes from lane `l`'s stream. The lanes take their
+    /// first word together; a lane whose point falls outside its layer's
+    /// core goes on alone.
+    #[inline(always)]
+    pub fn draw_lanes(self, streams: &mut Streams) -> [f64; LANES] {
+        let words = streams.words();
+        let cores = words.map(|w| self.core(w));
+        let mut out = cores.map(|c| c.value);
+        if !cores.iter().all(|c| c.inside) {
+            self.finish_lanes(streams, &cores, &mut out);
+        }
+        out
+    }
+
+    /// The lanes of [`Normal::draw_lanes`] whose first word did not land in a core.
+    #[cold]
+    fn finish_lanes(self, streams: &mut Streams, cores: &[Core; LANES], out: &mut [f64; LANES]) {
+        for (l, core) in cores.iter().enumerate().filter(|(_, c)| !c.inside) {
+            let mut lane = streams.lane(l);
+            out[l] = match beyond_the_core(&mut lane, self.0, core.layer, core.x) {
+                Some(x) => core.sign * x,
+                None => self.draw(&mut lane),
+            };
+        }
+    }
+
+    /// What one word gives: bits 0-7 pick the layer, bit 8 the sign, bits
+    /// 12-63 the point; inside the layer's core, the point is the draw.
+    #[inline(always)]
+    fn core(self, word: u64) -> Core {
+        let z = self.0;
+        let layer = (word & 0xff) as usize;
+        let sign = if word & 0x100 == 0 { 1.0 } else { -1.0 };
+        let x = unit_52(word) * z.x[layer];
+        Core { layer, sign, x, inside: x < z.x[layer + 1], value: sign * x }
+    }
+}
+
+/// One word's point in the ziggurat.
+#[derive(Clone, Copy)]
+struct Core {
+    layer: usize,
+    sign: f64,
+    x: f64,
+    inside: bool,
+    value: f64,
 }
 
 /// The rare draws outside a layer's core: the base layer's tail, or the

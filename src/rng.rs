@@ -30,6 +30,8 @@
 use rand::TryRng;
 use std::convert::Infallible;
 
+use crate::lanes::LANES;
+
 /// Which part of a study is drawing (each gets independent streams).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Purpose {
@@ -49,7 +51,7 @@ const STEP_SPREAD: u64 = 0xAEF1_7502_108E_F2D9;
 const WORD_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// The SplitMix64 finaliser: a bijection with full avalanche.
-#[inline]
+#[inline(always)]
 fn mix(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -73,7 +75,7 @@ pub struct Stream {
 }
 
 /// The stream of `index` (sample or calibration draw) at `step`.
-#[inline]
+#[inline(always)]
 pub fn stream(key: &Key, index: u64, step: u64) -> Stream {
     let [k0, k1] = key.0;
     Stream { sample: mix(k0 ^ index.wrapping_mul(SAMPLE_SPREAD)), counter: mix(k1 ^ step.wrapping_mul(STEP_SPREAD)) }
@@ -81,7 +83,7 @@ pub fn stream(key: &Key, index: u64, step: u64) -> Stream {
 
 impl Stream {
     /// The next 64-bit word.
-    #[inline]
+    #[inline(always)]
     pub fn word(&mut self) -> u64 {
         self.counter = self.counter.wrapping_add(WORD_GAMMA);
         mix(self.sample ^ self.counter)
@@ -105,6 +107,80 @@ impl TryRng for Stream {
     fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
         for chunk in dst.chunks_mut(8) {
             let bytes = self.word().to_le_bytes();
+            chunk.copy_from_slice(&bytes[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
+
+/// The streams of [`LANES`] indices at one step, side by side, for draws
+/// made in lockstep by a batch: lane `l` yields exactly the words of
+/// `stream(key, index[l], step)`, in the same order, however the lanes are
+/// drawn (all together with [`Streams::words`], some with
+/// [`Streams::words_where`], one alone through [`Streams::lane`]).
+#[derive(Clone, Debug)]
+pub struct Streams {
+    sample: [u64; LANES],
+    counter: [u64; LANES],
+}
+
+/// The streams of `index` (one per lane) at `step`.
+#[inline(always)]
+pub fn streams(key: &Key, index: [u64; LANES], step: u64) -> Streams {
+    let lanes = index.map(|i| stream(key, i, step));
+    Streams { sample: lanes.each_ref().map(|s| s.sample), counter: lanes.map(|s| s.counter) }
+}
+
+impl Streams {
+    /// The next word of every lane.
+    #[inline(always)]
+    pub fn words(&mut self) -> [u64; LANES] {
+        self.words_where([true; LANES])
+    }
+
+    /// The next word of the lanes in `draw`; the other lanes' streams do not
+    /// move, and their entries are words they will draw again later.
+    #[inline(always)]
+    pub fn words_where(&mut self, draw: [bool; LANES]) -> [u64; LANES] {
+        for (c, d) in self.counter.iter_mut().zip(draw) {
+            *c = c.wrapping_add(if d { WORD_GAMMA } else { 0 });
+        }
+        std::array::from_fn(|l| mix(self.sample[l] ^ self.counter[l]))
+    }
+
+    /// Lane `l` alone, as a generator: for the rare draws that leave the
+    /// lockstep (a rejection, a tail).
+    pub fn lane(&mut self, l: usize) -> LaneStream<'_> {
+        LaneStream { streams: self, l }
+    }
+}
+
+/// One lane of [`Streams`], drawing from it in place.
+pub struct LaneStream<'a> {
+    streams: &'a mut Streams,
+    l: usize,
+}
+
+impl TryRng for LaneStream<'_> {
+    type Error = Infallible;
+
+    #[inline]
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        Ok((self.try_next_u64()? >> 32) as u32)
+    }
+
+    #[inline]
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        let (s, l) = (&mut *self.streams, self.l);
+        let mut one = Stream { sample: s.sample[l], counter: s.counter[l] };
+        let word = one.word();
+        s.counter[l] = one.counter;
+        Ok(word)
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(8) {
+            let bytes = self.try_next_u64()?.to_le_bytes();
             chunk.copy_from_slice(&bytes[..chunk.len()]);
         }
         Ok(())

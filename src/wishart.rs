@@ -11,7 +11,8 @@ use rand::Rng;
 
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
-use crate::normal::{Normal, open_unit};
+use crate::normal::{Normal, open_unit, open_unit_of};
+use crate::rng::Streams;
 
 /// How `(p, s)` follow from the dispersion `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -114,13 +115,15 @@ impl<const N: usize> Germ<N> {
         })
     }
 
-    /// [`Germ::draw_factor`] into lane `lane` of a batch of factors (which
-    /// keeps its identity lanes when `sigma = 0`): the same draw, written
-    /// where the batch holds it instead of copied there afterwards.
-    pub fn draw_lane<R: Rng + ?Sized>(&self, rng: &mut R, batch: &mut GermFactor<N, Lanes>, lane: usize) {
+    /// A germ in every lane of a batch of factors (which keeps its identity
+    /// lanes when `sigma = 0`): lane `l` gets the germ that
+    /// [`Germ::draw_factor`] draws from lane `l`'s stream, drawn for all
+    /// lanes at once.
+    #[inline(always)]
+    pub fn draw_lanes(&self, streams: &mut Streams, batch: &mut GermFactor<N, Lanes>) {
         if let Some(b) = &self.bartlett {
-            b.draw(rng, |j, k, x| batch.t[j][k].0[lane] = x);
-            batch.scale.0[lane] = b.scale;
+            b.draw_lanes(streams, |j, k, x| batch.t[j][k] = Lanes(x));
+            batch.scale = Lanes::splat(b.scale);
         }
     }
 }
@@ -222,6 +225,18 @@ impl<const N: usize, T: Real> GermFactor<N, T> {
 }
 
 impl<const N: usize> Bartlett<N> {
+    /// [`Bartlett::draw`] in every lane of `streams`, in the same order.
+    #[inline(always)]
+    fn draw_lanes(&self, streams: &mut Streams, mut put: impl FnMut(usize, usize, [f64; LANES])) {
+        let normal = Normal::new();
+        for j in 0..N {
+            put(j, j, self.chi2[j].sample_lanes(normal, streams).map(f64::sqrt));
+            for k in 0..j {
+                put(j, k, normal.draw_lanes(streams));
+            }
+        }
+    }
+
     /// The lower triangle of `T`, `T_jj = sqrt(chi2)`, `T_jk ~ N(0, 1)`,
     /// each element handed to `put` as `(j, k, T_jk)` in drawing order.
     #[inline(always)]
@@ -260,23 +275,82 @@ impl ChiSquared {
 
     #[inline(always)]
     fn sample<R: Rng + ?Sized>(&self, normal: Normal, rng: &mut R) -> f64 {
-        let gamma = loop {
+        let gamma = self.gamma(normal, rng);
+        2.0 * self.boosted(gamma, rng)
+    }
+
+    /// `Gamma(shape)` by the squeeze method.
+    #[inline(always)]
+    fn gamma<R: Rng + ?Sized>(&self, normal: Normal, rng: &mut R) -> f64 {
+        loop {
             let x = normal.draw(rng);
             let v = 1.0 + self.c * x;
             if v <= 0.0 {
                 continue;
             }
             let v = v * v * v;
-            let u = open_unit(rng);
-            let x2 = x * x;
-            if u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + self.d * (1.0 - v + v.ln()) {
+            if self.accepts(x, v, open_unit(rng)) {
                 break self.d * v;
             }
-        };
-        let gamma = match self.boost {
+        }
+    }
+
+    /// Whether `u` accepts the candidate `d v` drawn from `x`: the squeeze first.
+    #[inline(always)]
+    fn accepts(&self, x: f64, v: f64, u: f64) -> bool {
+        let x2 = x * x;
+        u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + self.d * (1.0 - v + v.ln())
+    }
+
+    /// `Gamma(a) = Gamma(a + 1) U^(1/a)` for a shape `a` below one.
+    #[inline(always)]
+    fn boosted<R: Rng + ?Sized>(&self, gamma: f64, rng: &mut R) -> f64 {
+        match self.boost {
             Some(inverse_shape) => gamma * open_unit(rng).powf(inverse_shape),
             None => gamma,
-        };
-        2.0 * gamma
+        }
+    }
+
+    /// [`ChiSquared::sample`] in every lane of `streams`: the lanes draw
+    /// their first candidate together (a lane whose `v` is not positive
+    /// takes no uniform, as alone), and a lane the squeeze does not accept
+    /// goes on alone.
+    #[inline(always)]
+    fn sample_lanes(&self, normal: Normal, streams: &mut Streams) -> [f64; LANES] {
+        let x = normal.draw_lanes(streams);
+        let v = x.map(|x| 1.0 + self.c * x);
+        let positive = v.map(|v| v > 0.0);
+        let u = streams.words_where(positive).map(open_unit_of);
+        let v = v.map(|v| v * v * v);
+        let squeezed: [bool; LANES] = std::array::from_fn(|l| {
+            let x2 = x[l] * x[l];
+            positive[l] && u[l] < 1.0 - 0.0331 * x2 * x2
+        });
+        let mut gamma = v.map(|v| self.d * v);
+        if !squeezed.iter().all(|&s| s) || self.boost.is_some() {
+            self.finish_lanes(normal, streams, (&x, &v, &u), (positive, squeezed), &mut gamma);
+        }
+        gamma.map(|g| 2.0 * g)
+    }
+
+    /// The lanes of [`ChiSquared::sample_lanes`] that the squeeze left
+    /// undecided, and the boost of small shapes, lane by lane.
+    #[cold]
+    fn finish_lanes(
+        &self,
+        normal: Normal,
+        streams: &mut Streams,
+        (x, v, u): (&[f64; LANES], &[f64; LANES], &[f64; LANES]),
+        (positive, squeezed): ([bool; LANES], [bool; LANES]),
+        gamma: &mut [f64; LANES],
+    ) {
+        for l in 0..LANES {
+            let mut lane = streams.lane(l);
+            let accepted = squeezed[l] || (positive[l] && self.accepts(x[l], v[l], u[l]));
+            if !accepted {
+                gamma[l] = self.gamma(normal, &mut lane);
+            }
+            gamma[l] = self.boosted(gamma[l], &mut lane);
+        }
     }
 }

@@ -10,6 +10,7 @@ use rmuq::engine::{dispersion, dispersions};
 use rmuq::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, rows};
 use rmuq::lanes::{LANES, Lanes, Real};
 use rmuq::mechanism::{Arm2r, Mechanism, Prrr3, Reduced, ReducedBatch};
+use rmuq::normal::Normal;
 use rmuq::rng::{self, Purpose};
 use rmuq::wishart::{Ensemble, Germ, GermFactor};
 
@@ -208,20 +209,52 @@ fn batched_germs_give_each_lane_its_own_bits() {
 }
 
 #[test]
-fn germs_drawn_into_their_lanes_are_the_germs_batched() {
+fn normals_drawn_in_lockstep_are_each_lanes_own_draws() {
+    let key = rng::key(17, Purpose::Parametric);
+    let normal = Normal::new();
+    let index = [3, 1, 4, 1_000_000];
+    let mut streams = rng::streams(&key, index, 9);
+    let mut alone = index.map(|i| rng::stream(&key, i, 9));
+    // 40000 draws a lane: about 500 leave the lockstep (sliver or tail) in each.
+    for draw in 0..40_000 {
+        let together = normal.draw_lanes(&mut streams);
+        for l in 0..LANES {
+            assert_eq!(bits(together[l]), bits(normal.draw(&mut alone[l])), "draw {draw}, lane {l}");
+        }
+    }
+}
+
+#[test]
+fn germs_drawn_in_lockstep_are_each_lanes_own_germs() {
     let key = rng::key(15, Purpose::RandomMatrix);
-    let v = lanes(&[[1.0, -2.0, 0.5, 3.0]; LANES]);
-    for sigma in [0.0, 0.2, 0.7] {
-        let germ = Germ::<4>::new(Ensemble::Optimal, sigma);
-        let mut written = GermFactor::unit_lanes();
-        let factors: [GermFactor<4>; LANES] = std::array::from_fn(|l| {
-            germ.draw_lane(&mut rng::stream(&key, l as u64, 0), &mut written, l);
-            germ.draw_factor(&mut rng::stream(&key, l as u64, 0)).unwrap_or_else(GermFactor::unit)
-        });
-        let batched = GermFactor::batch(&factors);
-        assert_eq!(written.apply(&v).map(|x| x.0.map(bits)), batched.apply(&v).map(|x| x.0.map(bits)), "sigma {sigma}");
-        if sigma == 0.0 {
-            assert_eq!(written.apply(&v).map(|x| x.0.map(bits)), v.map(|x| x.0.map(bits)), "the identity germ");
+    let basis: [[Lanes; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| Lanes::splat(f64::from(i == j))));
+    // Large and small degrees of freedom; the mean-matched germ near its
+    // limit has chi-square shapes below one (the boost) and candidates with
+    // v <= 0 (which take no uniform).
+    let germs =
+        [(Ensemble::Optimal, 0.0), (Ensemble::Optimal, 0.1), (Ensemble::Optimal, 0.9), (Ensemble::MeanMatched, 1.25)];
+    for (ensemble, sigma) in germs {
+        let germ = Germ::<4>::new(ensemble, sigma);
+        for step in 0..500 {
+            let index = std::array::from_fn(|l| (7 * l) as u64);
+            let mut streams = rng::streams(&key, index, step);
+            let (mut first, mut second) = (GermFactor::unit_lanes(), GermFactor::unit_lanes());
+            germ.draw_lanes(&mut streams, &mut first);
+            germ.draw_lanes(&mut streams, &mut second);
+            for l in 0..LANES {
+                let mut alone = rng::stream(&key, index[l], step);
+                for (batch, what) in [(&first, "first"), (&second, "second")] {
+                    let one = germ.draw_factor(&mut alone).unwrap_or_else(GermFactor::unit);
+                    for (i, e) in basis.iter().enumerate() {
+                        let (a, b) = (batch.apply(e), one.apply(&e.map(|x| x.0[l])));
+                        assert_eq!(
+                            a.map(|x| bits(x.0[l])),
+                            b.map(bits),
+                            "{ensemble:?} {sigma}, {what} germ, column {i}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

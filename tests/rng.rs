@@ -4,7 +4,8 @@
 //! sample sizes, so a sound generator fails one with odds below 10^-6.
 
 use rand::Rng;
-use rmuq::rng::{Purpose, key, stream};
+use rmuq::lanes::LANES;
+use rmuq::rng::{self, Purpose, key, stream};
 
 fn first_words(seed: u64, purpose: Purpose, index: u64, step: u64) -> [u64; 4] {
     let mut rng = stream(&key(seed, purpose), index, step);
@@ -129,4 +130,22 @@ fn u32_draws_are_the_high_halves_of_the_words() {
     let (w0, w1) = (words.next_u64().to_le_bytes(), words.next_u64().to_le_bytes());
     assert_eq!(bytes[..8], w0);
     assert_eq!(bytes[8..], w1[..4]);
+}
+
+#[test]
+fn lanes_in_lockstep_draw_each_lanes_own_stream() {
+    let key = rng::key(5, Purpose::RandomMatrix);
+    let index = [0, 17, 2, 99];
+    let mut streams = rng::streams(&key, index, 3);
+    let mut alone = index.map(|i| rng::stream(&key, i, 3));
+    for round in 0..200u64 {
+        // All lanes, some lanes, and one lane on its own, in turn.
+        let draw: [bool; LANES] = std::array::from_fn(|l| (round >> l) & 1 == 1 || round % 3 == 0);
+        let words = if round % 3 == 0 { streams.words() } else { streams.words_where(draw) };
+        for l in (0..LANES).filter(|&l| draw[l]) {
+            assert_eq!(words[l], alone[l].next_u64(), "round {round}, lane {l}");
+        }
+        let l = (round % LANES as u64) as usize;
+        assert_eq!(streams.lane(l).next_u64(), alone[l].next_u64(), "round {round}, lane {l} alone");
+    }
 }
