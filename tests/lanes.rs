@@ -241,8 +241,8 @@ fn germs_drawn_in_lockstep_are_each_lanes_own_germs() {
             let (mut first, mut second) = (GermFactor::unit_lanes(), GermFactor::unit_lanes());
             germ.draw_lanes(&mut streams, &mut first);
             germ.draw_lanes(&mut streams, &mut second);
-            for l in 0..LANES {
-                let mut alone = rng::stream(&key, index[l], step);
+            for (l, &i) in index.iter().enumerate() {
+                let mut alone = rng::stream(&key, i, step);
                 for (batch, what) in [(&first, "first"), (&second, "second")] {
                     let one = germ.draw_factor(&mut alone).unwrap_or_else(GermFactor::unit);
                     for (i, e) in basis.iter().enumerate() {
