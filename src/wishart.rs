@@ -298,8 +298,7 @@ impl ChiSquared {
     /// Whether `u` accepts the candidate `d v` drawn from `x`: the squeeze first.
     #[inline(always)]
     fn accepts(&self, x: f64, v: f64, u: f64) -> bool {
-        let x2 = x * x;
-        u < 1.0 - 0.0331 * x2 * x2 || u.ln() < 0.5 * x2 + self.d * (1.0 - v + v.ln())
+        squeezes(x, u) || u.ln() < 0.5 * (x * x) + self.d * (1.0 - v + v.ln())
     }
 
     /// `Gamma(a) = Gamma(a + 1) U^(1/a)` for a shape `a` below one.
@@ -322,10 +321,7 @@ impl ChiSquared {
         let positive = v.map(|v| v > 0.0);
         let u = streams.words_where(positive).map(open_unit_of);
         let v = v.map(|v| v * v * v);
-        let squeezed: [bool; LANES] = std::array::from_fn(|l| {
-            let x2 = x[l] * x[l];
-            positive[l] && u[l] < 1.0 - 0.0331 * x2 * x2
-        });
+        let squeezed: [bool; LANES] = std::array::from_fn(|l| positive[l] && squeezes(x[l], u[l]));
         let mut gamma = v.map(|v| self.d * v);
         if !squeezed.iter().all(|&s| s) || self.boost.is_some() {
             self.finish_lanes(normal, streams, (&x, &v, &u), (positive, squeezed), &mut gamma);
@@ -353,4 +349,11 @@ impl ChiSquared {
             gamma[l] = self.boosted(gamma[l], &mut lane);
         }
     }
+}
+
+/// Marsaglia and Tsang's squeeze: it accepts most candidates without a logarithm.
+#[inline(always)]
+fn squeezes(x: f64, u: f64) -> bool {
+    let x2 = x * x;
+    u < 1.0 - 0.0331 * x2 * x2
 }
