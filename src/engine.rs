@@ -810,6 +810,9 @@ pub fn dispersion<'m, const N: usize>(matrices: impl Iterator<Item = &'m SMatrix
 /// alone, so the result does not depend on the threads either.
 pub fn dispersions<const N: usize>(batches: &[ReducedBatch<N>]) -> [f64; 3] {
     let count = batches.iter().flat_map(|b| b.closes).filter(|&c| c).count();
+    if count == 0 {
+        return [0.0; 3];
+    }
     fn part<const N: usize>(b: &ReducedBatch<N>, which: usize) -> &Square<Lanes, N> {
         match which {
             0 => &b.m,
@@ -835,7 +838,7 @@ pub fn dispersions<const N: usize>(batches: &[ReducedBatch<N>]) -> [f64; 3] {
         }
         let mean = sum.map(|row| row.map(|s| total(s) / count as f64));
         let scale: f64 = mean.iter().flatten().map(|x| x * x).sum();
-        if count == 0 || scale == 0.0 {
+        if scale == 0.0 {
             return 0.0;
         }
         let mut spread = Lanes::zero();

@@ -86,7 +86,27 @@ impl Stream {
     #[inline(always)]
     pub fn word(&mut self) -> u64 {
         self.counter = self.counter.wrapping_add(WORD_GAMMA);
-        mix(self.sample ^ self.counter)
+        word_at(self.sample, self.counter)
+    }
+}
+
+/// The word of a stream at a counter value.
+#[inline(always)]
+fn word_at(sample: u64, counter: u64) -> u64 {
+    mix(sample ^ counter)
+}
+
+/// A 32-bit draw from a word: its high half, the best-mixed bits.
+#[inline(always)]
+fn high_half(word: u64) -> u32 {
+    (word >> 32) as u32
+}
+
+/// Fills `dst` with little-endian words from `next`, the last one cut short.
+fn fill_bytes(dst: &mut [u8], mut next: impl FnMut() -> u64) {
+    for chunk in dst.chunks_mut(8) {
+        let bytes = next().to_le_bytes();
+        chunk.copy_from_slice(&bytes[..chunk.len()]);
     }
 }
 
@@ -95,8 +115,7 @@ impl TryRng for Stream {
 
     #[inline]
     fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        // The high half: the best-mixed bits of the word.
-        Ok((self.word() >> 32) as u32)
+        Ok(high_half(self.word()))
     }
 
     #[inline]
@@ -105,10 +124,7 @@ impl TryRng for Stream {
     }
 
     fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let bytes = self.word().to_le_bytes();
-            chunk.copy_from_slice(&bytes[..chunk.len()]);
-        }
+        fill_bytes(dst, || self.word());
         Ok(())
     }
 }
@@ -145,7 +161,7 @@ impl Streams {
         for (c, d) in self.counter.iter_mut().zip(draw) {
             *c = c.wrapping_add(if d { WORD_GAMMA } else { 0 });
         }
-        std::array::from_fn(|l| mix(self.sample[l] ^ self.counter[l]))
+        std::array::from_fn(|l| word_at(self.sample[l], self.counter[l]))
     }
 
     /// Lane `l` alone, as a generator: for the rare draws that leave the
@@ -166,23 +182,28 @@ impl TryRng for LaneStream<'_> {
 
     #[inline]
     fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok((self.try_next_u64()? >> 32) as u32)
+        Ok(high_half(self.word()))
     }
 
     #[inline]
     fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(self.word())
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        fill_bytes(dst, || self.word());
+        Ok(())
+    }
+}
+
+impl LaneStream<'_> {
+    /// The lane's next word, as its own [`Stream`] would draw it.
+    #[inline]
+    fn word(&mut self) -> u64 {
         let (s, l) = (&mut *self.streams, self.l);
         let mut one = Stream { sample: s.sample[l], counter: s.counter[l] };
         let word = one.word();
         s.counter[l] = one.counter;
-        Ok(word)
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let bytes = self.try_next_u64()?.to_le_bytes();
-            chunk.copy_from_slice(&bytes[..chunk.len()]);
-        }
-        Ok(())
+        word
     }
 }

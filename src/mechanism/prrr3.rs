@@ -266,6 +266,15 @@ fn unit(angle: f64, base: Option<(f64, V2<f64>)>) -> V2<f64> {
     }
 }
 
+/// The unit vectors of the fixed angles, `u(alpha)` and `u(beta_i)`, of the
+/// parameters `p` (by flat index): what [`Prrr3::prepare`] derives, for a
+/// whole set or for one lane of a batch.
+fn angle_units(p: impl Fn(usize) -> f64, base: Option<&Prepared>) -> (V2<f64>, [V2<f64>; 3]) {
+    let alpha = unit(p(ALPHA), base.map(|b| (b.p[ALPHA], b.u_alpha)));
+    let beta = std::array::from_fn(|i| unit(p(BETA + i), base.map(|b| (b.p[BETA + i], b.u_beta[i]))));
+    (alpha, beta)
+}
+
 #[inline(always)]
 fn dot4<T: Real>(a: &[T; 4], b: &[T; 4]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
@@ -622,11 +631,8 @@ impl Mechanism<4> for Prrr3 {
     }
 
     fn prepare(p: &[f64; COUNT], base: Option<&Prepared>) -> Prepared {
-        Prepared {
-            p: *p,
-            u_alpha: unit(p[ALPHA], base.map(|b| (b.p[ALPHA], b.u_alpha))),
-            u_beta: std::array::from_fn(|i| unit(p[BETA + i], base.map(|b| (b.p[BETA + i], b.u_beta[i])))),
-        }
+        let (u_alpha, u_beta) = angle_units(|i| p[i], base);
+        Prepared { p: *p, u_alpha, u_beta }
     }
 
     fn reduced_with(prepared: &Prepared, z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<Reduced<4>> {
@@ -648,10 +654,7 @@ impl Mechanism<4> for Prrr3 {
     }
 
     fn prepare_lane(batch: &mut PreparedOf<Lanes>, lane: usize, base: &Prepared) {
-        let angle = |i: usize| batch.p[i].0[lane];
-        let alpha = unit(angle(ALPHA), Some((base.p[ALPHA], base.u_alpha)));
-        let beta: [V2<f64>; 3] =
-            std::array::from_fn(|i| unit(angle(BETA + i), Some((base.p[BETA + i], base.u_beta[i]))));
+        let (alpha, beta) = angle_units(|i| batch.p[i].0[lane], Some(base));
         for (slot, v) in
             std::iter::once(&mut batch.u_alpha).chain(&mut batch.u_beta).zip(std::iter::once(alpha).chain(beta))
         {
