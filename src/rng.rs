@@ -96,38 +96,36 @@ fn word_at(sample: u64, counter: u64) -> u64 {
     mix(sample ^ counter)
 }
 
-/// A 32-bit draw from a word: its high half, the best-mixed bits.
-#[inline(always)]
-fn high_half(word: u64) -> u32 {
-    (word >> 32) as u32
+/// A generator of a type with a `word()` method: 64-bit draws are its
+/// words, 32-bit draws their high halves (the best-mixed bits), bytes its
+/// words in little-endian order, the last one cut short.
+macro_rules! word_generator {
+    ($t:ty) => {
+        impl TryRng for $t {
+            type Error = Infallible;
+
+            #[inline]
+            fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+                Ok((self.word() >> 32) as u32)
+            }
+
+            #[inline]
+            fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+                Ok(self.word())
+            }
+
+            fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+                for chunk in dst.chunks_mut(8) {
+                    let bytes = self.word().to_le_bytes();
+                    chunk.copy_from_slice(&bytes[..chunk.len()]);
+                }
+                Ok(())
+            }
+        }
+    };
 }
 
-/// Fills `dst` with little-endian words from `next`, the last one cut short.
-fn fill_bytes(dst: &mut [u8], mut next: impl FnMut() -> u64) {
-    for chunk in dst.chunks_mut(8) {
-        let bytes = next().to_le_bytes();
-        chunk.copy_from_slice(&bytes[..chunk.len()]);
-    }
-}
-
-impl TryRng for Stream {
-    type Error = Infallible;
-
-    #[inline]
-    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok(high_half(self.word()))
-    }
-
-    #[inline]
-    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.word())
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        fill_bytes(dst, || self.word());
-        Ok(())
-    }
-}
+word_generator!(Stream);
 
 /// The streams of [`LANES`] indices at one step, side by side, for draws
 /// made in lockstep by a batch: lane `l` yields exactly the words of
@@ -177,24 +175,7 @@ pub struct LaneStream<'a> {
     l: usize,
 }
 
-impl TryRng for LaneStream<'_> {
-    type Error = Infallible;
-
-    #[inline]
-    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok(high_half(self.word()))
-    }
-
-    #[inline]
-    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.word())
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        fill_bytes(dst, || self.word());
-        Ok(())
-    }
-}
+word_generator!(LaneStream<'_>);
 
 impl LaneStream<'_> {
     /// The lane's next word, as its own [`Stream`] would draw it.
