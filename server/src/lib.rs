@@ -12,6 +12,8 @@
 //!   following the broadcast;
 //! - [`store`]: persistence behind a small trait ([`store::sqlite`] is the
 //!   embedded default);
+//! - [`retry`]: how the queue lives through a failing store, and
+//!   [`health`], which tells clients while it does;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -19,10 +21,12 @@
 //! `rmuq-server` binary is a thin wrapper over the same two calls.
 
 pub mod config;
+pub mod health;
 pub mod limits;
 pub mod live;
 pub mod queue;
 pub mod record;
+pub mod retry;
 pub mod runner;
 pub mod scheduler;
 pub mod service;
@@ -47,6 +51,7 @@ use tracing::{info, warn};
 pub use config::{Config, ConfigFile, LogFormat};
 pub use limits::Limits;
 
+use crate::health::Health;
 use crate::queue::QueueHandle;
 use crate::service::StudiesService;
 use crate::store::sqlite::SqliteStore;
@@ -86,7 +91,14 @@ pub struct ServerHandle {
 /// Opens the database, requeues the studies a previous run left unfinished,
 /// binds `config.listen` and starts serving. Returns once the port is bound.
 pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
-    let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&config.db).await?);
+    let store = SqliteStore::open(&config.db).await?;
+    start_with_store(config, Arc::new(store)).await
+}
+
+/// [`start`] on a store the caller opened (`config.db` is then only logged):
+/// for another backend, or for a test that keeps a handle on the store to
+/// make it fail.
+pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<ServerHandle, StartError> {
     let pool = Arc::new(rmuq::thread_pool(config.threads));
     let shared = Arc::new(Shared {
         store: store.clone(),
@@ -94,7 +106,13 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         limits: config.limits,
         stopping: AtomicBool::new(false),
     });
-    let queue = queue::start(shared, config.max_running).await?;
+    let (health, health_service) = tonic_health::server::health_reporter();
+    let settings = queue::Settings {
+        max_running: config.max_running,
+        store_retry_for: config.store_retry_for,
+        health: Health::new(health.clone()),
+    };
+    let queue = queue::start(shared, settings).await?;
     let incoming = TcpIncoming::bind(config.listen)
         .map_err(|source| StartError::Bind { addr: config.listen, source })?
         .with_nodelay(Some(true));
@@ -108,7 +126,6 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         watchers: Arc::new(Semaphore::new(config.limits.max_watchers)),
         shutdown: stopped.clone(),
     };
-    let (health, health_service) = tonic_health::server::health_reporter();
     health.set_serving::<StudiesServer<StudiesService>>().await;
     let reflection = || {
         tonic_reflection::server::Builder::configure()

@@ -9,25 +9,34 @@
 //! flag, never both, and shutdown sees a consistent set of running studies.
 //! The task stores before it answers, so an acknowledged study survives a
 //! crash.
+//!
+//! A store that fails (see [`crate::retry`]) never wedges the queue: a run
+//! that fails on it is held and retried, nothing new starts while it fails,
+//! and every refusal it causes is UNAVAILABLE with reason STORE_FAILED, so
+//! clients retry.
 
 use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 
 use prost::Message;
 use rmuq_proto::error::{self, reason};
 use rmuq_proto::v1::{self, State};
 use tokio::sync::{mpsc, oneshot};
+use tokio::time::Instant;
 use tonic::{Code, Status};
-use tracing::info;
+use tracing::{info, warn};
 
 use crate::Shared;
+use crate::health::Health;
 use crate::live::{self, Event};
 use crate::record::{self, now};
+use crate::retry::{Backoff, Failing};
 use crate::runner::{self, Run};
 use crate::scheduler::{Entry, Scheduler};
-use crate::status::{not_found, shutting_down, store_failed};
-use crate::store::{NewStudy, Outcome, StoreError, StudyId, StudyRow};
+use crate::status::{not_found, shutting_down, store_failed, store_unavailable};
+use crate::store::{NewStudy, Nanos, Outcome, StoreError, StudyId, StudyRow};
 
 type Reply<T> = oneshot::Sender<Result<T, Status>>;
 
@@ -49,15 +58,27 @@ pub enum Command {
         id: StudyId,
         reply: oneshot::Sender<Option<live::Receiver>>,
     },
-    /// From a runner: its study has stopped and the store says how.
+    /// From a runner: its study has stopped.
     Finished {
         id: StudyId,
+        ended: Ended,
     },
     /// Stop starting studies, stop the running ones at their next window,
     /// and answer once they are stored.
     Shutdown {
         reply: oneshot::Sender<()>,
     },
+}
+
+/// How a run stopped, as its runner reports it.
+#[derive(Debug)]
+pub enum Ended {
+    /// In a final state, stored.
+    Final,
+    /// Stopped for a shutdown and stored as QUEUED, to rerun at the next start.
+    Requeued,
+    /// The store failed: the study is held and retried (see [`crate::retry`]).
+    StoreFailed(StoreError),
 }
 
 /// The handlers' side of the queue task.
@@ -96,6 +117,7 @@ impl QueueHandle {
 }
 
 struct Running {
+    entry: Entry,
     cancel: Arc<AtomicBool>,
     /// Cancel requests waiting for the runner to stop.
     waiters: Vec<Reply<StudyRow>>,
@@ -112,12 +134,32 @@ struct Queue {
     live: HashMap<StudyId, live::Sender>,
     stopping: bool,
     stopped: Vec<oneshot::Sender<()>>,
+    health: Health,
+    /// How long a study is retried on a failing store before it fails.
+    retry_for: Duration,
+    /// False from a store failure until a probe write succeeds; nothing starts meanwhile.
+    store_ok: bool,
+    backoff: Backoff,
+    probe_at: Option<Instant>,
+    /// Studies whose run failed on the store, waiting for it in queue order.
+    held: Vec<Entry>,
+    /// Every study that failed on the store and has not ended since.
+    failing: HashMap<StudyId, Failing>,
+}
+
+/// What the queue task is started with.
+pub struct Settings {
+    /// Studies running at once (at least 1).
+    pub max_running: usize,
+    /// How long a study is retried on a failing store; see [`crate::retry`].
+    pub store_retry_for: Duration,
+    pub health: Health,
 }
 
 /// Rebuilds the queue from the store and starts its task. Studies that were
 /// running when the server last stopped go back in the queue: they rerun from
 /// step 0 (their stored windows are verified, not sent again).
-pub async fn start(shared: Arc<Shared>, max_running: usize) -> Result<QueueHandle, StoreError> {
+pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandle, StoreError> {
     let mut scheduler = Scheduler::default();
     let mut live = HashMap::new();
     for row in shared.store.unfinished().await? {
@@ -132,12 +174,19 @@ pub async fn start(shared: Arc<Shared>, max_running: usize) -> Result<QueueHandl
     let queue = Queue {
         shared,
         tx: tx.downgrade(),
-        max_running: max_running.max(1),
+        max_running: settings.max_running.max(1),
         scheduler,
         running: HashMap::new(),
         live,
         stopping: false,
         stopped: Vec::new(),
+        health: settings.health,
+        retry_for: settings.store_retry_for,
+        store_ok: true,
+        backoff: Backoff::default(),
+        probe_at: None,
+        held: Vec::new(),
+        failing: HashMap::new(),
     };
     tokio::spawn(queue.run(rx));
     Ok(QueueHandle { tx })
@@ -146,8 +195,17 @@ pub async fn start(shared: Arc<Shared>, max_running: usize) -> Result<QueueHandl
 impl Queue {
     async fn run(mut self, mut rx: mpsc::Receiver<Command>) {
         self.schedule();
-        while let Some(command) = rx.recv().await {
-            self.handle(command).await;
+        loop {
+            let probe_at = self.probe_at;
+            tokio::select! {
+                command = rx.recv() => match command {
+                    Some(command) => self.handle(command).await,
+                    None => return,
+                },
+                () = tokio::time::sleep_until(probe_at.unwrap_or_else(Instant::now)), if probe_at.is_some() => {
+                    self.probe().await;
+                }
+            }
             self.schedule();
         }
     }
@@ -164,21 +222,21 @@ impl Queue {
             Command::Subscribe { id, reply } => {
                 let _ = reply.send(self.live.get(&id).map(|tx| tx.subscribe()));
             }
-            Command::Finished { id } => self.finished(id).await,
+            Command::Finished { id, ended } => self.finished(id, ended).await,
             Command::Shutdown { reply } => self.shutdown(reply),
         }
     }
 
-    /// Starts queued studies while there are free slots.
+    /// Starts queued studies while there are free slots and the store takes writes.
     fn schedule(&mut self) {
-        while !self.stopping && self.running.len() < self.max_running {
+        while !self.stopping && self.store_ok && self.running.len() < self.max_running {
             let Some(done) = self.tx.upgrade() else { return };
             let Some(entry) = self.scheduler.pop() else { return };
             let cancel = Arc::new(AtomicBool::new(false));
             let events = self.live.entry(entry.id).or_insert_with(live::channel).clone();
             info!(study = entry.id, owner = %entry.owner, priority = entry.priority, "starting");
             runner::spawn(Run { id: entry.id, shared: self.shared.clone(), cancel: cancel.clone(), events, done });
-            self.running.insert(entry.id, Running { cancel, waiters: Vec::new() });
+            self.running.insert(entry.id, Running { entry, cancel, waiters: Vec::new() });
         }
     }
 
@@ -186,11 +244,13 @@ impl Queue {
         if self.stopping {
             return Err(shutting_down());
         }
-        let store = &self.shared.store;
-        if !new.request_id.is_empty()
-            && let Some(row) = store.by_request_id(&new.request_id).await.map_err(store_failed)?
-        {
-            if row.owner == new.owner && row.priority == new.priority && row.spec == new.spec {
+        let store = self.shared.store.clone();
+        let earlier = match new.request_id.is_empty() {
+            true => None,
+            false => self.stored(store.by_request_id(&new.owner, &new.request_id).await).await?,
+        };
+        if let Some(row) = earlier {
+            if row.priority == new.priority && row.spec == new.spec {
                 return Ok(row);
             }
             return Err(error::status(
@@ -204,14 +264,15 @@ impl Queue {
             ));
         }
         let limit = self.shared.limits.max_queued_per_owner;
-        if self.scheduler.queued_by(&new.owner) >= limit {
+        let held = self.held.iter().filter(|e| e.owner == new.owner).count();
+        if self.scheduler.queued_by(&new.owner) + held >= limit {
             return Err(error::status(
                 Code::ResourceExhausted,
                 reason::QUEUE_FULL,
                 format!("owner {:?} already has {limit} queued studies (the limit); wait for some to start", new.owner),
             ));
         }
-        let row = store.insert(new).await.map_err(store_failed)?;
+        let row = self.stored(store.insert(new).await).await?;
         info!(study = row.id, owner = %row.owner, priority = row.priority, "queued");
         self.live.insert(row.id, live::channel());
         self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority });
@@ -231,32 +292,46 @@ impl Queue {
     }
 
     async fn cancel_queued(&mut self, id: StudyId) -> Result<StudyRow, Status> {
-        let store = &self.shared.store;
-        let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
-        if row.is_final() || !self.scheduler.remove(id) {
+        let store = self.shared.store.clone();
+        let row = self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))?;
+        let waiting = self.scheduler.contains(id) || self.held.iter().any(|e| e.id == id);
+        if row.is_final() || !waiting {
             return Err(error::status(
                 Code::FailedPrecondition,
                 reason::STUDY_FINISHED,
                 format!("{} has already finished ({})", record::name(id), row.state.as_str_name()),
             ));
         }
-        let rpc = error::to_rpc(&error::status(Code::Cancelled, reason::CANCELLED, "cancelled before it started"));
-        let time = now();
-        store.finish(id, Outcome::Cancelled(rpc.encode_to_vec()), time).await.map_err(store_failed)?;
+        let status = error::status(Code::Cancelled, reason::CANCELLED, "cancelled before it started");
+        // Out of the queue only once the store says so: a failed cancel leaves it waiting.
+        let ended = self.end_unstarted(id, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), &status).await;
+        self.stored(ended).await?;
         info!(study = id, "cancelled while queued");
+        self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))
+    }
+
+    /// Stores the final state of a study that is not running, takes it out
+    /// of the queue and tells its watchers.
+    async fn end_unstarted(&mut self, id: StudyId, outcome: Outcome, status: &Status) -> Result<(), StoreError> {
+        let state = outcome.state();
+        let time: Nanos = now();
+        self.shared.store.finish(id, outcome, time).await?;
+        self.scheduler.remove(id);
+        self.held.retain(|e| e.id != id);
+        self.failing.remove(&id);
         if let Some(events) = self.live.remove(&id) {
             let _ = events.send(Event::State(v1::StateChange {
-                state: State::Cancelled as i32,
+                state: state as i32,
                 time: Some(record::timestamp(time)),
             }));
-            let _ = events.send(Event::Error(Arc::new(rpc)));
+            let _ = events.send(Event::Error(Arc::new(error::to_rpc(status))));
         }
-        store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))
+        Ok(())
     }
 
     async fn delete(&mut self, id: StudyId) -> Result<(), Status> {
-        let store = &self.shared.store;
-        let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+        let store = self.shared.store.clone();
+        let row = self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))?;
         if !row.is_final() || self.running.contains_key(&id) {
             return Err(error::status(
                 Code::FailedPrecondition,
@@ -264,30 +339,136 @@ impl Queue {
                 format!("{} is {}; cancel it first", record::name(id), row.state.as_str_name()),
             ));
         }
-        store.delete(id).await.map_err(store_failed)?;
+        self.stored(store.delete(id).await).await?;
         info!(study = id, "deleted");
         Ok(())
     }
 
-    async fn finished(&mut self, id: StudyId) {
+    async fn finished(&mut self, id: StudyId, ended: Ended) {
         let Some(run) = self.running.remove(&id) else { return };
-        let row = self.shared.store.get(id).await;
-        if !matches!(&row, Ok(Some(r)) if r.state == State::Queued) {
-            // Finished for good (a requeued study keeps its channel for the next start).
-            self.live.remove(&id);
-        }
-        for waiter in run.waiters {
-            let answer = match &row {
-                Ok(Some(r)) if r.is_final() => Ok(r.clone()),
-                Ok(Some(_)) => Err(shutting_down()),
-                Ok(None) => Err(not_found(id)),
-                Err(e) => Err(error::status(Code::Internal, reason::STORE_FAILED, e.to_string())),
-            };
-            let _ = waiter.send(answer);
+        match ended {
+            Ended::Final => {
+                self.failing.remove(&id);
+                self.live.remove(&id);
+                if !run.waiters.is_empty() {
+                    let store = self.shared.store.clone();
+                    let row = self.stored(store.get(id).await).await;
+                    for waiter in run.waiters {
+                        let _ = waiter.send(row.clone().and_then(|row| row.ok_or_else(|| not_found(id))));
+                    }
+                }
+            }
+            // It keeps its broadcast for the next start.
+            Ended::Requeued => {
+                for waiter in run.waiters {
+                    let _ = waiter.send(Err(shutting_down()));
+                }
+            }
+            Ended::StoreFailed(e) => self.hold(run, e).await,
         }
         if self.stopping && self.running.is_empty() {
             for tx in self.stopped.drain(..) {
                 let _ = tx.send(());
+            }
+        }
+    }
+
+    /// Holds a study whose run failed on the store until the store heals.
+    async fn hold(&mut self, run: Running, e: StoreError) {
+        let id = run.entry.id;
+        let error = e.to_string();
+        warn!(study = id, error = %error, "the store failed during the run: the study waits for it");
+        self.store_failing().await;
+        let failing = self.failing.entry(id).or_insert_with(|| Failing { since: Instant::now(), error: String::new() });
+        failing.error = error;
+        for waiter in run.waiters {
+            let _ = waiter.send(Err(store_unavailable(&failing.error)));
+        }
+        if self.stopping {
+            // Stored as RUNNING, it is requeued at the next start.
+            return;
+        }
+        // An update in place, which a full disk usually still takes; if not,
+        // the next start stores it (a restart requeues RUNNING studies too).
+        if let Err(e) = self.shared.store.requeue(id).await {
+            warn!(study = id, error = %e, "could not store the held study as queued");
+        }
+        if let Some(events) = self.live.get(&id) {
+            let _ = events.send(Event::State(v1::StateChange {
+                state: State::Queued as i32,
+                time: Some(record::timestamp(now())),
+            }));
+        }
+        self.held.push(run.entry);
+    }
+
+    /// `result`, with a store error also marking the store as failing.
+    async fn stored<T>(&mut self, result: Result<T, StoreError>) -> Result<T, Status> {
+        match result {
+            Ok(value) => Ok(value),
+            Err(e) => {
+                self.store_failing().await;
+                Err(store_failed(e))
+            }
+        }
+    }
+
+    /// Stops starting studies, reports NOT_SERVING and schedules a probe.
+    async fn store_failing(&mut self) {
+        if self.store_ok {
+            warn!("the store is failing: no study starts until it takes writes again");
+            self.store_ok = false;
+            self.health.set(false).await;
+        }
+        if self.probe_at.is_none() {
+            self.probe_at = Some(Instant::now() + self.backoff.next());
+        }
+    }
+
+    /// Fails the studies held past the retry period, then asks the store
+    /// whether it takes writes; if it does, the held studies go back in the
+    /// queue, else the next probe waits longer.
+    async fn probe(&mut self) {
+        self.probe_at = None;
+        self.give_up_expired().await;
+        match self.shared.store.probe().await {
+            Ok(()) => {
+                info!(held = self.held.len(), "the store takes writes again: held studies go back in the queue");
+                self.store_ok = true;
+                self.backoff.reset();
+                if !self.stopping {
+                    self.health.set(true).await;
+                }
+                for entry in self.held.drain(..) {
+                    self.scheduler.push(entry);
+                }
+            }
+            Err(e) => {
+                warn!(error = %e, held = self.held.len(), "the store still fails");
+                self.probe_at = Some(Instant::now() + self.backoff.next());
+            }
+        }
+    }
+
+    async fn give_up_expired(&mut self) {
+        let now = Instant::now();
+        let expired: Vec<StudyId> = self
+            .held
+            .iter()
+            .filter(|e| self.failing.get(&e.id).is_some_and(|f| f.expired(now, self.retry_for)))
+            .map(|e| e.id)
+            .collect();
+        for id in expired {
+            let message = format!(
+                "the study store failed for longer than the retry period ({} s): {}",
+                self.retry_for.as_secs_f64(),
+                self.failing[&id].error
+            );
+            let status = error::status(Code::Internal, reason::STORE_FAILED, message);
+            match self.end_unstarted(id, Outcome::Failed(error::to_rpc(&status).encode_to_vec()), &status).await {
+                Ok(()) => warn!(study = id, "failed: the store did not heal within the retry period"),
+                // Still held: the next probe tries again.
+                Err(e) => self.failing.get_mut(&id).into_iter().for_each(|f| f.error = e.to_string()),
             }
         }
     }

@@ -12,6 +12,11 @@
 //! compared with the stored bytes instead of being stored or sent again, and
 //! a mismatch fails the study rather than show a watcher two versions of a
 //! step.
+//!
+//! When the store fails, the runner stops the engine, waits until its
+//! thread has ended (so that a held study never occupies a core beside the
+//! next one) and reports [`Ended::StoreFailed`]; the queue holds the study
+//! and reruns it once the store heals.
 
 use std::panic::AssertUnwindSafe;
 use std::sync::Arc;
@@ -27,9 +32,9 @@ use tracing::{Instrument, error, info, info_span, warn};
 
 use crate::Shared;
 use crate::live::{self, Event};
-use crate::queue::Command;
+use crate::queue::{Command, Ended};
 use crate::record::{self, now};
-use crate::store::{Nanos, Outcome, StoreError, StoredWindow, StudyId};
+use crate::store::{Nanos, Outcome, StoreError, StoredWindow, StudyId, StudyRow};
 
 /// A study the queue has started.
 pub struct Run {
@@ -53,32 +58,56 @@ pub fn spawn(run: Run) {
     let span = info_span!("study", study = run.id);
     tokio::spawn(
         async move {
-            if let Err(e) = drive(&run).await {
-                // The store is failing: stop the engine and leave the study
-                // as it is stored, so the next start reruns it.
+            let ended = drive(&run).await.unwrap_or_else(|e| {
                 error!(error = %e, "study stopped: the store failed");
-                run.cancel.store(true, Ordering::Relaxed);
-            }
-            let _ = run.done.send(Command::Finished { id: run.id }).await;
+                Ended::StoreFailed(e)
+            });
+            let _ = run.done.send(Command::Finished { id: run.id, ended }).await;
         }
         .instrument(span),
     );
 }
 
-async fn drive(run: &Run) -> Result<(), StoreError> {
+async fn drive(run: &Run) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
     let started = now();
     let row = store.start(run.id, started).await?;
     send_state(run, State::Running, started);
     info!(attempt = row.attempts, steps_stored = row.steps_done, "running");
-    let study = rmuq::Study::from(v1::Study::decode(row.spec.as_slice()).unwrap_or_default());
+    let study = match v1::Study::decode(row.spec.as_slice()) {
+        Ok(spec) => rmuq::Study::from(spec),
+        // Never a default study in its place: that would succeed with results of another study.
+        Err(e) => return fail(run, undecodable(&e)).await,
+    };
     let plan = match rmuq::validate(&study, &run.shared.limits.study()) {
         Ok(plan) => plan,
         // Stored under other limits (the server was restarted with smaller ones).
         Err(invalid) => return fail(run, error::invalid_study(&invalid)).await,
     };
+    let mut from_engine = match start_engine(run, plan, spawn_thread) {
+        Ok(rx) => rx,
+        Err(e) => {
+            let message = format!("cannot start the study's engine thread: {e}");
+            return fail(run, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
+        }
+    };
+    let ended = follow(run, &row, &mut from_engine).await;
+    // Whatever ended the run, the engine thread ends before the slot is freed.
+    run.cancel.store(true, Ordering::Relaxed);
+    while from_engine.recv().await.is_some() {}
+    ended
+}
+
+/// The refusal of a stored spec that is not an `rmuq.v1.Study`.
+pub fn undecodable(e: &prost::DecodeError) -> tonic::Status {
+    let message = format!("the stored study does not decode ({e}): the database is damaged or from another program");
+    error::status(Code::Internal, reason::ENGINE_FAILED, message)
+}
+
+/// Records the engine's windows and its result.
+async fn follow(run: &Run, row: &StudyRow, from_engine: &mut mpsc::Receiver<FromEngine>) -> Result<Ended, StoreError> {
+    let store = &run.shared.store;
     let stored = row.steps_done;
-    let mut from_engine = start_engine(run, plan);
     while let Some(message) = from_engine.recv().await {
         let done = match message {
             FromEngine::Window(window, computed) => {
@@ -97,7 +126,7 @@ async fn drive(run: &Run) -> Result<(), StoreError> {
             Ok(Err(RunError::Cancelled(step))) if run.shared.stopping.load(Ordering::Relaxed) => {
                 store.requeue(run.id).await?;
                 info!(step, "stopped for shutdown; it reruns at the next start");
-                return Ok(());
+                return Ok(Ended::Requeued);
             }
             Ok(Err(RunError::Cancelled(step))) => {
                 let status = error::status(Code::Cancelled, reason::CANCELLED, format!("cancelled at step {step}"));
@@ -113,15 +142,25 @@ async fn drive(run: &Run) -> Result<(), StoreError> {
     fail(run, tonic::Status::internal("the engine thread ended without a result")).await
 }
 
+type Body = Box<dyn FnOnce() + Send + 'static>;
+
+/// Starts a named thread; a parameter of [`start_engine`] so that a test can
+/// make it fail as the operating system may (no memory, a thread limit).
+fn spawn_thread(name: String, body: Body) -> std::io::Result<()> {
+    std::thread::Builder::new().name(name).spawn(body).map(drop)
+}
+
 /// Runs the engine on its own thread; its windows and result come back on the channel.
-fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
+fn start_engine(
+    run: &Run,
+    plan: rmuq::Plan,
+    spawn: impl FnOnce(String, Body) -> std::io::Result<()>,
+) -> std::io::Result<mpsc::Receiver<FromEngine>> {
     let (tx, rx) = mpsc::channel(2);
     let pool = run.shared.pool.clone();
     let cancel = run.cancel.clone();
     let span = tracing::Span::current();
-    std::thread::Builder::new()
-        .name(format!("rmuq-study-{}", run.id))
-        .spawn(move || {
+    let body = move || {
             let _span = span.enter();
             let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
                 rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
@@ -139,9 +178,9 @@ fn start_engine(run: &Run, plan: rmuq::Plan) -> mpsc::Receiver<FromEngine> {
                     .unwrap_or_else(|| "panic".into())
             });
             let _ = tx.blocking_send(FromEngine::Done(Box::new(result)));
-        })
-        .expect("a study thread starts");
-    rx
+    };
+    spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;
+    Ok(rx)
 }
 
 /// Stores and broadcasts a new window, or checks a recomputed one against
@@ -171,29 +210,29 @@ async fn record_window(
     Ok(true)
 }
 
-async fn succeed(run: &Run, summary: &RunSummary) -> Result<(), StoreError> {
+async fn succeed(run: &Run, summary: &RunSummary) -> Result<Ended, StoreError> {
     let pb = v1::Summary::from(summary);
     let time = now();
     run.shared.store.finish(run.id, Outcome::Succeeded(pb.encode_to_vec()), time).await?;
     info!(wall_seconds = summary.wall_seconds, sample_steps = summary.sample_steps, "succeeded");
     send_state(run, State::Succeeded, time);
     let _ = run.events.send(Event::Summary(Arc::new(pb)));
-    Ok(())
+    Ok(Ended::Final)
 }
 
-async fn fail(run: &Run, status: tonic::Status) -> Result<(), StoreError> {
+async fn fail(run: &Run, status: tonic::Status) -> Result<Ended, StoreError> {
     let rpc = error::to_rpc(&status);
     finish(run, Outcome::Failed(rpc.encode_to_vec()), status).await
 }
 
-async fn finish(run: &Run, outcome: Outcome, status: tonic::Status) -> Result<(), StoreError> {
+async fn finish(run: &Run, outcome: Outcome, status: tonic::Status) -> Result<Ended, StoreError> {
     let state = outcome.state();
     let time = now();
     run.shared.store.finish(run.id, outcome, time).await?;
     info!(state = state.as_str_name(), reason = status.message(), "finished");
     send_state(run, state, time);
     let _ = run.events.send(Event::Error(Arc::new(error::to_rpc(&status))));
-    Ok(())
+    Ok(Ended::Final)
 }
 
 fn send_state(run: &Run, state: State, time: Nanos) {

@@ -15,8 +15,15 @@ pub fn shutting_down() -> Status {
     error::status(Code::Unavailable, reason::SHUTTING_DOWN, "the server is shutting down; retry after it restarts")
 }
 
-/// A database failure: logged in full, reported briefly.
+/// A database failure: logged, and answered UNAVAILABLE because it is
+/// usually temporary (a full disk, a busy database) and nothing was changed:
+/// the same request is safe to send again.
 pub fn store_failed(e: StoreError) -> Status {
     tracing::error!(error = %e, "store failed");
-    error::status(Code::Internal, reason::STORE_FAILED, format!("the study store failed: {e}"))
+    store_unavailable(e)
+}
+
+/// The answer to a request that a failing store could not serve.
+pub fn store_unavailable(cause: impl std::fmt::Display) -> Status {
+    error::status(Code::Unavailable, reason::STORE_FAILED, format!("the study store failed: {cause}; retry later"))
 }

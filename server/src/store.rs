@@ -116,6 +116,12 @@ pub enum StoreError {
     BadState(i32),
     #[error("study {0} is not in the database")]
     Missing(StudyId),
+    #[error(
+        "{} is in use by another rmuq server (it holds the lock {}); stop that server or choose another database",
+        db.display(),
+        lock.display()
+    )]
+    Locked { db: std::path::PathBuf, lock: std::path::PathBuf },
 }
 
 pub type StoreFuture<'a, T> = Pin<Box<dyn Future<Output = Result<T, StoreError>> + Send + 'a>>;
@@ -125,7 +131,8 @@ pub trait Store: Send + Sync + 'static {
     /// Stores a new QUEUED study and gives it its id.
     fn insert(&self, new: NewStudy) -> StoreFuture<'_, StudyRow>;
     fn get(&self, id: StudyId) -> StoreFuture<'_, Option<StudyRow>>;
-    fn by_request_id<'a>(&'a self, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>>;
+    /// The study `owner` created with `request_id` (request ids are per owner).
+    fn by_request_id<'a>(&'a self, owner: &'a str, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>>;
     fn list(&self, query: ListQuery) -> StoreFuture<'_, Vec<StudyRow>>;
     /// QUEUED and RUNNING studies, oldest first: the queue after a restart.
     fn unfinished(&self) -> StoreFuture<'_, Vec<StudyRow>>;
@@ -143,6 +150,9 @@ pub trait Store: Send + Sync + 'static {
     fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()>;
     /// Deletes a study and its windows; false if there was none.
     fn delete(&self, id: StudyId) -> StoreFuture<'_, bool>;
+    /// Whether the store takes writes now: a small write, rolled back. The
+    /// queue asks this while the store is failing, to know when to go on.
+    fn probe(&self) -> StoreFuture<'_, ()>;
     /// Flushes and closes.
     fn close(&self) -> StoreFuture<'_, ()>;
 }

@@ -4,9 +4,22 @@
 //! committed window survive a power cut, not only a killed process, because
 //! a window is streamed (and so seen) right after its commit. The schema is
 //! in `server/migrations/`, applied on open, so a new file needs no set-up.
+//!
+//! One server per file: each requeues the studies it finds running, so two
+//! servers on one file would rerun each other's work. [`SqliteStore::open`]
+//! takes an advisory lock on `<db>.lock` and holds it until
+//! [`Store::close`]; a second server is refused with the file's name.
+//!
+//! [`SqliteStore::limit_pages`] caps the file's size (SQLite's
+//! `max_page_count`, a setting of each connection): a write past it fails
+//! exactly as on a full disk, which is how the server's recovery from a full
+//! disk is tested without root.
 
-use std::path::Path;
+use std::fs::{File, TryLockError};
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rmuq_proto::v1::State;
@@ -21,17 +34,30 @@ use super::{ListQuery, Nanos, NewStudy, Outcome, Store, StoreError, StoreFuture,
 #[derive(Clone, Debug)]
 pub struct SqliteStore {
     pool: SqlitePool,
+    /// The `max_page_count` of every connection; 0 for SQLite's own maximum.
+    page_limit: Arc<AtomicU64>,
+    /// The advisory lock on `<db>.lock`, released by `close`.
+    lock: Arc<Mutex<Option<File>>>,
 }
+
+/// Connections in the pool; [`SqliteStore::limit_pages`] reaches each one.
+const MAX_CONNECTIONS: u32 = 4;
+/// SQLite's largest `max_page_count` (it clamps larger values to its build's own).
+const NO_PAGE_LIMIT: u64 = 4_294_967_294;
 
 const COLUMNS: &str = "id, owner, state, priority, request_id, spec, create_time, start_time, end_time, \
                        steps_done, total_steps, attempts, error, summary";
 
 impl SqliteStore {
     /// Opens (creating if needed) the database at `path` and brings its schema up to date.
+    /// Refused with [`StoreError::Locked`] while another server holds the file.
     pub async fn open(path: &Path) -> Result<SqliteStore, StoreError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| StoreError::Db(sqlx::Error::Io(e)))?;
         }
+        let lock = lock(path)?;
+        let page_limit = Arc::new(AtomicU64::new(0));
+        let limit = page_limit.clone();
         let options = SqliteConnectOptions::from_str("sqlite:")?
             .filename(path)
             .create_if_missing(true)
@@ -39,9 +65,63 @@ impl SqliteStore {
             .synchronous(SqliteSynchronous::Full)
             .foreign_keys(true)
             .busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new().max_connections(4).connect_with(options).await?;
+        let pool = SqlitePoolOptions::new()
+            .max_connections(MAX_CONNECTIONS)
+            .after_connect(move |conn, _| {
+                let pages = limit.load(Ordering::Relaxed);
+                Box::pin(async move {
+                    if pages > 0 {
+                        set_max_page_count(conn, pages).await?;
+                    }
+                    Ok(())
+                })
+            })
+            .connect_with(options)
+            .await?;
         sqlx::migrate!("./migrations").run(&pool).await?;
-        Ok(SqliteStore { pool })
+        Ok(SqliteStore { pool, page_limit, lock: Arc::new(Mutex::new(Some(lock))) })
+    }
+
+    /// Caps the database at `pages` pages (never below its current size), or
+    /// lifts the cap with `None`, on every connection, open or future. A
+    /// write that needs more pages fails with SQLite's "database or disk is
+    /// full", as on a full disk.
+    pub async fn limit_pages(&self, pages: Option<u64>) -> Result<(), StoreError> {
+        let pages = pages.unwrap_or(NO_PAGE_LIMIT).max(1);
+        self.page_limit.store(pages, Ordering::Relaxed);
+        // Holding every connection at once reaches each live one exactly once;
+        // connections opened later read `page_limit` in `after_connect`.
+        let mut held = Vec::new();
+        for _ in 0..MAX_CONNECTIONS {
+            let mut conn = self.pool.acquire().await?;
+            set_max_page_count(&mut conn, pages).await?;
+            held.push(conn);
+        }
+        Ok(())
+    }
+}
+
+async fn set_max_page_count(conn: &mut sqlx::SqliteConnection, pages: u64) -> Result<(), sqlx::Error> {
+    sqlx::raw_sql(sqlx::AssertSqlSafe(format!("PRAGMA max_page_count = {pages}"))).execute(conn).await?;
+    Ok(())
+}
+
+/// The lock file of the database at `db`.
+pub fn lock_path(db: &Path) -> PathBuf {
+    let mut name = db.as_os_str().to_owned();
+    name.push(".lock");
+    PathBuf::from(name)
+}
+
+/// Takes the advisory lock beside `db`, or says who holds it.
+fn lock(db: &Path) -> Result<File, StoreError> {
+    let path = lock_path(db);
+    let io = |e| StoreError::Db(sqlx::Error::Io(e));
+    let file = File::options().create(true).truncate(false).write(true).open(&path).map_err(io)?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(TryLockError::WouldBlock) => Err(StoreError::Locked { db: db.to_owned(), lock: path }),
+        Err(TryLockError::Error(e)) => Err(io(e)),
     }
 }
 
@@ -90,10 +170,12 @@ impl SqliteStore {
 impl Store for SqliteStore {
     fn insert(&self, new: NewStudy) -> StoreFuture<'_, StudyRow> {
         Box::pin(async move {
-            let id: i64 = sqlx::query(
+            // One statement: once it commits, the acknowledgement cannot fail.
+            let sql = sqlx::AssertSqlSafe(format!(
                 "INSERT INTO studies (owner, state, priority, request_id, spec, create_time, total_steps) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING id",
-            )
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING {COLUMNS}"
+            ));
+            let row = sqlx::query(sql)
             .bind(&new.owner)
             .bind(State::Queued as i32)
             .bind(new.priority)
@@ -102,9 +184,8 @@ impl Store for SqliteStore {
             .bind(new.create_time)
             .bind(new.total_steps as i64)
             .fetch_one(&self.pool)
-            .await?
-            .try_get("id")?;
-            self.existing(id).await
+            .await?;
+            row_of(&row)
         })
     }
 
@@ -112,10 +193,12 @@ impl Store for SqliteStore {
         Box::pin(self.get_row(id))
     }
 
-    fn by_request_id<'a>(&'a self, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>> {
+    fn by_request_id<'a>(&'a self, owner: &'a str, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>> {
         Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE request_id = ?1"));
-            sqlx::query(sql).bind(request_id).fetch_optional(&self.pool).await?.as_ref().map(row_of).transpose()
+            let sql =
+                sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE owner = ?1 AND request_id = ?2"));
+            let row = sqlx::query(sql).bind(owner).bind(request_id).fetch_optional(&self.pool).await?;
+            row.as_ref().map(row_of).transpose()
         })
     }
 
@@ -243,9 +326,25 @@ impl Store for SqliteStore {
         })
     }
 
+    fn probe(&self) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            // A page's worth of new data, so that a full file fails the probe
+            // as it fails a window; rolled back, so nothing stays.
+            let mut tx = self.pool.begin().await?;
+            sqlx::query("INSERT INTO main.studies (owner, state, priority, request_id, spec, create_time, total_steps) \
+                         VALUES ('', 0, 0, '', zeroblob(8192), 0, 0)")
+                .execute(&mut *tx)
+                .await?;
+            tx.rollback().await?;
+            Ok(())
+        })
+    }
+
     fn close(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             self.pool.close().await;
+            // Dropping the file releases the lock for the next server.
+            self.lock.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).take();
             Ok(())
         })
     }
@@ -292,7 +391,8 @@ mod tests {
         let unfinished = store.unfinished().await.unwrap();
         assert_eq!(unfinished.len(), 1);
         assert_eq!(unfinished[0].steps_done, 11);
-        assert_eq!(store.by_request_id("r1").await.unwrap().unwrap().id, row.id);
+        assert_eq!(store.by_request_id("ann", "r1").await.unwrap().unwrap().id, row.id);
+        assert!(store.by_request_id("bob", "r1").await.unwrap().is_none());
         store.finish(row.id, Outcome::Succeeded(vec![9]), 8).await.unwrap();
         let done = store.get(row.id).await.unwrap().unwrap();
         assert_eq!((done.state, done.summary, done.end_time), (State::Succeeded, Some(vec![9]), Some(8)));
@@ -303,12 +403,43 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn request_ids_are_unique_but_empty_ones_are_not_ids() {
+    async fn request_ids_are_unique_per_owner_but_empty_ones_are_not_ids() {
         let (_dir, store) = store().await;
         store.insert(new_study("ann", "")).await.unwrap();
         store.insert(new_study("ann", "")).await.unwrap();
         store.insert(new_study("ann", "x")).await.unwrap();
-        assert!(store.insert(new_study("bob", "x")).await.is_err());
+        assert!(store.insert(new_study("ann", "x")).await.is_err());
+        let bob = store.insert(new_study("bob", "x")).await.unwrap();
+        assert_eq!(store.by_request_id("bob", "x").await.unwrap().unwrap().id, bob.id);
+    }
+
+    #[tokio::test]
+    async fn a_second_store_on_one_file_is_refused_until_the_first_closes() {
+        let (dir, store) = store().await;
+        let path = dir.path().join("sub/rmuq.db");
+        let refused = SqliteStore::open(&path).await.unwrap_err();
+        assert!(matches!(&refused, StoreError::Locked { db, .. } if db == &path), "{refused}");
+        assert!(refused.to_string().contains(&path.display().to_string()), "{refused}");
+        store.close().await.unwrap();
+        SqliteStore::open(&path).await.unwrap().close().await.unwrap();
+    }
+
+    #[tokio::test]
+    async fn a_page_limit_fails_writes_like_a_full_disk_and_lifting_it_heals() {
+        let (_dir, store) = store().await;
+        let row = store.insert(new_study("ann", "")).await.unwrap();
+        store.probe().await.unwrap();
+        store.limit_pages(Some(1)).await.unwrap();
+        let big = || StoredWindow { first_step: 0, end_step: 1, body: vec![7; 64 << 10] };
+        let full = store.put_window(row.id, big()).await.unwrap_err();
+        assert!(full.to_string().contains("full"), "{full}");
+        assert!(store.probe().await.is_err());
+        assert_eq!(store.get(row.id).await.unwrap().unwrap().steps_done, 0, "a failed write changes nothing");
+        store.limit_pages(None).await.unwrap();
+        store.probe().await.unwrap();
+        store.put_window(row.id, big()).await.unwrap();
+        assert_eq!(store.get(row.id).await.unwrap().unwrap().steps_done, 1);
+        assert_eq!(store.list(ListQuery { limit: 10, ..Default::default() }).await.unwrap().len(), 1, "probes leave nothing");
     }
 
     #[tokio::test]
