@@ -27,6 +27,9 @@ pub struct Config {
     pub limits: Limits,
     /// How long a shutdown waits for running studies to finish their window.
     pub shutdown_grace: Duration,
+    /// How long a study whose run fails on the store is retried before it
+    /// fails with the store's error (see [`crate::retry`]); default 10 minutes.
+    pub store_retry_for: Duration,
 }
 
 impl Default for Config {
@@ -38,6 +41,7 @@ impl Default for Config {
             max_running: 1,
             limits: Limits::default(),
             shutdown_grace: Duration::from_secs(10),
+            store_retry_for: crate::retry::DEFAULT_RETRY_FOR,
         }
     }
 }
@@ -77,6 +81,8 @@ pub struct ConfigFile {
     pub log_format: Option<LogFormat>,
     /// Seconds.
     pub shutdown_grace: Option<f64>,
+    /// Seconds.
+    pub store_retry_for: Option<f64>,
     #[serde(default)]
     pub limits: Option<Limits>,
 }
@@ -87,8 +93,20 @@ pub enum ConfigError {
     Read { path: PathBuf, source: std::io::Error },
     #[error("{path}: {source}")]
     Parse { path: PathBuf, source: toml::de::Error },
-    #[error("{path}: shutdown_grace must be a non-negative number of seconds")]
-    Grace { path: PathBuf },
+    #[error("{path}: {message}")]
+    Seconds { path: PathBuf, message: String },
+}
+
+/// The longest period a setting in seconds takes: a year. Past it
+/// `Duration::from_secs_f64` would overflow, and no wait needs more.
+pub const MAX_SECONDS: f64 = 365.0 * 24.0 * 3600.0;
+
+/// A period in seconds given as `name`, checked before it becomes a `Duration`.
+pub fn seconds(name: &str, value: f64) -> Result<Duration, String> {
+    if !(0.0..=MAX_SECONDS).contains(&value) {
+        return Err(format!("{name} must be a number of seconds in 0 ..= {MAX_SECONDS} (got {value})"));
+    }
+    Ok(Duration::from_secs_f64(value))
 }
 
 impl ConfigFile {
@@ -97,19 +115,23 @@ impl ConfigFile {
             std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
         let file: ConfigFile =
             toml::from_str(&text).map_err(|source| ConfigError::Parse { path: path.to_owned(), source })?;
-        if file.shutdown_grace.is_some_and(|s| !(s >= 0.0 && s.is_finite())) {
-            return Err(ConfigError::Grace { path: path.to_owned() });
+        for (name, value) in [("shutdown_grace", file.shutdown_grace), ("store_retry_for", file.store_retry_for)] {
+            if let Some(value) = value {
+                seconds(name, value).map_err(|message| ConfigError::Seconds { path: path.to_owned(), message })?;
+            }
         }
         Ok(file)
     }
 
-    /// `config` with this file's settings applied.
+    /// `config` with this file's settings applied (as checked by [`ConfigFile::read`]).
     pub fn apply(&self, mut config: Config) -> Config {
         config.listen = self.listen.unwrap_or(config.listen);
         config.db = self.db.clone().unwrap_or(config.db);
         config.threads = self.threads.unwrap_or(config.threads);
         config.max_running = self.max_running.unwrap_or(config.max_running);
-        config.shutdown_grace = self.shutdown_grace.map_or(config.shutdown_grace, Duration::from_secs_f64);
+        let period = |value: Option<f64>, default| value.and_then(|v| seconds("", v).ok()).unwrap_or(default);
+        config.shutdown_grace = period(self.shutdown_grace, config.shutdown_grace);
+        config.store_retry_for = period(self.store_retry_for, config.store_retry_for);
         config.limits = self.limits.unwrap_or(config.limits);
         config
     }
@@ -137,6 +159,21 @@ mod tests {
         assert_eq!(limits, Limits { max_watchers: 3, ..Limits::default() });
         assert!(toml::from_str::<ConfigFile>("max_runing = 2").is_err());
         assert!(toml::from_str::<ConfigFile>("[limits]\nmax_sample = 2").is_err());
+    }
+
+    #[test]
+    fn periods_beyond_a_year_or_negative_are_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        for (text, name) in [("shutdown_grace = 1e20", "shutdown_grace"), ("store_retry_for = -1.0", "store_retry_for")] {
+            let path = dir.path().join("c.toml");
+            std::fs::write(&path, text).unwrap();
+            let refused = ConfigFile::read(&path).unwrap_err().to_string();
+            assert!(refused.contains(name) && refused.contains("0 ..="), "{refused}");
+        }
+        assert!(seconds("x", f64::INFINITY).is_err() && seconds("x", f64::NAN).is_err());
+        assert_eq!(seconds("x", MAX_SECONDS).unwrap().as_secs(), MAX_SECONDS as u64);
+        let file: ConfigFile = toml::from_str("store_retry_for = 2.5").unwrap();
+        assert_eq!(file.apply(Config::default()).store_retry_for, Duration::from_millis(2500));
     }
 
     #[test]

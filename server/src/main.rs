@@ -4,9 +4,9 @@
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use clap::Parser;
+use rmuq_server::config::seconds;
 use rmuq_server::{Config, ConfigFile, LogFormat, shutdown, telemetry};
 
 #[derive(Parser, Debug)]
@@ -39,12 +39,19 @@ struct Args {
     /// Open watch streams, all clients together [default: 1024].
     #[arg(long, value_name = "N")]
     max_watchers: Option<usize>,
-    /// Largest request or response message in bytes [default: 4194304].
+    /// Largest request or response message in bytes, at least 65536 [default: 4194304].
     #[arg(long, value_name = "BYTES")]
     max_message_bytes: Option<usize>,
+    /// Largest encoded study in bytes, within a quarter of a message [default: 262144].
+    #[arg(long, value_name = "BYTES")]
+    max_study_bytes: Option<usize>,
     /// Seconds a shutdown waits for running studies to finish their window [default: 10].
     #[arg(long, value_name = "SECONDS")]
     shutdown_grace: Option<f64>,
+    /// Seconds a study whose run fails on the store (full disk, I/O error) is
+    /// retried before it fails with the store's error [default: 600].
+    #[arg(long, value_name = "SECONDS")]
+    store_retry_for: Option<f64>,
     /// Log line format (filter with RUST_LOG) [default: text].
     #[arg(long, value_enum)]
     log_format: Option<LogFormat>,
@@ -66,12 +73,14 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     limits.max_queued_per_owner = args.max_queued_per_owner.unwrap_or(limits.max_queued_per_owner);
     limits.max_watchers = args.max_watchers.unwrap_or(limits.max_watchers);
     limits.max_message_bytes = args.max_message_bytes.unwrap_or(limits.max_message_bytes);
-    if let Some(seconds) = args.shutdown_grace {
-        if !(seconds >= 0.0 && seconds.is_finite()) {
-            return Err(format!("--shutdown-grace must be a non-negative number of seconds (got {seconds})"));
-        }
-        config.shutdown_grace = Duration::from_secs_f64(seconds);
+    limits.max_study_bytes = args.max_study_bytes.unwrap_or(limits.max_study_bytes);
+    if let Some(value) = args.shutdown_grace {
+        config.shutdown_grace = seconds("--shutdown-grace", value)?;
     }
+    if let Some(value) = args.store_retry_for {
+        config.store_retry_for = seconds("--store-retry-for", value)?;
+    }
+    config.limits.check().map_err(|e| format!("--{}", e.replace('_', "-")))?;
     if config.max_running == 0 {
         return Err("--max-running must be at least 1".into());
     }
