@@ -5,7 +5,10 @@
 //! others are the server's own: a cap on queued studies per owner keeps one
 //! runaway loop from filling the database, a cap on watch streams bounds the
 //! memory and tasks the server spends on clients, and the message cap bounds
-//! what one request can make the server allocate.
+//! what one request can make the server allocate. The encoded study is
+//! bounded too, at most a quarter of a message: a finished record carries it
+//! twice (the study and its summary's copy), and a listing page of records
+//! is cut by bytes so that one page always fits in a message.
 
 use serde::Deserialize;
 
@@ -22,7 +25,14 @@ pub struct Limits {
     pub max_queued_per_owner: usize,
     /// Open WatchStudy streams, all clients together.
     pub max_watchers: usize,
+    /// Largest encoded `rmuq.v1.Study`, bytes (and never above a quarter of
+    /// `max_message_bytes`).
+    pub max_study_bytes: usize,
 }
+
+/// The smallest `max_message_bytes` a server takes: room for the largest
+/// step of statistics and a record of an ordinary study.
+pub const MIN_MESSAGE_BYTES: usize = 64 << 10;
 
 impl Default for Limits {
     fn default() -> Limits {
@@ -32,11 +42,28 @@ impl Default for Limits {
             max_steps: 1_000_000,
             max_queued_per_owner: 1_000,
             max_watchers: 1_024,
+            max_study_bytes: 256 << 10,
         }
     }
 }
 
 impl Limits {
+    /// The largest encoded study accepted: `max_study_bytes`, within a quarter of a message.
+    pub fn study_bytes(&self) -> usize {
+        self.max_study_bytes.min(self.max_message_bytes / 4)
+    }
+
+    /// Refuses settings a server cannot work with, naming the setting.
+    pub fn check(&self) -> Result<(), String> {
+        if self.max_message_bytes < MIN_MESSAGE_BYTES {
+            return Err(format!(
+                "max_message_bytes must be at least {MIN_MESSAGE_BYTES} (got {})",
+                self.max_message_bytes
+            ));
+        }
+        Ok(())
+    }
+
     /// The limits validation enforces.
     pub fn study(&self) -> rmuq::Limits {
         rmuq::Limits { max_samples: self.max_samples, max_steps: self.max_steps }

@@ -79,6 +79,26 @@ fn parse_page_token(token: &str, state: i32, owner: &str) -> Result<Option<Study
     Ok(Some(before))
 }
 
+/// Room in a listing message for the page token and framing.
+const PAGE_ENVELOPE_BYTES: usize = 1_024;
+
+/// The leading records that fit in one message of `max_message_bytes` (at
+/// least one, which always fits: a study is at most a quarter of a message).
+fn fitting(records: impl Iterator<Item = v1::StudyRecord>, max_message_bytes: usize) -> Vec<v1::StudyRecord> {
+    let budget = max_message_bytes.saturating_sub(PAGE_ENVELOPE_BYTES);
+    let mut bytes = 0;
+    let mut out = Vec::new();
+    for r in records {
+        let len = r.encoded_len();
+        bytes += 1 + prost::length_delimiter_len(len) + len;
+        if !out.is_empty() && bytes > budget {
+            break;
+        }
+        out.push(r);
+    }
+    out
+}
+
 #[tonic::async_trait]
 impl rmuq_proto::Studies for StudiesService {
     async fn create_study(
@@ -98,12 +118,17 @@ impl rmuq_proto::Studies for StudiesService {
             info!(owner = %owner, fields = invalid.0.len(), "refused an invalid study");
             error::invalid_study(&invalid)
         })?;
+        // Canonical bytes: equal studies compare equal for idempotent creates.
+        let spec = v1::Study::from(&study).encode_to_vec();
+        let most = self.limits.study_bytes();
+        if spec.len() > most {
+            return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
+        }
         let new = NewStudy {
             owner,
             priority: request.priority,
             request_id: request.request_id,
-            // Canonical bytes: equal studies compare equal for idempotent creates.
-            spec: v1::Study::from(&study).encode_to_vec(),
+            spec,
             total_steps: plan.task.steps as u64 + 1,
             create_time: now(),
         };
@@ -140,13 +165,15 @@ impl rmuq_proto::Studies for StudiesService {
             owner: (!request.owner.is_empty()).then(|| request.owner.clone()),
         };
         let mut rows = self.store.list(query).await.map_err(store_failed)?;
-        let more = rows.len() > size as usize;
+        let mut more = rows.len() > size as usize;
         rows.truncate(size as usize);
-        let next_page_token = match rows.last() {
+        let studies = fitting(rows.iter().map(record), self.limits.max_message_bytes);
+        more |= studies.len() < rows.len();
+        let next_page_token = match rows.get(studies.len().wrapping_sub(1)) {
             Some(last) if more => page_token(last.id, request.state, &request.owner),
             _ => String::new(),
         };
-        Ok(Response::new(v1::ListStudiesResponse { studies: rows.iter().map(record).collect(), next_page_token }))
+        Ok(Response::new(v1::ListStudiesResponse { studies, next_page_token }))
     }
 
     async fn cancel_study(
@@ -194,6 +221,7 @@ impl rmuq_proto::Studies for StudiesService {
             store: self.store.clone(),
             shutdown: self.shutdown.clone(),
             permit,
+            max_message_bytes: self.limits.max_message_bytes,
         };
         Ok(Response::new(ReceiverStream::new(watch::spawn(watcher, live, row))))
     }

@@ -26,9 +26,9 @@ use crate::record::{self, timestamp};
 use crate::status::{not_found, shutting_down, store_failed};
 use crate::store::{Nanos, Store, StudyId, StudyRow};
 
-/// Steps per streamed message: engine windows can hold up to 100 000
-/// steps, far more than a message may carry, so they are sent in pieces.
-pub const MAX_STEPS_PER_MESSAGE: usize = 1_000;
+/// Room a window message needs besides its steps: the response's event tag
+/// and length, `computed_at`, `total_steps` and the length prefixes.
+const ENVELOPE_BYTES: usize = 64;
 /// Stored windows read per query while replaying.
 const REPLAY_BATCH: u32 = 16;
 
@@ -41,6 +41,8 @@ pub struct Watcher {
     pub shutdown: watch::Receiver<bool>,
     /// Held for the life of the stream (the concurrent-watcher limit).
     pub permit: OwnedSemaphorePermit,
+    /// The largest message the stream may send (the server's `max_message_bytes`).
+    pub max_message_bytes: usize,
 }
 
 enum Stop {
@@ -174,10 +176,7 @@ impl Stream {
     /// Sends the steps of `window` from `next` on, in pieces small enough for one message;
     /// `computed` is when the engine finished a live window.
     async fn send_window(&mut self, window: &v1::Window, next: u64, computed: Option<Nanos>) -> Result<(), Stop> {
-        let steps: Vec<&v1::StepStats> = window.steps.iter().filter(|s| s.step >= next).collect();
-        for piece in steps.chunks(MAX_STEPS_PER_MESSAGE) {
-            let piece =
-                v1::Window { total_steps: window.total_steps, steps: piece.iter().map(|s| (*s).clone()).collect() };
+        for piece in pieces(window, next, self.w.max_message_bytes) {
             self.send_at(Out::Window(piece), computed).await?;
         }
         Ok(())
@@ -194,6 +193,34 @@ impl Stream {
             _ = self.w.shutdown.wait_for(|stop| *stop) => Err(Stop::Fail(shutting_down())),
         }
     }
+}
+
+/// The steps of `window` from `next` on, split into windows whose messages
+/// fit in `max_message_bytes`. Split by encoded size, not by step count: a
+/// step of the compare model is about 1.4 kB, of the nominal one about 0.5
+/// kB, and the limit is the operator's. A single step always fits, since
+/// validation bounds the encoded study and the limit is at least
+/// [`crate::limits::MIN_MESSAGE_BYTES`].
+pub fn pieces(window: &v1::Window, next: u64, max_message_bytes: usize) -> Vec<v1::Window> {
+    let budget = max_message_bytes.saturating_sub(ENVELOPE_BYTES).max(1);
+    let mut out = Vec::new();
+    let mut piece = v1::Window { total_steps: window.total_steps, steps: Vec::new() };
+    let mut bytes = 0;
+    for step in window.steps.iter().filter(|s| s.step >= next) {
+        let len = step.encoded_len();
+        // A field of the window: its tag, its length prefix and its bytes.
+        let field = 1 + prost::length_delimiter_len(len) + len;
+        if !piece.steps.is_empty() && bytes + field > budget {
+            out.push(std::mem::replace(&mut piece, v1::Window { total_steps: window.total_steps, steps: Vec::new() }));
+            bytes = 0;
+        }
+        bytes += field;
+        piece.steps.push(step.clone());
+    }
+    if !piece.steps.is_empty() {
+        out.push(piece);
+    }
+    out
 }
 
 /// First and one-past-last step of a non-empty window.

@@ -6,11 +6,13 @@ mod support;
 #[path = "../../../tests/support/python.rs"]
 mod python;
 
+mod bounds;
 mod create_watch;
 mod python_client;
 mod requests;
 mod restart;
 mod scheduling;
 mod services;
+mod store_failures;
 mod validation;
 mod watchers;
