@@ -70,6 +70,11 @@ pub enum Model {
 }
 
 impl Model {
+    /// Series per step: the nominal one, and each uncertainty model it runs.
+    pub fn series(self) -> u64 {
+        1 + u64::from(self.runs_parametric()) + u64::from(self.runs_random_matrix())
+    }
+
     pub const ALL: [Model; 4] = [Model::Nominal, Model::Parametric, Model::RandomMatrix, Model::Compare];
 
     pub fn name(self) -> &'static str {
@@ -232,15 +237,74 @@ pub mod defaults {
     pub const SIGMA_MAX: f64 = 0.9;
 }
 
+/// Bounds on how much a study may spell out, so that no study, and no
+/// refusal of one, is too large to store, list or send (a server sends a
+/// study back in every record, twice once it has finished).
+pub mod bounds {
+    /// Longest `name`, in characters.
+    pub const MAX_NAME_CHARS: usize = 200;
+    /// Most rows of one dispersion table (a row per step of the default task is 1201).
+    pub const MAX_TABLE_ROWS: usize = 2_000;
+    /// Largest window of statistics, in encoded bytes (see [`super::window_bytes`]):
+    /// the server stores a window as one row and replays 16 at once.
+    pub const MAX_WINDOW_BYTES: u64 = 4 << 20;
+    /// Refusals listed for one study; the rest are counted.
+    pub const MAX_REFUSALS: usize = 50;
+    /// Characters of a refused value or key quoted back in a refusal.
+    pub const MAX_QUOTED_CHARS: usize = 64;
+}
+
+/// An upper bound on the encoded size (rmuq.v1.Window) of `steps` steps of
+/// `model`. Per step: step and t (20 bytes and framing); per series 449
+/// (6 metrics of 7 doubles at 9 bytes with framing, 2 condition numbers,
+/// 3 counters of at most 10 bytes, framing); 35 for the dispersions when the
+/// random-matrix series runs. Checked against real windows in tests/validation.rs.
+pub fn window_bytes(model: Model, steps: u64) -> u64 {
+    let sigma = if model.runs_random_matrix() { 35 } else { 0 };
+    steps * (24 + 449 * model.series() + sigma)
+}
+
+/// `text` cut to [`bounds::MAX_QUOTED_CHARS`] characters, marked when cut.
+fn cut(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(bounds::MAX_QUOTED_CHARS) {
+        Some((end, _)) => format!("{}…", &text[..end]).into(),
+        None => text.into(),
+    }
+}
+
+/// `text` as quoted in a refusal, cut like [`cut`].
+fn quoted(text: &str) -> String {
+    format!("\"{}\"", cut(text))
+}
+
 /// Collects refusals while a study is checked.
 #[derive(Default)]
 struct Checker {
     errors: Vec<FieldError>,
+    /// Refusals past [`bounds::MAX_REFUSALS`], counted only.
+    more: usize,
 }
 
 impl Checker {
     fn refuse(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        if self.errors.len() >= bounds::MAX_REFUSALS {
+            self.more += 1;
+            return;
+        }
         self.errors.push(FieldError { field: field.into(), message: message.into() });
+    }
+
+    /// Refusals so far, listed or not.
+    fn refusals(&self) -> usize {
+        self.errors.len() + self.more
+    }
+
+    fn into_refusals(mut self) -> Vec<FieldError> {
+        if self.more > 0 {
+            let message = format!("{} more refusals not listed (at most {} are)", self.more, bounds::MAX_REFUSALS);
+            self.errors.push(FieldError { field: "study".into(), message });
+        }
+        self.errors
     }
 
     /// A finite number, or a refusal.
@@ -275,7 +339,7 @@ impl Checker {
             Some(c) => c,
             None => {
                 let allowed: Vec<&str> = all.iter().map(|c| name(*c)).collect();
-                self.refuse(field, format!("unknown value \"{given}\"; allowed: {}", allowed.join(", ")));
+                self.refuse(field, format!("unknown value {}; allowed: {}", quoted(given), allowed.join(", ")));
                 default
             }
         }
@@ -300,6 +364,11 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let mut ck = Checker::default();
     let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
     let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
+    if let Some(name) = &study.name
+        && name.chars().count() > bounds::MAX_NAME_CHARS
+    {
+        ck.refuse("name", format!("must be at most {} characters (got {})", bounds::MAX_NAME_CHARS, name.chars().count()));
+    }
     let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
     // Reachability means nothing with a refused robot: judge the poses only on a valid one.
     let robot_ok = ck.errors.is_empty() || ck.errors.iter().all(|e| !e.field.starts_with("mechanism."));
@@ -310,8 +379,18 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
     let calibration =
         check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
-    if !ck.errors.is_empty() {
-        return Err(InvalidStudy(ck.errors));
+    let bytes = window_bytes(model, window_steps);
+    if bytes > bounds::MAX_WINDOW_BYTES {
+        let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, 1);
+        let message = format!(
+            "makes windows of up to {bytes} bytes, more than {} (at most {most} steps for the {} model)",
+            bounds::MAX_WINDOW_BYTES,
+            model.name()
+        );
+        ck.refuse("window_steps", message);
+    }
+    if !ck.errors.is_empty() || ck.more > 0 {
+        return Err(InvalidStudy(ck.into_refusals()));
     }
     Ok(Plan {
         name: study.name.clone().unwrap_or_default(),
@@ -346,7 +425,7 @@ fn apply_overrides(
     values: &mut [f64],
 ) {
     for (name, given) in overrides {
-        let field = format!("{section}.{name}");
+        let field = format!("{section}.{}", cut(name));
         let Some((def, range)) = groups(kind).find(|(d, _)| d.name == name) else {
             let allowed: Vec<&str> = kind.table().iter().map(|d| d.name).collect();
             ck.refuse(field, format!("unknown parameter of {}; allowed: {}", kind.name(), allowed.join(", ")));
@@ -389,7 +468,7 @@ fn check_task(
     limits: &Limits,
 ) -> Option<Task> {
     let n = kind.dof();
-    let errors_before = ck.errors.len();
+    let errors_before = ck.refusals();
     let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
         let v = given.clone().unwrap_or(default);
         let v = ck.vector(field, &Numbers::List(v), n)?;
@@ -433,7 +512,7 @@ fn check_task(
         }
         "step" => Trajectory::Step,
         other => {
-            ck.refuse("task.trajectory", format!("unknown value \"{other}\"; allowed: quintic, step"));
+            ck.refuse("task.trajectory", format!("unknown value {}; allowed: quintic, step", quoted(other)));
             Trajectory::Step
         }
     };
@@ -448,7 +527,7 @@ fn check_task(
     };
     let kp = gains(ck, "task.kp", &spec.kp, defaults::KP);
     let kd = gains(ck, "task.kd", &spec.kd, defaults::KD);
-    if ck.errors.len() > errors_before {
+    if ck.refusals() > errors_before {
         return None;
     }
     Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd? })
@@ -503,6 +582,11 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> R
             Sigma::Constant(s) => {
                 in_range(ck, &field, s);
                 Schedule::Constant(s)
+            }
+            Sigma::Table(rows) if rows.len() > bounds::MAX_TABLE_ROWS => {
+                let message = format!("a table has at most {} rows (got {})", bounds::MAX_TABLE_ROWS, rows.len());
+                ck.refuse(&field, message);
+                Schedule::Constant(0.0)
             }
             Sigma::Table(rows) => {
                 if rows.is_empty() {

@@ -5,6 +5,16 @@
 //! one (the default) and Soize's mean-matched one. Sampling uses Bartlett's
 //! decomposition, which works for any real `p > n - 1`: the degrees of
 //! freedom that come out of a dispersion are rarely integers.
+//!
+//! A dispersion at or below [`NEGLIGIBLE_SIGMA`] is taken as zero (the germ
+//! is the identity, exactly). The germ's deviation from `I` has a root mean
+//! square entry of `sigma / 2` (n = 4: `E|A - I|_F^2 = sigma^2 |I|_F^2`
+//! spread over 16 entries), so below machine epsilon it is smaller than the
+//! rounding of the nominal matrices it multiplies: there is nothing left to
+//! sample. Sampling it anyway is not only wasted, it breaks: the optimal
+//! ensemble's `gamma = (n+1)(1/sigma^2 - 1)` and `gamma p` overflow (for
+//! n = 4, `gamma p = inf` once `sigma < 6e-77`, and `1/sigma^2 = inf` once
+//! `sigma < 1.5e-154`), which makes every germ NaN and loses every sample.
 
 use nalgebra::SMatrix;
 use rand::Rng;
@@ -63,6 +73,9 @@ impl Ensemble {
     }
 }
 
+/// The largest dispersion that is taken as zero: machine epsilon (see the module docs).
+pub const NEGLIGIBLE_SIGMA: f64 = f64::EPSILON;
+
 /// A sampler of `A ~ W_N(p, s I)`, set up once for a dispersion and reused
 /// by every sample at that step.
 #[derive(Clone, Debug)]
@@ -84,9 +97,10 @@ impl<const N: usize> Germ<N> {
         Germ { bartlett: None }
     }
 
-    /// The germ for dispersion `sigma`, which must lie in `[0, ensemble.sigma_limit(N))`.
+    /// The germ for dispersion `sigma`, which must lie in `[0, ensemble.sigma_limit(N))`;
+    /// the identity for `sigma <= NEGLIGIBLE_SIGMA`.
     pub fn new(ensemble: Ensemble, sigma: f64) -> Germ<N> {
-        if sigma == 0.0 {
+        if sigma <= NEGLIGIBLE_SIGMA {
             return Germ::identity();
         }
         let (p, scale) = ensemble.parameters(N, sigma);

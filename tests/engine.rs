@@ -672,3 +672,34 @@ fn the_summary_is_rebuilt_from_the_windows_alone() {
     }
     assert_eq!(series[2]["series"], "random_matrix");
 }
+
+/// A dispersion below machine epsilon is a zero dispersion (src/wishart.rs):
+/// before, `sigma = 1e-200` made every germ NaN and lost every sample. The
+/// constant, the table and the calibrated (clamped to `sigma_max`) paths all
+/// give the statistics of `sigma = 0`, bit for bit, with no sample lost.
+#[test]
+fn negligible_dispersions_are_zero_for_constants_tables_and_calibrated_values() {
+    let task = "samples = 6\nseed = 4\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n";
+    let zero = run(&plan(&format!("{task}[uncertainty.random_matrix]\nsigma_m = 0\nsigma_c = 0\nsigma_e = 0\n")));
+    let reference = zero.series(Series::RandomMatrix);
+    let tiny = [
+        "[uncertainty.random_matrix]\nsigma_m = 1e-200\nsigma_c = 1e-300\nsigma_e = 2e-16\n".to_string(),
+        "[uncertainty.random_matrix]\nsigma_m = [[0, 1e-200], [1, 1e-100]]\nsigma_c = 0\nsigma_e = [[0, 1e-80]]\n"
+            .to_string(),
+        "[uncertainty.calibration]\nsamples = 10\nsigma_max = 1e-200\n".to_string(),
+    ];
+    for extra in tiny {
+        let out = run(&plan(&format!("{task}{extra}")));
+        for (got, want) in out.series(Series::RandomMatrix).iter().zip(&reference) {
+            assert_eq!(got.lost, 0, "{extra}: no sample lost");
+            let (g, w) = (got.stats.as_ref().expect("running"), want.stats.as_ref().expect("running"));
+            for m in 0..METRICS.len() {
+                assert_eq!(g.metrics[m].mean.to_bits(), w.metrics[m].mean.to_bits(), "{extra}");
+                assert_eq!(g.metrics[m].max.to_bits(), w.metrics[m].max.to_bits(), "{extra}");
+            }
+        }
+    }
+    // Just above the boundary a germ is sampled, and finite.
+    let out = run(&plan(&format!("{task}[uncertainty.random_matrix]\nsigma_m = 1e-15\nsigma_c = 0\nsigma_e = 0\n")));
+    assert!(out.series(Series::RandomMatrix).iter().all(|s| s.lost == 0));
+}

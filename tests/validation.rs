@@ -333,3 +333,47 @@ fn every_refusal_is_reported_at_once() {
     assert!(shown.starts_with("invalid study: samples: must be between 1 and"), "{shown}");
     assert!(shown.contains("; task.dt: must be > 0 s"), "{shown}");
 }
+
+#[test]
+fn a_name_has_at_most_200_characters() {
+    accepted(&format!("name = \"{}\"", "é".repeat(200)));
+    refused(&format!("name = \"{}\"", "x".repeat(201)), "name", &["at most 200 characters", "got 201"]);
+    // The 2.5 MB name that once made every listing fail.
+    refused(&format!("name = \"{}\"", "x".repeat(2_500_000)), "name", &["at most 200"]);
+}
+
+#[test]
+fn a_window_is_bounded_by_its_encoded_bytes_for_its_model() {
+    use rmuq::plan::{bounds, window_bytes};
+    for (model, most) in [("compare", 2_983), ("random_matrix", 4_382), ("parametric", 4_549), ("nominal", 8_867)] {
+        let text = |steps: u64| format!("window_steps = {steps}\n[uncertainty]\nmodel = \"{model}\"\n");
+        let plan = accepted(&text(most));
+        assert!(window_bytes(plan.model, most) <= bounds::MAX_WINDOW_BYTES);
+        refused(&text(most + 1), "window_steps", &["bytes", &format!("at most {most} steps for the {model} model")]);
+    }
+    // The old step bound still holds on its own.
+    refused("window_steps = 100001\n[uncertainty]\nmodel = \"nominal\"", "window_steps", &["between 1 and 100000"]);
+}
+
+#[test]
+fn a_dispersion_table_has_at_most_2000_rows() {
+    let table = |rows: usize| {
+        let rows: Vec<String> = (0..rows).map(|i| format!("[{i}, 0.1]")).collect();
+        format!("[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = [{}]\n", rows.join(", "))
+    };
+    accepted(&table(2_000));
+    refused(&table(2_001), "uncertainty.random_matrix.sigma_m", &["at most 2000 rows", "got 2001"]);
+}
+
+#[test]
+fn refusals_are_listed_up_to_50_then_counted_and_quote_at_most_64_characters() {
+    let names: Vec<String> = (0..120).map(|i| format!("p{i:03} = 1")).collect();
+    let errors = refusals(&format!("[mechanism.parameters]\n{}\n", names.join("\n")));
+    assert_eq!(errors.len(), 51, "{errors:#?}");
+    assert!(errors[..50].iter().all(|e| e.field.starts_with("mechanism.parameters.p")));
+    assert_eq!(errors[50].field, "study");
+    assert!(errors[50].message.contains("70 more refusals"), "{}", errors[50].message);
+    let long = "k".repeat(5_000);
+    let errors = refusals(&format!("[mechanism]\nkind = \"{long}\"\n[mechanism.parameters]\n{long} = 1\n"));
+    assert!(errors.iter().all(|e| e.field.chars().count() <= 100 && e.message.chars().count() <= 200), "{errors:#?}");
+}

@@ -180,3 +180,23 @@ fn bartlett_handles_real_degrees_of_freedom_near_the_limit() {
     let spread: Vec<f64> = samples.iter().map(|a| (a - Matrix4::identity()).norm_squared() / N as f64).collect();
     assert_mean(&spread, sigma * sigma, "normalized dispersion at p = 3.2");
 }
+
+#[test]
+fn a_dispersion_at_or_below_machine_epsilon_is_the_identity_and_above_it_is_finite() {
+    use rmuq::wishart::NEGLIGIBLE_SIGMA;
+    for ensemble in Ensemble::ALL {
+        for sigma in [1e-300, 1e-200, 1e-77, 1e-20, NEGLIGIBLE_SIGMA] {
+            assert!(Germ::<N>::new(ensemble, sigma).is_identity(), "{ensemble:?} at {sigma:e}");
+        }
+        // Above the boundary the parameters are finite and the draws close to I.
+        let sigma = 2.0 * NEGLIGIBLE_SIGMA;
+        let (p, s) = ensemble.parameters(N, sigma);
+        assert!(p.is_finite() && s.is_finite() && s > 0.0, "{ensemble:?}: p = {p}, s = {s}");
+        let germ = Germ::<N>::new(ensemble, sigma);
+        let mut rng = rng::stream(&rng::key(3, Purpose::RandomMatrix), 0, 0);
+        for _ in 0..100 {
+            let a = germ.draw(&mut rng);
+            assert!((a - Matrix4::identity()).amax() < 1e-12, "{ensemble:?}: {a}");
+        }
+    }
+}
