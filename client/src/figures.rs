@@ -68,13 +68,21 @@ pub fn write_all(results: &Results, dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
+/// The smallest figure that still has room for its axes and legend, pixels.
+pub const MIN_SIZE: (u32, u32) = (200, 150);
+/// The largest: a bitmap is width x height x 3 bytes in memory (about 300 MB here).
+pub const MAX_SIZE: (u32, u32) = (10_000, 10_000);
+
 /// Draws `figure` into `path`; the extension (`.png` or `.svg`) picks the format.
 pub fn render(results: &Results, figure: Figure, path: &Path, (width, height): (u32, u32)) -> Result<()> {
     if !figure.applies(results) {
         return Err(Error::Invalid(format!("figure {figure:?} needs data these results do not have").to_lowercase()));
     }
-    if width < 200 || height < 150 {
-        return Err(Error::Invalid(format!("figure size {width}x{height} is too small (at least 200x150)")));
+    if !(MIN_SIZE.0..=MAX_SIZE.0).contains(&width) || !(MIN_SIZE.1..=MAX_SIZE.1).contains(&height) {
+        let ((w0, h0), (w1, h1)) = (MIN_SIZE, MAX_SIZE);
+        return Err(Error::Invalid(format!(
+            "figure size {width}x{height}: --width must be {w0} to {w1} and --height {h0} to {h1} pixels"
+        )));
     }
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
@@ -292,6 +300,19 @@ mod tests {
         assert_eq!(tick_label(-0.0000001, 0.0001), "0.00000");
         assert_eq!(tick_label(0.35, 0.1), "0.35");
         assert_eq!(tick_label(12.0, 50.0), "12");
+    }
+
+    #[test]
+    fn a_figure_size_outside_its_bounds_is_refused_before_drawing() {
+        let text = format!("{}\nnominal,0,0,e_x,0.2,0,0,0,0,0,0,1\n", rmuq::report::STATS_HEADER);
+        let results = Results { series: crate::results::parse_stats(&text).unwrap(), schedule: None };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.png");
+        for size in [(0, 0), (200, 0), (10_001, 600), (800, u32::MAX), (u32::MAX, u32::MAX)] {
+            let refused = render(&results, Figure::Errors, &path, size).unwrap_err().to_string();
+            assert!(refused.contains("--width must be 200 to 10000"), "{size:?}: {refused}");
+            assert!(!path.exists(), "nothing drawn at {size:?}");
+        }
     }
 
     #[test]

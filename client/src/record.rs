@@ -92,9 +92,9 @@ impl StudyInfo {
             state: State::from_pb(r.state),
             study: r.study.map(Study::from).unwrap_or_default(),
             priority: r.priority,
-            create_time: r.create_time.map(time),
-            start_time: r.start_time.map(time),
-            end_time: r.end_time.map(time),
+            create_time: r.create_time.map(time).transpose()?,
+            start_time: r.start_time.map(time).transpose()?,
+            end_time: r.end_time.map(time).transpose()?,
             steps_done: r.steps_done,
             total_steps: r.total_steps,
             attempts: r.attempts,
@@ -104,9 +104,12 @@ impl StudyInfo {
     }
 }
 
-fn time(t: prost_types::Timestamp) -> SystemTime {
+/// A server's timestamp; one this system cannot represent is a malformed
+/// record, never a panic.
+fn time(t: prost_types::Timestamp) -> Result<SystemTime> {
     let offset = Duration::new(t.seconds.unsigned_abs(), t.nanos.clamp(0, 999_999_999) as u32);
-    if t.seconds >= 0 { UNIX_EPOCH + offset } else { UNIX_EPOCH - offset }
+    let time = if t.seconds >= 0 { UNIX_EPOCH.checked_add(offset) } else { UNIX_EPOCH.checked_sub(offset) };
+    time.ok_or_else(|| Error::Failure(format!("the server sent an impossible time ({} s from 1970)", t.seconds)))
 }
 
 /// `2026-12-13T03:40:30Z`: a time in UTC, to the second.
@@ -129,6 +132,21 @@ pub fn format_time(t: SystemTime) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_impossible_timestamp_is_a_malformed_record_not_a_panic() {
+        let record = |seconds| v1::StudyRecord {
+            name: "studies/1".into(),
+            create_time: Some(prost_types::Timestamp { seconds, nanos: 0 }),
+            ..Default::default()
+        };
+        for seconds in [i64::MAX, i64::MIN] {
+            let refused = StudyInfo::from_pb(record(seconds)).unwrap_err();
+            assert!(refused.to_string().contains("impossible time"), "{refused}");
+        }
+        let info = StudyInfo::from_pb(record(1_797_133_230)).unwrap();
+        assert_eq!(format_time(info.create_time.unwrap()), "2026-12-13T03:40:30Z");
+    }
 
     #[test]
     fn times_format_as_utc() {

@@ -93,8 +93,14 @@ impl Results {
     }
 }
 
+/// A finite number: the report writes no other, and an infinite one (a
+/// hand-edited file) would give a figure an infinite axis.
 fn number(field: &str, what: &str, line: usize) -> Result<f64, String> {
-    field.parse().map_err(|_| format!("line {line}: {what} is not a number: {field:?}"))
+    let x: f64 = field.parse().map_err(|_| format!("line {line}: {what} is not a number: {field:?}"))?;
+    if !x.is_finite() {
+        return Err(format!("line {line}: {what} must be a finite number (got {field:?})"));
+    }
+    Ok(x)
 }
 
 fn check_header(text: &str, header: &str) -> Result<(), String> {
@@ -189,5 +195,10 @@ mod tests {
         assert!(parse_stats(&bad).unwrap_err().starts_with("line 2: mean"));
         let bad = format!("{SCHEDULE_HEADER}\n0,0,0.1,0.2\n");
         assert!(parse_schedule(&bad).unwrap_err().starts_with("line 2"));
+        for edited in ["inf", "-inf", "NaN", "1e400"] {
+            let text = format!("{STATS_HEADER}\nnominal,0,0,e_x,{edited},0,0,0,0,0,0,1\n");
+            let refused = parse_stats(&text).expect_err(edited);
+            assert_eq!(refused, format!("line 2: mean must be a finite number (got {edited:?})"));
+        }
     }
 }

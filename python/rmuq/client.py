@@ -23,7 +23,30 @@ SERIES = {
     stats_pb2.SERIES_PARAMETRIC: "parametric",
     stats_pb2.SERIES_RANDOM_MATRIX: "random_matrix",
 }
-_RETRYABLE = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.UNKNOWN, grpc.StatusCode.INTERNAL)
+# The retry rule of every rmuq client (docs/server.md, "Errors"): UNAVAILABLE
+# always (the server says "later": shutting down, or its store failing); the
+# codes below only without a reason attached, since then the connection
+# failed, not the request. A reason (google.rpc.ErrorInfo in the
+# grpc-status-details-bin trailer) means the server answered, and asking
+# again gets the same answer.
+_TRANSPORT_CODES = (
+    grpc.StatusCode.UNKNOWN,
+    grpc.StatusCode.INTERNAL,
+    grpc.StatusCode.CANCELLED,
+    grpc.StatusCode.ABORTED,
+    grpc.StatusCode.DEADLINE_EXCEEDED,
+)
+_DETAILS_KEY = "grpc-status-details-bin"
+
+
+def _retryable(e):
+    """Whether a failed call is worth sending again (the rule above)."""
+    if e.code() == grpc.StatusCode.UNAVAILABLE:
+        return True
+    if e.code() not in _TRANSPORT_CODES:
+        return False
+    trailers = e.trailing_metadata() or ()
+    return not any(key == _DETAILS_KEY for key, _ in trailers)
 
 
 class StudyError(Exception):
@@ -213,7 +236,7 @@ class Client:
                         return
                 failure = StudyError("UNAVAILABLE", "the stream ended early")
             except grpc.RpcError as e:
-                if e.code() not in _RETRYABLE:
+                if not _retryable(e):
                     raise _error(e) from None
                 failure = _error(e)
             failures += 1

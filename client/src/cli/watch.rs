@@ -64,6 +64,11 @@ impl Follower for Show {
     }
 }
 
+/// The refusal of a watch whose server sent statistics before saying which study they belong to.
+fn no_snapshot() -> Error {
+    Error::Failure("the server sent statistics before the study's snapshot".into())
+}
+
 /// Writes the run's files into a directory once the study is known.
 struct ToDir<'a> {
     dir: &'a Path,
@@ -78,7 +83,7 @@ impl Follower for ToDir<'_> {
 
     fn window(&mut self, progress: &mut Progress, window: &Window) -> Result<()> {
         progress.window(window);
-        self.sink.as_mut().expect("the snapshot comes first").window(window)
+        self.sink.as_mut().ok_or_else(no_snapshot)?.window(window)
     }
 }
 
@@ -118,7 +123,7 @@ pub async fn watch(global: &Global, id: &str, out: Option<&Path>) -> Result<()> 
         Some(dir) => {
             let mut to = ToDir { dir, sink: None };
             let summary = follow(&client, id, &mut progress, &mut to).await?;
-            to.sink.expect("the snapshot comes first").finish(&summary, true, &progress)
+            to.sink.ok_or_else(no_snapshot)?.finish(&summary, true, &progress)
         }
     }
 }
@@ -128,7 +133,7 @@ async fn collect(global: &Global, id: &str) -> Result<(StudyInfo, Vec<Window>)> 
     let client = connect(global).await?;
     let mut all = Collect::default();
     follow(&client, id, &mut Progress::new(Mode::Quiet), &mut all).await?;
-    Ok((all.info.expect("the snapshot comes first"), all.windows))
+    Ok((all.info.ok_or_else(no_snapshot)?, all.windows))
 }
 
 /// What `export --format` writes.
