@@ -75,13 +75,13 @@ async fn listing_pages_are_cut_to_fit_a_message_and_page_through_everything() {
 async fn watches_of_windows_larger_than_a_message_are_split_by_size() {
     let server = TestServer::start(|c| c.limits.max_message_bytes = rmuq_server::limits::MIN_MESSAGE_BYTES).await;
     let mut client = server.client().await;
-    // 201 steps of three series in one window: about 280 kB, over four times the limit.
+    // 201 steps of three series in one window: about 250 kB, nearly four times the limit.
     let text = SMALL.replace("window_steps = 10", "window_steps = 201").replace("t_end = 0.5", "t_end = 1.0");
     let created = create(&mut client, "ann", &text).await;
     let watched = watch(&mut client, &created.name, 0).await;
     assert!(watched.status.is_none(), "the stream ended well: {:?}", watched.status);
     let (windows, _) = direct(&text);
-    assert_eq!(csv(&watched.windows), csv(&windows));
-    assert!(watched.windows.len() >= 5, "sent in pieces: {}", watched.windows.len());
+    assert_eq!(steps(&watched.windows), steps(&windows), "every step once, as the engine computed it");
+    assert!(watched.windows.len() >= 4, "about 250 kB sent in messages of 64 kB: {}", watched.windows.len());
     server.handle.shutdown().await;
 }

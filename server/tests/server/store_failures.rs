@@ -118,17 +118,16 @@ async fn a_store_that_never_heals_fails_the_study_after_the_retry_period() {
     let (server, store) = server_on_store(&dir, Duration::from_millis(600)).await;
     let url = format!("http://{}", server.local_addr());
     let mut client = connect(&url).await;
-    let created = create(&mut client, "ann", SMALL).await;
+    // Full before the study starts: its first window cannot be stored (its row still fits).
     store.limit_pages(Some(1)).await.unwrap();
-    let first = created.name.clone();
-    // Whether the first study stored a window or not, the next one cannot.
-    let second = create(&mut client, "ann", &small(9)).await.name;
+    let held = create(&mut client, "ann", SMALL).await.name;
     wait_health(&url, ServingStatus::NotServing).await;
     tokio::time::sleep(Duration::from_millis(1200)).await;
-    assert_ne!(get(&mut client, &second).await.state, State::Succeeded as i32);
+    assert_ne!(get(&mut client, &held).await.state, State::Succeeded as i32);
     // Space returns only after the period: the study has failed with the store's error.
     store.limit_pages(None).await.unwrap();
     wait_health(&url, ServingStatus::Serving).await;
+    let second = held;
     let failed = watch(&mut client, &second, 0).await;
     let reason_of = |e: &tonic_types::pb::Status| error::reason_of(&error::from_rpc(e));
     match &failed.error {
@@ -137,10 +136,11 @@ async fn a_store_that_never_heals_fails_the_study_after_the_retry_period() {
             assert_eq!(reason_of(e).as_deref(), Some(reason::STORE_FAILED));
             assert!(e.message.contains("retry period"), "{}", e.message);
         }
-        None => panic!("{second} should have failed: {failed:?}"),
+        None => panic!("{second} should have failed: {:?}", failed.states),
     }
-    let first = get(&mut client, &first).await;
-    assert!(first.state == State::Succeeded as i32 || first.state == State::Failed as i32, "{first:?}");
+    // A queued study that never failed on the store is not failed with it: it runs.
+    let later = create(&mut client, "ann", &small(9)).await.name;
+    wait_for(&mut client, &later, State::Succeeded).await;
     server.shutdown().await;
 }
 
