@@ -30,8 +30,9 @@ async fn the_same_request_id_and_body_return_the_same_study() {
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::REQUEST_ID_REUSED));
     let other_priority = v1::CreateStudyRequest { priority: 3, ..request() };
     assert_eq!(client.create_study(from("ann", other_priority)).await.unwrap_err().code(), Code::AlreadyExists);
-    let other_owner = client.create_study(from("bob", request())).await.unwrap_err();
-    assert_eq!(other_owner.code(), Code::AlreadyExists);
+    // Request ids are per owner: bob's is his own, and does not find ann's study.
+    let other_owner = client.create_study(from("bob", request())).await.unwrap().into_inner();
+    assert_ne!(other_owner.name, first.name);
     server.handle.shutdown().await;
 }
 
