@@ -367,7 +367,10 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     if let Some(name) = &study.name
         && name.chars().count() > bounds::MAX_NAME_CHARS
     {
-        ck.refuse("name", format!("must be at most {} characters (got {})", bounds::MAX_NAME_CHARS, name.chars().count()));
+        ck.refuse(
+            "name",
+            format!("must be at most {} characters (got {})", bounds::MAX_NAME_CHARS, name.chars().count()),
+        );
     }
     let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
     // Reachability means nothing with a refused robot: judge the poses only on a valid one.

@@ -359,7 +359,10 @@ fn a_window_is_bounded_by_its_encoded_bytes_for_its_model() {
 fn a_dispersion_table_has_at_most_2000_rows() {
     let table = |rows: usize| {
         let rows: Vec<String> = (0..rows).map(|i| format!("[{i}, 0.1]")).collect();
-        format!("[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = [{}]\n", rows.join(", "))
+        format!(
+            "[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = [{}]\n",
+            rows.join(", ")
+        )
     };
     accepted(&table(2_000));
     refused(&table(2_001), "uncertainty.random_matrix.sigma_m", &["at most 2000 rows", "got 2001"]);

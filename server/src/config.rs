@@ -164,7 +164,8 @@ mod tests {
     #[test]
     fn periods_beyond_a_year_or_negative_are_refused_by_name() {
         let dir = tempfile::tempdir().unwrap();
-        for (text, name) in [("shutdown_grace = 1e20", "shutdown_grace"), ("store_retry_for = -1.0", "store_retry_for")] {
+        for (text, name) in [("shutdown_grace = 1e20", "shutdown_grace"), ("store_retry_for = -1.0", "store_retry_for")]
+        {
             let path = dir.path().join("c.toml");
             std::fs::write(&path, text).unwrap();
             let refused = ConfigFile::read(&path).unwrap_err().to_string();

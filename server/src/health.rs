@@ -27,6 +27,8 @@ impl Health {
     pub async fn set(&self, serving: bool) {
         let status = if serving { ServingStatus::Serving } else { ServingStatus::NotServing };
         self.reporter.set_service_status("", status).await;
-        self.reporter.set_service_status(<StudiesServer<StudiesService> as tonic::server::NamedService>::NAME, status).await;
+        self.reporter
+            .set_service_status(<StudiesServer<StudiesService> as tonic::server::NamedService>::NAME, status)
+            .await;
     }
 }

@@ -36,7 +36,7 @@ use crate::retry::{Backoff, Failing};
 use crate::runner::{self, Run};
 use crate::scheduler::{Entry, Scheduler};
 use crate::status::{not_found, shutting_down, store_failed, store_unavailable};
-use crate::store::{NewStudy, Nanos, Outcome, StoreError, StudyId, StudyRow};
+use crate::store::{Nanos, NewStudy, Outcome, StoreError, StudyId, StudyRow};
 
 type Reply<T> = oneshot::Sender<Result<T, Status>>;
 
@@ -320,10 +320,8 @@ impl Queue {
         self.held.retain(|e| e.id != id);
         self.failing.remove(&id);
         if let Some(events) = self.live.remove(&id) {
-            let _ = events.send(Event::State(v1::StateChange {
-                state: state as i32,
-                time: Some(record::timestamp(time)),
-            }));
+            let _ =
+                events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
             let _ = events.send(Event::Error(Arc::new(error::to_rpc(status))));
         }
         Ok(())

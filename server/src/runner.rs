@@ -161,23 +161,23 @@ fn start_engine(
     let cancel = run.cancel.clone();
     let span = tracing::Span::current();
     let body = move || {
-            let _span = span.enter();
-            let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
-                rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
-                    if tx.blocking_send(FromEngine::Window(w, now())).is_err() {
-                        // Nobody is recording: computing on is wasted work.
-                        cancel.store(true, Ordering::Relaxed);
-                    }
-                })
-            }));
-            let result = result.map_err(|panic| {
-                panic
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| panic.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "panic".into())
-            });
-            let _ = tx.blocking_send(FromEngine::Done(Box::new(result)));
+        let _span = span.enter();
+        let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
+            rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
+                if tx.blocking_send(FromEngine::Window(w, now())).is_err() {
+                    // Nobody is recording: computing on is wasted work.
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            })
+        }));
+        let result = result.map_err(|panic| {
+            panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "panic".into())
+        });
+        let _ = tx.blocking_send(FromEngine::Done(Box::new(result)));
     };
     spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;
     Ok(rx)

@@ -176,15 +176,15 @@ impl Store for SqliteStore {
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING {COLUMNS}"
             ));
             let row = sqlx::query(sql)
-            .bind(&new.owner)
-            .bind(State::Queued as i32)
-            .bind(new.priority)
-            .bind(&new.request_id)
-            .bind(&new.spec)
-            .bind(new.create_time)
-            .bind(new.total_steps as i64)
-            .fetch_one(&self.pool)
-            .await?;
+                .bind(&new.owner)
+                .bind(State::Queued as i32)
+                .bind(new.priority)
+                .bind(&new.request_id)
+                .bind(&new.spec)
+                .bind(new.create_time)
+                .bind(new.total_steps as i64)
+                .fetch_one(&self.pool)
+                .await?;
             row_of(&row)
         })
     }
@@ -331,10 +331,12 @@ impl Store for SqliteStore {
             // A page's worth of new data, so that a full file fails the probe
             // as it fails a window; rolled back, so nothing stays.
             let mut tx = self.pool.begin().await?;
-            sqlx::query("INSERT INTO main.studies (owner, state, priority, request_id, spec, create_time, total_steps) \
-                         VALUES ('', 0, 0, '', zeroblob(8192), 0, 0)")
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                "INSERT INTO main.studies (owner, state, priority, request_id, spec, create_time, total_steps) \
+                         VALUES ('', 0, 0, '', zeroblob(8192), 0, 0)",
+            )
+            .execute(&mut *tx)
+            .await?;
             tx.rollback().await?;
             Ok(())
         })
@@ -439,7 +441,11 @@ mod tests {
         store.probe().await.unwrap();
         store.put_window(row.id, big()).await.unwrap();
         assert_eq!(store.get(row.id).await.unwrap().unwrap().steps_done, 1);
-        assert_eq!(store.list(ListQuery { limit: 10, ..Default::default() }).await.unwrap().len(), 1, "probes leave nothing");
+        assert_eq!(
+            store.list(ListQuery { limit: 10, ..Default::default() }).await.unwrap().len(),
+            1,
+            "probes leave nothing"
+        );
     }
 
     #[tokio::test]

@@ -234,3 +234,38 @@ async fn a_config_file_sets_json_logs_that_name_the_study() {
         assert!(messages.contains(&want), "{want:?} logged with study={id}: {messages:?}");
     }
 }
+
+#[tokio::test]
+async fn the_binary_logs_plain_text_to_a_file_refuses_overflowing_periods_and_a_second_server() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("rmuq.db");
+    let log_path = dir.path().join("log");
+    let log = std::fs::File::create(&log_path).unwrap();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
+    command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--db"]).arg(&db).env("RUST_LOG", "info").stderr(log);
+    let server = ServerProcess::spawn(&mut command);
+
+    // A second server on the same file stops at once, naming it.
+    let second = Command::new(env!("CARGO_BIN_EXE_rmuq-server"))
+        .args(["--listen", "127.0.0.1:0", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{said}");
+    assert!(said.contains(&db.display().to_string()) && said.contains("another rmuq server"), "{said}");
+
+    let (exit, _) = server.stop("-TERM").await;
+    assert!(exit.success());
+    let text = std::fs::read_to_string(&log_path).unwrap();
+    assert!(text.contains("serving rmuq.v1.Studies"), "{text}");
+    assert!(!text.contains('\u{1b}'), "no terminal colour codes in a log file: {text:?}");
+
+    for flag in ["--shutdown-grace=1e20", "--shutdown-grace=-1", "--store-retry-for=inf", "--store-retry-for=1e300"] {
+        let refused = Command::new(env!("CARGO_BIN_EXE_rmuq-server")).arg(flag).arg("--db").arg(&db).output().unwrap();
+        let said = String::from_utf8_lossy(&refused.stderr);
+        let name = flag.split('=').next().unwrap();
+        assert_eq!(refused.status.code(), Some(2), "{flag}: {said}");
+        assert!(said.contains(&format!("{name} must be a number of seconds in 0 ..= 31536000")), "{flag}: {said}");
+    }
+}
