@@ -11,7 +11,8 @@
 //! 3. [`engine`]: the lockstep Monte Carlo run on a rayon pool the caller
 //!    owns, handing out [`Window`]s of per-step statistics.
 //!
-//! The science is in [`mechanism`] (equations of motion), [`control`]
+//! The science is in [`mechanism`] (equations of motion), [`serial`]
+//! (serial robots read from URDF), [`control`]
 //! (reference, PD law, integrator), [`wishart`] and [`factor`] (the
 //! random-matrix model), and [`stats`] (what is reported). [`report`]
 //! formats the output files into any writer.
@@ -28,6 +29,7 @@ pub mod normal;
 pub mod plan;
 pub mod report;
 pub mod rng;
+pub mod serial;
 pub mod stats;
 pub mod study;
 pub mod summary;

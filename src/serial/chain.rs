@@ -1,0 +1,521 @@
+//! From URDF text to a validated serial chain.
+//!
+//! A URDF file describes a tree of links joined by joints. rmuq simulates one
+//! path through it, from a base link held fixed in the world to a tip link,
+//! as a chain of rigid bodies each moved by one actuated joint. Everything
+//! that is refused is refused here, by name, before any dynamics run: the
+//! dynamics code may then assume a physical, well-formed chain.
+//!
+//! Fixed joints are merged: a link attached by a fixed joint (on the path or
+//! hanging off it) becomes part of the moving body above it, its mass, centre
+//! of mass and inertia combined by the parallel-axis theorem. Links above the
+//! base, and the base's own fixed attachments, never move and are ignored.
+
+use std::collections::{HashMap, HashSet};
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use super::SerialError;
+use super::spatial::{rpy_rotation, skew};
+
+/// The most actuated joints a chain may have. The engine compiles the
+/// dynamics for each joint count 1..=7 as its own fixed-size code (one
+/// monomorphisation per count), and the random-matrix germs are n x n
+/// Wishart matrices drawn per sample and step; 7 covers the redundant arms
+/// of the field (KUKA LBR iiwa, Franka Panda) at a bounded compile size.
+pub const MAX_JOINTS: usize = 7;
+
+/// How an actuated joint moves its body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis (rad), within position limits.
+    Revolute,
+    /// Rotation about the axis (rad), unlimited.
+    Continuous,
+    /// Translation along the axis (m).
+    Prismatic,
+}
+
+impl JointKind {
+    pub fn is_prismatic(self) -> bool {
+        self == JointKind::Prismatic
+    }
+}
+
+/// A rigid placement of a child frame in its parent: position (m) and the
+/// rotation taking child coordinates to parent coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub position: Vector3<f64>,
+    pub rotation: Matrix3<f64>,
+}
+
+impl Placement {
+    pub fn identity() -> Placement {
+        Placement { position: Vector3::zeros(), rotation: Matrix3::identity() }
+    }
+
+    fn of(pose: &urdf_rs::Pose) -> Placement {
+        Placement { position: Vector3::from(pose.xyz.0), rotation: rpy_rotation(&Vector3::from(pose.rpy.0)) }
+    }
+
+    /// `self` followed by `child` (the child's placement given in `self`'s frame).
+    pub fn then(&self, child: &Placement) -> Placement {
+        Placement { position: self.position + self.rotation * child.position, rotation: self.rotation * child.rotation }
+    }
+}
+
+/// One actuated joint of the chain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// The URDF joint name.
+    pub name: String,
+    pub kind: JointKind,
+    /// The joint frame in the frame of the body before it (the previous
+    /// moving body, or the base), fixed joints in between folded in.
+    pub origin: Placement,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Position limits (rad or m), `None` when unlimited (continuous joints,
+    /// or a URDF limit with `lower = upper`, which URDF uses for "not given").
+    pub limits: Option<(f64, f64)>,
+    /// Viscous damping from `<dynamics damping>` (N m s/rad or N s/m), ≥ 0.
+    pub damping: f64,
+    /// Scale of the joint's column of the input matrix B (gear ratio times
+    /// torque constant); 1 by default, as URDF has no such field.
+    pub gear: f64,
+}
+
+/// One moving rigid body: the child link of an actuated joint with every link
+/// fixed to it, in the child link's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// The link moved by the joint; the body's frame is this link's frame.
+    pub link: String,
+    /// Links merged into it through fixed joints.
+    pub merged: Vec<String>,
+    /// Mass (kg), > 0.
+    pub mass: f64,
+    /// Centre of mass in the body frame (m).
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, body-frame axes (kg m²).
+    pub inertia: Matrix3<f64>,
+}
+
+/// A validated serial chain: `joints[i]` moves `bodies[i]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// The URDF robot name.
+    pub robot: String,
+    pub base_link: String,
+    pub tip_link: String,
+    pub joints: Vec<Joint>,
+    pub bodies: Vec<Body>,
+    /// The tip link's frame in the last body's frame.
+    pub tip: Placement,
+}
+
+impl Chain {
+    /// Parses URDF text and extracts the chain from `base_link` (default:
+    /// the root link) to `tip_link` (default: the single leaf).
+    pub fn from_urdf(text: &str, base_link: Option<&str>, tip_link: Option<&str>) -> Result<Chain, SerialError> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| SerialError::Parse(e.to_string()))?;
+        Tree::new(&robot)?.chain(&robot.name, base_link, tip_link)
+    }
+
+    /// Number of actuated joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+}
+
+/// The links and joints of a URDF file, indexed for walking.
+struct Tree<'a> {
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    /// Joint index by child link.
+    parent_joint: HashMap<&'a str, usize>,
+    /// Joint indices by parent link, in file order.
+    child_joints: HashMap<&'a str, Vec<usize>>,
+    joints: &'a [urdf_rs::Joint],
+    link_order: Vec<&'a str>,
+}
+
+impl<'a> Tree<'a> {
+    fn new(robot: &'a urdf_rs::Robot) -> Result<Tree<'a>, SerialError> {
+        let mut links = HashMap::new();
+        for link in &robot.links {
+            if links.insert(link.name.as_str(), link).is_some() {
+                return Err(SerialError::Structure(format!("link '{}' is defined twice", link.name)));
+            }
+        }
+        let mut parent_joint = HashMap::new();
+        let mut child_joints: HashMap<&str, Vec<usize>> = HashMap::new();
+        for (i, joint) in robot.joints.iter().enumerate() {
+            for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+                if !links.contains_key(link.as_str()) {
+                    return Err(SerialError::Structure(format!(
+                        "joint '{}' names {role} link '{link}', which is not defined",
+                        joint.name
+                    )));
+                }
+            }
+            if let Some(&other) = parent_joint.get(joint.child.link.as_str()) {
+                let other: &urdf_rs::Joint = &robot.joints[other];
+                return Err(SerialError::Structure(format!(
+                    "link '{}' has two parents (joints '{}' and '{}'): a closed loop, which a serial chain cannot have",
+                    joint.child.link, other.name, joint.name
+                )));
+            }
+            parent_joint.insert(joint.child.link.as_str(), i);
+            child_joints.entry(joint.parent.link.as_str()).or_default().push(i);
+        }
+        let link_order = robot.links.iter().map(|l| l.name.as_str()).collect();
+        let tree = Tree { links, parent_joint, child_joints, joints: &robot.joints, link_order };
+        tree.refuse_cycles()?;
+        Ok(tree)
+    }
+
+    /// With one parent per link, a loop is a cycle of parents with no root.
+    fn refuse_cycles(&self) -> Result<(), SerialError> {
+        for &start in &self.link_order {
+            let mut seen = vec![start];
+            let mut link = start;
+            while let Some(&j) = self.parent_joint.get(link) {
+                link = self.joints[j].parent.link.as_str();
+                if link == start {
+                    seen.reverse();
+                    return Err(SerialError::Structure(format!(
+                        "the links {} form a closed loop, which a serial chain cannot have",
+                        seen.iter().map(|l| format!("'{l}'")).collect::<Vec<_>>().join(", ")
+                    )));
+                }
+                if seen.contains(&link) {
+                    break;
+                }
+                seen.push(link);
+            }
+        }
+        Ok(())
+    }
+
+    fn children(&self, link: &str) -> &[usize] {
+        self.child_joints.get(link).map(Vec::as_slice).unwrap_or(&[])
+    }
+
+    fn known(&self, link: &str, role: &str) -> Result<(), SerialError> {
+        if self.links.contains_key(link) {
+            Ok(())
+        } else {
+            let mut names: Vec<&str> = self.link_order.clone();
+            names.sort_unstable();
+            Err(SerialError::Structure(format!("unknown {role} '{link}': the file's links are {}", names.join(", "))))
+        }
+    }
+
+    fn default_base(&self) -> Result<&'a str, SerialError> {
+        let roots: Vec<&str> = self.link_order.iter().copied().filter(|l| !self.parent_joint.contains_key(l)).collect();
+        match roots.as_slice() {
+            [root] => Ok(root),
+            [] => Err(SerialError::Structure("the file has no links".into())),
+            _ => Err(SerialError::Structure(format!(
+                "the file has several root links ({}): choose one with base_link",
+                roots.join(", ")
+            ))),
+        }
+    }
+
+    fn default_tip(&self, base: &str) -> Result<&'a str, SerialError> {
+        let mut leaves = Vec::new();
+        let mut stack = vec![base];
+        while let Some(link) = stack.pop() {
+            let children = self.children(link);
+            if children.is_empty() && link != base {
+                leaves.push(link);
+            }
+            stack.extend(children.iter().map(|&j| self.joints[j].child.link.as_str()));
+        }
+        leaves.sort_unstable();
+        match leaves.as_slice() {
+            [leaf] => Ok(self.links[leaf].name.as_str()),
+            [] => Err(SerialError::Structure(format!("no link hangs below base link '{base}'"))),
+            _ => Err(SerialError::Structure(format!(
+                "the tree below '{base}' has several leaves ({}): choose one with tip_link",
+                leaves.join(", ")
+            ))),
+        }
+    }
+
+    /// The joints from `base` down to `tip`, in order.
+    fn path(&self, base: &str, tip: &str) -> Result<Vec<usize>, SerialError> {
+        let mut path = Vec::new();
+        let mut link = tip;
+        while link != base {
+            match self.parent_joint.get(link) {
+                Some(&j) => {
+                    path.push(j);
+                    link = self.joints[j].parent.link.as_str();
+                }
+                None => {
+                    return Err(SerialError::Structure(format!("tip link '{tip}' is not below base link '{base}'")));
+                }
+            }
+        }
+        path.reverse();
+        Ok(path)
+    }
+
+    fn chain(&self, robot: &str, base: Option<&str>, tip: Option<&str>) -> Result<Chain, SerialError> {
+        let base = match base {
+            Some(b) => {
+                self.known(b, "base link")?;
+                b
+            }
+            None => self.default_base()?,
+        };
+        let tip = match tip {
+            Some(t) => {
+                self.known(t, "tip link")?;
+                t
+            }
+            None => self.default_tip(base)?,
+        };
+        if base == tip {
+            return Err(SerialError::Structure(format!("base link and tip link are both '{base}'")));
+        }
+        let path = self.path(base, tip)?;
+        let on_path: HashSet<usize> = path.iter().copied().collect();
+        let actuated = path.iter().filter(|&&j| kind_of(&self.joints[j]).ok().flatten().is_some()).count();
+        if actuated > MAX_JOINTS {
+            return Err(SerialError::TooManyJoints { count: actuated, base: base.into(), tip: tip.into() });
+        }
+
+        let mut joints = Vec::new();
+        let mut bodies: Vec<Body> = Vec::new();
+        let mut body: Option<Accumulator> = None;
+        // The frame of the current link in the frame of the current body (or the base).
+        let mut frame = Placement::identity();
+        for &j in &path {
+            let joint = &self.joints[j];
+            let link = self.links[joint.child.link.as_str()];
+            let here = frame.then(&Placement::of(&joint.origin));
+            match kind_of(joint)? {
+                None => {
+                    frame = here;
+                    if let Some(b) = body.as_mut() {
+                        b.add(link, &frame)?;
+                        b.merged.push(link.name.clone());
+                    }
+                }
+                Some(kind) => {
+                    if let Some(b) = body.take() {
+                        bodies.push(b.finish()?);
+                    }
+                    joints.push(actuated_joint(joint, kind, here)?);
+                    frame = Placement::identity();
+                    let mut b = Accumulator::new(&link.name);
+                    b.add(link, &frame)?;
+                    body = Some(b);
+                }
+            }
+            // Fixed attachments off the path move with the current body.
+            let parent = joint.child.link.as_str();
+            if let Some(b) = body.as_mut() {
+                self.merge_fixed_branches(parent, &frame, &on_path, parent == tip, b)?;
+            }
+        }
+        let Some(last) = body.take() else {
+            return Err(SerialError::Structure(format!(
+                "the chain from '{base}' to '{tip}' has no actuated joint (revolute, continuous or prismatic)"
+            )));
+        };
+        bodies.push(last.finish()?);
+        Ok(Chain { robot: robot.into(), base_link: base.into(), tip_link: tip.into(), joints, bodies, tip: frame })
+    }
+
+    /// Merges into `body` every link hanging from `link` by fixed joints that
+    /// are not on the path. A moving joint there is a branch, refused, except
+    /// below the tip, where the modelled robot ends and it is left out.
+    fn merge_fixed_branches(
+        &self,
+        link: &str,
+        frame: &Placement,
+        on_path: &HashSet<usize>,
+        below_tip: bool,
+        body: &mut Accumulator,
+    ) -> Result<(), SerialError> {
+        for &j in self.children(link) {
+            if on_path.contains(&j) {
+                continue;
+            }
+            let joint = &self.joints[j];
+            if kind_of(joint)?.is_some() {
+                if below_tip {
+                    continue;
+                }
+                return Err(SerialError::Structure(format!(
+                    "joint '{}' branches off the chain at link '{link}': a serial chain takes no moving branches \
+                     (choose tip_link, or make the joint fixed)",
+                    joint.name
+                )));
+            }
+            let child = self.links[joint.child.link.as_str()];
+            let here = frame.then(&Placement::of(&joint.origin));
+            body.add(child, &here)?;
+            body.merged.push(child.name.clone());
+            self.merge_fixed_branches(&child.name, &here, on_path, below_tip, body)?;
+        }
+        Ok(())
+    }
+}
+
+/// `Some(kind)` for an actuated joint, `None` for a fixed one, an error for the rest.
+fn kind_of(joint: &urdf_rs::Joint) -> Result<Option<JointKind>, SerialError> {
+    use urdf_rs::JointType as T;
+    match joint.joint_type {
+        T::Revolute => Ok(Some(JointKind::Revolute)),
+        T::Continuous => Ok(Some(JointKind::Continuous)),
+        T::Prismatic => Ok(Some(JointKind::Prismatic)),
+        T::Fixed => Ok(None),
+        ref other => Err(SerialError::Joint {
+            joint: joint.name.clone(),
+            reason: format!(
+                "type {} is not supported (revolute, continuous, prismatic or fixed)",
+                format!("{other:?}").to_lowercase()
+            ),
+        }),
+    }
+}
+
+fn actuated_joint(joint: &urdf_rs::Joint, kind: JointKind, origin: Placement) -> Result<Joint, SerialError> {
+    let err = |reason: String| SerialError::Joint { joint: joint.name.clone(), reason };
+    let axis = Vector3::from(joint.axis.xyz.0);
+    let norm = axis.norm();
+    if !(norm > 1e-9) || !norm.is_finite() {
+        return Err(err(format!("axis ({}, {}, {}) has no direction", axis.x, axis.y, axis.z)));
+    }
+    let (lower, upper) = (joint.limit.lower, joint.limit.upper);
+    let limits = match kind {
+        JointKind::Continuous => None,
+        _ if !(lower.is_finite() && upper.is_finite()) => return Err(err("limits must be finite".into())),
+        _ if lower > upper => return Err(err(format!("lower limit {lower} is above upper limit {upper}"))),
+        _ if lower == upper => None,
+        _ => Some((lower, upper)),
+    };
+    let damping = joint.dynamics.as_ref().map_or(0.0, |d| d.damping);
+    if !(damping >= 0.0) || !damping.is_finite() {
+        return Err(err(format!("damping {damping} must be finite and >= 0")));
+    }
+    Ok(Joint { name: joint.name.clone(), kind, origin, axis: axis / norm, limits, damping, gear: 1.0 })
+}
+
+/// A body being assembled: mass, first moment and inertia about the body origin.
+struct Accumulator {
+    link: String,
+    merged: Vec<String>,
+    mass: f64,
+    moment: Vector3<f64>,
+    inertia_origin: Matrix3<f64>,
+}
+
+impl Accumulator {
+    fn new(link: &str) -> Accumulator {
+        Accumulator {
+            link: link.into(),
+            merged: Vec::new(),
+            mass: 0.0,
+            moment: Vector3::zeros(),
+            inertia_origin: Matrix3::zeros(),
+        }
+    }
+
+    /// Adds `link`, whose frame sits at `frame` in the body frame.
+    fn add(&mut self, link: &urdf_rs::Link, frame: &Placement) -> Result<(), SerialError> {
+        let (mass, com, inertia) = link_inertial(link)?;
+        if mass == 0.0 {
+            return Ok(());
+        }
+        let at = frame.then(&Placement { position: com, rotation: Matrix3::identity() });
+        let c = at.position;
+        let rotated = frame.rotation * inertia * frame.rotation.transpose();
+        // Parallel-axis theorem: about the body origin.
+        self.inertia_origin += rotated - skew(&c) * skew(&c) * mass;
+        self.moment += c * mass;
+        self.mass += mass;
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Body, SerialError> {
+        if !(self.mass > 0.0) {
+            let with = if self.merged.is_empty() {
+                String::new()
+            } else {
+                format!(" (with the links fixed to it: {})", self.merged.join(", "))
+            };
+            return Err(SerialError::Link {
+                link: self.link,
+                reason: format!("mass{with} is {} kg; a moving body needs a mass > 0", self.mass),
+            });
+        }
+        let com = self.moment / self.mass;
+        let inertia = self.inertia_origin + skew(&com) * skew(&com) * self.mass;
+        let inertia = (inertia + inertia.transpose()) * 0.5;
+        Ok(Body { link: self.link, merged: self.merged, mass: self.mass, com, inertia })
+    }
+}
+
+/// A link's mass, centre of mass (link frame) and inertia about it (link-frame axes).
+fn link_inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64>), SerialError> {
+    let inertial = &link.inertial;
+    let mass = inertial.mass.value;
+    let i = &inertial.inertia;
+    let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let err = |reason: String| SerialError::Link { link: link.name.clone(), reason };
+    if !mass.is_finite() || mass < 0.0 {
+        return Err(err(format!("mass {mass} kg must be finite and > 0")));
+    }
+    if mass == 0.0 {
+        if tensor.iter().any(|&x| x != 0.0) {
+            return Err(err("has an inertia but mass 0 kg".into()));
+        }
+        return Ok((0.0, Vector3::zeros(), Matrix3::zeros()));
+    }
+    if let Some(reason) = unphysical_inertia(&tensor) {
+        return Err(err(reason));
+    }
+    let frame = Placement::of(&inertial.origin);
+    let inertia = frame.rotation * tensor * frame.rotation.transpose();
+    Ok((mass, frame.position, inertia))
+}
+
+/// Why a rotational inertia about the centre of mass (kg m²) is not that of
+/// a rigid body, or `None`: it must be symmetric positive definite and its
+/// principal moments must satisfy the triangle inequality `I1 + I2 ≥ I3`.
+pub fn unphysical_inertia(inertia: &Matrix3<f64>) -> Option<String> {
+    if inertia.iter().any(|x| !x.is_finite()) {
+        return Some("inertia is not finite".into());
+    }
+    let scale = inertia.trace().abs().max(f64::MIN_POSITIVE);
+    if (inertia - inertia.transpose()).amax() > 1e-12 * scale {
+        return Some("inertia is not symmetric".into());
+    }
+    let mut moments: Vec<f64> = SymmetricEigen::new(*inertia).eigenvalues.iter().copied().collect();
+    moments.sort_by(f64::total_cmp);
+    if !(moments[0] > 0.0) {
+        return Some(format!(
+            "inertia is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
+            moments[0], moments[1], moments[2]
+        ));
+    }
+    // Equality is a physical limit (a flat plate), kept within rounding.
+    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9) {
+        return Some(format!(
+            "inertia fails the triangle inequality (principal moments {:.6e} + {:.6e} < {:.6e} kg m^2)",
+            moments[0], moments[1], moments[2]
+        ));
+    }
+    None
+}

@@ -1,0 +1,264 @@
+//! The dynamics of a serial chain with N actuated joints, N a const generic.
+//!
+//! One state evaluation ([`SerialRobot::dynamics`]) walks the chain once in
+//! base-frame spatial coordinates: forward kinematics gives every joint's
+//! motion subspace `S_i` and every body's velocity `v_i`; a backward pass
+//! sums the bodies' spatial inertias into composite inertias `I^C_i` and
+//! their Coriolis factors `B_i` into `B^C_i`. From these alone:
+//!
+//! - `M_ij = S_iᵀ I^C_i S_j` for `j ≤ i` (composite rigid body algorithm);
+//! - the Christoffel Coriolis matrix, `C_ij = S_iᵀ (I^C_i Ṡ_j + B^C_i S_j)`
+//!   for `j ≤ i` and `S_iᵀ (I^C_j Ṡ_j + B^C_j S_j)` for `i < j`, with
+//!   `Ṡ_j = v_j × S_j` (Echeandia and Wensing's O(N²) algorithm): exact,
+//!   with no derivative of M taken numerically;
+//! - `g_i = S_iᵀ I^C_i a_g` with `a_g = (0, −gravity)`, which is recursive
+//!   Newton–Euler at rest (every body then has the base's fictitious
+//!   upward acceleration).
+//!
+//! The full recursive Newton–Euler algorithm [`SerialRobot::inverse_dynamics`]
+//! is written separately in body frames with Plücker transforms, so that
+//! `τ = M q̈ + C q̇ + g` checks one algorithm against another.
+
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
+
+use super::chain::{Chain, Placement};
+use super::spatial::{Force, Motion, Plucker, RigidInertia, axis_rotation, cross_force, cross_motion, spatial_inertia};
+
+/// Default gravity (m/s²) in the base frame: −9.81 along z.
+pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
+/// Mass matrix, Christoffel Coriolis matrix and gravity torques at one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dynamics<const N: usize> {
+    /// M(q) (kg m², kg).
+    pub m: SMatrix<f64, N, N>,
+    /// C(q, q̇), with `Ṁ − 2C` skew-symmetric.
+    pub c: SMatrix<f64, N, N>,
+    /// g(q) (N m, N): the torques that hold the robot still.
+    pub g: SVector<f64, N>,
+}
+
+/// A serial robot of N actuated joints, laid out for the hot loop: arrays of
+/// fixed-size values, no allocation per evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SerialRobot<const N: usize> {
+    origin_position: [Vector3<f64>; N],
+    origin_rotation: [Matrix3<f64>; N],
+    axis: [Vector3<f64>; N],
+    prismatic: [bool; N],
+    mass: [f64; N],
+    com: [Vector3<f64>; N],
+    inertia: [Matrix3<f64>; N],
+    /// Body-frame spatial inertias, for the Newton–Euler pass.
+    body_inertia: [Matrix6<f64>; N],
+    damping: [f64; N],
+    gear: [f64; N],
+    limits: [(f64, f64); N],
+    tip: Placement,
+    gravity: Vector3<f64>,
+}
+
+impl<const N: usize> SerialRobot<N> {
+    /// The robot of `chain` under `gravity` (m/s², base frame). `None` when
+    /// the chain does not have N joints.
+    pub fn new(chain: &Chain, gravity: Vector3<f64>) -> Option<SerialRobot<N>> {
+        if chain.dof() != N {
+            return None;
+        }
+        let j = &chain.joints;
+        let b = &chain.bodies;
+        Some(SerialRobot {
+            origin_position: std::array::from_fn(|i| j[i].origin.position),
+            origin_rotation: std::array::from_fn(|i| j[i].origin.rotation),
+            axis: std::array::from_fn(|i| j[i].axis),
+            prismatic: std::array::from_fn(|i| j[i].kind.is_prismatic()),
+            mass: std::array::from_fn(|i| b[i].mass),
+            com: std::array::from_fn(|i| b[i].com),
+            inertia: std::array::from_fn(|i| b[i].inertia),
+            body_inertia: std::array::from_fn(|i| spatial_inertia(b[i].mass, &b[i].com, &b[i].inertia)),
+            damping: std::array::from_fn(|i| j[i].damping),
+            gear: std::array::from_fn(|i| j[i].gear),
+            limits: std::array::from_fn(|i| j[i].limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY))),
+            tip: chain.tip,
+            gravity,
+        })
+    }
+
+    pub fn gravity(&self) -> Vector3<f64> {
+        self.gravity
+    }
+
+    /// The frame of body `i` in the base frame after joint `i` moved by `q`.
+    fn body_placement(&self, parent: &Placement, i: usize, q: f64) -> (Placement, Vector3<f64>) {
+        let joint = parent.then(&Placement { position: self.origin_position[i], rotation: self.origin_rotation[i] });
+        let axis = joint.rotation * self.axis[i];
+        let body = if self.prismatic[i] {
+            Placement { position: joint.position + axis * q, rotation: joint.rotation }
+        } else {
+            Placement { position: joint.position, rotation: joint.rotation * axis_rotation(&self.axis[i], q) }
+        };
+        (body, axis)
+    }
+
+    /// Motion subspaces, base-frame spatial inertias and body velocities.
+    fn kinematics(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> ([Motion; N], [RigidInertia; N], [Motion; N]) {
+        let mut s = [Motion::zeros(); N];
+        let mut inertia = [RigidInertia::zero(); N];
+        let mut v = [Motion::zeros(); N];
+        let mut frame = Placement::identity();
+        let mut velocity = Motion::zeros();
+        for i in 0..N {
+            let (body, axis) = self.body_placement(&frame, i, q[i]);
+            // Rotation about an axis through the joint origin moves the
+            // base origin's point at `origin × axis`.
+            let joint_origin = frame.position + frame.rotation * self.origin_position[i];
+            s[i] = if self.prismatic[i] {
+                Motion::new(0.0, 0.0, 0.0, axis.x, axis.y, axis.z)
+            } else {
+                let u = joint_origin.cross(&axis);
+                Motion::new(axis.x, axis.y, axis.z, u.x, u.y, u.z)
+            };
+            let com = body.position + body.rotation * self.com[i];
+            let rotated = body.rotation * self.inertia[i] * body.rotation.transpose();
+            inertia[i] = RigidInertia::new(self.mass[i], &com, &rotated);
+            velocity += s[i] * qd[i];
+            v[i] = velocity;
+            frame = body;
+        }
+        (s, inertia, v)
+    }
+
+    /// M(q), C(q, q̇) and g(q) in one pass.
+    pub fn dynamics(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> Dynamics<N> {
+        let (s, inertia, v) = self.kinematics(q, qd);
+        let a_g = Motion::new(0.0, 0.0, 0.0, -self.gravity.x, -self.gravity.y, -self.gravity.z);
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut c = SMatrix::<f64, N, N>::zeros();
+        let mut g = SVector::<f64, N>::zeros();
+        let sd: [Motion; N] = std::array::from_fn(|j| cross_motion(&v[j], &s[j]));
+        let mut composite = RigidInertia::zero();
+        let mut composite_b = Matrix6::zeros();
+        for i in (0..N).rev() {
+            composite += inertia[i];
+            composite_b += inertia[i].coriolis_factor(&v[i]);
+            let f = composite.apply(&s[i]);
+            let bt = composite_b.tr_mul(&s[i]);
+            let upper = composite.apply(&sd[i]) + composite_b * s[i];
+            for j in 0..=i {
+                let mij = f.dot(&s[j]);
+                m[(i, j)] = mij;
+                m[(j, i)] = mij;
+                c[(i, j)] = f.dot(&sd[j]) + bt.dot(&s[j]);
+            }
+            for k in 0..i {
+                c[(k, i)] = s[k].dot(&upper);
+            }
+            g[i] = f.dot(&a_g);
+        }
+        Dynamics { m, c, g }
+    }
+
+    pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.dynamics(q, &SVector::zeros()).m
+    }
+
+    pub fn coriolis(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.dynamics(q, qd).c
+    }
+
+    pub fn gravity_torques(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        self.dynamics(q, &SVector::zeros()).g
+    }
+
+    /// τ(q, q̇, q̈) = M q̈ + C q̇ + g by recursive Newton–Euler in body frames
+    /// (joint damping not included: it is [`Self::damping`] `q̇`).
+    pub fn inverse_dynamics(
+        &self,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        qdd: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let mut x = [Plucker::identity(); N];
+        let mut s = [Motion::zeros(); N];
+        let mut f = [Force::zeros(); N];
+        let mut v = Motion::zeros();
+        let mut a = Motion::new(0.0, 0.0, 0.0, -self.gravity.x, -self.gravity.y, -self.gravity.z);
+        for i in 0..N {
+            let tree = Plucker::from_pose(self.origin_position[i], self.origin_rotation[i]);
+            let axis = self.axis[i];
+            let (joint, subspace) = if self.prismatic[i] {
+                (
+                    Plucker { rotation: Matrix3::identity(), origin: axis * q[i] },
+                    Motion::new(0.0, 0.0, 0.0, axis.x, axis.y, axis.z),
+                )
+            } else {
+                (
+                    Plucker::from_pose(Vector3::zeros(), axis_rotation(&axis, q[i])),
+                    Motion::new(axis.x, axis.y, axis.z, 0.0, 0.0, 0.0),
+                )
+            };
+            x[i] = joint.after(&tree);
+            s[i] = subspace;
+            v = x[i].motion(&v) + subspace * qd[i];
+            a = x[i].motion(&a) + subspace * qdd[i] + cross_motion(&v, &subspace) * qd[i];
+            let iv = self.body_inertia[i] * v;
+            f[i] = self.body_inertia[i] * a + cross_force(&v, &iv);
+        }
+        let mut tau = SVector::<f64, N>::zeros();
+        for i in (0..N).rev() {
+            tau[i] = s[i].dot(&f[i]);
+            if i > 0 {
+                let back = x[i].force_back(&f[i]);
+                f[i - 1] += back;
+            }
+        }
+        tau
+    }
+
+    /// The input matrix B = diag(gear) (identity unless a gear is set).
+    pub fn input_matrix(&self) -> SMatrix<f64, N, N> {
+        SMatrix::from_diagonal(&SVector::from(self.gear))
+    }
+
+    /// Viscous joint damping D = diag(damping): the plant's friction torque is `D q̇`.
+    pub fn damping(&self) -> SMatrix<f64, N, N> {
+        SMatrix::from_diagonal(&SVector::from(self.damping))
+    }
+
+    /// The tip link's origin in the base frame (m).
+    pub fn tip_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
+        let mut frame = Placement::identity();
+        for i in 0..N {
+            frame = self.body_placement(&frame, i, q[i]).0;
+        }
+        frame.then(&self.tip).position
+    }
+
+    /// Mass of the moving bodies (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.mass.iter().sum()
+    }
+
+    /// Centre of mass of the moving bodies in the base frame (m): with
+    /// [`Self::total_mass`], the potential energy `−m gravity · com`.
+    pub fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector3<f64> {
+        let mut frame = Placement::identity();
+        let mut moment = Vector3::zeros();
+        for i in 0..N {
+            frame = self.body_placement(&frame, i, q[i]).0;
+            moment += (frame.position + frame.rotation * self.com[i]) * self.mass[i];
+        }
+        moment / self.total_mass()
+    }
+
+    /// Position limits per joint (lower, upper); infinite where unlimited.
+    pub fn limits(&self) -> [(f64, f64); N] {
+        self.limits
+    }
+
+    /// Whether `q` is a state the robot can be in: finite and within every
+    /// joint's position limits.
+    pub fn feasible(&self, q: &SVector<f64, N>) -> bool {
+        q.iter().zip(&self.limits).all(|(&x, &(lo, hi))| x.is_finite() && x >= lo && x <= hi)
+    }
+}
