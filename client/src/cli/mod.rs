@@ -7,6 +7,7 @@
 
 mod connect;
 mod manage;
+mod model;
 mod plot;
 mod run;
 mod watch;
@@ -55,7 +56,7 @@ pub enum Command {
         /// The study file (TOML).
         study: PathBuf,
         /// Higher runs first.
-        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
         priority: i32,
         /// Idempotency key: submitting again with the same key and study returns the same id.
         #[arg(long)]
@@ -96,6 +97,8 @@ pub enum Command {
     },
     /// Draw a figure from an output directory or a server study.
     Plot(PlotArgs),
+    /// Print M, C, g, B and the tip position of a URDF robot at one state, as JSON.
+    Model(ModelArgs),
 }
 
 #[derive(Debug, Args)]
@@ -141,6 +144,27 @@ pub struct PlotArgs {
     pub height: u32,
 }
 
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// The robot (URDF file).
+    pub urdf: PathBuf,
+    /// Joint positions (rad or m), comma-separated, one per joint in chain order (default: zeros).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_name = "Q1,Q2,...")]
+    pub q: Option<Vec<f64>>,
+    /// Joint velocities (rad/s or m/s), comma-separated (default: zeros).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_name = "V1,V2,...")]
+    pub qd: Option<Vec<f64>>,
+    /// First link of the chain, held fixed (default: the root link).
+    #[arg(long)]
+    pub base_link: Option<String>,
+    /// Last link of the chain (default: the single leaf below the base).
+    #[arg(long)]
+    pub tip_link: Option<String>,
+    /// Gravity in the base frame (m/s^2).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_name = "X,Y,Z", default_value = "0,0,-9.81")]
+    pub gravity: Vec<f64>,
+}
+
 /// Parses the process arguments, runs the command and returns the exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
@@ -158,6 +182,7 @@ pub fn execute(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run::run(g, &args),
         Command::Plot(args) => plot::plot(g, &args),
+        Command::Model(args) => model::model(&args),
         Command::Submit { study, priority, request_id } => block_on(manage::submit(g, &study, priority, request_id)),
         Command::Watch { id, out } => block_on(watch::watch(g, &id, out.as_deref())),
         Command::Status { id } => block_on(manage::status(g, &id)),

@@ -1,0 +1,113 @@
+//! `rmuq model`: the real binary on the example robots and on broken files.
+
+mod common;
+
+use common::*;
+
+const ROBOTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/robots");
+
+fn json(o: &std::process::Output) -> serde_json::Value {
+    ok(o);
+    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+}
+
+fn matrix(v: &serde_json::Value) -> Vec<Vec<f64>> {
+    v.as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect()
+}
+
+#[test]
+fn model_prints_the_matrices_of_the_planar_arm() {
+    let urdf = format!("{ROBOTS}/planar2r.urdf");
+    let o = run(&["model", &urdf, "--q", "0.3,-1.2", "--qd", "0.5,-0.25"]);
+    let v = json(&o);
+    assert_eq!(v["joints"], serde_json::json!(["shoulder", "elbow"]));
+    // docs/model.md section 7 with L = 0.5, m = 1, a = 0.25, I = m L^2 / 12.
+    let (c2, s2) = ((-1.2f64).cos(), (-1.2f64).sin());
+    let i = 0.25 / 12.0;
+    let m11 = 2.0 * i + 0.0625 + (0.25 + 0.0625 + 0.25 * c2);
+    let m12 = i + 0.0625 + 0.125 * c2;
+    let h = 0.125 * s2;
+    let expected_m = [[m11, m12], [m12, i + 0.0625]];
+    let expected_c = [[-h * -0.25, -h * 0.25], [h * 0.5, 0.0]];
+    for (got, want) in [(matrix(&v["M"]), expected_m), (matrix(&v["C"]), expected_c)] {
+        for r in 0..2 {
+            for c in 0..2 {
+                assert!((got[r][c] - want[r][c]).abs() < 1e-12, "{got:?} vs {want:?}");
+            }
+        }
+    }
+    assert_eq!(matrix(&v["B"]), vec![vec![1.0, 0.0], vec![0.0, 1.0]]);
+    let g: Vec<f64> = v["g"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!(g.iter().all(|x| x.abs() < 1e-12), "{g:?}");
+    let tip: Vec<f64> = v["tip_position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let want = [0.5 * 0.3f64.cos() + 0.5 * (-0.9f64).cos(), 0.5 * 0.3f64.sin() + 0.5 * (-0.9f64).sin(), 0.0];
+    for k in 0..3 {
+        assert!((tip[k] - want[k]).abs() < 1e-12, "{tip:?}");
+    }
+}
+
+#[test]
+fn model_defaults_to_rest_and_takes_gravity_and_links() {
+    let urdf = format!("{ROBOTS}/panda.urdf");
+    let v = json(&run(&["model", &urdf]));
+    assert_eq!(v["joints"].as_array().unwrap().len(), 7);
+    assert_eq!(matrix(&v["M"]).len(), 7);
+    assert!(matrix(&v["C"]).iter().flatten().all(|&x| x == 0.0), "C at rest is zero");
+    // Without gravity nothing needs holding.
+    let v = json(&run(&["model", &urdf, "--gravity", "0,0,0"]));
+    assert!(v["g"].as_array().unwrap().iter().all(|x| x.as_f64() == Some(0.0)));
+    // A shorter chain, named by its links.
+    let v = json(&run(&["model", &urdf, "--base-link", "panda_link2", "--tip-link", "panda_link4"]));
+    assert_eq!(v["joints"], serde_json::json!(["panda_joint3", "panda_joint4"]));
+}
+
+/// Runs `rmuq model` on `text` written as a file and returns the error line.
+fn refused(dir: &std::path::Path, text: &str, extra: &[&str], code: i32) -> String {
+    let path = dir.join("robot.urdf");
+    std::fs::write(&path, text).unwrap();
+    let mut args = vec!["model", path.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(code), "stdout {}\nstderr {}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+    stderr(&o)
+}
+
+#[test]
+fn model_refuses_bad_robots_with_one_clear_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = std::fs::read_to_string(format!("{ROBOTS}/planar2r.urdf")).unwrap();
+
+    let missing = dir.path().join("nowhere.urdf");
+    let o = run(&["model", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).starts_with(&format!("error: cannot read {}", missing.display())), "{}", stderr(&o));
+
+    let e = refused(dir.path(), "<robot name=\"x\"><link name=\"a\">", &[], 2);
+    assert!(e.contains("robot.urdf: cannot read the URDF: "), "{e}");
+
+    let e = refused(dir.path(), &arm, &["--tip-link", "gripper"], 2);
+    assert!(e.contains("unknown tip link 'gripper': the file's links are base, link1, link2, tool"), "{e}");
+
+    let looped = arm.replace(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/><joint name=\"brace\" type=\"fixed\"><parent link=\"base\"/><child link=\"link2\"/></joint>",
+    );
+    let e = refused(dir.path(), &looped, &[], 2);
+    assert!(e.contains("link 'link2' has two parents (joints 'elbow' and 'brace'): a closed loop"), "{e}");
+
+    let massless = arm.replacen("<mass value=\"1\"/>", "<mass value=\"0\"/>", 1).replacen(
+        "ixx=\"1e-4\" ixy=\"0\" ixz=\"0\" iyy=\"0.020833333333333332\" iyz=\"0\" izz=\"0.020833333333333332\"",
+        "ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"",
+        1,
+    );
+    let e = refused(dir.path(), &massless, &[], 2);
+    assert!(e.contains("link 'link1': mass is 0 kg; a moving body needs a mass > 0"), "{e}");
+
+    let e = refused(dir.path(), &arm, &["--q", "0.1,0.2,0.3"], 2);
+    assert!(e.contains("--q: has 3 values; the chain from 'base' to 'tool' has 2 joints (shoulder, elbow)"), "{e}");
+    let e = refused(dir.path(), &arm, &["--qd", "1"], 2);
+    assert!(e.contains("--qd: has 1 values"), "{e}");
+    let e = refused(dir.path(), &arm, &["--gravity", "0,-9.81"], 2);
+    assert!(e.contains("--gravity: takes three finite values"), "{e}");
+}
