@@ -16,9 +16,7 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 /// Samples per batch: four `f64` fill one 256-bit vector register.
 pub const LANES: usize = 4;
 
-/// Whether this CPU runs the 256-bit builds of the batched code (the
-/// `*_avx2` twins of the hot functions: the same source compiled for wider
-/// registers, so the same operations and the same bits).
+/// Whether this CPU can run the 256-bit builds of the batched code.
 #[inline]
 pub fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -29,6 +27,57 @@ pub fn has_avx2() -> bool {
     {
         false
     }
+}
+
+/// Which build of the batched code a run uses. Both do the same IEEE
+/// operations in the same order (no fused multiply-add), so the choice
+/// changes the speed, never a bit; forcing [`Simd::Scalar`] is how the tests
+/// prove that on a machine with AVX2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Simd {
+    /// The 256-bit build where the CPU has AVX2, else the scalar one.
+    #[default]
+    Auto,
+    /// The default-target build, whatever the CPU has.
+    Scalar,
+}
+
+impl Simd {
+    /// The environment's choice, read once per process: `RMUQ_SIMD=scalar`
+    /// forces the scalar build, anything else (or nothing) means [`Simd::Auto`].
+    pub fn from_env() -> Simd {
+        static CHOICE: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+        *CHOICE.get_or_init(|| match std::env::var("RMUQ_SIMD").as_deref() {
+            Ok("scalar") => Simd::Scalar,
+            _ => Simd::Auto,
+        })
+    }
+
+    /// Whether this choice runs the 256-bit build on this CPU.
+    #[inline]
+    pub fn wide(self) -> bool {
+        self == Simd::Auto && has_avx2()
+    }
+
+    /// Runs `f`, compiled with AVX2 enabled when [`Simd::wide`]: the one
+    /// place that holds the run-time dispatch and its `unsafe`, instead of a
+    /// hand-copied twin per hot function. `f` should call `#[inline(always)]`
+    /// code, so that the whole kernel is compiled inside the wide build.
+    #[inline(always)]
+    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        if self.wide() {
+            // SAFETY: `wide` checked that the CPU supports AVX2.
+            unsafe { wide(f) }
+        } else {
+            f()
+        }
+    }
+}
+
+/// `f` compiled for 256-bit registers (the same operations, the same bits).
+#[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]
+unsafe fn wide<R>(f: impl FnOnce() -> R) -> R {
+    f()
 }
 
 /// What the model needs of a number.

@@ -34,6 +34,8 @@ pub mod summary;
 pub mod wishart;
 
 pub use engine::{RunError, RunOptions, run};
+pub use lanes::Simd;
+pub use mechanism::{AnyMechanism, Mechanism};
 pub use plan::{FieldError, InvalidStudy, Limits, Plan, validate};
 pub use stats::{Series, Window};
 pub use study::Study;

@@ -11,7 +11,7 @@ use std::ops::Range;
 
 use serde::Serialize;
 
-use crate::mechanism::{Domain, MechanismKind, ParamDef};
+use crate::mechanism::{AnyMechanism, Domain, MAX_METRICS, Mechanism, ParamDef};
 use crate::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, UncertaintySpec,
 };
@@ -207,7 +207,12 @@ pub struct Plan {
     pub samples: usize,
     pub seed: u64,
     pub window_steps: usize,
-    pub mechanism: MechanismKind,
+    /// The robot, as an instance carrying its data (the study names a
+    /// built-in; validation turns the name into this).
+    pub mechanism: AnyMechanism,
+    /// Names of the metrics reported per sample and step, from the
+    /// mechanism: the order of every `StepSummary::metrics` and `stats.csv`.
+    pub metrics: Vec<String>,
     /// Nominal parameters, flat in the mechanism's table order.
     pub nominal: Vec<f64>,
     pub task: Task,
@@ -301,12 +306,13 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
     let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
     let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
+    let metrics = mechanism.metric_names();
     // Reachability means nothing with a refused robot: judge the poses only on a valid one.
     let robot_ok = ck.errors.is_empty() || ck.errors.iter().all(|e| !e.field.starts_with("mechanism."));
     let model =
         ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
-    let task = check_task(&mut ck, &study.task, mechanism, robot_ok.then_some(nominal.as_slice()), limits);
-    let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, mechanism);
+    let task = check_task(&mut ck, &study.task, &mechanism, robot_ok.then_some(nominal.as_slice()), limits);
+    let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, &mechanism);
     let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
     let calibration =
         check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
@@ -319,6 +325,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         seed: study.seed.unwrap_or(defaults::SEED),
         window_steps: window_steps as usize,
         mechanism,
+        metrics,
         nominal,
         task: task.expect("a task without refusals is resolved"),
         model,
@@ -328,9 +335,9 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     })
 }
 
-/// Each parameter group of `kind` with its range in the flat value array.
-fn groups(kind: MechanismKind) -> impl Iterator<Item = (&'static ParamDef, Range<usize>)> {
-    kind.table().iter().scan(0, |offset, def| {
+/// Each parameter group of `mechanism` with its range in the flat value array.
+fn groups(mechanism: &dyn Mechanism) -> impl Iterator<Item = (&ParamDef, Range<usize>)> {
+    mechanism.table().iter().scan(0, |offset, def| {
         let range = *offset..*offset + def.len();
         *offset = range.end;
         Some((def, range))
@@ -341,14 +348,14 @@ fn groups(kind: MechanismKind) -> impl Iterator<Item = (&'static ParamDef, Range
 fn apply_overrides(
     ck: &mut Checker,
     section: &str,
-    kind: MechanismKind,
+    kind: &dyn Mechanism,
     overrides: &std::collections::BTreeMap<String, Numbers>,
     values: &mut [f64],
 ) {
     for (name, given) in overrides {
         let field = format!("{section}.{name}");
-        let Some((def, range)) = groups(kind).find(|(d, _)| d.name == name) else {
-            let allowed: Vec<&str> = kind.table().iter().map(|d| d.name).collect();
+        let Some((def, range)) = groups(kind).find(|(d, _)| &d.name == name) else {
+            let allowed: Vec<&str> = kind.table().iter().map(|d| d.name.as_str()).collect();
             ck.refuse(field, format!("unknown parameter of {}; allowed: {}", kind.name(), allowed.join(", ")));
             continue;
         };
@@ -358,17 +365,25 @@ fn apply_overrides(
     }
 }
 
-fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Vec<f64>) {
-    let kind = ck.choice(
-        "mechanism.kind",
-        spec.kind.as_deref(),
-        MechanismKind::Prrr3,
-        &MechanismKind::ALL,
-        MechanismKind::name,
-    );
-    let mut nominal: Vec<f64> = kind.table().iter().flat_map(|d| d.nominal.iter().copied()).collect();
-    apply_overrides(ck, "mechanism.parameters", kind, &spec.parameters, &mut nominal);
-    for (def, range) in groups(kind) {
+fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (AnyMechanism, Vec<f64>) {
+    let name = spec.kind.as_deref().unwrap_or("prrr3");
+    let kind = AnyMechanism::builtin(name).unwrap_or_else(|| {
+        ck.refuse("mechanism.kind", format!("unknown value \"{name}\"; allowed: {}", AnyMechanism::BUILTIN.join(", ")));
+        AnyMechanism::builtin("prrr3").expect("a built-in")
+    });
+    let metrics = kind.metric_names().len();
+    if metrics > MAX_METRICS {
+        ck.refuse("mechanism.kind", format!("reports {metrics} metrics; at most {MAX_METRICS} are allowed"));
+    }
+    if !(1..=crate::mechanism::MAX_COORDINATES).contains(&kind.dof()) {
+        ck.refuse(
+            "mechanism.kind",
+            format!("has {} coordinates; between 1 and {} are allowed", kind.dof(), crate::mechanism::MAX_COORDINATES),
+        );
+    }
+    let mut nominal = kind.nominal_values();
+    apply_overrides(ck, "mechanism.parameters", &kind, &spec.parameters, &mut nominal);
+    for (def, range) in groups(&kind) {
         for (i, x) in nominal[range].iter().enumerate() {
             let field = format!("mechanism.parameters.{}[{i}]", def.name);
             match def.domain {
@@ -384,7 +399,7 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (MechanismKind, Ve
 fn check_task(
     ck: &mut Checker,
     spec: &TaskSpec,
-    kind: MechanismKind,
+    kind: &AnyMechanism,
     robot: Option<&[f64]>,
     limits: &Limits,
 ) -> Option<Task> {
@@ -393,7 +408,7 @@ fn check_task(
     let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
         let v = given.clone().unwrap_or(default);
         let v = ck.vector(field, &Numbers::List(v), n)?;
-        if robot.is_some_and(|nominal| !kind.closes(nominal, &v)) {
+        if robot.is_some_and(|nominal| !kind.closes_at(nominal, &v)) {
             ck.refuse(
                 field,
                 format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()),
@@ -454,7 +469,7 @@ fn check_task(
     Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd? })
 }
 
-fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind) -> Parametric {
+fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism) -> Parametric {
     let resample = ck.choice(
         "uncertainty.parametric.resample",
         spec.resample.as_deref(),
@@ -464,7 +479,7 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: MechanismKind
     );
     let max_redraws =
         ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
-    let mut std: Vec<f64> = kind.table().iter().flat_map(|d| d.std.iter().copied()).collect();
+    let mut std = kind.std_values();
     apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
     for (def, range) in groups(kind) {
         for (i, s) in std[range].iter().enumerate() {
@@ -561,7 +576,7 @@ impl Plan {
             Schedule::Calibrated => Sigma::Calibrated,
         };
         let by_name = |values: &[f64]| {
-            groups(self.mechanism)
+            groups(&self.mechanism)
                 .map(|(d, range)| {
                     let v = values[range].to_vec();
                     (d.name.to_string(), if v.len() == 1 { Numbers::Scalar(v[0]) } else { Numbers::List(v) })

@@ -7,20 +7,25 @@
 
 use std::io::{self, Write};
 
-use crate::stats::{METRICS, Summary, TracePoint, Window};
+use crate::stats::{Summary, TracePoint, Window};
 use crate::summary::RunSummary;
 
 pub const STATS_HEADER: &str = "series,step,t,metric,mean,std,min,max,p05,p50,p95,n";
 pub const SCHEDULE_HEADER: &str = "step,t,sigma_m,sigma_c,sigma_e,clamped";
-pub const TRACE_HEADER: &str = "series,sample,step,e_x,e_phi,x_e,y_e,phi_e,delta";
 
-/// Writes `stats.csv` rows for `window` (step by step, series by series, metric by metric).
-pub fn write_stats(out: &mut impl Write, window: &Window) -> io::Result<()> {
+/// The header of `paths.csv`: one column per metric of the mechanism.
+pub fn trace_header(metrics: &[String]) -> String {
+    format!("series,sample,step,{}", metrics.join(","))
+}
+
+/// Writes `stats.csv` rows for `window` (step by step, series by series,
+/// metric by metric), naming the metrics `metrics` (the plan's, in order).
+pub fn write_stats(out: &mut impl Write, metrics: &[String], window: &Window) -> io::Result<()> {
     for step in &window.steps {
         for series in &step.series {
-            for (i, metric) in METRICS.iter().enumerate() {
+            for (i, metric) in metrics.iter().enumerate() {
                 write!(out, "{},{},{},{},", series.series.name(), step.step, step.t, metric)?;
-                match series.stats.as_ref().map(|s| s.metrics[i]) {
+                match series.stats.as_ref().and_then(|s| s.metrics.get(i)) {
                     Some(Summary { mean, std, min, max, p05, p50, p95 }) => {
                         writeln!(out, "{mean},{std},{min},{max},{p05},{p50},{p95},{}", series.n)?
                     }
@@ -42,13 +47,14 @@ pub fn write_schedule(out: &mut impl Write, window: &Window) -> io::Result<()> {
     Ok(())
 }
 
-/// Writes `paths.csv` rows (traced samples; empty fields once a sample is lost).
-pub fn write_traces(out: &mut impl Write, traces: &[TracePoint]) -> io::Result<()> {
+/// Writes `paths.csv` rows of `metrics` metrics each (traced samples;
+/// empty fields once a sample is lost).
+pub fn write_traces(out: &mut impl Write, metrics: usize, traces: &[TracePoint]) -> io::Result<()> {
     for p in traces {
         write!(out, "{},{},{}", p.series.name(), p.sample, p.step)?;
-        match p.values {
+        match &p.values {
             Some(v) => v.iter().try_for_each(|x| write!(out, ",{x}"))?,
-            None => write!(out, ",,,,,,")?,
+            None => write!(out, "{}", ",".repeat(metrics))?,
         }
         writeln!(out)?;
     }

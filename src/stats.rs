@@ -32,14 +32,11 @@ impl Series {
     }
 }
 
-/// The metrics reported for every sample at every step, in this order:
-/// position error (m), orientation error (rad), x_E (m), y_E (m), phi_E (rad), delta (m).
-pub const METRICS: [&str; 6] = ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"];
-
-/// Index of `e_x` in [`METRICS`].
-pub const E_X: usize = 0;
-/// Index of `e_phi` in [`METRICS`].
-pub const E_PHI: usize = 1;
+/// The metric whose mean the run summary integrates over time (every
+/// mechanism reports a position error of this name; docs/study.md).
+pub const E_X: &str = "e_x";
+/// The orientation error, summarized where a mechanism reports it.
+pub const E_PHI: &str = "e_phi";
 
 /// Summary of one metric over the running samples at one step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -161,8 +158,9 @@ pub struct SeriesStep {
 /// Metric summaries and controller diagnostics of the running samples.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepSummary {
-    /// One summary per entry of [`METRICS`].
-    pub metrics: [Summary; 6],
+    /// One summary per metric of the study's mechanism, in the order of
+    /// [`crate::Plan::metrics`].
+    pub metrics: Vec<Summary>,
     /// Mean over samples of the 1-norm condition number of the nominal `E~`.
     pub cond_mean: f64,
     pub cond_max: f64,
@@ -214,11 +212,11 @@ impl Window {
 }
 
 /// The metrics of one traced sample at one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TracePoint {
     pub series: Series,
     pub sample: u64,
     pub step: u64,
-    /// In [`METRICS`] order; `None` once the sample is lost.
-    pub values: Option<[f64; 6]>,
+    /// In [`crate::Plan::metrics`] order; `None` once the sample is lost.
+    pub values: Option<Vec<f64>>,
 }

@@ -31,7 +31,8 @@ pub struct RunSummary {
 pub struct SeriesSummary {
     pub series: Series,
     pub samples: u64,
-    /// Mean and std of e_x (m) and e_phi (rad) at the final step (`None` if every sample was lost).
+    /// Mean and std of e_x (m) and e_phi (rad) at the final step (`None` if
+    /// every sample was lost, or the mechanism reports no such metric).
     pub final_e_x_mean: Option<f64>,
     pub final_e_x_std: Option<f64>,
     pub final_e_phi_mean: Option<f64>,
@@ -55,6 +56,9 @@ pub struct Tally {
     series: Vec<SeriesSummary>,
     /// Last seen (t, mean e_x) per series, for the trapezoid.
     last: Vec<Option<(f64, f64)>>,
+    /// Where `e_x` and `e_phi` are among the mechanism's metrics.
+    e_x: Option<usize>,
+    e_phi: Option<usize>,
     clamped: u64,
 }
 
@@ -73,6 +77,8 @@ impl Tally {
             calibration_draws,
             series: Vec::new(),
             last: Vec::new(),
+            e_x: plan.metrics.iter().position(|m| m == E_X),
+            e_phi: plan.metrics.iter().position(|m| m == E_PHI),
             clamped: 0,
         }
     }
@@ -87,16 +93,17 @@ impl Tally {
             for ((sum, last), s) in self.series.iter_mut().zip(self.last.iter_mut()).zip(&step.series) {
                 sum.lost = s.lost;
                 sum.redraws += s.redraws;
-                let metrics = s.stats.as_ref().map(|st| st.metrics);
-                sum.final_e_x_mean = metrics.map(|m| m[E_X].mean);
-                sum.final_e_x_std = metrics.map(|m| m[E_X].std);
-                sum.final_e_phi_mean = metrics.map(|m| m[E_PHI].mean);
-                sum.final_e_phi_std = metrics.map(|m| m[E_PHI].std);
-                if let Some(m) = metrics {
+                let metrics = s.stats.as_ref().map(|st| st.metrics.as_slice());
+                let metric = |i: Option<usize>| metrics.and_then(|m| m.get(i?));
+                sum.final_e_x_mean = metric(self.e_x).map(|m| m.mean);
+                sum.final_e_x_std = metric(self.e_x).map(|m| m.std);
+                sum.final_e_phi_mean = metric(self.e_phi).map(|m| m.mean);
+                sum.final_e_phi_std = metric(self.e_phi).map(|m| m.std);
+                if let Some(e_x) = metric(self.e_x) {
                     if let Some((t0, e0)) = *last {
-                        sum.e_x_mean_integral += 0.5 * (step.t - t0) * (e0 + m[E_X].mean);
+                        sum.e_x_mean_integral += 0.5 * (step.t - t0) * (e0 + e_x.mean);
                     }
-                    *last = Some((step.t, m[E_X].mean));
+                    *last = Some((step.t, e_x.mean));
                 }
             }
         }

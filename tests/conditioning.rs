@@ -3,21 +3,21 @@
 //! cond(E~) of about 27.
 
 use nalgebra::Vector4;
-use rmuq::mechanism::{Mechanism, Prrr3};
+use rmuq::mechanism::{Dynamics, Mechanism, Prrr3};
 
 /// The largest 2-norm condition number of E~ along the task's quintic path
 /// (E~ depends on the pose only), or `None` if a limb cannot close somewhere.
 fn worst_condition(elbow: [f64; 3]) -> Option<f64> {
-    let mut values = Prrr3::nominal_values();
-    let offset: usize = Prrr3::TABLE.iter().take_while(|d| d.name != "elbow").map(|d| d.len()).sum();
+    let mut values = Prrr3::new().nominal_values();
+    let offset: usize = Prrr3::new().table().iter().take_while(|d| d.name != "elbow").map(|d| d.len()).sum();
     values[offset..offset + 3].copy_from_slice(&elbow);
-    let p = Prrr3::params(&values);
-    let (z0, z_end) = (Vector4::from(Prrr3::Z0), Vector4::from(Prrr3::Z_END));
+    let p = Prrr3::new().params(&values);
+    let (z0, z_end) = (Vector4::from_vec(Prrr3::new().default_z0()), Vector4::from_vec(Prrr3::new().default_z_end()));
     let mut worst: f64 = 0.0;
     for k in 0..=600 {
         let s = k as f64 / 600.0;
         let z = z0 + (z_end - z0) * (s * s * s * (10.0 - 15.0 * s + 6.0 * s * s));
-        let e = Prrr3::input_matrix(&p, &z)?;
+        let e = Prrr3::new().input_matrix(&p, &z)?;
         let sv = e.singular_values();
         worst = worst.max(sv.max() / sv.min());
     }

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix4, Vector2, Vector4};
 use rmuq::control::{pd_torque, reference, semi_implicit_euler};
 use rmuq::factor::{Lu, norm1};
-use rmuq::mechanism::{Mechanism, Prrr3};
+use rmuq::mechanism::{Dynamics, Mechanism, Prrr3};
 use rmuq::plan::Task;
 use rmuq::{Limits, Study, validate};
 
@@ -75,9 +75,9 @@ fn step_reference_is_the_target_from_the_start() {
 
 #[test]
 fn pd_law_inverts_the_nominal_input_matrix() {
-    let p = Prrr3::params(&Prrr3::nominal_values());
+    let p = Prrr3::new().params(&Prrr3::new().nominal_values());
     let (z, zd) = (Vector4::new(0.3, 0.3, 0.0, 0.05), Vector4::new(0.1, -0.2, 0.3, 0.05));
-    let e = Prrr3::reduced(&p, &z, &zd).expect("closes").e;
+    let e = Prrr3::new().reduced(&p, &z, &zd).expect("closes").e;
     let (kp, kd) = (Vector4::new(15.0, 16.0, 17.0, 18.0), Vector4::new(5.0, 4.0, 3.0, 2.0));
     let (err, err_rate) = (Vector4::new(0.1, 0.1, -0.02, 0.0), Vector4::new(-0.01, 0.03, 0.0, 0.2));
     let (tau, cond) = pd_torque(&Lu::new(&e), &e, &kp, &kd, &err, &err_rate).expect("E~ is regular");

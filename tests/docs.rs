@@ -1,11 +1,11 @@
 //! The study file reference must describe every parameter that exists.
 
-use rmuq::mechanism::MechanismKind;
+use rmuq::mechanism::{AnyMechanism, Mechanism};
 
 #[test]
 fn study_reference_lists_every_parameter_of_every_mechanism() {
     let doc = include_str!("../docs/study.md");
-    for kind in MechanismKind::ALL {
+    for kind in AnyMechanism::builtins() {
         assert!(doc.contains(&format!("### `{}` parameters", kind.name())), "no section for {}", kind.name());
         for def in kind.table() {
             let row = format!("| `{}` | {} |", def.name, def.len());

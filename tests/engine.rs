@@ -7,10 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Matrix4, Vector4};
 use rand_distr::{Distribution, StandardNormal};
-use rmuq::mechanism::{Mechanism, MechanismKind, Prrr3};
+use rmuq::mechanism::{Dynamics, Mechanism, PLANAR_METRICS as METRICS, Prrr3};
 use rmuq::report::{STATS_HEADER, write_schedule, write_stats, write_traces};
 use rmuq::rng::{self, Purpose};
-use rmuq::stats::{E_X, METRICS, SeriesStep, SigmaStep, StepStats, Summary, TracePoint};
+use rmuq::stats::{SeriesStep, SigmaStep, StepStats, Summary, TracePoint};
 use rmuq::{Limits, Plan, RunError, RunOptions, RunSummary, Series, Study, Window};
 
 fn plan(text: &str) -> Plan {
@@ -18,9 +18,14 @@ fn plan(text: &str) -> Plan {
     rmuq::validate(&study, &Limits::default()).unwrap_or_else(|e| panic!("valid: {e}\n{text}"))
 }
 
+/// Index of `e_x` among the built-ins' metrics.
+const E_X: usize = 0;
+
 struct Outcome {
     summary: RunSummary,
     windows: Vec<Window>,
+    /// The plan's metric names.
+    metrics: Vec<String>,
 }
 
 impl Outcome {
@@ -37,19 +42,19 @@ impl Outcome {
     }
 
     /// Traced sample `j` of `series`, step by step.
-    fn trace(&self, series: Series, j: u64) -> Vec<Option<[f64; 6]>> {
+    fn trace(&self, series: Series, j: u64) -> Vec<Option<Vec<f64>>> {
         let points: Vec<&TracePoint> =
             self.windows.iter().flat_map(|w| &w.traces).filter(|p| p.series == series && p.sample == j).collect();
         for (k, p) in points.iter().enumerate() {
             assert_eq!(p.step, k as u64, "trace points come in step order");
         }
-        points.iter().map(|p| p.values).collect()
+        points.iter().map(|p| p.values.clone()).collect()
     }
 
     fn stats_csv(&self) -> Vec<u8> {
         let mut out = format!("{STATS_HEADER}\n").into_bytes();
         for w in &self.windows {
-            write_stats(&mut out, w).expect("writes to a Vec");
+            write_stats(&mut out, &self.metrics, w).expect("writes to a Vec");
         }
         out
     }
@@ -66,9 +71,12 @@ impl Outcome {
 fn run_traced(plan: &Plan, threads: usize, trace: usize) -> Outcome {
     let pool = rmuq::thread_pool(threads);
     let mut windows = Vec::new();
-    let summary = rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions { trace }, &mut |w| windows.push(w))
+    let summary =
+        rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions { trace, ..Default::default() }, &mut |w| {
+            windows.push(w)
+        })
         .expect("not cancelled");
-    Outcome { summary, windows }
+    Outcome { summary, windows, metrics: plan.metrics.clone() }
 }
 
 fn run(plan: &Plan) -> Outcome {
@@ -78,14 +86,14 @@ fn run(plan: &Plan) -> Outcome {
 /// Every parameter of the 3-(P)RRR with a zero standard deviation.
 fn zero_stds() -> String {
     let mut text = String::from("[uncertainty.parametric.std]\n");
-    for def in MechanismKind::Prrr3.table() {
+    for def in Prrr3::new().table() {
         text += &format!("{} = 0\n", def.name);
     }
     text
 }
 
-fn bits(values: &[Option<[f64; 6]>]) -> Vec<Option<[u64; 6]>> {
-    values.iter().map(|v| v.map(|v| v.map(f64::to_bits))).collect()
+fn bits(values: &[Option<Vec<f64>>]) -> Vec<Option<Vec<u64>>> {
+    values.iter().map(|v| v.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect())).collect()
 }
 
 #[test]
@@ -137,10 +145,10 @@ fn stats_are_byte_identical_on_one_two_and_three_threads() {
         assert_eq!(one.windows, other.windows, "windows differ on {threads} threads");
         let mut traces = (Vec::new(), Vec::new());
         for w in &one.windows {
-            write_traces(&mut traces.0, &w.traces).expect("writes to a Vec");
+            write_traces(&mut traces.0, METRICS.len(), &w.traces).expect("writes to a Vec");
         }
         for w in &other.windows {
-            write_traces(&mut traces.1, &w.traces).expect("writes to a Vec");
+            write_traces(&mut traces.1, METRICS.len(), &w.traces).expect("writes to a Vec");
         }
         assert!(traces.0 == traces.1, "paths differ on {threads} threads");
         let (a, b) = (&one.summary, &other.summary);
@@ -255,17 +263,17 @@ fn the_nominal_series_is_the_closed_loop_of_the_model() {
     let plan = plan("[task]\nt_end = 6.0");
     let out = run_traced(&plan, 1, 1);
     let path = out.trace(Series::Nominal, 0);
-    let p = Prrr3::params(&plan.nominal);
+    let p = Prrr3::new().params(&plan.nominal);
     let (z0, z_end) = (Vector4::from_column_slice(&plan.task.z0), Vector4::from_column_slice(&plan.task.z_end));
     let (kp, kd) = (Vector4::from_column_slice(&plan.task.kp), Vector4::from_column_slice(&plan.task.kd));
     let (mut z, mut zd) = (z0, Vector4::zeros());
     for (k, recorded) in path.iter().enumerate() {
-        let v = recorded.expect("the nominal sample runs to the end");
+        let v = recorded.as_ref().expect("the nominal sample runs to the end");
         let want = [(z[0] - 0.4).hypot(z[1] - 0.4), z[2].abs(), z[0], z[1], z[2], z[3]];
         for m in 0..METRICS.len() {
             assert!((v[m] - want[m]).abs() < 1e-12, "step {k} {}: {} vs {}", METRICS[m], v[m], want[m]);
         }
-        let r = Prrr3::reduced(&p, &z, &zd).expect("closes");
+        let r = Prrr3::new().reduced(&p, &z, &zd).expect("closes");
         let (z_ref, zd_ref) = rmuq::control::reference(&plan.task, &z0, &z_end, k as f64 * plan.task.dt);
         let demand = kd.component_mul(&(zd_ref - zd)) + kp.component_mul(&(z_ref - z));
         let tau = r.e.try_inverse().expect("E~ is regular") * demand;
@@ -349,8 +357,8 @@ fn dispersion(matrices: &[Matrix4<f64>]) -> (f64, f64) {
 fn calibration_estimates_the_parametric_dispersion() {
     // An independent estimate at z0 (step 0, at rest): 20000 truncated
     // Gaussian draws of the 20 parameters with the paper's STDs.
-    let nominal = Prrr3::nominal_values();
-    let stds = Prrr3::std_values();
+    let nominal = Prrr3::new().nominal_values();
+    let stds = Prrr3::new().std_values();
     let z0 = Vector4::new(0.3, 0.3, 0.0, 0.05);
     let mut rng = rng::stream(&rng::key(99, Purpose::Parametric), 0, 0);
     let (mut m, mut e) = (Vec::new(), Vec::new());
@@ -363,7 +371,7 @@ fn calibration_estimates_the_parametric_dispersion() {
                 x + s * normal
             })
             .collect();
-        if let Some(r) = Prrr3::reduced(&Prrr3::params(&values), &z0, &Vector4::zeros()) {
+        if let Some(r) = Prrr3::new().reduced(&Prrr3::new().params(&values), &z0, &Vector4::zeros()) {
             m.push(r.m);
             e.push(r.e);
         }
@@ -495,10 +503,10 @@ fn samples_that_cannot_close_are_lost_without_nan_or_panic() {
     let csv = String::from_utf8(out.stats_csv()).expect("UTF-8");
     assert!(csv.lines().any(|l| l.starts_with("parametric,100,0.5,e_x,,,,,,,,0")), "{}", &csv[csv.len() - 300..]);
     // The statistics are those of the samples still running, in sample order.
-    let paths: Vec<Vec<Option<[f64; 6]>>> = (0..samples).map(|j| out.trace(Series::Parametric, j)).collect();
+    let paths: Vec<Vec<Option<Vec<f64>>>> = (0..samples).map(|j| out.trace(Series::Parametric, j)).collect();
     for (k, step) in steps.iter().enumerate() {
         for m in 0..METRICS.len() {
-            let mut running: Vec<f64> = paths.iter().filter_map(|p| p[k].map(|v| v[m])).collect();
+            let mut running: Vec<f64> = paths.iter().filter_map(|p| p[k].as_ref().map(|v| v[m])).collect();
             assert_eq!(running.len() as u64, step.n);
             assert_eq!(Summary::of(&mut running), step.stats.as_ref().map(|s| s.metrics[m]), "step {k} {}", METRICS[m]);
         }

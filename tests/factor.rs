@@ -6,7 +6,7 @@
 use nalgebra::{Matrix4, SMatrix, Vector4};
 use rand_distr::{Distribution, StandardNormal};
 use rmuq::factor::{Lu, cholesky, cholesky_solve, norm1, spd_solve};
-use rmuq::mechanism::{Mechanism, Prrr3};
+use rmuq::mechanism::{Dynamics, Mechanism, Prrr3};
 use rmuq::rng::{self, Purpose};
 use rmuq::wishart::{Ensemble, Germ};
 
@@ -18,8 +18,8 @@ fn gaussian(index: u64) -> Matrix4<f64> {
 
 /// The reduced matrices at the paper's test state (docs/model.md section 3).
 fn paper_matrices() -> rmuq::mechanism::Reduced<4> {
-    let p = Prrr3::params(&Prrr3::nominal_values());
-    Prrr3::reduced(&p, &Vector4::new(0.3, 0.3, 0.0, 0.05), &Vector4::new(0.1, -0.2, 0.3, 0.05)).expect("closes")
+    let p = Prrr3::new().params(&Prrr3::new().nominal_values());
+    Prrr3::new().reduced(&p, &Vector4::new(0.3, 0.3, 0.0, 0.05), &Vector4::new(0.1, -0.2, 0.3, 0.05)).expect("closes")
 }
 
 fn assert_close<const N: usize>(got: &SMatrix<f64, N, N>, want: &SMatrix<f64, N, N>, tol: f64, what: &str) {
@@ -145,8 +145,8 @@ fn singular_matrices() -> Vec<(&'static str, Matrix4<f64>)> {
         0.0, 7.0, 8.0, 10.0,
         0.0, 1.0, 1.0, 1.0);
     // C~ is linear in the rates: exactly zero at rest.
-    let p = Prrr3::params(&Prrr3::nominal_values());
-    let at_rest = Prrr3::reduced(&p, &Vector4::new(0.3, 0.3, 0.0, 0.05), &Vector4::zeros()).expect("closes").c;
+    let p = Prrr3::new().params(&Prrr3::new().nominal_values());
+    let at_rest = Prrr3::new().reduced(&p, &Vector4::new(0.3, 0.3, 0.0, 0.05), &Vector4::zeros()).expect("closes").c;
     assert_eq!(at_rest, Matrix4::zeros());
     vec![
         ("dependent columns", dependent_columns),

@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rmuq::engine::{dispersion, dispersions};
 use rmuq::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, rows};
 use rmuq::lanes::{LANES, Lanes, Real};
-use rmuq::mechanism::{Arm2r, Mechanism, Prrr3, Reduced, ReducedBatch};
+use rmuq::mechanism::{Arm2r, Batched, Dynamics, Lanewise, Mechanism, Prrr3, Reduced, ReducedBatch};
 use rmuq::normal::Normal;
 use rmuq::rng::{self, Purpose};
 use rmuq::wishart::{Ensemble, Germ, GermFactor};
@@ -19,12 +19,12 @@ fn normal(rng: &mut impl Rng) -> f64 {
 }
 
 /// A 3-(P)RRR robot with every parameter moved by a few percent of its size.
-fn robot(rng: &mut impl Rng) -> <Prrr3 as Mechanism<4>>::Prepared {
-    let mut p = Prrr3::params(&Prrr3::nominal_values());
-    for (x, std) in p.iter_mut().zip(Prrr3::std_values()) {
+fn robot(rng: &mut impl Rng) -> <Prrr3 as Dynamics<4>>::Prepared {
+    let mut p = Prrr3::new().params(&Prrr3::new().nominal_values());
+    for (x, std) in p.iter_mut().zip(Prrr3::new().std_values()) {
         *x += std * normal(rng);
     }
-    Prrr3::prepare(&p, None)
+    Prrr3::new().prepare(&p, None)
 }
 
 /// A state near the task; `far` puts it where the loops cannot close.
@@ -63,10 +63,10 @@ fn the_batched_model_gives_each_lane_its_own_bits() {
         let states: [_; LANES] = std::array::from_fn(|l| state(&mut rng, (round + l) % 8 == 0));
         let z = lanes(&states.map(|s| s.0.into()));
         let zd = lanes(&states.map(|s| s.1.into()));
-        let batch = Prrr3::reduced_batch(&Prrr3::batch(robots.each_ref()), &z, &zd);
-        let (e, e_closes) = Prrr3::input_matrix_batch(&Prrr3::batch(robots.each_ref()), &z);
+        let batch = Prrr3::new().reduced_batch(&Prrr3::new().batch(robots.each_ref()), &z, &zd);
+        let (e, e_closes) = Prrr3::new().input_matrix_batch(&Prrr3::new().batch(robots.each_ref()), &z);
         for l in 0..LANES {
-            let one = Prrr3::reduced_with(&robots[l], &states[l].0, &states[l].1);
+            let one = Prrr3::new().reduced_with(&robots[l], &states[l].0, &states[l].1);
             assert_eq!(batch.closes[l], one.is_some(), "round {round}, lane {l}");
             assert_eq!(e_closes[l], one.is_some(), "round {round}, lane {l}");
             if let Some(one) = one {
@@ -82,46 +82,51 @@ fn the_batched_model_gives_each_lane_its_own_bits() {
 
 #[test]
 fn robots_written_into_their_lanes_are_the_robots_batched() {
-    let nominal = Prrr3::params(&Prrr3::nominal_values());
-    let base = Prrr3::prepare(&nominal, None);
+    let nominal = Prrr3::new().params(&Prrr3::new().nominal_values());
+    let base = Prrr3::new().prepare(&nominal, None);
     let mut rng = rng::stream(&rng::key(14, Purpose::Parametric), 0, 0);
     for round in 0..50 {
-        let mut written = Prrr3::batch([&base; LANES]);
+        let mut written = Prrr3::new().batch([&base; LANES]);
         let robots: [_; LANES] = std::array::from_fn(|l| {
             let mut p = nominal;
             // Lane 0 keeps the nominal robot: its prepared values come from `base`.
-            for (i, std) in Prrr3::std_values().into_iter().enumerate().filter(|_| l > 0) {
+            for (i, std) in Prrr3::new().std_values().into_iter().enumerate().filter(|_| l > 0) {
                 p[i] += std * normal(&mut rng);
-                Prrr3::set_lane_param(&mut written, l, i, p[i]);
+                Prrr3::new().set_lane_param(&mut written, l, i, p[i]);
             }
-            Prrr3::prepare_lane(&mut written, l, &base);
-            Prrr3::prepare(&p, None)
+            Prrr3::new().prepare_lane(&mut written, l, &base);
+            Prrr3::new().prepare(&p, None)
         });
         let states: [_; LANES] = std::array::from_fn(|_| state(&mut rng, false));
         let (z, zd) = (lanes(&states.map(|s| s.0.into())), lanes(&states.map(|s| s.1.into())));
-        let (a, b) =
-            (Prrr3::reduced_batch(&written, &z, &zd), Prrr3::reduced_batch(&Prrr3::batch(robots.each_ref()), &z, &zd));
+        let (a, b) = (
+            Prrr3::new().reduced_batch(&written, &z, &zd),
+            Prrr3::new().reduced_batch(&Prrr3::new().batch(robots.each_ref()), &z, &zd),
+        );
         assert_eq!(a.closes, b.closes, "round {round}");
         for l in (0..LANES).filter(|&l| b.closes[l]) {
             assert_eq!(a.get(l), b.get(l), "round {round}, lane {l}");
         }
     }
-    let p = Arm2r::params(&Arm2r::nominal_values());
-    let mut written = Arm2r::batch([&p; LANES]);
-    let mut moved = p;
+    // The arm has no lane code: it goes through the lane-by-lane default.
+    let arm = Lanewise(Arm2r::new());
+    let nominal = arm.params(&arm.nominal_values());
+    let p = arm.prepare(&nominal, None);
+    let mut written = arm.batch([&p; LANES]);
+    let mut moved = nominal;
     moved[0] *= 1.1;
-    Arm2r::set_lane_param(&mut written, 3, 0, moved[0]);
-    Arm2r::prepare_lane(&mut written, 3, &p);
+    arm.set_lane_param(&mut written, 3, 0, moved[0]);
+    arm.prepare_lane(&mut written, 3, &p);
+    let moved = arm.prepare(&moved, None);
     let z = [Lanes::splat(0.1), Lanes::splat(0.7)];
-    let (a, b) =
-        (Arm2r::reduced_batch(&written, &z, &z), Arm2r::reduced_batch(&Arm2r::batch([&p, &p, &p, &moved]), &z, &z));
+    let (a, b) = (arm.reduced_batch(&written, &z, &z), arm.reduced_batch(&arm.batch([&p, &p, &p, &moved]), &z, &z));
     assert!((0..LANES).all(|l| a.get(l) == b.get(l)));
 }
 
 #[test]
 fn a_batch_of_one_sample_robots_round_trips() {
-    let p = Arm2r::params(&Arm2r::nominal_values());
-    let one = |x: f64| Arm2r::reduced_with(&p, &nalgebra::Vector2::new(0.1, x), &nalgebra::Vector2::new(0.2, -x));
+    let p = Arm2r::new().params(&Arm2r::new().nominal_values());
+    let one = |x: f64| Arm2r::new().reduced_with(&p, &nalgebra::Vector2::new(0.1, x), &nalgebra::Vector2::new(0.2, -x));
     let each: [_; LANES] = std::array::from_fn(|l| one(0.5 + l as f64));
     let batch = ReducedBatch::of(&each);
     for (l, r) in each.iter().enumerate() {

@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Matrix2, Matrix4, SMatrix, SVector, Vector2, Vector4};
 use rmuq::factor::{cholesky, spd_solve};
-use rmuq::mechanism::{Arm2r, Mechanism, ParamDef, Prrr3};
+use rmuq::mechanism::{Arm2r, Dynamics, Mechanism, ParamDef, Prrr3};
 
 type Q = SVector<f64, 10>;
 type M10 = SMatrix<f64, 10, 10>;
@@ -25,7 +25,7 @@ const H: f64 = 1e-5;
 const FD_TOL: f64 = 1e-7;
 
 fn nominal() -> [f64; 38] {
-    Prrr3::params(&Prrr3::nominal_values())
+    Prrr3::new().params(&Prrr3::new().nominal_values())
 }
 
 /// Offset of the first element of parameter group `name` in a flat table.
@@ -41,7 +41,7 @@ fn offset(table: &[ParamDef], name: &str) -> usize {
 }
 
 fn get(p: &[f64], name: &str, i: usize) -> f64 {
-    p[offset(Prrr3::TABLE, name) + i]
+    p[offset(Prrr3::new().table(), name) + i]
 }
 
 /// Parameters away from the symmetric nominal set, so that a limb index
@@ -49,7 +49,7 @@ fn get(p: &[f64], name: &str, i: usize) -> f64 {
 fn generic() -> [f64; 38] {
     let mut p = nominal();
     let mut set = |name: &str, values: &[f64]| {
-        let at = offset(Prrr3::TABLE, name);
+        let at = offset(Prrr3::new().table(), name);
         p[at..at + values.len()].copy_from_slice(values);
     };
     set("l1", &[0.49, 0.5, 0.512]);
@@ -251,7 +251,7 @@ fn test_vector_joint_angles() {
 #[test]
 fn test_vector_reduced_matrices() {
     let (z, zd) = test_state();
-    let r = Prrr3::reduced(&nominal(), &z, &zd).expect("the test pose closes");
+    let r = Prrr3::new().reduced(&nominal(), &z, &zd).expect("the test pose closes");
     #[rustfmt::skip]
     let m = Matrix4::new(
         1.6684057004, -0.1604243066, -0.0036557856, -0.0882904480,
@@ -280,7 +280,7 @@ fn test_vector_reduced_matrices() {
 fn loop_closure_residual_vanishes() {
     for (label, p) in parameter_sets() {
         for (z, _) in poses() {
-            assert!(Prrr3::closes(&p, &z), "{label}: {z} should close");
+            assert!(Prrr3::new().closes(&p, &z), "{label}: {z} should close");
             let q = Prrr3::dependent(&p, &z).expect("closes");
             for i in 0..3 {
                 let f = Prrr3::closure_residual(&p, i, &z, q[2 * i], q[2 * i + 1]);
@@ -310,7 +310,7 @@ fn working_mode_follows_the_elbow_signs() {
     }
     // Flipping a sign selects the other branch: same |psi|, opposite sign.
     let mut flipped = p;
-    flipped[offset(Prrr3::TABLE, "elbow") + 2] = 1.0;
+    flipped[offset(Prrr3::new().table(), "elbow") + 2] = 1.0;
     let (z, _) = test_state();
     let a = Prrr3::dependent(&p, &z).expect("closes");
     let b = Prrr3::dependent(&flipped, &z).expect("closes");
@@ -322,16 +322,16 @@ fn unreachable_poses_do_not_close() {
     let p = nominal();
     // Far outside every limb's reach.
     let far = Vector4::new(2.0, 2.0, 0.0, 0.05);
-    assert!(!Prrr3::closes(&p, &far));
+    assert!(!Prrr3::new().closes(&p, &far));
     assert!(Prrr3::dependent(&p, &far).is_none());
-    assert!(Prrr3::reduced(&p, &far, &Vector4::zeros()).is_none());
+    assert!(Prrr3::new().reduced(&p, &far, &Vector4::zeros()).is_none());
     // Limb 2 fully stretched: |d| = L_21 + L_22 exactly, a fold (|cos psi| = 1).
     let reach = get(&p, "l1", 1) + get(&p, "l2", 1);
     let dir = Vector2::new(1.0, 1.0).normalize();
     let pivot = dir * reach;
     let centre = pivot - get(&p, "r", 1) * u(get(&p, "beta", 1));
     let fold = Vector4::new(centre.x, centre.y, 0.0, 0.05);
-    assert!(!Prrr3::closes(&p, &fold), "a fold is not feasible");
+    assert!(!Prrr3::new().closes(&p, &fold), "a fold is not feasible");
     // The margin: |cos psi| < 1 - 1e-3 closes, anything nearer the fold does not.
     let (l1, l2) = (get(&p, "l1", 1), get(&p, "l2", 1));
     let at = |cos_psi: f64| {
@@ -339,13 +339,13 @@ fn unreachable_poses_do_not_close() {
         let c = dir * d - get(&p, "r", 1) * u(get(&p, "beta", 1));
         Vector4::new(c.x, c.y, 0.0, 0.05)
     };
-    assert!(Prrr3::closes(&p, &at(1.0 - 1.1e-3)));
-    assert!(!Prrr3::closes(&p, &at(1.0 - 0.9e-3)));
-    assert!(!Prrr3::closes(&p, &at(1.0 - 1e-6)));
+    assert!(Prrr3::new().closes(&p, &at(1.0 - 1.1e-3)));
+    assert!(!Prrr3::new().closes(&p, &at(1.0 - 0.9e-3)));
+    assert!(!Prrr3::new().closes(&p, &at(1.0 - 1e-6)));
     // The same at the other fold, the limb folded back on itself (|d| = L_22 - L_21);
     // limbs 1 and 3 close there.
-    assert!(Prrr3::closes(&p, &at(-1.0 + 1.1e-3)));
-    assert!(!Prrr3::closes(&p, &at(-1.0 + 0.9e-3)));
+    assert!(Prrr3::new().closes(&p, &at(-1.0 + 1.1e-3)));
+    assert!(!Prrr3::new().closes(&p, &at(-1.0 + 0.9e-3)));
 }
 
 #[test]
@@ -371,8 +371,8 @@ fn parameter_tables_are_the_papers() {
         ("k_link", &[1.0 / 12.0], &[0.0]),
         ("k_platform", &[0.5], &[0.0]),
     ];
-    assert_eq!(Prrr3::TABLE.len(), want.len());
-    for (def, (name, nominal, std)) in Prrr3::TABLE.iter().zip(want) {
+    assert_eq!(Prrr3::new().table().len(), want.len());
+    for (def, (name, nominal, std)) in Prrr3::new().table().iter().zip(want) {
         assert_eq!(def.name, name);
         assert_eq!(def.std, std, "{name} STD");
         for (g, w) in def.nominal.iter().zip(nominal) {
@@ -381,7 +381,7 @@ fn parameter_tables_are_the_papers() {
         assert_eq!(def.len(), nominal.len());
     }
     // Twenty random parameters.
-    assert_eq!(Prrr3::std_values().iter().filter(|s| **s > 0.0).count(), 20);
+    assert_eq!(Prrr3::new().std_values().iter().filter(|s| **s > 0.0).count(), 20);
     // docs/model.md section 7.
     let arm: [(&str, &[f64], &[f64]); 4] = [
         ("l", &[0.5, 0.5], &[0.01; 2]),
@@ -389,10 +389,10 @@ fn parameter_tables_are_the_papers() {
         ("a", &[0.25, 0.25], &[0.01; 2]),
         ("k_link", &[1.0 / 12.0], &[0.0]),
     ];
-    for (def, (name, nominal, std)) in Arm2r::TABLE.iter().zip(arm) {
-        assert_eq!((def.name, def.nominal, def.std), (name, nominal, std));
+    for (def, (name, nominal, std)) in Arm2r::new().table().iter().zip(arm) {
+        assert_eq!((def.name.as_str(), def.nominal.as_slice(), def.std.as_slice()), (name, nominal, std));
     }
-    assert_eq!(Arm2r::TABLE.len(), 4);
+    assert_eq!(Arm2r::new().table().len(), 4);
 }
 
 #[test]
@@ -458,7 +458,7 @@ fn reduced_matrices_are_the_projections_of_the_full_ones() {
             let (r, r_dot) = Prrr3::velocity_map(&p, &z, &zd).expect("closes");
             let m = mass10(&p, &q);
             let c = coriolis10(&p, &q, &(r * zd));
-            let got = Prrr3::reduced(&p, &z, &zd).expect("closes");
+            let got = Prrr3::new().reduced(&p, &z, &zd).expect("closes");
             let what = |name: &str| format!("{label}: {name} at {z}");
             assert_close(&got.m, &(r.transpose() * m * r), 1e-12, &what("M~ = RᵀMR"));
             assert_close(&got.c, &(r.transpose() * m * r_dot + r.transpose() * c * r), 1e-12, &what("C~"));
@@ -474,23 +474,26 @@ fn reduced_matrices_are_the_projections_of_the_full_ones() {
 fn input_matrix_alone_is_the_reduced_one() {
     for (label, p) in parameter_sets() {
         for (z, zd) in poses() {
-            let e = Prrr3::input_matrix(&p, &z).expect("closes");
-            let want = Prrr3::reduced(&p, &z, &zd).expect("closes").e;
+            let e = Prrr3::new().input_matrix(&p, &z).expect("closes");
+            let want = Prrr3::new().reduced(&p, &z, &zd).expect("closes").e;
             assert_close(&e, &want, 1e-15, &format!("{label}: E~ at {z}"));
         }
     }
-    assert!(Prrr3::input_matrix(&nominal(), &Vector4::new(2.0, 2.0, 0.0, 0.05)).is_none());
+    assert!(Prrr3::new().input_matrix(&nominal(), &Vector4::new(2.0, 2.0, 0.0, 0.05)).is_none());
     let (z, zd) = arm_states()[0];
-    assert_eq!(Arm2r::input_matrix(&arm(), &z), Some(Arm2r::reduced(&arm(), &z, &zd).expect("no constraints").e));
+    assert_eq!(
+        Arm2r::new().input_matrix(&arm(), &z),
+        Some(Arm2r::new().reduced(&arm(), &z, &zd).expect("no constraints").e)
+    );
 }
 
 #[test]
 fn reduced_mass_rate_minus_twice_coriolis_is_skew() {
     for (label, p) in parameter_sets() {
         for (z, zd) in poses() {
-            let m_at = |z: &Vector4<f64>| Prrr3::reduced(&p, z, &zd).expect("closes").m;
+            let m_at = |z: &Vector4<f64>| Prrr3::new().reduced(&p, z, &zd).expect("closes").m;
             let m_dot = (m_at(&(z + zd * H)) - m_at(&(z - zd * H))) / (2.0 * H);
-            let c = Prrr3::reduced(&p, &z, &zd).expect("closes").c;
+            let c = Prrr3::new().reduced(&p, &z, &zd).expect("closes").c;
             let n = m_dot - 2.0 * c;
             // Not trivially zero: the skew part is of order |C~|.
             assert!(n.abs().max() > 1e-3, "{label}: Mdot - 2C vanishes at {z}");
@@ -563,7 +566,7 @@ fn kinetic_energy_is_conserved_without_input() {
     for (label, p) in parameter_sets() {
         let (z, zd) = test_state();
         let reduced = |z: &Vector4<f64>, zd: &Vector4<f64>| {
-            let r = Prrr3::reduced(&p, z, zd).expect("the free motion stays feasible");
+            let r = Prrr3::new().reduced(&p, z, zd).expect("the free motion stays feasible");
             (r.m, r.c)
         };
         assert_energy_conserved(label, reduced, z, zd, 0.5);
@@ -573,11 +576,11 @@ fn kinetic_energy_is_conserved_without_input() {
 // The planar 2R arm (docs/model.md section 7).
 
 fn arm() -> [f64; 7] {
-    Arm2r::params(&Arm2r::nominal_values())
+    Arm2r::new().params(&Arm2r::new().nominal_values())
 }
 
 fn arm_get(p: &[f64], name: &str, i: usize) -> f64 {
-    p[offset(Arm2r::TABLE, name) + i]
+    p[offset(Arm2r::new().table(), name) + i]
 }
 
 /// The arm's mass matrix from the kinetic energy of its two links (fixed base).
@@ -609,7 +612,7 @@ fn arm_states() -> Vec<(Vector2<f64>, Vector2<f64>)> {
 fn arm_mass_matrix_is_symmetric_positive_definite() {
     let p = arm();
     for (z, zd) in arm_states() {
-        let r = Arm2r::reduced(&p, &z, &zd).expect("the arm has no constraints");
+        let r = Arm2r::new().reduced(&p, &z, &zd).expect("the arm has no constraints");
         assert_close(&r.m, &r.m.transpose(), 0.0, "M symmetric");
         assert!(cholesky(&r.m).is_some(), "M not positive definite at {z}: {}", r.m);
         assert!(r.m.symmetric_eigen().eigenvalues.min() > 0.0);
@@ -622,8 +625,8 @@ fn arm_mass_matrix_is_symmetric_positive_definite() {
 fn arm_coriolis_is_christoffel_and_mass_rate_minus_twice_coriolis_is_skew() {
     let p = arm();
     for (z, zd) in arm_states() {
-        let at = |z: &Vector2<f64>| Arm2r::reduced(&p, z, &zd).expect("no constraints").m;
-        let c = Arm2r::reduced(&p, &z, &zd).expect("no constraints").c;
+        let at = |z: &Vector2<f64>| Arm2r::new().reduced(&p, z, &zd).expect("no constraints").m;
+        let c = Arm2r::new().reduced(&p, &z, &zd).expect("no constraints").c;
         assert_close(&c, &christoffel(at, &z, &zd), FD_TOL, "C Christoffel");
         let m_dot = (at(&(z + zd * H)) - at(&(z - zd * H))) / (2.0 * H);
         let n = m_dot - 2.0 * c;
@@ -635,7 +638,7 @@ fn arm_coriolis_is_christoffel_and_mass_rate_minus_twice_coriolis_is_skew() {
 fn arm_kinetic_energy_is_conserved_without_input() {
     let p = arm();
     let reduced = |z: &Vector2<f64>, zd: &Vector2<f64>| {
-        let r = Arm2r::reduced(&p, z, zd).expect("no constraints");
+        let r = Arm2r::new().reduced(&p, z, zd).expect("no constraints");
         (r.m, r.c)
     };
     assert_energy_conserved("arm2r", reduced, Vector2::new(0.0, 1.2), Vector2::new(1.0, -2.0), 2.0);
@@ -643,9 +646,18 @@ fn arm_kinetic_energy_is_conserved_without_input() {
 
 #[test]
 fn arm_pose_is_the_tool_tip() {
-    let p = arm();
-    let tip = Arm2r::pose(&p, &Vector2::new(0.0, 0.0));
+    let (arm, p) = (Arm2r::new(), arm());
+    let tip = arm.target(&p, &Vector2::new(0.0, 0.0));
     assert!((tip.x - 1.0).abs() < 1e-15 && tip.y.abs() < 1e-15 && tip.phi == 0.0);
-    let tip = Arm2r::pose(&p, &Vector2::new(PI / 2.0, -PI / 2.0));
+    let tip = arm.target(&p, &Vector2::new(PI / 2.0, -PI / 2.0));
     assert!((tip.x - 0.5).abs() < 1e-15 && (tip.y - 0.5).abs() < 1e-15 && tip.phi == 0.0);
+    // The metrics at the folded pose, against the stretched one.
+    let stretched = arm.target(&p, &Vector2::new(0.0, 0.0));
+    let mut m = [f64::NAN; 6];
+    arm.metrics(&p, &stretched, &Vector2::new(PI / 2.0, -PI / 2.0), &mut m);
+    assert_eq!(arm.metric_names(), ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"]);
+    assert!((m[0] - 0.5f64.sqrt()).abs() < 1e-15, "e_x = |(0.5, 0.5) - (1, 0)|: {}", m[0]);
+    assert_eq!(m[1], 0.0);
+    assert!((m[2] - 0.5).abs() < 1e-15 && (m[3] - 0.5).abs() < 1e-15);
+    assert_eq!((m[4], m[5]), (0.0, 0.0), "phi and a delta the arm does not have");
 }

@@ -2,6 +2,7 @@
 //! (every default filled in, what `summary.json` records) round-trips
 //! through TOML and JSON to the same plan.
 
+use rmuq::Mechanism;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -52,11 +53,7 @@ fn the_paper_example_is_the_papers_experiment() {
     assert_eq!((plan.task.kp.as_slice(), plan.task.kd.as_slice()), ([15.0; 4].as_slice(), [5.0; 4].as_slice()));
     assert_eq!(
         plan.nominal,
-        rmuq::mechanism::MechanismKind::Prrr3
-            .table()
-            .iter()
-            .flat_map(|d| d.nominal.iter().copied())
-            .collect::<Vec<_>>()
+        rmuq::mechanism::Prrr3::new().table().iter().flat_map(|d| d.nominal.iter().copied()).collect::<Vec<_>>()
     );
     assert!(plan.random_matrix.needs_calibration());
 }

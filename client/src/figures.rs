@@ -18,11 +18,13 @@ use crate::results::{Curve, Results};
 /// The figures rmuq draws, named after the paper's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Figure {
-    /// Fig. 2: the nominal response x_E, y_E, phi_E, delta over time.
+    /// Fig. 2: the nominal response over time (every metric that is not an
+    /// error: x_E, y_E, phi_E, delta for the built-ins).
     Nominal,
     /// Fig. 3: the calibrated dispersions sigma_m, sigma_c, sigma_e over time.
     Schedule,
-    /// Fig. 4: mean and mean +/- std of e_x and e_phi for each series.
+    /// Fig. 4: mean and mean +/- std of each error metric (`e_...`: e_x and
+    /// e_phi for the built-ins) for each series.
     Errors,
 }
 
@@ -140,15 +142,43 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, results: &Results, fig
     root.present().map_err(|e| e.to_string())
 }
 
+/// How a figure labels a metric: the built-ins' names in the paper's
+/// notation, with units; any other metric by its own name.
+fn metric_label(metric: &str) -> String {
+    let known = match metric {
+        "e_x" => "e_x [m]",
+        "e_phi" => "e_φ [rad]",
+        "e_q" => "e_q [rad]",
+        "x_e" => "x_E [m]",
+        "y_e" => "y_E [m]",
+        "phi_e" => "φ_E [rad]",
+        "delta" => "δ [m]",
+        other => return other.to_string(),
+    };
+    known.to_string()
+}
+
+/// Whether a metric is a tracking error (`e_...`, Fig. 4) rather than a
+/// response (Fig. 2).
+fn is_error(metric: &str) -> bool {
+    metric.starts_with("e_")
+}
+
+/// Two panels a row, as many rows as `count` needs.
+fn grid(count: usize) -> (usize, usize) {
+    if count <= 1 { (1, 1) } else { (count.div_ceil(2), 2) }
+}
+
 fn nominal<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results) -> Drawn {
     let nominal = results.series(Series::Nominal).expect("checked by applies");
     let (title, body) = root.split_vertically(40);
     caption(&title, "Fig. 2: nominal closed-loop response")?;
-    let panels = body.split_evenly((2, 2));
-    let metrics = [("x_e", "x_E [m]"), ("y_e", "y_E [m]"), ("phi_e", "φ_E [rad]"), ("delta", "δ [m]")];
-    for (area, (metric, label)) in panels.iter().zip(metrics) {
-        let c = nominal.metric(metric);
-        panel(area, label, &[Line::plain("nominal", color(Series::Nominal), &c.t, &c.mean)])?;
+    // The mechanism's responses, in the order the results name them.
+    let metrics: Vec<&String> = nominal.names.iter().filter(|m| !is_error(m)).collect();
+    let panels = body.split_evenly(grid(metrics.len()));
+    for (area, metric) in panels.iter().zip(metrics) {
+        let c = nominal.metric(metric).expect("a named metric has a curve");
+        panel(area, &metric_label(metric), &[Line::plain("nominal", color(Series::Nominal), &c.t, &c.mean)])?;
     }
     Ok(())
 }
@@ -156,11 +186,20 @@ fn nominal<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results)
 fn errors<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results) -> Drawn {
     let (title, body) = root.split_vertically(40);
     caption(&title, "Fig. 4: tracking errors, mean and mean ± std")?;
-    let panels = body.split_evenly((2, 1));
-    for (area, (metric, label)) in panels.iter().zip([("e_x", "e_x [m]"), ("e_phi", "e_φ [rad]")]) {
-        let lines: Vec<Line> =
-            results.series.iter().map(|s| Line::spread(s.series.name(), color(s.series), s.metric(metric))).collect();
-        panel(area, label, &lines)?;
+    let mut metrics: Vec<&String> = Vec::new();
+    for name in results.series.iter().flat_map(|s| &s.names).filter(|m| is_error(m)) {
+        if !metrics.contains(&name) {
+            metrics.push(name);
+        }
+    }
+    let panels = body.split_evenly((metrics.len().max(1), 1));
+    for (area, metric) in panels.iter().zip(metrics) {
+        let lines: Vec<Line> = results
+            .series
+            .iter()
+            .filter_map(|s| Some(Line::spread(s.series.name(), color(s.series), s.metric(metric)?)))
+            .collect();
+        panel(area, &metric_label(metric), &lines)?;
     }
     Ok(())
 }
@@ -191,7 +230,8 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
         let band = l.band.iter().flat_map(|(lo, hi)| lo.iter().chain(hi));
         l.y.iter().chain(band)
     });
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(*y), hi.max(*y)));
+    let finite = values.filter(|y| y.is_finite());
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(*y), hi.max(*y)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -252,6 +292,10 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
         .y_label_formatter(&|y| tick_label(*y, y1 - y0))
         .draw()
         .map_err(err)?;
+    // Nothing is drawn outside the plot: plotters maps a point beyond the
+    // axes (or a non-finite one) to a pixel outside the plotting area, over
+    // the axis labels and the title.
+    let bounds = Rect { x: (0.0, t_end.max(1e-9)), y: (y0, y1) };
     for line in lines {
         if let Some((lo, hi)) = &line.band {
             let outline: Vec<(f64, f64)> = line
@@ -261,16 +305,25 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
                 .map(|(t, y)| (*t, *y))
                 .chain(line.t.iter().zip(lo).rev().map(|(t, y)| (*t, *y)))
                 .collect();
-            chart.draw_series(std::iter::once(Polygon::new(outline, line.color.mix(0.2).filled()))).map_err(err)?;
+            let outline = bounds.clip_polygon(&outline);
+            if outline.len() >= 3 {
+                chart.draw_series(std::iter::once(Polygon::new(outline, line.color.mix(0.2).filled()))).map_err(err)?;
+            }
         }
     }
     for line in lines {
         let style = line.color.stroke_width(2);
+        let points: Vec<(f64, f64)> = line.t.iter().copied().zip(line.y.iter().copied()).collect();
+        let mut pieces = bounds.clip_path(&points).into_iter();
+        let first = pieces.next().unwrap_or_default();
         chart
-            .draw_series(LineSeries::new(line.t.iter().copied().zip(line.y.iter().copied()), style))
+            .draw_series(LineSeries::new(first, style))
             .map_err(err)?
             .label(line.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+        for piece in pieces {
+            chart.draw_series(LineSeries::new(piece, style)).map_err(err)?;
+        }
     }
     chart
         .configure_series_labels()
@@ -280,6 +333,134 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
         .position(legend_corner(lines, (0.0, t_end), (y0, y1)))
         .draw()
         .map_err(err)
+}
+
+/// The data ranges of a plot, to which every drawn line is clipped.
+#[derive(Clone, Copy, Debug)]
+struct Rect {
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Rect {
+    fn contains(&self, (x, y): (f64, f64)) -> bool {
+        x >= self.x.0 && x <= self.x.1 && y >= self.y.0 && y <= self.y.1
+    }
+
+    /// The parts of the polyline `points` inside the rectangle, each a
+    /// polyline of its own: a segment that crosses the border ends (or
+    /// starts) at the crossing, and a non-finite point breaks the line.
+    fn clip_path(&self, points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+        let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
+        let mut current: Vec<(f64, f64)> = Vec::new();
+        let finite = |(x, y): (f64, f64)| x.is_finite() && y.is_finite();
+        let mut flush = |current: &mut Vec<(f64, f64)>| {
+            if !current.is_empty() {
+                pieces.push(std::mem::take(current));
+            }
+        };
+        for (i, &p) in points.iter().enumerate() {
+            let prev = i.checked_sub(1).map(|j| points[j]).filter(|&q| finite(q));
+            if !finite(p) {
+                flush(&mut current);
+                continue;
+            }
+            match prev {
+                None => {
+                    if self.contains(p) {
+                        current.push(p);
+                    }
+                }
+                Some(q) => match self.clip_segment(q, p) {
+                    Some((a, b)) => {
+                        if current.last() != Some(&a) {
+                            flush(&mut current);
+                            current.push(a);
+                        }
+                        current.push(b);
+                        if b != p {
+                            flush(&mut current);
+                        }
+                    }
+                    None => flush(&mut current),
+                },
+            }
+        }
+        flush(&mut current);
+        pieces
+    }
+
+    /// The part of segment `a`-`b` inside the rectangle (Liang–Barsky).
+    fn clip_segment(&self, a: (f64, f64), b: (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [(-dx, a.0 - self.x.0), (dx, self.x.1 - a.0), (-dy, a.1 - self.y.0), (dy, self.y.1 - a.1)] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else if p < 0.0 {
+                t0 = t0.max(q / p);
+            } else {
+                t1 = t1.min(q / p);
+            }
+        }
+        if t0 > t1 {
+            return None;
+        }
+        let at = |t: f64| {
+            if t == 0.0 {
+                a
+            } else if t == 1.0 {
+                b
+            } else {
+                (a.0 + t * dx, a.1 + t * dy)
+            }
+        };
+        // Rounding may leave a crossing a hair outside: pin it to the border.
+        let pin = |(x, y): (f64, f64)| (x.clamp(self.x.0, self.x.1), y.clamp(self.y.0, self.y.1));
+        Some((pin(at(t0)), pin(at(t1))))
+    }
+
+    /// The polygon `points` cut to the rectangle (Sutherland–Hodgman, one
+    /// border at a time); non-finite vertices are left out.
+    fn clip_polygon(&self, points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+        let mut poly: Vec<(f64, f64)> =
+            points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        type Border = (fn(&Rect, (f64, f64)) -> bool, fn(&Rect, (f64, f64), (f64, f64)) -> (f64, f64));
+        let borders: [Border; 4] = [
+            (|r, p| p.0 >= r.x.0, |r, a, b| cross_x(a, b, r.x.0)),
+            (|r, p| p.0 <= r.x.1, |r, a, b| cross_x(a, b, r.x.1)),
+            (|r, p| p.1 >= r.y.0, |r, a, b| cross_y(a, b, r.y.0)),
+            (|r, p| p.1 <= r.y.1, |r, a, b| cross_y(a, b, r.y.1)),
+        ];
+        for (inside, cross) in borders {
+            let input = std::mem::take(&mut poly);
+            for (i, &p) in input.iter().enumerate() {
+                let q = input[(i + input.len() - 1) % input.len()];
+                match (inside(self, q), inside(self, p)) {
+                    (true, true) => poly.push(p),
+                    (true, false) => poly.push(cross(self, q, p)),
+                    (false, true) => {
+                        poly.push(cross(self, q, p));
+                        poly.push(p);
+                    }
+                    (false, false) => {}
+                }
+            }
+        }
+        poly
+    }
+}
+
+/// Where segment `a`-`b` meets the vertical line at `x`.
+fn cross_x(a: (f64, f64), b: (f64, f64), x: f64) -> (f64, f64) {
+    (x, a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0))
+}
+
+/// Where segment `a`-`b` meets the horizontal line at `y`.
+fn cross_y(a: (f64, f64), b: (f64, f64), y: f64) -> (f64, f64) {
+    (a.0 + (b.0 - a.0) * (y - a.1) / (b.1 - a.1), y)
 }
 
 #[cfg(test)]
@@ -301,5 +482,45 @@ mod tests {
         let line = Line::plain("rising", RGBColor(0, 0, 0), &t, &rising);
         let corner = legend_corner(&[line], (0.0, 10.0), (0.0, 1.0));
         assert!(matches!(corner, SeriesLabelPosition::UpperLeft), "a rising curve leaves the upper left free");
+    }
+
+    #[test]
+    fn a_spike_above_the_plot_is_cut_at_its_top() {
+        let r = Rect { x: (0.0, 4.0), y: (0.0, 1.0) };
+        // A spike to 3 between t = 1 and t = 3, then a gap (NaN), then a point inside.
+        let points = [(0.0, 0.5), (1.0, 0.5), (2.0, 3.0), (3.0, 0.5), (3.5, f64::NAN), (4.0, 0.2)];
+        let pieces = r.clip_path(&points);
+        for piece in &pieces {
+            for p in piece {
+                assert!(r.contains(*p), "{p:?} is outside the plot");
+            }
+        }
+        // Up to the crossing at y = 1 (t = 1.2), from the crossing down (t = 2.8), and the lone last point.
+        assert_eq!(pieces.len(), 3, "{pieces:?}");
+        assert_eq!(pieces[0], vec![(0.0, 0.5), (1.0, 0.5), (1.2, 1.0)]);
+        let (t, y) = pieces[1][0];
+        assert!((t - 2.8).abs() < 1e-12 && y == 1.0, "{pieces:?}");
+        assert_eq!(pieces[1].last(), Some(&(3.0, 0.5)));
+        assert_eq!(pieces[2], vec![(4.0, 0.2)]);
+        // A line wholly inside is drawn as it is.
+        assert_eq!(r.clip_path(&points[..2]), vec![points[..2].to_vec()]);
+    }
+
+    #[test]
+    fn a_band_is_cut_to_the_plot() {
+        let r = Rect { x: (0.0, 2.0), y: (0.0, 1.0) };
+        let band = [(0.0, 0.8), (1.0, 2.0), (2.0, 0.8), (2.0, 0.2), (1.0, -1.0), (0.0, 0.2)];
+        let cut = r.clip_polygon(&band);
+        assert!(cut.len() >= 6, "{cut:?}");
+        assert!(cut.iter().all(|p| r.contains(*p)), "{cut:?}");
+        assert!(cut.iter().any(|p| p.1 == 1.0) && cut.iter().any(|p| p.1 == 0.0), "touches both borders: {cut:?}");
+    }
+
+    #[test]
+    fn the_y_range_ignores_values_that_cannot_be_drawn() {
+        let t = [0.0, 1.0, 2.0];
+        let y = [0.1, f64::INFINITY, f64::NAN];
+        let (lo, hi) = y_range(&[Line::plain("x", RGBColor(0, 0, 0), &t, &y)]);
+        assert!(lo.is_finite() && hi.is_finite() && lo < 0.1 && hi > 0.1, "{lo} {hi}");
     }
 }

@@ -36,7 +36,7 @@ pub fn run(
             Ok(())
         });
         // A send fails only once the writer has failed; its error is reported below.
-        let outcome = rmuq::run(plan, &pool, stop, &RunOptions { trace }, &mut |w: Window| {
+        let outcome = rmuq::run(plan, &pool, stop, &RunOptions { trace, ..RunOptions::default() }, &mut |w: Window| {
             let _ = windows.send(w);
         });
         drop(windows);

@@ -9,7 +9,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER, TRACE_HEADER};
+use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER};
 use rmuq::{Plan, RunSummary, Window};
 
 use crate::error::{Error, Result};
@@ -51,6 +51,8 @@ impl CsvFile {
 /// The files of one study run in one directory.
 pub struct OutputDir {
     dir: PathBuf,
+    /// The plan's metric names, in the order of every window's summaries.
+    metrics: Vec<String>,
     stats: CsvFile,
     schedule: Option<CsvFile>,
     paths: Option<CsvFile>,
@@ -69,9 +71,10 @@ impl OutputDir {
         }
         Ok(OutputDir {
             dir: dir.to_path_buf(),
+            metrics: plan.metrics.clone(),
             stats: CsvFile::create(dir, STATS, STATS_HEADER)?,
             schedule: calibrates(plan).then(|| CsvFile::create(dir, SCHEDULE, SCHEDULE_HEADER)).transpose()?,
-            paths: trace.then(|| CsvFile::create(dir, PATHS, TRACE_HEADER)).transpose()?,
+            paths: trace.then(|| CsvFile::create(dir, PATHS, &report::trace_header(&plan.metrics))).transpose()?,
         })
     }
 
@@ -81,14 +84,14 @@ impl OutputDir {
 
     /// Appends one window's rows and flushes them.
     pub fn write(&mut self, window: &Window) -> Result<()> {
-        self.stats.write(|out| report::write_stats(out, window))?;
+        self.stats.write(|out| report::write_stats(out, &self.metrics, window))?;
         self.stats.flush()?;
         if let Some(schedule) = &mut self.schedule {
             schedule.write(|out| report::write_schedule(out, window))?;
             schedule.flush()?;
         }
         if let Some(paths) = &mut self.paths {
-            paths.write(|out| report::write_traces(out, &window.traces))?;
+            paths.write(|out| report::write_traces(out, self.metrics.len(), &window.traces))?;
             paths.flush()?;
         }
         Ok(())

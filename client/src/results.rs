@@ -7,7 +7,6 @@
 use std::path::Path;
 
 use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER};
-use rmuq::stats::METRICS;
 use rmuq::{Series, Window};
 
 use crate::error::{Error, Result};
@@ -21,17 +20,20 @@ pub struct Curve {
     pub std: Vec<f64>,
 }
 
-/// Every metric of one series, indexed like [`METRICS`].
+/// Every metric of one series, in the order the file names them (the
+/// mechanism's: `stats.csv` carries the names, so nothing here knows them).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeriesCurves {
     pub series: Series,
+    /// Metric names, in first-seen order; `metrics[i]` is the curve of `names[i]`.
+    pub names: Vec<String>,
     pub metrics: Vec<Curve>,
 }
 
 impl SeriesCurves {
-    pub fn metric(&self, name: &str) -> &Curve {
-        let i = METRICS.iter().position(|m| *m == name).expect("a known metric");
-        &self.metrics[i]
+    /// The curve of metric `name`, `None` if the study does not report it.
+    pub fn metric(&self, name: &str) -> Option<&Curve> {
+        self.names.iter().position(|m| m == name).map(|i| &self.metrics[i])
     }
 }
 
@@ -74,11 +76,12 @@ impl Results {
     }
 
     /// The same results from windows (a study watched from the server), through the same CSV form.
-    pub fn from_windows(windows: &[Window], calibrated: bool) -> Results {
+    /// `metrics` names the windows' summaries (the plan's).
+    pub fn from_windows(windows: &[Window], metrics: &[String], calibrated: bool) -> Results {
         let mut stats = format!("{STATS_HEADER}\n").into_bytes();
         let mut schedule = format!("{SCHEDULE_HEADER}\n").into_bytes();
         for w in windows {
-            report::write_stats(&mut stats, w).expect("writing to memory cannot fail");
+            report::write_stats(&mut stats, metrics, w).expect("writing to memory cannot fail");
             report::write_schedule(&mut schedule, w).expect("writing to memory cannot fail");
         }
         let text = |b: Vec<u8>| String::from_utf8(b).expect("the report writes UTF-8");
@@ -118,21 +121,29 @@ pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
             return Err(format!("line {line}: expected 12 fields, found {}", f.len()));
         }
         let series = Series::from_name(series).ok_or_else(|| format!("line {line}: unknown series {series:?}"))?;
-        let metric = METRICS
-            .iter()
-            .position(|m| *m == metric)
-            .ok_or_else(|| format!("line {line}: unknown metric {metric:?}"))?;
+        if metric.is_empty() {
+            return Err(format!("line {line}: the metric name is empty"));
+        }
         if mean.is_empty() {
             continue;
         }
         let index = match out.iter().position(|s| s.series == series) {
             Some(k) => k,
             None => {
-                out.push(SeriesCurves { series, metrics: vec![Curve::default(); METRICS.len()] });
+                out.push(SeriesCurves { series, names: Vec::new(), metrics: Vec::new() });
                 out.len() - 1
             }
         };
-        let curve = &mut out[index].metrics[metric];
+        let curves = &mut out[index];
+        let at = match curves.names.iter().position(|m| m == metric) {
+            Some(i) => i,
+            None => {
+                curves.names.push(metric.to_string());
+                curves.metrics.push(Curve::default());
+                curves.names.len() - 1
+            }
+        };
+        let curve = &mut curves.metrics[at];
         curve.t.push(number(t, "t", line)?);
         curve.mean.push(number(mean, "mean", line)?);
         curve.std.push(number(std, "std", line)?);
@@ -175,11 +186,11 @@ mod tests {
         );
         let curves = parse_stats(&text).unwrap();
         assert_eq!(curves[0].series, Series::Nominal);
-        let p = curves[1].metric("e_x");
+        let p = curves[1].metric("e_x").unwrap();
         assert_eq!(p.t, vec![0.0, 1.0]);
         assert_eq!(p.mean, vec![0.1, 0.3]);
         assert_eq!(p.std, vec![0.01, 0.02]);
-        assert!(curves[1].metric("e_phi").t.is_empty());
+        assert!(curves[1].metric("e_phi").is_none(), "a metric without rows has no curve");
     }
 
     #[test]

@@ -20,7 +20,7 @@ fn tiny() -> Study {
 fn csv(windows: &[Window]) -> Vec<u8> {
     let mut out = Vec::new();
     for w in windows {
-        rmuq::report::write_stats(&mut out, w).unwrap();
+        rmuq::report::write_stats(&mut out, &builtin_metrics(), w).unwrap();
     }
     out
 }
@@ -119,4 +119,9 @@ fn refusals_name_the_field_and_paging_returns_everything() {
     assert_eq!(listed, want, "three pages of one");
     let mine = client.list(&ListFilter { owner: Some("someone-else".into()), ..ListFilter::default() }).unwrap();
     assert!(mine.is_empty());
+}
+
+/// The metric names of the built-in mechanisms, which every study here uses.
+fn builtin_metrics() -> Vec<String> {
+    rmuq::mechanism::PLANAR_METRICS.map(String::from).to_vec()
 }

@@ -68,6 +68,22 @@ fn thread_count_does_not_change_a_byte() {
 }
 
 #[test]
+fn the_scalar_build_forced_by_the_environment_writes_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let mut files = Vec::new();
+    for simd in ["auto", "scalar"] {
+        let out = dir.path().join(format!("out-{simd}"));
+        let args = ["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q", "--no-figures"];
+        let o = rmuq().env("RMUQ_SIMD", simd).args(args).output().unwrap();
+        ok(&o);
+        files.push((std::fs::read(out.join("stats.csv")).unwrap(), std::fs::read(out.join("schedule.csv")).unwrap()));
+    }
+    assert!(files[0].0.len() > 1000);
+    assert!(files[0] == files[1], "RMUQ_SIMD=scalar changed the output");
+}
+
+#[test]
 fn constant_dispersions_write_no_schedule_and_traces_write_paths() {
     let dir = tempfile::tempdir().unwrap();
     let study = study(
@@ -85,7 +101,7 @@ fn constant_dispersions_write_no_schedule_and_traces_write_paths() {
     assert!(!out.join("schedule.csv").exists());
     assert!(!out.join("fig3-schedule.png").exists());
     let paths = std::fs::read_to_string(out.join("paths.csv")).unwrap();
-    assert_eq!(paths.lines().next(), Some(rmuq::report::TRACE_HEADER));
+    assert_eq!(paths.lines().next(), Some("series,sample,step,e_x,e_phi,x_e,y_e,phi_e,delta"));
     // Two traced samples of the random-matrix series (and the nominal one) at 21 steps.
     let rm_rows = paths.lines().filter(|l| l.starts_with("random_matrix,")).count();
     assert_eq!(rm_rows, 2 * 21);

@@ -16,7 +16,7 @@
 
 use std::collections::BTreeMap;
 
-use rmuq::stats::{METRICS, SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
+use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, UncertaintySpec,
 };
@@ -243,8 +243,28 @@ impl TryFrom<v1::Window> for Window {
 
     fn try_from(w: v1::Window) -> Result<Window, ConvertError> {
         let steps = each("window.steps", w.steps, step_from_pb)?;
+        same_metric_count(&steps)?;
         Ok(Window { total_steps: w.total_steps, steps, traces: Vec::new() })
     }
+}
+
+/// Every summary of a window covers the same metrics (the study's), so a
+/// summary with a different count is damaged; it is named by its field.
+fn same_metric_count(steps: &[StepStats]) -> Result<(), ConvertError> {
+    let mut want = None;
+    for (i, step) in steps.iter().enumerate() {
+        for (j, series) in step.series.iter().enumerate() {
+            let Some(stats) = &series.stats else { continue };
+            let count = *want.get_or_insert(stats.metrics.len());
+            if stats.metrics.len() != count {
+                return Err(ConvertError::new(
+                    format!("window.steps[{i}].series[{j}].stats.metrics"),
+                    format!("expected {count} metrics, as in the rest of the window, got {}", stats.metrics.len()),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Converts every element of a repeated field; a refused one is named by its index.
@@ -295,13 +315,14 @@ fn series_step_from_pb(field: &str, s: v1::SeriesStep) -> Result<SeriesStep, Con
     let stats = match s.stats {
         None => None,
         Some(st) => {
+            // As many as the study's mechanism reports (`StudyRecord.metrics` names them).
             let metrics: Vec<Summary> = st.metrics.iter().map(metric_from_pb).collect();
-            let metrics: [Summary; METRICS.len()] = metrics.try_into().map_err(|m: Vec<Summary>| {
-                ConvertError::new(
+            if metrics.is_empty() {
+                return Err(ConvertError::new(
                     format!("{field}.stats.metrics"),
-                    format!("expected {} metrics ({}), got {}", METRICS.len(), METRICS.join(", "), m.len()),
-                )
-            })?;
+                    "expected one summary per metric of the study's mechanism, got none",
+                ));
+            }
             Some(StepSummary { metrics, cond_mean: st.cond_mean, cond_max: st.cond_max })
         }
     };
@@ -408,6 +429,7 @@ pub fn field_errors(bad: &BadRequest) -> InvalidStudy {
 mod tests {
     use super::*;
     use prost::Message;
+    use rmuq::Mechanism;
 
     /// Round trip through the message *and* its wire bytes.
     fn wire_study(s: &Study) -> Study {
@@ -566,14 +588,15 @@ mod tests {
     #[test]
     fn engine_windows_round_trip_bit_for_bit() {
         let (windows, _) = engine_run(COMPARE);
+        let metrics = rmuq::mechanism::AnyMechanism::builtin("prrr3").unwrap().metric_names();
         assert!(windows.len() > 1);
         for w in &windows {
             let back = wire_window(w);
             assert_eq!(back, *w);
             // Bit-level: the CSV the client writes must be the engine's.
             let (mut a, mut b) = (Vec::new(), Vec::new());
-            rmuq::report::write_stats(&mut a, w).unwrap();
-            rmuq::report::write_stats(&mut b, &back).unwrap();
+            rmuq::report::write_stats(&mut a, &metrics, w).unwrap();
+            rmuq::report::write_stats(&mut b, &metrics, &back).unwrap();
             assert_eq!(a, b);
             assert!(back.steps.iter().all(|s| s.sigma.is_some() && s.series.len() == 3));
         }
@@ -603,6 +626,9 @@ mod tests {
         pb.steps[1].series[2].stats.as_mut().unwrap().metrics.pop();
         let err = Window::try_from(pb).unwrap_err();
         assert_eq!(err.field, "window.steps[1].series[2].stats.metrics");
+        let mut pb = v1::Window::from(&windows[0]);
+        pb.steps[0].series[1].stats.as_mut().unwrap().metrics.clear();
+        assert_eq!(Window::try_from(pb).unwrap_err().field, "window.steps[0].series[1].stats.metrics");
         let mut pb = v1::Window::from(&windows[0]);
         pb.steps[0].series[0].series = 0;
         assert_eq!(Window::try_from(pb).unwrap_err().field, "window.steps[0].series[0].series");

@@ -8,7 +8,7 @@
 See docs/python.md.
 """
 
-from .client import METRICS, STATISTICS, Client, Result, SeriesResult, StudyError, run
+from .client import STATISTICS, Client, Result, SeriesResult, StudyError, run
 from .study import load
 
-__all__ = ["Client", "Result", "SeriesResult", "StudyError", "METRICS", "STATISTICS", "load", "run"]
+__all__ = ["Client", "Result", "SeriesResult", "StudyError", "STATISTICS", "load", "run"]

@@ -16,7 +16,6 @@ from .study import to_message
 study_pb2, stats_pb2, studies_pb2, studies_pb2_grpc = _stubs.load()
 
 DEFAULT_SERVER = "127.0.0.1:50051"
-METRICS = ("e_x", "e_phi", "x_e", "y_e", "phi_e", "delta")
 STATISTICS = ("mean", "std", "min", "max", "p05", "p50", "p95")
 SERIES = {
     stats_pb2.SERIES_NOMINAL: "nominal",
@@ -41,13 +40,15 @@ def _error(e):
 
 class SeriesResult:
     """Per-step statistics of one series: ``stats[metric][statistic]`` is a list over steps
-    (None where no sample was running); ``n`` and ``lost`` count samples per step."""
+    (None where no sample was running); ``n`` and ``lost`` count samples per step.
+    ``metrics`` names the metrics, in the server's order (the study's mechanism's)."""
 
-    def __init__(self):
+    def __init__(self, metrics):
+        self.metrics = tuple(metrics)
         self.n = []
         self.lost = []
         self.redraws = []
-        self.stats = {m: {s: [] for s in STATISTICS} for m in METRICS}
+        self.stats = {m: {s: [] for s in STATISTICS} for m in self.metrics}
 
     def mean(self, metric):
         return self.stats[metric]["mean"]
@@ -60,7 +61,9 @@ class SeriesResult:
         self.lost.append(step.lost)
         self.redraws.append(step.redraws)
         has = step.HasField("stats")
-        for i, metric in enumerate(METRICS):
+        if has and len(step.stats.metrics) != len(self.metrics):
+            raise StudyError("DATA_LOSS", f"expected {len(self.metrics)} metrics, got {len(step.stats.metrics)}")
+        for i, metric in enumerate(self.metrics):
             summary = step.stats.metrics[i] if has else None
             for s in STATISTICS:
                 self.stats[metric][s].append(getattr(summary, s) if has else None)
@@ -68,12 +71,14 @@ class SeriesResult:
 
 class Result:
     """A finished study: ``t`` and ``steps`` per step, ``series[name]``
-    (``nominal``, ``parametric``, ``random_matrix``), ``sigma`` (the
+    (``nominal``, ``parametric``, ``random_matrix``), ``metrics`` (the names
+    of the reported metrics, from the study record), ``sigma`` (the
     dispersions per step, when the random-matrix series ran) and ``summary``
     (the end-of-study summary as a dict, as in summary.json)."""
 
-    def __init__(self, study_id):
+    def __init__(self, study_id, metrics):
         self.id = study_id
+        self.metrics = tuple(metrics)
         self.steps = []
         self.t = []
         self.series = {}
@@ -85,7 +90,7 @@ class Result:
             self.steps.append(step.step)
             self.t.append(step.t)
             for s in step.series:
-                self.series.setdefault(SERIES[s.series], SeriesResult())._add(s)
+                self.series.setdefault(SERIES[s.series], SeriesResult(self.metrics))._add(s)
             if step.HasField("sigma"):
                 if self.sigma is None:
                     self.sigma = {k: [] for k in ("sigma_m", "sigma_c", "sigma_e", "clamped")}
@@ -226,10 +231,12 @@ class Client:
         started = time.monotonic()
         record = self.create(study)
         remaining = None if timeout is None else max(timeout - (time.monotonic() - started), 0.001)
-        result = Result(record.name.removeprefix("studies/"))
+        result = Result(record.name.removeprefix("studies/"), record.metrics)
         for event in self.watch(record.name, timeout=remaining):
             kind = event.WhichOneof("event")
-            if kind == "window":
+            if kind == "snapshot":
+                result.metrics = tuple(event.snapshot.metrics)
+            elif kind == "window":
                 result._add(event.window)
             elif kind == "summary":
                 result.summary = _summary_dict(event.summary)

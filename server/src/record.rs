@@ -38,11 +38,13 @@ pub fn parse_name(name: &str) -> Option<StudyId> {
 /// The API view of a stored study. Blobs that do not decode (they were
 /// written by this server, so that means a damaged file) show as absent.
 pub fn record(row: &StudyRow) -> v1::StudyRecord {
+    let study = v1::Study::decode(row.spec.as_slice()).ok();
     v1::StudyRecord {
         name: name(row.id),
         owner: row.owner.clone(),
         state: row.state as i32,
-        study: v1::Study::decode(row.spec.as_slice()).ok(),
+        metrics: study.as_ref().map(metric_names).unwrap_or_default(),
+        study,
         priority: row.priority,
         request_id: row.request_id.clone(),
         create_time: Some(timestamp(row.create_time)),
@@ -54,6 +56,14 @@ pub fn record(row: &StudyRow) -> v1::StudyRecord {
         error: row.error.as_deref().and_then(|e| RpcStatus::decode(e).ok()),
         summary: row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()),
     }
+}
+
+/// The names of the metrics that `study` reports, as validation resolves
+/// its mechanism (empty for a study that no longer validates). Limits are
+/// left out: they decide whether a study may run, not what it reports.
+fn metric_names(study: &v1::Study) -> Vec<String> {
+    let unlimited = rmuq::Limits { max_samples: u64::MAX, max_steps: u64::MAX };
+    rmuq::validate(&rmuq::Study::from(study.clone()), &unlimited).map(|plan| plan.metrics).unwrap_or_default()
 }
 
 #[cfg(test)]

@@ -6,13 +6,15 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::{Domain, Mechanism, ParamDef, Pose, Reduced, ReducedBatch, chain_blocks};
-use crate::factor::Square;
-use crate::lanes::{LANES, Lanes, Real};
+use super::{Domain, Dynamics, Mechanism, PLANAR_METRICS, ParamDef, Pose, Reduced, chain_blocks};
 
-/// The planar 2R arm.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Arm2r;
+/// The planar 2R arm, with its parameter table. It has no lane code of its
+/// own: the engine runs it through [`super::Lanewise`], the path any robot
+/// without one takes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arm2r {
+    table: Vec<ParamDef>,
+}
 
 const L: usize = 0;
 const M: usize = 2;
@@ -20,66 +22,88 @@ const A: usize = 4;
 const K_LINK: usize = 6;
 const COUNT: usize = 7;
 
-const TABLE: &[ParamDef] = &[
-    ParamDef {
-        name: "l",
-        nominal: &[0.5, 0.5],
-        std: &[0.01; 2],
-        unit: "m",
-        doc: "link lengths L_1, L_2",
-        domain: Domain::Positive,
-    },
-    ParamDef {
-        name: "m",
-        nominal: &[1.0, 1.0],
-        std: &[0.05; 2],
-        unit: "kg",
-        doc: "link masses m_1, m_2",
-        domain: Domain::Positive,
-    },
-    ParamDef {
-        name: "a",
-        nominal: &[0.25, 0.25],
-        std: &[0.01; 2],
-        unit: "m",
-        doc: "centres of mass a_1, a_2 from each link's joint",
-        domain: Domain::Positive,
-    },
-    ParamDef {
-        name: "k_link",
-        nominal: &[1.0 / 12.0],
-        std: &[0.0],
-        unit: "1",
-        doc: "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)",
-        domain: Domain::Positive,
-    },
-];
+impl Arm2r {
+    pub fn new() -> Arm2r {
+        let table = vec![
+            ParamDef::new("l", &[0.5, 0.5], 0.01, "m", Domain::Positive, "link lengths L_1, L_2"),
+            ParamDef::new("m", &[1.0, 1.0], 0.05, "kg", Domain::Positive, "link masses m_1, m_2"),
+            ParamDef::new(
+                "a",
+                &[0.25, 0.25],
+                0.01,
+                "m",
+                Domain::Positive,
+                "centres of mass a_1, a_2 from each link's joint",
+            ),
+            ParamDef::new(
+                "k_link",
+                &[1.0 / 12.0],
+                0.0,
+                "1",
+                Domain::Positive,
+                "link inertia factor: I = k_link m L^2 (assumption: slender rod, 1/12)",
+            ),
+        ];
+        Arm2r { table }
+    }
+}
 
-impl Mechanism<2> for Arm2r {
+impl Default for Arm2r {
+    fn default() -> Arm2r {
+        Arm2r::new()
+    }
+}
+
+impl Mechanism for Arm2r {
+    fn name(&self) -> &str {
+        "arm2r"
+    }
+
+    fn coordinates(&self) -> Vec<String> {
+        vec!["theta_1 (rad)".into(), "theta_2 (rad)".into()]
+    }
+
+    fn table(&self) -> &[ParamDef] {
+        &self.table
+    }
+
+    // Assumption: a reach from a bent pose to a more extended one, away from theta_2 = 0.
+    fn default_z0(&self) -> Vec<f64> {
+        vec![0.0, 1.2]
+    }
+
+    fn default_z_end(&self) -> Vec<f64> {
+        vec![0.6, 0.8]
+    }
+
+    fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
+        self.closes(&self.params(p), &Vector2::from_column_slice(z))
+    }
+
+    fn metric_names(&self) -> Vec<String> {
+        PLANAR_METRICS.map(String::from).to_vec()
+    }
+}
+
+impl Dynamics<2> for Arm2r {
     type Params = [f64; COUNT];
     /// Nothing to prepare: the arm has no parameter angles.
     type Prepared = [f64; COUNT];
+    type Target = Pose;
 
-    const NAME: &'static str = "arm2r";
-    const COORDINATES: [&'static str; 2] = ["theta_1 (rad)", "theta_2 (rad)"];
-    const TABLE: &'static [ParamDef] = TABLE;
-    // Assumption: a reach from a bent pose to a more extended one, away from theta_2 = 0.
-    const Z0: [f64; 2] = [0.0, 1.2];
-    const Z_END: [f64; 2] = [0.6, 0.8];
-
-    fn params(values: &[f64]) -> [f64; COUNT] {
+    fn params(&self, values: &[f64]) -> [f64; COUNT] {
         values.try_into().expect("arm2r takes 7 parameter values")
     }
 
-    fn closes(_p: &[f64; COUNT], z: &Vector2<f64>) -> bool {
+    fn closes(&self, _p: &[f64; COUNT], z: &Vector2<f64>) -> bool {
         z.iter().all(|x| x.is_finite())
     }
 
-    fn prepare(p: &[f64; COUNT], _base: Option<&[f64; COUNT]>) -> [f64; COUNT] {
+    fn prepare(&self, p: &[f64; COUNT], _base: Option<&[f64; COUNT]>) -> [f64; COUNT] {
         *p
     }
 
-    fn reduced_with(p: &[f64; COUNT], z: &Vector2<f64>, zd: &Vector2<f64>) -> Option<Reduced<2>> {
+    fn reduced_with(&self, p: &[f64; COUNT], z: &Vector2<f64>, zd: &Vector2<f64>) -> Option<Reduced<2>> {
         let k = p[K_LINK];
         let i1 = k * p[M] * p[L] * p[L];
         let i2 = k * p[M + 1] * p[L + 1] * p[L + 1];
@@ -88,34 +112,18 @@ impl Mechanism<2> for Arm2r {
         Some(Reduced { m: block(m), c: block(c), e: Matrix2::identity() })
     }
 
-    /// The arm is too small to gain from SIMD lanes: a batch is its samples one by one.
-    type Batch = [[f64; COUNT]; LANES];
-
-    fn batch(sets: [&[f64; COUNT]; LANES]) -> Self::Batch {
-        sets.map(|s| *s)
+    fn target(&self, p: &[f64; COUNT], z_end: &Vector2<f64>) -> Pose {
+        pose(p, z_end)
     }
 
-    fn set_lane_param(batch: &mut Self::Batch, lane: usize, index: usize, value: f64) {
-        batch[lane][index] = value;
+    fn metrics(&self, p: &[f64; COUNT], target: &Pose, z: &Vector2<f64>, out: &mut [f64]) {
+        pose(p, z).metrics(target, out)
     }
+}
 
-    fn prepare_lane(_batch: &mut Self::Batch, _lane: usize, _base: &[f64; COUNT]) {}
-
-    fn reduced_batch(p: &Self::Batch, z: &[Lanes; 2], zd: &[Lanes; 2]) -> ReducedBatch<2> {
-        let lane = |v: &[Lanes; 2], j: usize| Vector2::new(v[0].0[j], v[1].0[j]);
-        ReducedBatch::of(&std::array::from_fn(|j| Self::reduced_with(&p[j], &lane(z, j), &lane(zd, j))))
-    }
-
-    fn input_matrix_batch(p: &Self::Batch, z: &[Lanes; 2]) -> (Square<Lanes, 2>, [bool; LANES]) {
-        let zero = [Lanes::zero(); 2];
-        let batch = Self::reduced_batch(p, z, &zero);
-        (batch.e, batch.closes)
-    }
-
-    /// Tool-tip position and orientation from the given (nominal) link lengths.
-    fn pose(p: &[f64; COUNT], z: &Vector2<f64>) -> Pose {
-        let (s1, c1) = z[0].sin_cos();
-        let (s12, c12) = (z[0] + z[1]).sin_cos();
-        Pose { x: p[L] * c1 + p[L + 1] * c12, y: p[L] * s1 + p[L + 1] * s12, phi: z[0] + z[1], delta: 0.0 }
-    }
+/// Tool-tip position and orientation from the given (nominal) link lengths.
+fn pose(p: &[f64; COUNT], z: &Vector2<f64>) -> Pose {
+    let (s1, c1) = z[0].sin_cos();
+    let (s12, c12) = (z[0] + z[1]).sin_cos();
+    Pose { x: p[L] * c1 + p[L + 1] * c12, y: p[L] * s1 + p[L + 1] * s12, phi: z[0] + z[1], delta: 0.0 }
 }

@@ -1,11 +1,28 @@
 //! Mechanisms: the robots whose equations of motion the engine integrates.
 //!
-//! The engine only ever sees a mechanism through [`Mechanism`]: a flat table
-//! of named physical parameters (so the study file can override any of them
-//! and the parametric model can perturb any of them without knowing what
-//! they mean), and the reduced matrices `M~`, `C~`, `E~` at a state. Adding a
-//! robot means one new file here and one arm in [`MechanismKind`]; the
-//! engine, the models and the statistics do not change.
+//! A mechanism is an *instance*, not a type with tables in constants: a robot
+//! read from a file at run time builds its parameter table, its coordinates
+//! and its metric names as data, exactly as the built-ins do. The contract
+//! has three layers, so that a new robot writes only what it must:
+//!
+//! - [`Mechanism`] (object-safe, `&self`): what validation, the study file and
+//!   the output writers need — name, coordinates (hence the number of them),
+//!   the parameter table, the default task, whether a pose is reachable, and
+//!   the names of the reported metrics.
+//! - [`Dynamics<N>`]: the scalar model at a fixed number `N` of independent
+//!   coordinates — reduced matrices `M~`, `C~`, `E~` of one robot at one
+//!   state, and the metrics it reports there.
+//! - [`Batched<N>`]: the same for [`LANES`] robots at once, for speed.
+//!   [`Lanewise`] implements it for any [`Dynamics<N>`] by looping over the
+//!   lanes, so a new robot needs only the scalar methods; the 3-(P)RRR has
+//!   its own lane code.
+//!
+//! A plan carries an [`AnyMechanism`]: the one enum of instances, and the one
+//! place where a runtime coordinate count meets fixed-size code
+//! ([`AnyMechanism::visit`] calls a generic visitor with a concrete
+//! `Batched<N>`). A robot whose `N` is data (a serial chain of 1 to
+//! [`MAX_COORDINATES`] joints) matches on it there, once, and hands the
+//! engine its fixed-size view.
 
 mod arm2r;
 mod prrr3;
@@ -13,24 +30,36 @@ mod prrr3;
 pub use arm2r::Arm2r;
 pub use prrr3::Prrr3;
 
+use std::fmt;
+
 use nalgebra::{SMatrix, SVector};
 
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
 
+/// The most independent coordinates a mechanism may have: the fixed-size code
+/// is compiled for `N = 1 ..= 7` (a 7-joint arm is the largest serial robot
+/// in common use), and each `N` is a separate build of the engine.
+pub const MAX_COORDINATES: usize = 7;
+
+/// The most metrics a mechanism may report per sample and step (a 7-joint
+/// serial robot reports `e_q`, `e_x` and `q_1 ..= q_7`); the engine keeps
+/// one sample's values in a fixed-size record of this many plus one.
+pub const MAX_METRICS: usize = 15;
+
 /// One named group of physical parameters (`l1`, three elements, one per limb).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ParamDef {
     /// Name used in study files (`[mechanism.parameters]`, `[uncertainty.parametric.std]`).
-    pub name: &'static str,
+    pub name: String,
     /// Nominal values, one per element of the group.
-    pub nominal: &'static [f64],
-    /// Default standard deviation of the zero-mean Gaussian perturbation.
-    pub std: &'static [f64],
+    pub nominal: Vec<f64>,
+    /// Default standard deviation of the zero-mean Gaussian perturbation, in `unit`.
+    pub std: Vec<f64>,
     /// Unit of the values, for documentation and error messages.
-    pub unit: &'static str,
+    pub unit: String,
     /// What the parameter means.
-    pub doc: &'static str,
+    pub doc: String,
     /// Allowed nominal values: `Positive`, `Sign` (exactly +1 or -1) or `Any`.
     pub domain: Domain,
 }
@@ -39,11 +68,24 @@ pub struct ParamDef {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Domain {
     Any,
+    /// Strictly positive; the parametric model redraws a draw that is not.
     Positive,
     Sign,
 }
 
 impl ParamDef {
+    /// A group of `nominal.len()` values, all with default deviation `std`.
+    pub fn new(name: &str, nominal: &[f64], std: f64, unit: &str, domain: Domain, doc: &str) -> ParamDef {
+        ParamDef {
+            name: name.into(),
+            nominal: nominal.to_vec(),
+            std: vec![std; nominal.len()],
+            unit: unit.into(),
+            doc: doc.into(),
+            domain,
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.nominal.len()
     }
@@ -108,7 +150,324 @@ impl<const N: usize> ReducedBatch<N> {
     }
 }
 
-/// Task-space outputs that the statistics report for every sample.
+/// What validation, the study file and the output writers know of a robot:
+/// everything that does not depend on a fixed number of coordinates.
+///
+/// Parameters travel as a flat array of `f64`, laid out group after group in
+/// [`Mechanism::table`] order.
+pub trait Mechanism: Send + Sync + fmt::Debug {
+    /// Name in study files (`mechanism.kind`).
+    fn name(&self) -> &str;
+    /// Names of the independent coordinates z, with units; their number is
+    /// the mechanism's number of coordinates and of actuators.
+    fn coordinates(&self) -> Vec<String>;
+    /// The parameter groups, in flat-array order.
+    fn table(&self) -> &[ParamDef];
+    /// Default initial and final coordinates of the task.
+    fn default_z0(&self) -> Vec<f64>;
+    fn default_z_end(&self) -> Vec<f64>;
+    /// Whether the robot with flat parameter values `p` can be at `z`
+    /// (every loop closes away from its folds; joint limits, for a robot that
+    /// has them). Validation refuses a task pose for which it is false.
+    fn closes_at(&self, p: &[f64], z: &[f64]) -> bool;
+    /// Names of the metrics reported for every sample at every step, in
+    /// the order of [`crate::stats::StepSummary::metrics`]. A metric named
+    /// `e_x` (and `e_phi`, where there is one) feeds the run summary.
+    fn metric_names(&self) -> Vec<String>;
+
+    /// Number of independent coordinates (and of actuators).
+    fn dof(&self) -> usize {
+        self.coordinates().len()
+    }
+
+    /// Nominal values of the table, flattened.
+    fn nominal_values(&self) -> Vec<f64> {
+        self.table().iter().flat_map(|d| d.nominal.iter().copied()).collect()
+    }
+
+    /// Default standard deviations of the table, flattened.
+    fn std_values(&self) -> Vec<f64> {
+        self.table().iter().flat_map(|d| d.std.iter().copied()).collect()
+    }
+}
+
+/// The scalar model of a robot with `N` independent coordinates and `N`
+/// actuators: one robot at one state.
+pub trait Dynamics<const N: usize>: Mechanism + Clone + 'static {
+    /// A flat parameter array ([`Mechanism::table`] order), as the model
+    /// indexes it: `[f64; P]` for a built-in, a `Vec<f64>` for a robot
+    /// whose table is data.
+    type Params: Clone + Send + Sync + AsRef<[f64]> + AsMut<[f64]>;
+
+    /// A parameter set made ready for [`Dynamics::reduced_with`]: whatever
+    /// depends on the parameters alone (for the 3-(P)RRR, the sines and
+    /// cosines of its angles), worked out once per set instead of at every
+    /// state. Every sample-step evaluates the model at least once, so this
+    /// is paid for many times over.
+    type Prepared: Clone + Send + Sync;
+
+    /// What the metrics compare a state with (the pose at the task's end).
+    type Target: Clone + Send + Sync;
+
+    /// Builds the flat array from `values` (of the table's total length).
+    fn params(&self, values: &[f64]) -> Self::Params;
+
+    /// Whether every kinematic loop closes at `z` with parameters `p`
+    /// (away from folds, see docs/model.md section 2).
+    fn closes(&self, p: &Self::Params, z: &SVector<f64, N>) -> bool;
+
+    /// Prepares `p`, reusing the work done for `base` (typically the nominal
+    /// set, of which `p` is a perturbation) wherever `p` agrees with it. The
+    /// result is the same, bit for bit, with or without `base`.
+    fn prepare(&self, p: &Self::Params, base: Option<&Self::Prepared>) -> Self::Prepared;
+
+    /// The reduced matrices at `(z, zd)`, or `None` where the loops cannot close.
+    fn reduced_with(&self, p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>>;
+
+    /// `E~` alone (what the controller needs), or `None` where the loops cannot close.
+    /// It does not depend on the rates.
+    fn input_matrix_with(&self, p: &Self::Prepared, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        self.reduced_with(p, z, &SVector::zeros()).map(|r| r.e)
+    }
+
+    /// The target of the metrics for the (nominal) parameters `p` and the
+    /// task's final coordinates `z_end`, worked out once per run.
+    fn target(&self, p: &Self::Params, z_end: &SVector<f64, N>) -> Self::Target;
+
+    /// The reported metrics at `z` (computed with the nominal parameters
+    /// `p`), written into `out` in [`Mechanism::metric_names`] order.
+    fn metrics(&self, p: &Self::Params, target: &Self::Target, z: &SVector<f64, N>, out: &mut [f64]);
+
+    /// [`Dynamics::reduced_with`] for a parameter set used once.
+    fn reduced(&self, p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
+        self.reduced_with(&self.prepare(p, None), z, zd)
+    }
+
+    /// [`Dynamics::input_matrix_with`] for a parameter set used once.
+    fn input_matrix(&self, p: &Self::Params, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        self.input_matrix_with(&self.prepare(p, None), z)
+    }
+}
+
+/// The model for [`LANES`] robots at once, lane `j` with robot `j`: what the
+/// engine calls. Each lane gets exactly the bits the scalar call gives it;
+/// only the speed differs. [`Lanewise`] is the version that loops.
+pub trait Batched<const N: usize>: Dynamics<N> {
+    /// [`LANES`] prepared sets side by side: each sample of a batch may be its own robot.
+    type Batch: Clone + Send + Sync;
+
+    fn batch(&self, sets: [&Self::Prepared; LANES]) -> Self::Batch;
+
+    /// Sets parameter `index` (flat-array order) of lane `lane`'s robot in a
+    /// batch. The lane's derived values are stale until
+    /// [`Batched::prepare_lane`]: a perturbed robot is written straight
+    /// into its lane, without a parameter set of its own to copy and transpose.
+    fn set_lane_param(&self, batch: &mut Self::Batch, lane: usize, index: usize, value: f64);
+
+    /// Re-derives lane `lane` of a batch after [`Batched::set_lane_param`],
+    /// reusing `base`'s work where the lane agrees with it: the lane then
+    /// holds the bits that [`Dynamics::prepare`] and [`Batched::batch`] give.
+    fn prepare_lane(&self, batch: &mut Self::Batch, lane: usize, base: &Self::Prepared);
+
+    /// [`Dynamics::reduced_with`] for every lane, at `(z[j], zd[j])`.
+    fn reduced_batch(&self, p: &Self::Batch, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N>;
+
+    /// [`Dynamics::input_matrix_with`] for every lane, with whether each lane's loops close.
+    fn input_matrix_batch(&self, p: &Self::Batch, z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]);
+}
+
+/// Any [`Dynamics`] as a [`Batched`] one, lane after lane: the batched
+/// extension a robot gets without writing lane code of its own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lanewise<M>(pub M);
+
+/// One lane of a [`Lanewise`] batch: the robot's parameters and their prepared form.
+#[derive(Clone, Debug)]
+pub struct Lane<P, Q> {
+    params: P,
+    prepared: Q,
+}
+
+impl<M: Mechanism> Mechanism for Lanewise<M> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn coordinates(&self) -> Vec<String> {
+        self.0.coordinates()
+    }
+    fn table(&self) -> &[ParamDef] {
+        self.0.table()
+    }
+    fn default_z0(&self) -> Vec<f64> {
+        self.0.default_z0()
+    }
+    fn default_z_end(&self) -> Vec<f64> {
+        self.0.default_z_end()
+    }
+    fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
+        self.0.closes_at(p, z)
+    }
+    fn metric_names(&self) -> Vec<String> {
+        self.0.metric_names()
+    }
+}
+
+impl<M: Dynamics<N>, const N: usize> Dynamics<N> for Lanewise<M> {
+    type Params = M::Params;
+    /// The parameters travel with their prepared form, so that a lane can be
+    /// re-prepared after [`Batched::set_lane_param`].
+    type Prepared = Lane<M::Params, M::Prepared>;
+    type Target = M::Target;
+
+    fn params(&self, values: &[f64]) -> M::Params {
+        self.0.params(values)
+    }
+    fn closes(&self, p: &M::Params, z: &SVector<f64, N>) -> bool {
+        self.0.closes(p, z)
+    }
+    fn prepare(&self, p: &M::Params, base: Option<&Self::Prepared>) -> Self::Prepared {
+        Lane { params: p.clone(), prepared: self.0.prepare(p, base.map(|b| &b.prepared)) }
+    }
+    fn reduced_with(&self, p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
+        self.0.reduced_with(&p.prepared, z, zd)
+    }
+    fn input_matrix_with(&self, p: &Self::Prepared, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        self.0.input_matrix_with(&p.prepared, z)
+    }
+    fn target(&self, p: &M::Params, z_end: &SVector<f64, N>) -> M::Target {
+        self.0.target(p, z_end)
+    }
+    fn metrics(&self, p: &M::Params, target: &M::Target, z: &SVector<f64, N>, out: &mut [f64]) {
+        self.0.metrics(p, target, z, out)
+    }
+}
+
+impl<M: Dynamics<N>, const N: usize> Batched<N> for Lanewise<M> {
+    type Batch = [Self::Prepared; LANES];
+
+    fn batch(&self, sets: [&Self::Prepared; LANES]) -> Self::Batch {
+        sets.map(|s| s.clone())
+    }
+
+    fn set_lane_param(&self, batch: &mut Self::Batch, lane: usize, index: usize, value: f64) {
+        batch[lane].params.as_mut()[index] = value;
+    }
+
+    fn prepare_lane(&self, batch: &mut Self::Batch, lane: usize, base: &Self::Prepared) {
+        let lane = &mut batch[lane];
+        lane.prepared = self.0.prepare(&lane.params, Some(&base.prepared));
+    }
+
+    fn reduced_batch(&self, p: &Self::Batch, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N> {
+        ReducedBatch::of(&std::array::from_fn(|j| self.reduced_with(&p[j], &lane_of(z, j), &lane_of(zd, j))))
+    }
+
+    fn input_matrix_batch(&self, p: &Self::Batch, z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]) {
+        let mut e = [[Lanes::zero(); N]; N];
+        let mut closes = [false; LANES];
+        for (j, set) in p.iter().enumerate() {
+            if let Some(m) = self.input_matrix_with(set, &lane_of(z, j)) {
+                closes[j] = true;
+                for (r, row) in e.iter_mut().enumerate() {
+                    for (c, x) in row.iter_mut().enumerate() {
+                        x.0[j] = m[(r, c)];
+                    }
+                }
+            }
+        }
+        (e, closes)
+    }
+}
+
+/// Lane `j` of a batch of vectors.
+fn lane_of<const N: usize>(v: &[Lanes; N], j: usize) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| v[i].0[j])
+}
+
+/// Code that runs on one mechanism at its fixed number of coordinates: the
+/// engine, and anything else that needs the model at full speed.
+pub trait Visit {
+    type Output;
+    fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Self::Output;
+}
+
+/// The mechanism a plan carries: an instance, with its data.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnyMechanism {
+    Prrr3(Prrr3),
+    Arm2r(Lanewise<Arm2r>),
+}
+
+impl AnyMechanism {
+    /// Names of the built-in mechanisms, as a study names them.
+    pub const BUILTIN: [&'static str; 2] = ["prrr3", "arm2r"];
+
+    /// The built-in mechanism called `name`, with its nominal table: the
+    /// single place that maps a name to an instance.
+    pub fn builtin(name: &str) -> Option<AnyMechanism> {
+        match name {
+            "prrr3" => Some(AnyMechanism::Prrr3(Prrr3::new())),
+            "arm2r" => Some(AnyMechanism::Arm2r(Lanewise(Arm2r::new()))),
+            _ => None,
+        }
+    }
+
+    /// Every built-in mechanism.
+    pub fn builtins() -> impl Iterator<Item = AnyMechanism> {
+        Self::BUILTIN.into_iter().map(|n| Self::builtin(n).expect("a built-in name"))
+    }
+
+    /// The mechanism as the object-safe description.
+    pub fn describe(&self) -> &dyn Mechanism {
+        match self {
+            AnyMechanism::Prrr3(m) => m,
+            AnyMechanism::Arm2r(m) => m,
+        }
+    }
+
+    /// Runs `v` on the fixed-size model: the one dispatch from a runtime
+    /// mechanism to compiled code.
+    pub fn visit<V: Visit>(&self, v: V) -> V::Output {
+        match self {
+            AnyMechanism::Prrr3(m) => v.visit::<Prrr3, 4>(m),
+            AnyMechanism::Arm2r(m) => v.visit::<Lanewise<Arm2r>, 2>(m),
+        }
+    }
+}
+
+impl Mechanism for AnyMechanism {
+    fn name(&self) -> &str {
+        self.describe().name()
+    }
+    fn coordinates(&self) -> Vec<String> {
+        self.describe().coordinates()
+    }
+    fn table(&self) -> &[ParamDef] {
+        self.describe().table()
+    }
+    fn default_z0(&self) -> Vec<f64> {
+        self.describe().default_z0()
+    }
+    fn default_z_end(&self) -> Vec<f64> {
+        self.describe().default_z_end()
+    }
+    fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
+        self.describe().closes_at(p, z)
+    }
+    fn metric_names(&self) -> Vec<String> {
+        self.describe().metric_names()
+    }
+}
+
+/// A plan is serialized with its mechanism's name (the table is in the study).
+impl serde::Serialize for AnyMechanism {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// Task-space outputs of the planar built-ins, from which they report
+/// `e_x`, `e_phi`, `x_e`, `y_e`, `phi_e` and `delta`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
     /// End-effector (platform centre or tool tip) x, m.
@@ -121,160 +480,19 @@ pub struct Pose {
     pub delta: f64,
 }
 
-/// A robot with `N` independent coordinates and `N` actuators.
-///
-/// Parameters travel as a flat array laid out group after group in
-/// [`Mechanism::TABLE`] order; implementations index it with named offsets.
-pub trait Mechanism<const N: usize>: Send + Sync + 'static {
-    /// The flat parameter array (`[f64; P]`).
-    type Params: Copy + Send + Sync + AsRef<[f64]> + AsMut<[f64]>;
+/// The metrics of the planar built-ins, in this order: position error (m),
+/// orientation error (rad), x_E (m), y_E (m), phi_E (rad), delta (m).
+pub const PLANAR_METRICS: [&str; 6] = ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"];
 
-    /// Name in study files.
-    const NAME: &'static str;
-    /// Names of the independent coordinates z, with units.
-    const COORDINATES: [&'static str; N];
-    /// The parameter groups, in flat-array order.
-    const TABLE: &'static [ParamDef];
-    /// Default initial and final coordinates of the task.
-    const Z0: [f64; N];
-    const Z_END: [f64; N];
-
-    /// Builds the flat array from `values` (of the table's total length).
-    fn params(values: &[f64]) -> Self::Params;
-
-    /// Whether every kinematic loop closes at `z` with parameters `p`
-    /// (away from folds, see docs/model.md section 2).
-    fn closes(p: &Self::Params, z: &SVector<f64, N>) -> bool;
-
-    /// A parameter set made ready for [`Mechanism::reduced_with`]: whatever
-    /// depends on the parameters alone (for the 3-(P)RRR, the sines and
-    /// cosines of its angles), worked out once per set instead of at every
-    /// state. Every sample-step evaluates the model at least once, so this
-    /// is paid for many times over.
-    type Prepared: Copy + Send + Sync;
-
-    /// Prepares `p`, reusing the work done for `base` (typically the nominal
-    /// set, of which `p` is a perturbation) wherever `p` agrees with it. The
-    /// result is the same, bit for bit, with or without `base`.
-    fn prepare(p: &Self::Params, base: Option<&Self::Prepared>) -> Self::Prepared;
-
-    /// The reduced matrices at `(z, zd)`, or `None` where the loops cannot close.
-    fn reduced_with(p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>>;
-
-    /// `E~` alone (what the controller needs), or `None` where the loops cannot close.
-    /// It does not depend on the rates.
-    fn input_matrix_with(p: &Self::Prepared, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
-        Self::reduced_with(p, z, &SVector::zeros()).map(|r| r.e)
-    }
-
-    /// [`LANES`] prepared sets side by side, for the batched model: each
-    /// sample of a batch may be its own robot.
-    type Batch: Copy + Send + Sync;
-
-    fn batch(sets: [&Self::Prepared; LANES]) -> Self::Batch;
-
-    /// Sets parameter `index` (flat-array order) of lane `lane`'s robot in a
-    /// batch. The lane's derived values are stale until
-    /// [`Mechanism::prepare_lane`]: a perturbed robot is written straight
-    /// into its lane, without a parameter set of its own to copy and transpose.
-    fn set_lane_param(batch: &mut Self::Batch, lane: usize, index: usize, value: f64);
-
-    /// Re-derives lane `lane` of a batch after [`Mechanism::set_lane_param`],
-    /// reusing `base`'s work where the lane agrees with it: the lane then
-    /// holds the bits that [`Mechanism::prepare`] and [`Mechanism::batch`] give.
-    fn prepare_lane(batch: &mut Self::Batch, lane: usize, base: &Self::Prepared);
-
-    /// [`Mechanism::reduced_with`] for [`LANES`] samples at once, lane `j`
-    /// with robot `j` of `p` at `(z[j], zd[j])`. Each lane gets exactly the
-    /// bits the one-sample call gives it; only the speed differs.
-    fn reduced_batch(p: &Self::Batch, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N>;
-
-    /// [`Mechanism::input_matrix_with`] for [`LANES`] samples at once, with
-    /// whether each lane's loops close.
-    fn input_matrix_batch(p: &Self::Batch, z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]);
-
-    /// [`Mechanism::reduced_with`] for a parameter set used once.
-    fn reduced(p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
-        Self::reduced_with(&Self::prepare(p, None), z, zd)
-    }
-
-    /// [`Mechanism::input_matrix_with`] for a parameter set used once.
-    fn input_matrix(p: &Self::Params, z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
-        Self::input_matrix_with(&Self::prepare(p, None), z)
-    }
-
-    /// Task-space outputs at `z`, computed with the (nominal) parameters `p`.
-    fn pose(p: &Self::Params, z: &SVector<f64, N>) -> Pose;
-
-    /// Nominal values of the table, flattened.
-    fn nominal_values() -> Vec<f64> {
-        Self::TABLE.iter().flat_map(|d| d.nominal.iter().copied()).collect()
-    }
-
-    /// Default standard deviations of the table, flattened.
-    fn std_values() -> Vec<f64> {
-        Self::TABLE.iter().flat_map(|d| d.std.iter().copied()).collect()
-    }
-}
-
-/// The mechanisms a study can name; the single place that maps a name to a type.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MechanismKind {
-    Prrr3,
-    Arm2r,
-}
-
-impl MechanismKind {
-    pub const ALL: [MechanismKind; 2] = [MechanismKind::Prrr3, MechanismKind::Arm2r];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            MechanismKind::Prrr3 => Prrr3::NAME,
-            MechanismKind::Arm2r => Arm2r::NAME,
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<MechanismKind> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// The parameter table of this mechanism.
-    pub fn table(self) -> &'static [ParamDef] {
-        match self {
-            MechanismKind::Prrr3 => Prrr3::TABLE,
-            MechanismKind::Arm2r => Arm2r::TABLE,
-        }
-    }
-
-    /// Number of independent coordinates.
-    pub fn dof(self) -> usize {
-        match self {
-            MechanismKind::Prrr3 => 4,
-            MechanismKind::Arm2r => 2,
-        }
-    }
-
-    pub fn default_z0(self) -> Vec<f64> {
-        match self {
-            MechanismKind::Prrr3 => Prrr3::Z0.to_vec(),
-            MechanismKind::Arm2r => Arm2r::Z0.to_vec(),
-        }
-    }
-
-    pub fn default_z_end(self) -> Vec<f64> {
-        match self {
-            MechanismKind::Prrr3 => Prrr3::Z_END.to_vec(),
-            MechanismKind::Arm2r => Arm2r::Z_END.to_vec(),
-        }
-    }
-
-    /// Whether the loops close at `z` with the flat parameter values `p`.
-    pub fn closes(self, p: &[f64], z: &[f64]) -> bool {
-        match self {
-            MechanismKind::Prrr3 => Prrr3::closes(&Prrr3::params(p), &SVector::<f64, 4>::from_column_slice(z)),
-            MechanismKind::Arm2r => Arm2r::closes(&Arm2r::params(p), &SVector::<f64, 2>::from_column_slice(z)),
-        }
+impl Pose {
+    /// [`PLANAR_METRICS`] at this pose, against `target`.
+    #[inline]
+    pub fn metrics(&self, target: &Pose, out: &mut [f64]) {
+        let (dx, dy) = (self.x - target.x, self.y - target.y);
+        // Errors are far from overflow: the plain root, not the slower `hypot`.
+        let e_x = (dx * dx + dy * dy).sqrt();
+        let e_phi = (self.phi - target.phi).abs();
+        out[..6].copy_from_slice(&[e_x, e_phi, self.x, self.y, self.phi, self.delta]);
     }
 }
 

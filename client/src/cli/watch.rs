@@ -142,13 +142,14 @@ pub enum Format {
 
 /// `rmuq export ID --format csv|jsonl --out FILE`.
 pub async fn export(global: &Global, id: &str, format: Format, out: &Path) -> Result<()> {
-    let (_info, windows) = collect(global, id).await?;
+    let (info, windows) = collect(global, id).await?;
     let mut bytes = Vec::new();
     match format {
         Format::Csv => {
+            let metrics = plan_of(&info)?.metrics;
             writeln!(bytes, "{}", rmuq::report::STATS_HEADER).expect("writing to memory cannot fail");
             for w in &windows {
-                rmuq::report::write_stats(&mut bytes, w).expect("writing to memory cannot fail");
+                rmuq::report::write_stats(&mut bytes, &metrics, w).expect("writing to memory cannot fail");
             }
         }
         Format::Jsonl => {
@@ -169,5 +170,6 @@ pub async fn export(global: &Global, id: &str, format: Format, out: &Path) -> Re
 /// The results of study `id`, for `plot ID`.
 pub async fn results(global: &Global, id: &str) -> Result<Results> {
     let (info, windows) = collect(global, id).await?;
-    Ok(Results::from_windows(&windows, calibrates(&plan_of(&info)?)))
+    let plan = plan_of(&info)?;
+    Ok(Results::from_windows(&windows, &plan.metrics, calibrates(&plan)))
 }

@@ -23,10 +23,12 @@ with open(stats_path) as f:
         expected[(row["series"], int(row["step"]), row["metric"])] = row
 
 assert result.steps == list(range(len(result.t))), "every step once, in order"
+# The metric names come from the server's study record, in stats.csv's order.
+assert list(result.metrics) == list(dict.fromkeys(k[2] for k in expected)), result.metrics
 checked = 0
 for name, series in result.series.items():
     for k, step in enumerate(result.steps):
-        for metric in rmuq.METRICS:
+        for metric in result.metrics:
             row = expected.pop((name, step, metric))
             assert float(row["t"]) == result.t[k]
             assert int(row["n"]) == series.n[k], (name, step, metric)

@@ -82,7 +82,7 @@ pub fn direct(toml: &str) -> (Vec<Window>, RunSummary) {
 pub fn csv(windows: &[Window]) -> Vec<u8> {
     let mut out = Vec::new();
     for w in windows {
-        rmuq::report::write_stats(&mut out, w).unwrap();
+        rmuq::report::write_stats(&mut out, &builtin_metrics(), w).unwrap();
         rmuq::report::write_schedule(&mut out, w).unwrap();
     }
     out
@@ -204,4 +204,9 @@ model = "compare"
 samples = 400
 "#
     )
+}
+
+/// The metric names of the built-in mechanisms, which every study here uses.
+fn builtin_metrics() -> Vec<String> {
+    rmuq::mechanism::PLANAR_METRICS.map(String::from).to_vec()
 }

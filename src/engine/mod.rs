@@ -1,0 +1,461 @@
+//! The lockstep Monte Carlo engine.
+//!
+//! All series of a study advance together, window by window: the nominal
+//! sample first (it is the calibration's reference state), then the
+//! calibration draws for those steps, then every sample of the uncertain
+//! series on the caller's rayon pool. Each sample owns only its state; its
+//! randomness comes from [`crate::rng`] by (seed, model, sample, step), and
+//! statistics are reduced in sample order. Together these make the output
+//! bit-identical for any number of threads, and memory proportional to the
+//! number of samples, not to samples x steps.
+//!
+//! One concern per file: this one orchestrates windows and chunks;
+//! [`step`] is the closed loop of a batch; [`draw`] draws robots and germs;
+//! [`calibration`] computes the dispersions; [`buffer`] holds the recorded
+//! values and owns their index layout. The engine is generic over a
+//! [`Batched<N>`] mechanism, reached once per run through
+//! [`crate::mechanism::AnyMechanism::visit`].
+
+mod buffer;
+mod calibration;
+mod draw;
+mod step;
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::SVector;
+use rayon::ThreadPool;
+use rayon::prelude::*;
+
+use crate::control::reference;
+use crate::lanes::{LANES, Lanes, Real, Simd};
+use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
+use crate::plan::Plan;
+use crate::rng::{self, Purpose};
+use crate::stats::{Extent, Series, StepStats, Summary, TracePoint, Window};
+use crate::summary::{RunSummary, Tally};
+use buffer::SampleBuffer;
+use draw::Perturbed;
+use step::{Germs, Plants, closed_loop};
+
+pub use calibration::{dispersion, dispersions};
+
+/// Samples per parallel task. Fixed, so that nothing depends on the pool
+/// size; small enough that a few hundred samples still split evenly over
+/// the threads (a block is tens of microseconds per step, far above the cost
+/// of a task).
+const BLOCK: usize = 16;
+/// Most values recorded per sample and step: the metrics, then cond(E~).
+const MAX_VALUES: usize = MAX_METRICS + 1;
+/// Upper bound on the per-window sample buffer, bytes; larger studies are
+/// advanced in shorter chunks inside a window.
+const BUFFER_BYTES: usize = 64 << 20;
+
+/// Knobs that change what is reported or how fast, never a number.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Report the per-step metrics of the first `trace` samples of each series.
+    pub trace: usize,
+    /// Which build of the batched code runs; the default is the
+    /// environment's choice ([`Simd::from_env`], `RMUQ_SIMD=scalar`).
+    pub simd: Simd,
+}
+
+impl Default for RunOptions {
+    fn default() -> RunOptions {
+        RunOptions { trace: 0, simd: Simd::from_env() }
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum RunError {
+    #[error("cancelled before step {0}")]
+    Cancelled(u64),
+}
+
+/// Runs `plan` on `pool`, handing each window of statistics to `sink` as soon
+/// as it is done. `cancel` is checked between windows.
+pub fn run(
+    plan: &Plan,
+    pool: &ThreadPool,
+    cancel: &AtomicBool,
+    options: &RunOptions,
+    sink: &mut dyn FnMut(Window),
+) -> Result<RunSummary, RunError> {
+    let started = Instant::now();
+    let mut tally = Tally::new(plan);
+    let mut forward = |w: Window| {
+        tally.add(&w);
+        sink(w);
+    };
+    plan.mechanism.visit(Runner { plan, pool, cancel, options, sink: &mut forward })?;
+    Ok(tally.finish(started.elapsed().as_secs_f64()))
+}
+
+/// A run, waiting for its mechanism's fixed-size model.
+struct Runner<'a> {
+    plan: &'a Plan,
+    pool: &'a ThreadPool,
+    cancel: &'a AtomicBool,
+    options: &'a RunOptions,
+    sink: &'a mut dyn FnMut(Window),
+}
+
+impl Visit for Runner<'_> {
+    type Output = Result<(), RunError>;
+
+    fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Result<(), RunError> {
+        Engine::new(self.plan, mechanism, self.options.simd).run(self.pool, self.cancel, self.options, self.sink)
+    }
+}
+
+/// One sample's state.
+#[derive(Clone, Copy, Debug)]
+struct State<const N: usize> {
+    z: SVector<f64, N>,
+    zd: SVector<f64, N>,
+    alive: bool,
+}
+
+/// Whether a sample still runs; a non-finite state loses it.
+fn ready<const N: usize>(state: &mut State<N>) -> bool {
+    state.alive &= state.z.iter().chain(state.zd.iter()).all(|x| x.is_finite());
+    state.alive
+}
+
+/// What a batch records at a step: per lane, the values (the first
+/// `values` of the record) and redraws, or `None` for a lane without a
+/// running sample.
+type Records = [Option<([f64; MAX_VALUES], u32)>; LANES];
+
+/// One series' samples and the values they recorded in the current chunk.
+struct SeriesRun<P, const N: usize> {
+    series: Series,
+    states: Vec<State<N>>,
+    /// Parameters drawn once per sample, prepared, with the redraws they
+    /// took (parametric, `once_per_sample` only).
+    params: Vec<(P, u32)>,
+    buffer: SampleBuffer,
+}
+
+struct Engine<'a, M: Batched<N>, const N: usize> {
+    plan: &'a Plan,
+    mechanism: &'a M,
+    simd: Simd,
+    nominal: M::Params,
+    prepared: M::Prepared,
+    /// The nominal robot in every lane.
+    nominal_batch: M::Batch,
+    perturbed: Vec<Perturbed>,
+    z0: SVector<f64, N>,
+    z_end: SVector<f64, N>,
+    kp: [f64; N],
+    kd: [f64; N],
+    target: M::Target,
+    /// Values recorded per sample and step: the mechanism's metrics, then cond(E~).
+    values: usize,
+    parametric_key: rng::Key,
+    random_matrix_key: rng::Key,
+    calibration_key: rng::Key,
+}
+
+impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
+    fn new(plan: &'a Plan, mechanism: &'a M, simd: Simd) -> Self {
+        let nominal = mechanism.params(&plan.nominal);
+        let mut perturbed = Vec::new();
+        let mut index = 0;
+        for def in mechanism.table() {
+            for _ in 0..def.len() {
+                let std = plan.parametric.std[index];
+                if std > 0.0 {
+                    let positive = def.domain == Domain::Positive;
+                    perturbed.push(Perturbed { index, nominal: plan.nominal[index], std, positive });
+                }
+                index += 1;
+            }
+        }
+        let vector = |v: &[f64]| SVector::<f64, N>::from_column_slice(v);
+        let z_end = vector(&plan.task.z_end);
+        let prepared = mechanism.prepare(&nominal, None);
+        let metrics = plan.metrics.len();
+        assert!(metrics <= MAX_METRICS, "validation caps the metrics at {MAX_METRICS}");
+        Engine {
+            plan,
+            mechanism,
+            simd,
+            target: mechanism.target(&nominal, &z_end),
+            nominal,
+            nominal_batch: mechanism.batch([&prepared; LANES]),
+            prepared,
+            perturbed,
+            z0: vector(&plan.task.z0),
+            z_end,
+            kp: plan.task.kp.as_slice().try_into().expect("validated gains have N elements"),
+            kd: plan.task.kd.as_slice().try_into().expect("validated gains have N elements"),
+            values: metrics + 1,
+            parametric_key: rng::key(plan.seed, Purpose::Parametric),
+            random_matrix_key: rng::key(plan.seed, Purpose::RandomMatrix),
+            calibration_key: rng::key(plan.seed, Purpose::Calibration),
+        }
+    }
+
+    fn run(
+        &self,
+        pool: &ThreadPool,
+        cancel: &AtomicBool,
+        options: &RunOptions,
+        sink: &mut dyn FnMut(Window),
+    ) -> Result<(), RunError> {
+        let total = self.plan.task.steps as u64 + 1;
+        let mut runs = vec![self.series_run(Series::Nominal, 1)];
+        if self.plan.model.runs_parametric() {
+            runs.push(self.series_run(Series::Parametric, self.plan.samples));
+        }
+        if self.plan.model.runs_random_matrix() {
+            runs.push(self.series_run(Series::RandomMatrix, self.plan.samples));
+        }
+        let per_step_bytes: usize = runs.iter().map(|r| r.states.len() * (self.values * 8 + 4)).sum();
+        let chunk = (BUFFER_BYTES / per_step_bytes.max(1)).clamp(1, self.plan.window_steps) as u64;
+        self.draw_once_per_sample(pool, &mut runs);
+        let mut window_start = 0;
+        while window_start < total {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(RunError::Cancelled(window_start));
+            }
+            let window_end = (window_start + self.plan.window_steps as u64).min(total);
+            let mut window = Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
+            let mut chunk_start = window_start;
+            while chunk_start < window_end {
+                let steps = chunk_start..(chunk_start + chunk).min(window_end);
+                self.advance_chunk(pool, &mut runs, steps.clone(), options, &mut window);
+                chunk_start = steps.end;
+            }
+            sink(window);
+            window_start = window_end;
+        }
+        Ok(())
+    }
+
+    fn series_run(&self, series: Series, samples: usize) -> SeriesRun<M::Prepared, N> {
+        let start = State { z: self.z0, zd: SVector::zeros(), alive: true };
+        SeriesRun {
+            series,
+            states: vec![start; samples],
+            params: Vec::new(),
+            buffer: SampleBuffer::new(samples, self.values),
+        }
+    }
+
+    /// Advances every series over `steps` and appends their statistics to `window`.
+    fn advance_chunk(
+        &self,
+        pool: &ThreadPool,
+        runs: &mut [SeriesRun<M::Prepared, N>],
+        steps: Range<u64>,
+        options: &RunOptions,
+        window: &mut Window,
+    ) {
+        let (nominal, uncertain) = runs.split_first_mut().expect("the nominal series always runs");
+        let nominal_states = self.advance_nominal(nominal, steps.clone());
+        let (mut parametric, mut random_matrix) = (None, None);
+        for run in uncertain.iter_mut() {
+            match run.series {
+                Series::Parametric => parametric = Some(run),
+                _ => random_matrix = Some(run),
+            }
+        }
+        // The parametric series needs no dispersion: it runs beside the
+        // calibration, in one parallel pass with one barrier.
+        let (sigmas, ()) = pool.install(|| {
+            rayon::join(
+                || self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone())),
+                || {
+                    if let Some(run) = parametric {
+                        self.advance_series(pool, run, steps.clone(), &[]);
+                    }
+                },
+            )
+        });
+        let germs: Vec<Germs<N>> = match &sigmas {
+            Some(sigmas) => sigmas.iter().map(|s| self.germs(s)).collect(),
+            None => Vec::new(),
+        };
+        if let Some(run) = random_matrix {
+            self.advance_series(pool, run, steps.clone(), &germs);
+        }
+        let len = (steps.end - steps.start) as usize;
+        let values = self.values;
+        let metrics = values - 1;
+        let tasks: Vec<(usize, usize, usize)> =
+            (0..len).flat_map(|s| (0..runs.len()).flat_map(move |r| (0..values).map(move |v| (s, r, v)))).collect();
+        let columns: Vec<buffer::Column> = pool.install(|| {
+            tasks
+                .par_iter()
+                .map(|&(s, r, v)| {
+                    let mut column = runs[r].buffer.column(s, v);
+                    if v < metrics {
+                        buffer::Column::Metric(Summary::of(&mut column))
+                    } else {
+                        buffer::Column::Diagnostic(Extent::of(&column))
+                    }
+                })
+                .collect()
+        });
+        let mut columns = columns.chunks(values);
+        for (s, k) in steps.clone().enumerate() {
+            let series = runs
+                .iter()
+                .map(|run| {
+                    run.buffer.series_step(run.series, s, columns.next().expect("one column set per series and step"))
+                })
+                .collect();
+            let sigma = sigmas.as_ref().map(|v| v[s]);
+            window.steps.push(StepStats { step: k, t: k as f64 * self.plan.task.dt, series, sigma });
+            for run in runs.iter() {
+                for j in 0..options.trace.min(run.states.len()) {
+                    window.traces.push(TracePoint {
+                        series: run.series,
+                        sample: j as u64,
+                        step: k,
+                        values: run.buffer.trace(s, j),
+                    });
+                }
+            }
+        }
+    }
+
+    /// The nominal sample over `steps`; returns its state at the start of each step.
+    fn advance_nominal(&self, run: &mut SeriesRun<M::Prepared, N>, steps: Range<u64>) -> Vec<State<N>> {
+        let len = (steps.end - steps.start) as usize;
+        run.buffer.start_chunk(len);
+        let mut seen = Vec::with_capacity(len);
+        for (s, k) in steps.enumerate() {
+            seen.push(run.states[0]);
+            let [recorded, ..] = self.advance_group(Series::Nominal, 0, k, &mut run.states[..1], &[], None);
+            run.buffer.whole().record(s, 0, recorded.as_ref());
+        }
+        seen
+    }
+
+    /// Every sample of an uncertain series over `steps`, in parallel blocks.
+    /// A block advances step by step, its samples [`LANES`] at a time.
+    fn advance_series(
+        &self,
+        pool: &ThreadPool,
+        run: &mut SeriesRun<M::Prepared, N>,
+        steps: Range<u64>,
+        germs: &[Germs<N>],
+    ) {
+        let len = (steps.end - steps.start) as usize;
+        run.buffer.start_chunk(len);
+        let series = run.series;
+        let params = &run.params;
+        let states = &mut run.states;
+        let buffer = &mut run.buffer;
+        pool.install(|| {
+            states.par_chunks_mut(BLOCK).zip(buffer.blocks()).enumerate().for_each(|(b, (states, mut block))| {
+                for (s, k) in steps.clone().enumerate() {
+                    for (g, group) in states.chunks_mut(LANES).enumerate() {
+                        let first = b * BLOCK + g * LANES;
+                        let once = params.get(first..).unwrap_or_default();
+                        let records = self.advance_group(series, first, k, group, once, germs.get(s));
+                        for (l, recorded) in records.iter().enumerate().take(group.len()) {
+                            block.record(s, g * LANES + l, recorded.as_ref());
+                        }
+                    }
+                }
+            });
+        });
+    }
+
+    /// Records up to [`LANES`] samples of `series` at step `k` (sample
+    /// `first` in lane 0) and advances them to `k + 1`, all lanes at once.
+    /// `once` holds the robots drawn once per sample, from sample `first` on.
+    fn advance_group(
+        &self,
+        series: Series,
+        first: usize,
+        k: u64,
+        group: &mut [State<N>],
+        once: &[(M::Prepared, u32)],
+        germs: Option<&Germs<N>>,
+    ) -> Records {
+        let live: [bool; LANES] = std::array::from_fn(|l| group.get_mut(l).is_some_and(ready));
+        // Lanes without a running sample compute at the start, and are thrown away.
+        let z_each: [SVector<f64, N>; LANES] = std::array::from_fn(|l| if live[l] { group[l].z } else { self.z0 });
+        let zd_each: [SVector<f64, N>; LANES] =
+            std::array::from_fn(|l| if live[l] { group[l].zd } else { SVector::zeros() });
+        let (z, zd) = (lanes_of(&z_each), lanes_of(&zd_each));
+        let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
+        let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
+        let dt = self.plan.task.dt;
+        let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
+        let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
+        let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
+        let gains = (&self.kp, &self.kd);
+        let (z_next, zd_next, cond, regular) =
+            self.simd.run(|| closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), gains, dt));
+        let integrate = k < self.plan.task.steps as u64;
+        let metrics = self.values - 1;
+        std::array::from_fn(|l| {
+            let state = group.get_mut(l).filter(|_| live[l])?;
+            if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l]) {
+                state.alive = false;
+                return None;
+            }
+            let mut values = [0.0; MAX_VALUES];
+            self.mechanism.metrics(&self.nominal, &self.target, &z_each[l], &mut values[..metrics]);
+            values[metrics] = cond.0[l];
+            if integrate {
+                state.z = lane(&z_next, l);
+                state.zd = lane(&zd_next, l);
+            }
+            Some((values, plants.redraws[l]))
+        })
+    }
+
+    /// The plants of a batch of `series` at step `k`, at the states given
+    /// both sample by sample and as lanes.
+    #[allow(clippy::too_many_arguments)]
+    fn plants(
+        &self,
+        series: Series,
+        first: usize,
+        k: u64,
+        each: (&[SVector<f64, N>; LANES], &[SVector<f64, N>; LANES]),
+        (z, zd): (&[Lanes; N], &[Lanes; N]),
+        live: [bool; LANES],
+        once: &[(M::Prepared, u32)],
+    ) -> Plants<N> {
+        let m = self.mechanism;
+        if series != Series::Parametric {
+            let plant = self.simd.run(|| m.reduced_batch(&self.nominal_batch, z, zd));
+            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES] };
+        }
+        let (e, e_closes) = self.simd.run(|| m.input_matrix_batch(&self.nominal_batch, z));
+        let (plant, redraws) = if once.is_empty() {
+            let index = std::array::from_fn(|l| (first + l) as u64);
+            self.draw_plants(&self.parametric_key, index, k, each, (z, zd), live)
+        } else {
+            let sets = std::array::from_fn(|l| once.get(l).map_or(&self.prepared, |(p, _)| p));
+            // A robot drawn once reports its redraws at step 0, when it was drawn.
+            let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
+            let batch = m.batch(sets);
+            (self.simd.run(|| m.reduced_batch(&batch, z, zd)), redraws)
+        };
+        Plants { e, e_closes, plant, redraws }
+    }
+}
+
+/// The lanes of a batch of vectors.
+fn lanes_of<const N: usize>(v: &[SVector<f64, N>; LANES]) -> [Lanes; N] {
+    std::array::from_fn(|i| Lanes(std::array::from_fn(|l| v[l][i])))
+}
+
+/// Lane `l` of a batch of vectors.
+fn lane<const N: usize>(v: &[Lanes; N], l: usize) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| v[i].0[l])
+}
