@@ -31,6 +31,7 @@ impl TestServer {
             max_running: 1,
             limits,
             shutdown_grace: Duration::from_secs(2),
+            ..Config::default()
         };
         let handle = runtime.block_on(rmuq_server::start(config)).unwrap();
         let address = format!("http://{}", handle.local_addr());
