@@ -3,7 +3,7 @@
 //! finite differences, energy), and every refusal with its message.
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
-use rmuq::mechanism::{Arm2r, Mechanism};
+use rmuq::mechanism::{Arm2r, Dynamics, Mechanism};
 use rmuq::serial::{Chain, Dispersions, Robot, SerialError, SerialRobot};
 
 const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
@@ -99,19 +99,21 @@ fn spatial3() -> String {
 #[test]
 fn the_planar_arm_as_urdf_reproduces_the_built_in_arm2r() {
     let serial = robot::<2>(PLANAR2R);
-    let p = Arm2r::params(&Arm2r::nominal_values());
+    let arm = Arm2r::new();
+    let p = arm.params(&arm.nominal_values());
     let mut u = Uniform(1);
     for _ in 0..50 {
         let q = u.vector::<2>(-3.0, 3.0);
         let qd = u.vector::<2>(-2.0, 2.0);
-        let built_in = Arm2r::reduced_with(&p, &q, &qd).expect("the arm has no loop to close");
+        let built_in = arm.reduced_with(&p, &q, &qd).expect("the arm has no loop to close");
         let d = serial.dynamics(&q, &qd);
         assert!((d.m - built_in.m).amax() < 1e-12, "M at {q}: {} vs {}", d.m, built_in.m);
         assert!((d.c - built_in.c).amax() < 1e-12, "C at {q}, {qd}: {} vs {}", d.c, built_in.c);
         // Gravity along the joint axes does no work.
         assert!(d.g.amax() < 1e-12, "g = {}", d.g);
         let tip = serial.tip_position(&q);
-        let pose = Arm2r::pose(&p, &q);
+        // The pose the arm's metrics compare with is its tool tip at `q`.
+        let pose = arm.target(&p, &q);
         assert!((tip - Vector3::new(pose.x, pose.y, 0.0)).amax() < 1e-12, "tip {tip} vs {pose:?}");
     }
 }
