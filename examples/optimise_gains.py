@@ -11,7 +11,7 @@ Euler step of the light platform rotation becomes unstable at dt = 0.005 s;
 a trial that loses a sample counts as infinitely bad.
 
     cargo run --release --bin rmuq-server &        # or any rmuq server
-    PYTHONPATH=python python examples/optimise_gains.py --server 127.0.0.1:50051
+    PYTHONPATH=python python examples/optimise_gains.py   # the local socket; or --server unix:///PATH
 """
 
 import argparse
@@ -94,7 +94,7 @@ def main():
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON line at the end")
     args = p.parse_args()
 
-    with rmuq.Client(args.server, owner="optimise-gains") as client:
+    with rmuq.Client(args.server) as client:
         point, best, history = compass_search(
             lambda kp, kd: objective(client, kp, kd, args),
             {"kp": args.kp, "kd": args.kd},

@@ -5,26 +5,54 @@
 //! never touches a generated message. Unary calls carry a deadline; a watch
 //! survives a dropped connection by reopening the stream from the step after
 //! the last one it delivered, so its consumer sees every step exactly once.
+//!
+//! Addresses name the transport: `unix:///run/rmuq/rmuq.sock` (a local
+//! server, which knows the caller by the kernel's peer credentials: no
+//! token), `https://host:port` (TLS, with a bearer token) and
+//! `http://127.0.0.1:port` (plaintext TCP, loopback only, so that a token is
+//! never sent in the clear over a network).
 
+use std::net::IpAddr;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use rmuq::{RunSummary, Study, Window};
 use rmuq_proto::v1::{self, watch_study_response::Event as PbEvent};
 use rmuq_proto::{OWNER_HEADER, STUDY_PREFIX, StudiesClient};
-use tonic::transport::{Channel, Endpoint};
+use tonic::metadata::MetadataValue;
+use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
 use tonic::{Code, Request};
 
 use crate::error::{Error, Result};
 use crate::record::{State, StudyInfo};
 
-/// Where `rmuq` looks for a server when none is named.
-pub const DEFAULT_SERVER: &str = "http://127.0.0.1:50051";
+/// The local servers `rmuq` looks for when none is named, in order: the
+/// user's own (`$XDG_RUNTIME_DIR/rmuq/rmuq.sock`), then the system
+/// service's (`/run/rmuq/rmuq.sock`).
+pub fn local_sockets() -> Vec<PathBuf> {
+    vec![rmuq_server::transport::default_socket(), PathBuf::from(rmuq_server::transport::SYSTEM_SOCKET)]
+}
+
+/// The local server to dial by default: the first socket of
+/// [`local_sockets`] that exists, else the user's own (whose absence the
+/// connection error then names).
+pub fn default_server() -> String {
+    let sockets = local_sockets();
+    let found = sockets.iter().find(|p| p.exists()).unwrap_or(&sockets[0]);
+    format!("unix://{}", found.display())
+}
 
 /// Connection settings.
 #[derive(Clone, Debug)]
 pub struct Options {
-    /// Sent as the `x-rmuq-owner` header.
+    /// Sent as `x-rmuq-owner` when not empty. The server refuses it unless
+    /// it names the caller (the socket's OS user or the token's owner).
     pub owner: String,
+    /// Bearer token for TCP servers (`RMUQ_TOKEN`, `--token-file`).
+    pub token: Option<String>,
+    /// CA certificate (PEM) that signs an `https://` server's certificate,
+    /// besides the system's roots.
+    pub tls_ca: Option<PathBuf>,
     /// Deadline of each unary call.
     pub deadline: Duration,
     /// Time allowed to open a connection.
@@ -36,7 +64,9 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Options {
         Options {
-            owner: rmuq_proto::DEFAULT_OWNER.into(),
+            owner: String::new(),
+            token: None,
+            tls_ca: None,
             deadline: Duration::from_secs(30),
             connect_timeout: Duration::from_secs(3),
             watch_retries: 8,
@@ -96,9 +126,37 @@ pub struct Client {
     address: String,
 }
 
-/// `127.0.0.1:50051` or `http://127.0.0.1:50051`: the URI to dial.
+/// `127.0.0.1:50051` or `http://127.0.0.1:50051`: the URI to dial; a
+/// path (`/run/rmuq/rmuq.sock`) is a Unix socket.
 pub fn normalize_address(address: &str) -> String {
-    if address.contains("://") { address.to_string() } else { format!("http://{address}") }
+    if address.contains("://") {
+        address.to_string()
+    } else if address.starts_with('/') {
+        format!("unix://{address}")
+    } else {
+        format!("http://{address}")
+    }
+}
+
+/// Reads a token file: its first line, trimmed (a file written by
+/// `rmuq-server token create > FILE` works as is).
+pub fn read_token_file(path: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read the token file", e))?;
+    let token = text.lines().next().unwrap_or("").trim().to_string();
+    if token.is_empty() {
+        return Err(Error::Invalid(format!("the token file {} is empty", path.display())));
+    }
+    Ok(token)
+}
+
+/// The login name of this process's user: the owner a local server sees.
+pub fn login_name() -> String {
+    rmuq_server::os_user::name_of(rmuq_server::os_user::current_uid())
+}
+
+/// Whether `host` (as in a URI: `[::1]`, `localhost`, `127.0.0.1`) is this machine.
+fn loopback_host(host: &str) -> bool {
+    host == "localhost" || host.trim_matches(['[', ']']).parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
 }
 
 /// `abc` or `studies/abc`: the resource name.
@@ -110,17 +168,58 @@ impl Client {
     /// Connects to `address`; fails at once when nothing answers there.
     pub async fn connect(address: &str, options: Options) -> Result<Client> {
         let address = normalize_address(address);
-        let endpoint = Endpoint::from_shared(address.clone())
-            .map_err(|e| Error::Invalid(format!("bad server address {address:?}: {e}")))?
+        let unreachable =
+            |e: tonic::transport::Error| Error::Unreachable(format!("no rmuq server answers at {address}: {}", transport_cause(&e)));
+        let bad = |why: String| Error::Invalid(format!("bad server address {address:?}: {why}"));
+        let channel = if let Some(path) = address.strip_prefix("unix://") {
+            if path.is_empty() {
+                return Err(bad("unix:// needs an absolute path (unix:///run/rmuq/rmuq.sock)".into()));
+            }
+            let path = PathBuf::from(path);
+            // The URI only fills the HTTP/2 authority; the connector dials the socket.
+            let endpoint = Self::tuned(Endpoint::from_static("http://localhost"), &options);
+            endpoint
+                .connect_with_connector(tower::service_fn(move |_| {
+                    let path = path.clone();
+                    async move {
+                        Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(
+                            tokio::net::UnixStream::connect(path).await?,
+                        ))
+                    }
+                }))
+                .await
+                .map_err(unreachable)?
+        } else {
+            let endpoint = Endpoint::from_shared(address.clone()).map_err(|e| bad(e.to_string()))?;
+            let host = endpoint.uri().host().unwrap_or_default().to_string();
+            let endpoint = match endpoint.uri().scheme_str() {
+                Some("https") => {
+                    let mut tls = ClientTlsConfig::new().with_native_roots().domain_name(host.trim_matches(['[', ']']));
+                    if let Some(ca) = &options.tls_ca {
+                        let pem = std::fs::read(ca).map_err(|e| Error::io(ca, "read the TLS CA certificate", e))?;
+                        tls = tls.ca_certificate(Certificate::from_pem(pem));
+                    }
+                    endpoint.tls_config(tls).map_err(|e| bad(transport_cause(&e)))?
+                }
+                Some("http") if options.token.is_some() && !loopback_host(&host) => {
+                    return Err(bad(format!(
+                        "a token is never sent in plaintext to another machine ({host}); use https://"
+                    )));
+                }
+                Some("http") => endpoint,
+                other => return Err(bad(format!("unknown scheme {other:?}: use unix://, https:// or http://"))),
+            };
+            Self::tuned(endpoint, &options).connect().await.map_err(unreachable)?
+        };
+        Ok(Client { inner: StudiesClient::new(channel), options, address })
+    }
+
+    fn tuned(endpoint: Endpoint, options: &Options) -> Endpoint {
+        endpoint
             .connect_timeout(options.connect_timeout)
             .http2_keep_alive_interval(Duration::from_secs(10))
             .keep_alive_timeout(Duration::from_secs(20))
-            .keep_alive_while_idle(true);
-        let channel = endpoint
-            .connect()
-            .await
-            .map_err(|e| Error::Unreachable(format!("no rmuq server answers at {address}: {}", transport_cause(&e))))?;
-        Ok(Client { inner: StudiesClient::new(channel), options, address })
+            .keep_alive_while_idle(true)
     }
 
     pub fn address(&self) -> &str {
@@ -132,8 +231,15 @@ impl Client {
         if deadline {
             request.set_timeout(self.options.deadline);
         }
-        if let Ok(owner) = self.options.owner.parse() {
+        if !self.options.owner.is_empty()
+            && let Ok(owner) = self.options.owner.parse()
+        {
             request.metadata_mut().insert(OWNER_HEADER, owner);
+        }
+        if let Some(token) = &self.options.token
+            && let Ok(value) = MetadataValue::try_from(format!("Bearer {token}"))
+        {
+            request.metadata_mut().insert("authorization", value);
         }
         request
     }
@@ -406,6 +512,7 @@ pub fn from_status(status: tonic::Status) -> Error {
         | Code::FailedPrecondition
         | Code::ResourceExhausted
         | Code::PermissionDenied
+        | Code::Unauthenticated
         | Code::Unavailable
         | Code::OutOfRange => Error::Refused(format!("server: {tagged}")),
         Code::Cancelled if reason.as_deref() == Some(rmuq_proto::error::reason::CANCELLED) => {

@@ -51,7 +51,7 @@ fn a_watch_that_loses_its_connection_resumes_at_the_next_step() {
         let direct = Client::connect(&server.address, Options::default()).await.unwrap();
         let id = direct.create(&study, &Default::default()).await.unwrap().id;
         let proxy = CuttingProxy::start(server.socket(), 3, 20_000);
-        let client = Client::connect(&proxy.address, Options::default()).await.unwrap();
+        let client = Client::connect(&proxy.address, server.token_options()).await.unwrap();
         let mut watch = client.watch(&id, 0);
         let (mut windows, mut resumed, mut snapshots) = (Vec::new(), Vec::new(), 0);
         while let Some(event) = watch.next().await {

@@ -1,4 +1,5 @@
-//! The command line against a real server started in the test (loopback, port 0).
+//! The command line against a real server started in the test (on a socket
+//! in the test's directory, and on loopback port 0 with a token).
 
 mod common;
 
@@ -12,9 +13,24 @@ fn at(server: &str, args: &[&str]) -> std::process::Output {
     rmuq().arg("--server").arg(server).args(args).output().unwrap()
 }
 
+/// `rmuq --server ADDRESS args...` with `token` in RMUQ_TOKEN.
+fn with_token(server: &str, token: &str, args: &[&str]) -> std::process::Output {
+    rmuq().env("RMUQ_TOKEN", token).arg("--server").arg(server).args(args).output().unwrap()
+}
+
+/// The login name of this process: the owner the socket reports.
+fn me() -> String {
+    rmuq_server::os_user::name_of(rmuq_server::os_user::current_uid())
+}
+
 /// A study long enough to still be running when it is cancelled.
 const LONG: &str = "name = \"long\"\nsamples = 400\n[uncertainty]\nmodel = \"compare\"\n\
                     [uncertainty.calibration]\nsamples = 400\n";
+
+/// `rmuq --server ADDRESS args...` with no token at all.
+fn at_tcp_without_token(server: &str, args: &[&str]) -> std::process::Output {
+    at(server, args)
+}
 
 fn state(server: &str, id: &str) -> String {
     let o = at(server, &["status", id]);
@@ -69,7 +85,10 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     let long = study(dir.path(), "long.toml", LONG);
 
     // submit prints the id alone; watch follows it to the end and writes its files.
-    let o = rmuq().args(["--server", s, "--owner", "alice", "submit", tiny.to_str().unwrap()]).output().unwrap();
+    let o = rmuq().args(["--server", s, "--owner", "mallory", "submit", tiny.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(4), "another owner cannot be claimed: {}", stderr(&o));
+    assert!(stderr(&o).contains("OWNER_MISMATCH"), "{}", stderr(&o));
+    let o = at(s, &["submit", tiny.to_str().unwrap()]);
     ok(&o);
     let id = stdout(&o).trim().to_string();
     assert!(!id.is_empty() && !id.contains(char::is_whitespace), "{id:?}");
@@ -82,7 +101,8 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     assert!(std::fs::read(watched.join("stats.csv")).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
 
     let status = stdout(&at(s, &["status", &id]));
-    for line in ["state: succeeded", "steps: 61/61", "owner: alice", "name: tiny-compare", "random_matrix: final e_x"] {
+    let owner = format!("owner: {}", me());
+    for line in ["state: succeeded", "steps: 61/61", &owner, "name: tiny-compare", "random_matrix: final e_x"] {
         assert!(status.contains(line), "{line:?} in\n{status}");
     }
 
@@ -105,18 +125,24 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     ok(&at(s, &["plot", &id, "--out", png.to_str().unwrap(), "--width", "800", "--height", "600"]));
     assert_eq!(png_size(&png), (800, 600));
 
-    // cancel: a running study, then a queued one behind a second long study.
-    let submit_long = |owner: &str| {
-        let o = rmuq().args(["--server", s, "--owner", owner, "submit", long.to_str().unwrap()]).output().unwrap();
+    // cancel: a running study, then a queued one behind a second long
+    // study, both of a TCP user (the token's owner, `tester`), who alone
+    // (besides admins) may cancel them.
+    let tcp = (server.tcp.as_str(), server.token.as_str());
+    let submit_long = || {
+        let o = with_token(tcp.0, tcp.1, &["submit", long.to_str().unwrap()]);
         ok(&o);
         stdout(&o).trim().to_string()
     };
-    let running = submit_long("bob");
-    let queued = submit_long("bob");
+    let running = submit_long();
+    let queued = submit_long();
     wait_for_state(s, &running, "running");
     assert_eq!(state(s, &queued), "queued");
+    let o = at_tcp_without_token(tcp.0, &["status", &queued]);
+    assert_eq!(o.status.code(), Some(4), "{}", stderr(&o));
+    assert!(stderr(&o).contains("TOKEN_REQUIRED"), "{}", stderr(&o));
     for id in [&queued, &running] {
-        let o = at(s, &["cancel", id]);
+        let o = with_token(tcp.0, tcp.1, &["cancel", id]);
         ok(&o);
         assert_eq!(stdout(&o).trim(), format!("{id}: cancelled"));
     }
@@ -131,12 +157,12 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     assert_eq!(all.lines().count(), 4, "a header and three studies:\n{all}");
     let cancelled = stdout(&at(s, &["list", "--state", "cancelled"]));
     assert_eq!(cancelled.lines().count(), 3, "{cancelled}");
-    let mine = stdout(&rmuq().args(["--server", s, "--owner", "alice", "list", "--mine"]).output().unwrap());
+    let mine = stdout(&at(s, &["list", "--mine"]));
     assert_eq!(mine.lines().count(), 2, "{mine}");
-    assert!(mine.contains("alice") && !mine.contains("bob"), "{mine}");
+    assert!(mine.contains(&me()) && !mine.contains("tester"), "{mine}");
 
     // delete, then the study is gone.
-    ok(&at(s, &["delete", &running]));
+    ok(&with_token(tcp.0, tcp.1, &["delete", &running]));
     let o = at(s, &["status", &running]);
     assert_eq!(o.status.code(), Some(4));
     assert!(stderr(&o).contains("STUDY_NOT_FOUND"), "{}", stderr(&o));
@@ -173,7 +199,11 @@ fn a_watch_cut_mid_stream_resumes_without_gap_or_duplicate() {
     // Two cuts, each after about 30 kB of the stream (the whole stream is several times that).
     let proxy = CuttingProxy::start(server.socket(), 2, 30_000);
     let watched = dir.path().join("watched");
-    let o = at(&proxy.address, &["watch", &id, "--out", watched.to_str().unwrap()]);
+    let o = rmuq()
+        .env("RMUQ_TOKEN", &server.token)
+        .args(["--server", &proxy.address, "watch", &id, "--out", watched.to_str().unwrap()])
+        .output()
+        .unwrap();
     ok(&o);
     assert_eq!(proxy.cut.load(std::sync::atomic::Ordering::SeqCst), 2, "the proxy cut both connections");
     let resumed = stdout(&o).matches("resumed at step").count();
@@ -186,22 +216,27 @@ fn a_watch_cut_mid_stream_resumes_without_gap_or_duplicate() {
 
 #[test]
 fn run_with_no_server_starts_an_embedded_one() {
-    // The embedded path is taken only when nothing answers at the default address.
-    if std::net::TcpStream::connect("127.0.0.1:50051").is_ok() {
-        panic!("something listens on 127.0.0.1:50051; this test needs that port free");
-    }
+    // The embedded path is taken only when nothing answers at the local
+    // socket: point it at an empty runtime directory.
     let dir = tempfile::tempdir().unwrap();
+    let runtime = dir.path().join("runtime");
+    std::fs::create_dir(&runtime).unwrap();
+    assert!(!std::path::Path::new("/run/rmuq/rmuq.sock").exists(), "a system server runs here; this test needs none");
     let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
     let data = dir.path().join("data");
     let out = dir.path().join("out");
     let o = rmuq()
         .env("RMUQ_DATA_DIR", &data)
+        .env("XDG_RUNTIME_DIR", &runtime)
         .args(["run", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"])
         .output()
         .unwrap();
     ok(&o);
     let text = stdout(&o);
-    assert!(text.contains("no server answers at http://127.0.0.1:50051: started an embedded server at"), "{text}");
+    let socket = runtime.join("rmuq/rmuq.sock");
+    let note = format!("no server answers at unix://{}: started an embedded server at unix://", socket.display());
+    assert!(text.contains(&note), "{text}");
+    assert!(!text.contains("http://"), "no TCP port is opened: {text}");
     assert!(data.join("server.db").exists(), "the embedded server keeps its database in the data directory");
     let local = dir.path().join("local");
     ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));

@@ -33,6 +33,20 @@ pub mod reason {
     pub const SHUTTING_DOWN: &str = "SHUTTING_DOWN";
     pub const STORE_FAILED: &str = "STORE_FAILED";
     pub const ENGINE_FAILED: &str = "ENGINE_FAILED";
+    /// UNAUTHENTICATED: a TCP request without a valid bearer token.
+    pub const TOKEN_REQUIRED: &str = "TOKEN_REQUIRED";
+    /// UNAUTHENTICATED: the token is malformed, unknown or revoked.
+    pub const TOKEN_INVALID: &str = "TOKEN_INVALID";
+    /// PERMISSION_DENIED: the caller may not do this to this study.
+    pub const NOT_OWNER: &str = "NOT_OWNER";
+    /// PERMISSION_DENIED: `x-rmuq-owner` names someone other than the caller.
+    pub const OWNER_MISMATCH: &str = "OWNER_MISMATCH";
+    /// PERMISSION_DENIED: a priority above the owner's ceiling.
+    pub const PRIORITY_RESERVED: &str = "PRIORITY_RESERVED";
+    /// RESOURCE_EXHAUSTED: a per-owner limit (named in the message) is reached.
+    pub const OWNER_LIMIT: &str = "OWNER_LIMIT";
+    /// RESOURCE_EXHAUSTED: the owner sends requests faster than the rate limit.
+    pub const RATE_LIMITED: &str = "RATE_LIMITED";
 }
 
 /// A status with an `ErrorInfo` of `reason`.

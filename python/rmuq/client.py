@@ -6,6 +6,7 @@ the next step if the connection drops, so no step is lost or repeated) and
 returns the per-step statistics as plain lists.
 """
 
+import os
 import time
 
 import grpc
@@ -15,7 +16,23 @@ from .study import to_message
 
 study_pb2, stats_pb2, studies_pb2, studies_pb2_grpc = _stubs.load()
 
-DEFAULT_SERVER = "127.0.0.1:50051"
+def _local_sockets():
+    """The sockets of a local server, as the CLI looks for them: the user's own, then the system service's."""
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    if runtime and os.path.isabs(runtime):
+        own = os.path.join(runtime, "rmuq", "rmuq.sock")
+    else:
+        own = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"rmuq-{os.geteuid()}", "rmuq.sock")
+    return [own, "/run/rmuq/rmuq.sock"]
+
+
+def default_server():
+    """``unix://`` and the first local socket that exists (else the user's own)."""
+    sockets = _local_sockets()
+    return "unix://" + next((p for p in sockets if os.path.exists(p)), sockets[0])
+
+
+DEFAULT_SERVER = None  # the local socket, found when a Client is made
 METRICS = ("e_x", "e_phi", "x_e", "y_e", "phi_e", "delta")
 STATISTICS = ("mean", "std", "min", "max", "p05", "p50", "p95")
 SERIES = {
@@ -128,14 +145,53 @@ def _name(study_id):
     return study_id if study_id.startswith("studies/") else f"studies/{study_id}"
 
 
+def _read_token(path):
+    if not path:
+        return None
+    with open(path) as f:
+        token = f.readline().strip()
+    if not token:
+        raise ValueError(f"the token file {path} is empty")
+    return token
+
+
+def _channel(server, token, tls_ca):
+    """The channel to ``server`` and the metadata every call carries (the bearer token on TCP)."""
+    if server.startswith("unix:"):
+        # grpcio would put the socket path in the HTTP/2 :authority, which is no host name.
+        return grpc.insecure_channel(server, options=[("grpc.default_authority", "localhost")]), []
+    scheme, _, target = server.rpartition("://")
+    metadata = [("authorization", f"Bearer {token}")] if token else []
+    if scheme == "https":
+        roots = None
+        if tls_ca:
+            with open(tls_ca, "rb") as f:
+                roots = f.read()
+        return grpc.secure_channel(target, grpc.ssl_channel_credentials(root_certificates=roots)), metadata
+    if scheme not in ("", "http"):
+        raise ValueError(f"unknown scheme in {server!r}: use unix://, https:// or http://")
+    host = target.rsplit(":", 1)[0].strip("[]")
+    if token and host not in ("127.0.0.1", "::1", "localhost") and not host.startswith("127."):
+        raise ValueError(f"a token is never sent in plaintext to another machine ({host}); use https://")
+    return grpc.insecure_channel(target), metadata
+
+
 class Client:
     """A connection to one rmuq server. ``timeout`` is the deadline of each unary call, in seconds."""
 
-    def __init__(self, server=DEFAULT_SERVER, owner="anonymous", timeout=30.0):
-        self.server = server.split("://", 1)[-1]
+    def __init__(self, server=DEFAULT_SERVER, owner=None, timeout=30.0, token=None, token_file=None, tls_ca=None):
+        """``server`` is ``unix:///path`` (a local server; it knows you by your OS user), ``https://host:port``
+        (TLS) or ``http://127.0.0.1:port`` (plaintext, loopback only); default: the local socket. A TCP server
+        needs a token: ``token``, else the first line of ``token_file`` or ``$RMUQ_TOKEN_FILE``, else
+        ``$RMUQ_TOKEN``. ``tls_ca`` (else ``$RMUQ_TLS_CA``) is a PEM file of the CA that signed an https
+        server's certificate. ``owner``, when given, must name the caller: the server refuses anyone else."""
+        self.server = server or default_server()
         self.timeout = timeout
-        self._metadata = (("x-rmuq-owner", owner),)
-        self._channel = grpc.insecure_channel(self.server)
+        token = token or _read_token(token_file or os.environ.get("RMUQ_TOKEN_FILE")) or os.environ.get("RMUQ_TOKEN")
+        self._channel, metadata = _channel(self.server, token, tls_ca or os.environ.get("RMUQ_TLS_CA"))
+        if owner:
+            metadata.append(("x-rmuq-owner", owner))
+        self._metadata = tuple(metadata)
         self._stub = studies_pb2_grpc.StudiesStub(self._channel)
 
     def close(self):
@@ -243,8 +299,8 @@ def _code(value):
     return grpc.StatusCode.UNKNOWN.value
 
 
-def run(study, server=DEFAULT_SERVER, timeout=None, owner="anonymous"):
-    """Runs ``study`` (a dict shaped like the TOML study file) on ``server`` and
-    returns its Result. ``timeout`` bounds the whole run, in seconds."""
-    with Client(server, owner=owner, timeout=timeout or 30.0) as client:
+def run(study, server=DEFAULT_SERVER, timeout=None, owner=None, token=None):
+    """Runs ``study`` (a dict shaped like the TOML study file) on ``server`` (see
+    ``Client``) and returns its Result. ``timeout`` bounds the whole run, in seconds."""
+    with Client(server, owner=owner, timeout=timeout or 30.0, token=token) as client:
         return client.run(study, timeout=timeout)

@@ -2,7 +2,7 @@
 //!
 //! Two figures for BENCHMARKS.md, medians of several runs:
 //! - the paper's study run by the engine in-process against the same study
-//!   created on a server (in this process, on a loopback port) and watched
+//!   created on a server (in this process, on a Unix socket) and watched
 //!   to its summary: the service's overhead;
 //! - for a 10^4-sample study, how long after the engine finished a window
 //!   the watching client has it (the window's `computed_at` against the
@@ -14,7 +14,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use rmuq_proto::StudiesClient;
 use rmuq_proto::v1::{self, watch_study_response::Event};
 use rmuq_server::Config;
-use tonic::transport::Channel;
+use tonic::transport::{Channel, Endpoint};
 
 const PAPER: &str = include_str!("../../examples/paper.toml");
 
@@ -73,16 +73,26 @@ fn main() {
     let threads = 2;
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
     let dir = tempfile::tempdir().expect("a temporary directory");
+    let socket = dir.path().join("bench.sock");
     let config = Config {
-        listen: "127.0.0.1:0".parse().expect("address"),
+        socket: Some(socket.clone()),
+        listen: None,
         db: dir.path().join("bench.db"),
         threads,
         ..Config::default()
     };
     runtime.block_on(async {
         let server = rmuq_server::start(config).await.expect("the server starts");
-        let url = format!("http://{}", server.local_addr());
-        let channel = Channel::from_shared(url).expect("url").connect().await.expect("the server answers");
+        // The local user's way in: the Unix socket, known by peer credentials.
+        let channel = Endpoint::from_static("http://localhost")
+            .connect_with_connector(tower::service_fn(move |_| {
+                let socket = socket.clone();
+                async move {
+                    Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(tokio::net::UnixStream::connect(socket).await?))
+                }
+            }))
+            .await
+            .expect("the server answers");
         let mut client = StudiesClient::new(channel).max_decoding_message_size(64 << 20);
 
         let study = paper(quick);

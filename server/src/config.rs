@@ -11,13 +11,31 @@ use std::time::Duration;
 
 use serde::Deserialize;
 
+use crate::identity::Access;
 use crate::limits::Limits;
+use crate::transport::{TlsFiles, Transport};
 
 /// Everything [`crate::start`] needs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Config {
-    /// Where to listen; port 0 picks a free port (see `ServerHandle::local_addr`).
-    pub listen: SocketAddr,
+    // Listeners and identity.
+    /// The Unix socket local users connect to (`None`: no socket).
+    pub socket: Option<PathBuf>,
+    /// Permission bits of the socket file: who may connect (0o660: the
+    /// server's user and group).
+    pub socket_mode: u32,
+    /// A TCP listener beside the socket (`None`: none); port 0 picks a free
+    /// port (see `ServerHandle::tcp_addr`). Every TCP request needs a token.
+    pub listen: Option<SocketAddr>,
+    /// TLS of the TCP listener; required off loopback.
+    pub tls: Option<TlsFiles>,
+    /// Serve plaintext TCP off loopback anyway (tokens travel in the clear).
+    pub insecure_plaintext_on_network: bool,
+    /// Admins and visibility.
+    pub access: Access,
+    /// Connection limits.
+    pub transport: Transport,
+    // Store, engine and queue.
     /// The SQLite database file, created with its schema if missing.
     pub db: PathBuf,
     /// Engine worker threads (0: one per core).
@@ -32,7 +50,13 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Config {
         Config {
-            listen: SocketAddr::from(([127, 0, 0, 1], 50051)),
+            socket: Some(crate::transport::default_socket()),
+            socket_mode: 0o660,
+            listen: None,
+            tls: None,
+            insecure_plaintext_on_network: false,
+            access: Access::default(),
+            transport: Transport::default(),
             db: default_db(),
             threads: 0,
             max_running: 1,
@@ -70,7 +94,16 @@ pub enum LogFormat {
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConfigFile {
+    // Listeners and identity.
+    pub socket: Option<PathBuf>,
+    /// Octal in TOML: `socket_mode = 0o660`.
+    pub socket_mode: Option<u32>,
     pub listen: Option<SocketAddr>,
+    pub tls: Option<TlsFiles>,
+    pub insecure_plaintext_on_network: Option<bool>,
+    pub access: Option<Access>,
+    pub transport: Option<Transport>,
+    // Store, engine and queue.
     pub db: Option<PathBuf>,
     pub threads: Option<usize>,
     pub max_running: Option<usize>,
@@ -89,6 +122,8 @@ pub enum ConfigError {
     Parse { path: PathBuf, source: toml::de::Error },
     #[error("{path}: shutdown_grace must be a non-negative number of seconds")]
     Grace { path: PathBuf },
+    #[error("{path}: {message}")]
+    Invalid { path: PathBuf, message: String },
 }
 
 impl ConfigFile {
@@ -100,12 +135,26 @@ impl ConfigFile {
         if file.shutdown_grace.is_some_and(|s| !(s >= 0.0 && s.is_finite())) {
             return Err(ConfigError::Grace { path: path.to_owned() });
         }
+        let invalid = |message: String| ConfigError::Invalid { path: path.to_owned(), message };
+        if let Some(transport) = &file.transport {
+            transport.check().map_err(invalid)?;
+        }
+        if file.socket_mode.is_some_and(|m| m > 0o777) {
+            return Err(invalid(format!("socket_mode must be in 0o000..=0o777 (got {:#o})", file.socket_mode.unwrap_or(0))));
+        }
         Ok(file)
     }
 
     /// `config` with this file's settings applied.
     pub fn apply(&self, mut config: Config) -> Config {
-        config.listen = self.listen.unwrap_or(config.listen);
+        config.socket = self.socket.clone().or(config.socket);
+        config.socket_mode = self.socket_mode.unwrap_or(config.socket_mode);
+        config.listen = self.listen.or(config.listen);
+        config.tls = self.tls.clone().or(config.tls);
+        config.insecure_plaintext_on_network =
+            self.insecure_plaintext_on_network.unwrap_or(config.insecure_plaintext_on_network);
+        config.access = self.access.clone().unwrap_or(config.access);
+        config.transport = self.transport.unwrap_or(config.transport);
         config.db = self.db.clone().unwrap_or(config.db);
         config.threads = self.threads.unwrap_or(config.threads);
         config.max_running = self.max_running.unwrap_or(config.max_running);
@@ -124,7 +173,11 @@ mod tests {
         let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/rmuq-server.toml"));
         let file = ConfigFile::read(path).unwrap();
         let config = file.apply(Config::default());
-        assert!(config.listen.ip().is_loopback());
+        assert_eq!(config.socket, Some(PathBuf::from(crate::transport::SYSTEM_SOCKET)));
+        assert_eq!(config.socket_mode, 0o660);
+        assert!(config.listen.is_none_or(|addr| addr.ip().is_loopback()));
+        assert_eq!(config.access.admin_group.as_deref(), Some("rmuq-admin"));
+        assert_eq!(config.transport, Transport::default());
         assert_eq!(config.db, PathBuf::from("/var/lib/rmuq/rmuq.db"));
         assert_eq!(file.log_format, Some(LogFormat::Json));
         assert!(config.limits.max_samples > 0);
@@ -140,9 +193,21 @@ mod tests {
     }
 
     #[test]
-    fn defaults_listen_on_loopback() {
+    fn defaults_listen_on_the_socket_only() {
         let config = Config::default();
-        assert_eq!(config.listen.to_string(), "127.0.0.1:50051");
+        assert!(config.socket.as_ref().is_some_and(|p| p.ends_with("rmuq/rmuq.sock")));
+        assert_eq!((config.listen, config.socket_mode), (None, 0o660));
         assert_eq!((config.threads, config.max_running), (0, 1));
+    }
+
+    #[test]
+    fn out_of_range_transport_settings_name_their_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, "[transport]\nrequest_timeout_seconds = -1").unwrap();
+        let message = ConfigFile::read(&path).unwrap_err().to_string();
+        assert!(message.contains("transport.request_timeout_seconds"), "{message}");
+        std::fs::write(&path, "socket_mode = 0o1777").unwrap();
+        assert!(ConfigFile::read(&path).unwrap_err().to_string().contains("socket_mode"));
     }
 }

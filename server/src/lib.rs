@@ -12,6 +12,9 @@
 //!   following the broadcast;
 //! - [`store`]: persistence behind a small trait ([`store::sqlite`] is the
 //!   embedded default);
+//! - [`identity`]: who is calling (socket peer credentials, bearer
+//!   [`token`]s, the [`os_user`] database), with the per-owner [`rate`] limit;
+//! - [`transport`]: the Unix socket and TCP listeners and their limits;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -19,9 +22,12 @@
 //! `rmuq-server` binary is a thin wrapper over the same two calls.
 
 pub mod config;
+pub mod identity;
 pub mod limits;
 pub mod live;
+pub mod os_user;
 pub mod queue;
+pub mod rate;
 pub mod record;
 pub mod runner;
 pub mod scheduler;
@@ -30,9 +36,12 @@ pub mod shutdown;
 pub mod status;
 pub mod store;
 pub mod telemetry;
+pub mod token;
+pub mod transport;
 pub mod watch;
 
 use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -40,6 +49,8 @@ use rmuq_proto::StudiesServer;
 use tokio::sync::{Semaphore, watch as signal};
 use tokio::task::JoinHandle;
 use tonic::transport::server::TcpIncoming;
+use tonic::transport::{Identity as TlsIdentity, ServerTlsConfig};
+use tower::limit::GlobalConcurrencyLimitLayer;
 use tonic_health::ServingStatus;
 use tonic_health::server::HealthReporter;
 use tracing::{info, warn};
@@ -47,7 +58,9 @@ use tracing::{info, warn};
 pub use config::{Config, ConfigFile, LogFormat};
 pub use limits::Limits;
 
+use crate::identity::{Access, Identify, Via};
 use crate::queue::QueueHandle;
+use crate::rate::RateLimit;
 use crate::service::StudiesService;
 use crate::store::sqlite::SqliteStore;
 use crate::store::{Store, StoreError};
@@ -68,24 +81,59 @@ pub enum StartError {
     Store(#[from] StoreError),
     #[error("cannot listen on {addr}: {source}")]
     Bind { addr: SocketAddr, source: std::io::Error },
+    #[error("cannot listen on the socket {path}: {source}")]
+    Socket { path: PathBuf, source: std::io::Error },
+    #[error("cannot read {path}: {source}")]
+    TlsFile { path: PathBuf, source: std::io::Error },
+    #[error("TLS: {0}")]
+    Tls(tonic::transport::Error),
+    #[error(
+        "listening on {0} (off loopback) needs TLS (--tls-cert and --tls-key), or \
+         --insecure-plaintext-on-network to send tokens in the clear anyway"
+    )]
+    PlaintextOnNetwork(SocketAddr),
+    #[error("no listener: give --socket or --listen")]
+    NoListener,
+    #[error("{0}")]
+    Setting(String),
     #[error("cannot build the reflection service: {0}")]
     Reflection(#[from] tonic_reflection::server::Error),
 }
 
 /// A running server.
 pub struct ServerHandle {
-    local_addr: SocketAddr,
+    tcp_addr: Option<SocketAddr>,
+    tls: bool,
+    socket: Option<PathBuf>,
     stop: signal::Sender<bool>,
     queue: QueueHandle,
     store: Arc<dyn Store>,
     health: HealthReporter,
-    serve: JoinHandle<Result<(), tonic::transport::Error>>,
+    serve: Vec<JoinHandle<Result<(), tonic::transport::Error>>>,
     grace: std::time::Duration,
 }
 
+type Serving = JoinHandle<Result<(), tonic::transport::Error>>;
+
 /// Opens the database, requeues the studies a previous run left unfinished,
-/// binds `config.listen` and starts serving. Returns once the port is bound.
+/// binds the socket and the TCP listener (each if configured) and starts
+/// serving. Returns once both are bound.
 pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
+    config.transport.check().map_err(StartError::Setting)?;
+    if config.socket.is_none() && config.listen.is_none() {
+        return Err(StartError::NoListener);
+    }
+    let tls = match (&config.tls, config.listen) {
+        (Some(files), _) => Some(tls_config(files, &config)?),
+        (None, Some(addr)) if transport::off_loopback(&addr) => {
+            if !config.insecure_plaintext_on_network {
+                return Err(StartError::PlaintextOnNetwork(addr));
+            }
+            warn!(%addr, "serving PLAINTEXT on a network address: bearer tokens can be read by anyone on the path");
+            None
+        }
+        (None, _) => None,
+    };
     let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&config.db).await?);
     let pool = Arc::new(rmuq::thread_pool(config.threads));
     let shared = Arc::new(Shared {
@@ -95,54 +143,176 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         stopping: AtomicBool::new(false),
     });
     let queue = queue::start(shared, config.max_running).await?;
-    let incoming = TcpIncoming::bind(config.listen)
-        .map_err(|source| StartError::Bind { addr: config.listen, source })?
-        .with_nodelay(Some(true));
-    let local_addr = incoming.local_addr().map_err(|source| StartError::Bind { addr: config.listen, source })?;
+    // Bind both before serving either, so a failure leaves nothing half-started.
+    let socket = match &config.socket {
+        Some(path) => Some(
+            transport::bind_socket(path, config.socket_mode)
+                .map_err(|source| StartError::Socket { path: path.clone(), source })?,
+        ),
+        None => None,
+    };
+    let tcp = match config.listen {
+        Some(addr) => Some(
+            TcpIncoming::bind(addr).map_err(|source| StartError::Bind { addr, source })?.with_nodelay(Some(true)),
+        ),
+        None => None,
+    };
+    let tcp_addr = match &tcp {
+        Some(incoming) => Some(incoming.local_addr().map_err(|source| StartError::Bind {
+            addr: config.listen.unwrap_or_else(|| SocketAddr::from(([0, 0, 0, 0], 0))),
+            source,
+        })?),
+        None => None,
+    };
 
     let (stop, stopped) = signal::channel(false);
-    let studies = StudiesService {
-        queue: queue.clone(),
-        store: store.clone(),
-        limits: config.limits,
-        watchers: Arc::new(Semaphore::new(config.limits.max_watchers)),
-        shutdown: stopped.clone(),
-    };
     let (health, health_service) = tonic_health::server::health_reporter();
     health.set_serving::<StudiesServer<StudiesService>>().await;
-    let reflection = || {
-        tonic_reflection::server::Builder::configure()
-            .register_encoded_file_descriptor_set(rmuq_proto::FILE_DESCRIPTOR_SET)
-            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    let access = Arc::new(config.access.clone());
+    let listener = Listener {
+        store: store.clone(),
+        queue: queue.clone(),
+        config: &config,
+        access: access.clone(),
+        watchers: Arc::new(Semaphore::new(config.limits.max_watchers)),
+        rate: Arc::new(RateLimit::new(
+            config.transport.requests_per_second_per_owner,
+            config.transport.request_burst_per_owner,
+        )),
+        concurrency: GlobalConcurrencyLimitLayer::new(config.transport.max_concurrent_requests),
+        stopped: stopped.clone(),
+        health_service,
     };
-    let router = tonic::transport::Server::builder()
-        .trace_fn(|request| tracing::info_span!("request", method = %request.uri().path()))
-        .add_service(health_service)
-        .add_service(reflection().build_v1()?)
-        .add_service(reflection().build_v1alpha()?)
-        .add_service(
-            StudiesServer::new(studies)
-                .max_decoding_message_size(config.limits.max_message_bytes)
-                .max_encoding_message_size(config.limits.max_message_bytes),
-        );
-    let mut until = stopped;
-    let serve = tokio::spawn(router.serve_with_incoming_shutdown(incoming, async move {
-        let _ = until.wait_for(|stop| *stop).await;
-    }));
+    let serves_tls = tls.is_some() && tcp.is_some();
+    let mut serve: Vec<Serving> = Vec::new();
+    if let Some(incoming) = socket {
+        serve.push(listener.serve(Via::Socket, None, incoming)?);
+    }
+    if let Some(incoming) = tcp {
+        serve.push(listener.serve(Via::Tcp, tls, incoming)?);
+    }
     info!(
-        %local_addr,
+        socket = %config.socket.as_deref().map_or("none".into(), |p| p.display().to_string()),
+        tcp = %tcp_addr.map_or("none".into(), |a| a.to_string()),
         db = %config.db.display(),
         threads = pool.current_num_threads(),
         max_running = config.max_running,
+        visibility = ?access.visibility,
         "serving rmuq.v1.Studies"
     );
-    Ok(ServerHandle { local_addr, stop, queue, store, health, serve, grace: config.shutdown_grace })
+    Ok(ServerHandle {
+        tcp_addr,
+        tls: serves_tls,
+        socket: config.socket.clone(),
+        stop,
+        queue,
+        store,
+        health,
+        serve,
+        grace: config.shutdown_grace,
+    })
+}
+
+/// The TLS settings of the TCP listener, from its PEM files.
+fn tls_config(files: &transport::TlsFiles, config: &Config) -> Result<ServerTlsConfig, StartError> {
+    let read = |path: &Path| std::fs::read(path).map_err(|source| StartError::TlsFile { path: path.to_owned(), source });
+    let mut tls = ServerTlsConfig::new()
+        .identity(TlsIdentity::from_pem(read(&files.cert)?, read(&files.key)?))
+        .timeout(config.transport.tls_handshake_timeout());
+    if let Some(ca) = &files.client_ca {
+        tls = tls.client_ca_root(tonic::transport::Certificate::from_pem(read(ca)?));
+    }
+    Ok(tls)
+}
+
+/// What every listener shares; [`Listener::serve`] adds one.
+struct Listener<'a, H> {
+    store: Arc<dyn Store>,
+    queue: QueueHandle,
+    config: &'a Config,
+    access: Arc<Access>,
+    watchers: Arc<Semaphore>,
+    rate: Arc<RateLimit>,
+    concurrency: GlobalConcurrencyLimitLayer,
+    stopped: signal::Receiver<bool>,
+    health_service: tonic_health::pb::health_server::HealthServer<H>,
+}
+
+impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
+    fn serve<I, IO, IE>(&self, via: Via, tls: Option<ServerTlsConfig>, incoming: I) -> Result<Serving, StartError>
+    where
+        I: tokio_stream::Stream<Item = Result<IO, IE>> + Send + 'static,
+        IO: tokio::io::AsyncRead
+            + tokio::io::AsyncWrite
+            + tonic::transport::server::Connected
+            + Unpin
+            + Send
+            + 'static,
+        IE: Into<Box<dyn std::error::Error + Send + Sync>> + Send + 'static,
+    {
+        let limits = self.config.limits;
+        let transport = self.config.transport;
+        let studies = StudiesService {
+            queue: self.queue.clone(),
+            store: self.store.clone(),
+            limits,
+            watchers: self.watchers.clone(),
+            shutdown: self.stopped.clone(),
+            identify: Identify {
+                via,
+                store: self.store.clone(),
+                access: self.access.clone(),
+                server_uid: os_user::current_uid(),
+            },
+            access: self.access.clone(),
+            rate: self.rate.clone(),
+        };
+        let reflection = || {
+            tonic_reflection::server::Builder::configure()
+                .register_encoded_file_descriptor_set(rmuq_proto::FILE_DESCRIPTOR_SET)
+                .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        };
+        let mut builder = tonic::transport::Server::builder()
+            .max_concurrent_streams(transport.max_streams_per_connection)
+            .http2_max_header_list_size(transport.max_header_bytes)
+            .http2_keepalive_interval(Some(transport.keepalive_interval()))
+            .http2_keepalive_timeout(Some(transport.keepalive_timeout()))
+            .timeout(transport.request_timeout());
+        if let Some(tls) = tls {
+            builder = builder.tls_config(tls).map_err(StartError::Tls)?;
+        }
+        let router = builder
+            .trace_fn(|request| tracing::info_span!("request", method = %request.uri().path()))
+            .layer(self.concurrency.clone())
+            .add_service(self.health_service.clone())
+            .add_service(reflection().build_v1()?)
+            .add_service(reflection().build_v1alpha()?)
+            .add_service(
+                StudiesServer::new(studies)
+                    .max_decoding_message_size(limits.max_message_bytes)
+                    .max_encoding_message_size(limits.max_message_bytes),
+            );
+        let mut until = self.stopped.clone();
+        Ok(tokio::spawn(router.serve_with_incoming_shutdown(incoming, async move {
+            let _ = until.wait_for(|stop| *stop).await;
+        })))
+    }
 }
 
 impl ServerHandle {
-    /// The bound address (the actual port when `listen` had port 0).
-    pub fn local_addr(&self) -> SocketAddr {
-        self.local_addr
+    /// The bound TCP address (the actual port when `listen` had port 0).
+    pub fn tcp_addr(&self) -> Option<SocketAddr> {
+        self.tcp_addr
+    }
+
+    /// Whether the TCP listener speaks TLS.
+    pub fn tls(&self) -> bool {
+        self.tls
+    }
+
+    /// The Unix socket's path.
+    pub fn socket(&self) -> Option<&Path> {
+        self.socket.as_deref()
     }
 
     /// Stops gracefully (see [`shutdown`]): no new connections, watchers end
@@ -154,11 +324,16 @@ impl ServerHandle {
         self.health.set_not_serving::<StudiesServer<StudiesService>>().await;
         let _ = self.stop.send(true);
         shutdown::within(self.grace, "stopping the running studies", self.queue.shutdown()).await;
-        let mut serve = self.serve;
-        match shutdown::within(self.grace, "closing client connections", &mut serve).await {
-            Some(Ok(Err(e))) => warn!(error = %e, "the server stopped with an error"),
-            None => serve.abort(),
-            _ => {}
+        for mut serve in self.serve {
+            match shutdown::within(self.grace, "closing client connections", &mut serve).await {
+                Some(Ok(Err(e))) => warn!(error = %e, "the server stopped with an error"),
+                None => serve.abort(),
+                _ => {}
+            }
+        }
+        if let Some(path) = &self.socket {
+            // The next server would replace it anyway; removing it tells clients at once.
+            let _ = std::fs::remove_file(path);
         }
         if let Err(e) = self.store.close().await {
             warn!(error = %e, "closing the database");

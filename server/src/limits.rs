@@ -6,6 +6,12 @@
 //! runaway loop from filling the database, a cap on watch streams bounds the
 //! memory and tasks the server spends on clients, and the message cap bounds
 //! what one request can make the server allocate.
+//!
+//! The per-owner limits keep one user from taking a shared server: how many
+//! of their studies run at once (the rest wait, without holding up other
+//! owners), how much work they may have queued (samples times steps, the
+//! engine's unit of cost), and how high a priority they may ask for (raised
+//! priorities are for admins, who are exempt).
 
 use serde::Deserialize;
 
@@ -22,6 +28,12 @@ pub struct Limits {
     pub max_queued_per_owner: usize,
     /// Open WatchStudy streams, all clients together.
     pub max_watchers: usize,
+    /// Studies of one owner running at once (0: only `max_running` bounds them).
+    pub max_running_per_owner: usize,
+    /// Samples × reported steps of one owner's queued studies, summed.
+    pub max_queued_sample_steps_per_owner: u64,
+    /// Highest `priority` a non-admin may ask for.
+    pub max_priority: i32,
 }
 
 impl Default for Limits {
@@ -32,6 +44,9 @@ impl Default for Limits {
             max_steps: 1_000_000,
             max_queued_per_owner: 1_000,
             max_watchers: 1_024,
+            max_running_per_owner: 0,
+            max_queued_sample_steps_per_owner: 1_000_000_000_000,
+            max_priority: 0,
         }
     }
 }

@@ -34,6 +34,8 @@ type Reply<T> = oneshot::Sender<Result<T, Status>>;
 pub enum Command {
     Create {
         new: NewStudy,
+        /// Samples × reported steps, for the per-owner work limit.
+        sample_steps: u64,
         reply: Reply<StudyRow>,
     },
     Cancel {
@@ -73,8 +75,8 @@ impl QueueHandle {
         answer.await.map_err(|_| shutting_down())
     }
 
-    pub async fn create(&self, new: NewStudy) -> Result<StudyRow, Status> {
-        self.call(|reply| Command::Create { new, reply }).await?
+    pub async fn create(&self, new: NewStudy, sample_steps: u64) -> Result<StudyRow, Status> {
+        self.call(|reply| Command::Create { new, sample_steps, reply }).await?
     }
 
     pub async fn cancel(&self, id: StudyId) -> Result<StudyRow, Status> {
@@ -96,6 +98,7 @@ impl QueueHandle {
 }
 
 struct Running {
+    owner: String,
     cancel: Arc<AtomicBool>,
     /// Cancel requests waiting for the runner to stop.
     waiters: Vec<Reply<StudyRow>>,
@@ -125,7 +128,8 @@ pub async fn start(shared: Arc<Shared>, max_running: usize) -> Result<QueueHandl
             shared.store.requeue(row.id).await?;
             info!(study = row.id, steps_done = row.steps_done, "requeued: it was running when the server stopped");
         }
-        scheduler.push(Entry { id: row.id, owner: row.owner, priority: row.priority });
+        let sample_steps = record::sample_steps(&row);
+        scheduler.push(Entry { id: row.id, owner: row.owner, priority: row.priority, sample_steps });
         live.insert(row.id, live::channel());
     }
     let (tx, rx) = mpsc::channel(256);
@@ -154,8 +158,8 @@ impl Queue {
 
     async fn handle(&mut self, command: Command) {
         match command {
-            Command::Create { new, reply } => {
-                let _ = reply.send(self.create(new).await);
+            Command::Create { new, sample_steps, reply } => {
+                let _ = reply.send(self.create(new, sample_steps).await);
             }
             Command::Cancel { id, reply } => self.cancel(id, reply).await,
             Command::Delete { id, reply } => {
@@ -173,16 +177,20 @@ impl Queue {
     fn schedule(&mut self) {
         while !self.stopping && self.running.len() < self.max_running {
             let Some(done) = self.tx.upgrade() else { return };
-            let Some(entry) = self.scheduler.pop() else { return };
+            let per_owner = self.shared.limits.max_running_per_owner;
+            let running = &self.running;
+            let may_start =
+                |owner: &str| per_owner == 0 || running.values().filter(|r| r.owner == owner).count() < per_owner;
+            let Some(entry) = self.scheduler.pop(may_start) else { return };
             let cancel = Arc::new(AtomicBool::new(false));
             let events = self.live.entry(entry.id).or_insert_with(live::channel).clone();
             info!(study = entry.id, owner = %entry.owner, priority = entry.priority, "starting");
             runner::spawn(Run { id: entry.id, shared: self.shared.clone(), cancel: cancel.clone(), events, done });
-            self.running.insert(entry.id, Running { cancel, waiters: Vec::new() });
+            self.running.insert(entry.id, Running { owner: entry.owner, cancel, waiters: Vec::new() });
         }
     }
 
-    async fn create(&mut self, new: NewStudy) -> Result<StudyRow, Status> {
+    async fn create(&mut self, new: NewStudy, sample_steps: u64) -> Result<StudyRow, Status> {
         if self.stopping {
             return Err(shutting_down());
         }
@@ -211,10 +219,23 @@ impl Queue {
                 format!("owner {:?} already has {limit} queued studies (the limit); wait for some to start", new.owner),
             ));
         }
+        let work = self.shared.limits.max_queued_sample_steps_per_owner;
+        let queued = self.scheduler.queued_sample_steps_by(&new.owner);
+        if queued.saturating_add(sample_steps) > work {
+            return Err(error::status(
+                Code::ResourceExhausted,
+                reason::OWNER_LIMIT,
+                format!(
+                    "owner {:?} has {queued} sample-steps queued and this study adds {sample_steps}, over \
+                     max_queued_sample_steps_per_owner = {work}; wait for some to start",
+                    new.owner
+                ),
+            ));
+        }
         let row = store.insert(new).await.map_err(store_failed)?;
         info!(study = row.id, owner = %row.owner, priority = row.priority, "queued");
         self.live.insert(row.id, live::channel());
-        self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority });
+        self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority, sample_steps });
         Ok(row)
     }
 

@@ -17,6 +17,23 @@ pub fn now() -> Nanos {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as Nanos)
 }
 
+/// `nanos` as a UTC time to the second (`2026-12-16T02:20:00Z`), for people.
+pub fn utc(nanos: Nanos) -> String {
+    let secs = nanos.div_euclid(1_000_000_000);
+    let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Days to a civil date (H. Hinnant's algorithm, proleptic Gregorian).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rest / 3600, rest % 3600 / 60, rest % 60)
+}
+
 pub fn timestamp(nanos: Nanos) -> prost_types::Timestamp {
     prost_types::Timestamp { seconds: nanos.div_euclid(1_000_000_000), nanos: nanos.rem_euclid(1_000_000_000) as i32 }
 }
@@ -33,6 +50,16 @@ pub fn parse_name(name: &str) -> Option<StudyId> {
         return None;
     }
     id.parse().ok().filter(|id| *id > 0)
+}
+
+/// Samples × reported steps of a stored study: what the per-owner work
+/// limit counts. A spec that does not decode counts its steps once.
+pub fn sample_steps(row: &StudyRow) -> u64 {
+    let samples = v1::Study::decode(row.spec.as_slice())
+        .ok()
+        .and_then(|spec| rmuq::Study::from(spec).samples)
+        .unwrap_or(rmuq::plan::defaults::SAMPLES);
+    samples.max(1).saturating_mul(row.total_steps)
 }
 
 /// The API view of a stored study. Blobs that do not decode (they were
@@ -59,6 +86,14 @@ pub fn record(row: &StudyRow) -> v1::StudyRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn utc_times_read_as_calendar_dates() {
+        assert_eq!(utc(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc(951_782_400_000_000_000), "2000-02-29T00:00:00Z");
+        assert_eq!(utc(1_797_379_200_000_000_000 + 3_723_000_000_000), "2026-12-16T01:02:03Z");
+        assert_eq!(utc(-1_000_000_000), "1969-12-31T23:59:59Z");
+    }
 
     #[test]
     fn names_round_trip_and_junk_is_refused() {

@@ -1,30 +1,37 @@
 //! The gRPC handlers of `rmuq.v1.Studies`: thin on purpose.
 //!
-//! A handler reads the request, checks what can be checked without state
-//! (the owner header, names, the study itself through [`rmuq::validate`]),
+//! A handler first learns who is calling ([`crate::identity`]) and charges
+//! the caller's rate bucket ([`crate::rate`]), then checks what can be
+//! checked without state (names, the study itself through [`rmuq::validate`]),
 //! then either reads the store (Get, List) or asks the queue task (Create,
 //! Cancel, Delete, Watch's subscription). No handler owns state, so no
 //! handler can disagree with another about it.
+//!
+//! Authorization is stated here once: cancel and delete need the study's
+//! owner or an admin; reading needs nothing more than being authenticated,
+//! unless the server runs with `visibility = "owner"`, where another
+//! owner's study is reported as not found (its existence is not told).
 
 use std::sync::Arc;
 
 use prost::Message;
 use rmuq_proto::error::{self, reason};
 use rmuq_proto::v1::{self, State};
-use rmuq_proto::{DEFAULT_OWNER, OWNER_HEADER};
 use tokio::sync::{Semaphore, watch as signal};
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Code, Request, Response, Status};
 use tracing::info;
 
+use crate::identity::{Access, Caller, Identify, Visibility};
 use crate::limits::Limits;
 use crate::queue::QueueHandle;
+use crate::rate::RateLimit;
 use crate::record::{self, now, record};
 use crate::status::{not_found, store_failed};
-use crate::store::{ListQuery, NewStudy, Store, StudyId};
+use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
 use crate::watch::{self, Watcher};
 
-/// Longest accepted `request_id` and owner name.
+/// Longest accepted `request_id` and owner filter.
 const MAX_ID_LEN: usize = 128;
 const DEFAULT_PAGE_SIZE: i32 = 50;
 const MAX_PAGE_SIZE: i32 = 1_000;
@@ -35,16 +42,44 @@ pub struct StudiesService {
     pub limits: Limits,
     pub watchers: Arc<Semaphore>,
     pub shutdown: signal::Receiver<bool>,
+    /// How this listener knows its callers.
+    pub identify: Identify,
+    pub access: Arc<Access>,
+    /// Shared by every listener, so that an owner has one bucket.
+    pub rate: Arc<RateLimit>,
 }
 
-/// The owner of a request: its `x-rmuq-owner` header, or `anonymous`.
-fn owner<T>(request: &Request<T>) -> Result<String, Status> {
-    let Some(value) = request.metadata().get(OWNER_HEADER) else { return Ok(DEFAULT_OWNER.into()) };
-    let owner = value.to_str().map_err(|_| error::invalid_request(OWNER_HEADER, "must be printable ASCII"))?.trim();
-    if owner.len() > MAX_ID_LEN {
-        return Err(error::invalid_request(OWNER_HEADER, format!("must be at most {MAX_ID_LEN} characters")));
+impl StudiesService {
+    /// The caller of `request`, charged one request of their rate.
+    async fn caller<T>(&self, request: &Request<T>) -> Result<Caller, Status> {
+        let caller = self.identify.caller(request).await?;
+        self.rate.admit(&caller.owner)?;
+        Ok(caller)
     }
-    Ok(if owner.is_empty() { DEFAULT_OWNER.into() } else { owner.into() })
+
+    /// The study `id` if `caller` may read it (another owner's study is
+    /// "not found" under owner visibility).
+    async fn readable(&self, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
+        let row = self.store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+        if self.access.visibility == Visibility::Owner && !caller.admin && row.owner != caller.owner {
+            return Err(not_found(id));
+        }
+        Ok(row)
+    }
+
+    /// The study `id` if `caller` may `verb` it (cancel, delete).
+    async fn changeable(&self, caller: &Caller, id: StudyId, verb: &str) -> Result<StudyRow, Status> {
+        let row = self.readable(caller, id).await?;
+        if !caller.may_change(&row.owner) {
+            info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
+            return Err(error::status(
+                Code::PermissionDenied,
+                reason::NOT_OWNER,
+                format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
+            ));
+        }
+        Ok(row)
+    }
 }
 
 fn study_id(name: &str) -> Result<StudyId, Status> {
@@ -55,25 +90,33 @@ fn study_id(name: &str) -> Result<StudyId, Status> {
 
 /// An opaque AIP-158 page token: where the last page ended, and the filter it
 /// was for (a token is refused with another filter).
-fn page_token(before: StudyId, state: i32, owner: &str) -> String {
-    format!("{before}.{state}.{owner}").bytes().map(|b| format!("{b:02x}")).collect()
+/// It also names the caller it was given to, so a token passed to another
+/// user is refused rather than read as theirs.
+fn page_token(before: StudyId, state: i32, owner: &str, caller: &str) -> String {
+    format!("{before}.{state}.{}.{caller}", owner.len()).bytes().chain(owner.bytes()).map(|b| format!("{b:02x}")).collect()
 }
 
-fn parse_page_token(token: &str, state: i32, owner: &str) -> Result<Option<StudyId>, Status> {
+fn parse_page_token(token: &str, state: i32, owner: &str, caller: &str) -> Result<Option<StudyId>, Status> {
     if token.is_empty() {
         return Ok(None);
     }
-    let invalid = || error::invalid_request("page_token", "is not a token from a listing with the same filters");
+    let invalid =
+        || error::invalid_request("page_token", "is not a token from a listing with the same filters by the same caller");
     let bytes = (0..token.len())
         .step_by(2)
         .map(|i| token.get(i..i + 2).and_then(|h| u8::from_str_radix(h, 16).ok()))
         .collect::<Option<Vec<u8>>>()
         .ok_or_else(invalid)?;
     let text = String::from_utf8(bytes).map_err(|_| invalid())?;
-    let mut parts = text.splitn(3, '.');
+    let mut parts = text.splitn(4, '.');
     let before: StudyId = parts.next().and_then(|p| p.parse().ok()).ok_or_else(invalid)?;
-    let same_filter = parts.next() == Some(state.to_string().as_str()) && parts.next() == Some(owner);
-    if !same_filter {
+    let same_state = parts.next() == Some(state.to_string().as_str());
+    let owner_len = parts.next().and_then(|p| p.parse::<usize>().ok()).ok_or_else(invalid)?;
+    // The owner filter is last, after the caller, by its length: names may hold dots.
+    let rest = parts.next().ok_or_else(invalid)?;
+    let split = rest.len().checked_sub(owner_len).ok_or_else(invalid)?;
+    let (given_to, filter) = (rest.get(..split).ok_or_else(invalid)?, rest.get(split..).ok_or_else(invalid)?);
+    if !(same_state && filter == owner && given_to == caller) {
         return Err(invalid());
     }
     Ok(Some(before))
@@ -85,8 +128,20 @@ impl rmuq_proto::Studies for StudiesService {
         &self,
         request: Request<v1::CreateStudyRequest>,
     ) -> Result<Response<v1::StudyRecord>, Status> {
-        let owner = owner(&request)?;
+        let caller = self.caller(&request).await?;
+        let owner = caller.owner.clone();
         let request = request.into_inner();
+        let ceiling = self.limits.max_priority;
+        if request.priority > ceiling && !caller.admin {
+            return Err(error::status(
+                Code::PermissionDenied,
+                reason::PRIORITY_RESERVED,
+                format!(
+                    "priority {} is above the ceiling of {ceiling} (max_priority); only an admin may raise it",
+                    request.priority
+                ),
+            ));
+        }
         if request.request_id.len() > MAX_ID_LEN {
             return Err(error::invalid_request("request_id", format!("must be at most {MAX_ID_LEN} characters")));
         }
@@ -107,13 +162,15 @@ impl rmuq_proto::Studies for StudiesService {
             total_steps: plan.task.steps as u64 + 1,
             create_time: now(),
         };
-        let row = self.queue.create(new).await?;
+        let sample_steps = (plan.samples as u64).max(1).saturating_mul(new.total_steps);
+        let row = self.queue.create(new, sample_steps).await?;
         Ok(Response::new(record(&row)))
     }
 
     async fn get_study(&self, request: Request<v1::GetStudyRequest>) -> Result<Response<v1::StudyRecord>, Status> {
+        let caller = self.caller(&request).await?;
         let id = study_id(&request.get_ref().name)?;
-        let row = self.store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+        let row = self.readable(&caller, id).await?;
         Ok(Response::new(record(&row)))
     }
 
@@ -121,7 +178,11 @@ impl rmuq_proto::Studies for StudiesService {
         &self,
         request: Request<v1::ListStudiesRequest>,
     ) -> Result<Response<v1::ListStudiesResponse>, Status> {
+        let caller = self.caller(&request).await?;
         let request = request.into_inner();
+        if request.owner.len() > MAX_ID_LEN {
+            return Err(error::invalid_request("owner", format!("must be at most {MAX_ID_LEN} characters")));
+        }
         let size = match request.page_size {
             n if n < 0 => return Err(error::invalid_request("page_size", format!("must be >= 0 (got {n})"))),
             0 => DEFAULT_PAGE_SIZE,
@@ -132,18 +193,21 @@ impl rmuq_proto::Studies for StudiesService {
             Ok(state) => Some(state),
             Err(_) => return Err(error::invalid_request("state", format!("unknown state {}", request.state))),
         };
-        let before = parse_page_token(&request.page_token, request.state, &request.owner)?;
-        let query = ListQuery {
-            before,
-            limit: size as u32 + 1,
-            state,
-            owner: (!request.owner.is_empty()).then(|| request.owner.clone()),
-        };
+        let before = parse_page_token(&request.page_token, request.state, &request.owner, &caller.owner)?;
+        let mut owner = (!request.owner.is_empty()).then(|| request.owner.clone());
+        if self.access.visibility == Visibility::Owner && !caller.admin {
+            if owner.as_ref().is_some_and(|o| *o != caller.owner) {
+                // Nobody else's studies are visible: an empty page, as for an owner with none.
+                return Ok(Response::new(v1::ListStudiesResponse::default()));
+            }
+            owner = Some(caller.owner.clone());
+        }
+        let query = ListQuery { before, limit: size as u32 + 1, state, owner };
         let mut rows = self.store.list(query).await.map_err(store_failed)?;
         let more = rows.len() > size as usize;
         rows.truncate(size as usize);
         let next_page_token = match rows.last() {
-            Some(last) if more => page_token(last.id, request.state, &request.owner),
+            Some(last) if more => page_token(last.id, request.state, &request.owner, &caller.owner),
             _ => String::new(),
         };
         Ok(Response::new(v1::ListStudiesResponse { studies: rows.iter().map(record).collect(), next_page_token }))
@@ -153,15 +217,19 @@ impl rmuq_proto::Studies for StudiesService {
         &self,
         request: Request<v1::CancelStudyRequest>,
     ) -> Result<Response<v1::StudyRecord>, Status> {
-        let by = owner(&request)?;
+        let caller = self.caller(&request).await?;
         let id = study_id(&request.get_ref().name)?;
-        info!(study = id, by = %by, "cancel requested");
+        self.changeable(&caller, id, "cancel").await?;
+        info!(study = id, by = %caller.owner, "cancel requested");
         let row = self.queue.cancel(id).await?;
         Ok(Response::new(record(&row)))
     }
 
     async fn delete_study(&self, request: Request<v1::DeleteStudyRequest>) -> Result<Response<()>, Status> {
+        let caller = self.caller(&request).await?;
         let id = study_id(&request.get_ref().name)?;
+        self.changeable(&caller, id, "delete").await?;
+        info!(study = id, by = %caller.owner, "delete requested");
         self.queue.delete(id).await?;
         Ok(Response::new(()))
     }
@@ -172,8 +240,10 @@ impl rmuq_proto::Studies for StudiesService {
         &self,
         request: Request<v1::WatchStudyRequest>,
     ) -> Result<Response<Self::WatchStudyStream>, Status> {
+        let caller = self.caller(&request).await?;
         let request = request.into_inner();
         let id = study_id(&request.name)?;
+        self.readable(&caller, id).await?;
         let permit = self.watchers.clone().try_acquire_owned().map_err(|_| {
             error::status(
                 Code::ResourceExhausted,
@@ -205,12 +275,18 @@ mod tests {
 
     #[test]
     fn page_tokens_round_trip_only_with_the_same_filter() {
-        let token = page_token(17, 2, "ann.b");
-        assert_eq!(parse_page_token(&token, 2, "ann.b").unwrap(), Some(17));
-        assert!(parse_page_token(&token, 3, "ann.b").is_err());
-        assert!(parse_page_token(&token, 2, "bob").is_err());
-        assert!(parse_page_token("zz", 2, "ann.b").is_err());
-        assert!(parse_page_token("abc", 2, "ann.b").is_err());
-        assert_eq!(parse_page_token("", 0, "").unwrap(), None);
+        let token = page_token(17, 2, "ann.b", "cy.d");
+        assert_eq!(parse_page_token(&token, 2, "ann.b", "cy.d").unwrap(), Some(17));
+        assert!(parse_page_token(&token, 3, "ann.b", "cy.d").is_err());
+        assert!(parse_page_token(&token, 2, "bob", "cy.d").is_err());
+        assert!(parse_page_token(&token, 2, "b", "cy.d").is_err());
+        assert!(parse_page_token(&token, 2, "ann.b", "cy").is_err(), "bound to the caller");
+        assert!(parse_page_token(&token, 2, "ann.b", "mallory").is_err());
+        assert!(parse_page_token("zz", 2, "ann.b", "cy.d").is_err());
+        assert!(parse_page_token("abc", 2, "ann.b", "cy.d").is_err());
+        assert_eq!(parse_page_token("", 0, "", "cy.d").unwrap(), None);
+        let everyone = page_token(3, 0, "", "cy");
+        assert_eq!(parse_page_token(&everyone, 0, "", "cy").unwrap(), Some(3));
+        assert!(parse_page_token(&everyone, 0, "", "c").is_err());
     }
 }

@@ -106,6 +106,30 @@ impl Outcome {
     }
 }
 
+/// A bearer token as stored: never the token, only its SHA-256.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TokenRow {
+    /// Shown by `token list`, named by `token revoke`.
+    pub id: i64,
+    /// The owner every request with this token acts as.
+    pub owner: String,
+    /// Whether the holder may cancel and delete every owner's studies.
+    pub admin: bool,
+    pub create_time: Nanos,
+    /// Set once revoked: the token is refused from then on.
+    pub revoke_time: Option<Nanos>,
+}
+
+/// What a new token is stored with.
+#[derive(Clone, Debug)]
+pub struct NewToken {
+    /// SHA-256 of the token's text.
+    pub hash: [u8; 32],
+    pub owner: String,
+    pub admin: bool,
+    pub create_time: Nanos,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     #[error("database: {0}")]
@@ -143,6 +167,14 @@ pub trait Store: Send + Sync + 'static {
     fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()>;
     /// Deletes a study and its windows; false if there was none.
     fn delete(&self, id: StudyId) -> StoreFuture<'_, bool>;
+    /// Stores a new bearer token's hash.
+    fn insert_token(&self, new: NewToken) -> StoreFuture<'_, TokenRow>;
+    /// The token whose text hashes to `hash`, revoked or not.
+    fn token_by_hash<'a>(&'a self, hash: &'a [u8; 32]) -> StoreFuture<'a, Option<TokenRow>>;
+    /// Every token, oldest first.
+    fn tokens(&self) -> StoreFuture<'_, Vec<TokenRow>>;
+    /// Marks a token revoked; false if there is no such token or it already was.
+    fn revoke_token(&self, id: i64, time: Nanos) -> StoreFuture<'_, bool>;
     /// Flushes and closes.
     fn close(&self) -> StoreFuture<'_, ()>;
 }

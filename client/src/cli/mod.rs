@@ -35,12 +35,21 @@ pub struct Cli {
 /// Flags every subcommand accepts.
 #[derive(Debug, Args)]
 pub struct Global {
-    /// Server address (default http://127.0.0.1:50051; `run` starts an embedded server when nothing answers there).
+    /// Server address: unix:///PATH, https://HOST:PORT or http://127.0.0.1:PORT (default: the local
+    /// socket, $XDG_RUNTIME_DIR/rmuq/rmuq.sock then /run/rmuq/rmuq.sock; `run` starts an embedded
+    /// server when nothing answers there).
     #[arg(long, global = true, env = "RMUQ_SERVER")]
     pub server: Option<String>,
-    /// Owner name sent with every request (the server's fair share and filters use it).
-    #[arg(long, global = true, env = "RMUQ_OWNER", default_value = "anonymous")]
-    pub owner: String,
+    /// File holding the bearer token for a TCP server (else the RMUQ_TOKEN variable is used).
+    #[arg(long, global = true, env = "RMUQ_TOKEN_FILE", value_name = "FILE")]
+    pub token_file: Option<PathBuf>,
+    /// CA certificate (PEM) of an https:// server, besides the system's roots.
+    #[arg(long, global = true, env = "RMUQ_TLS_CA", value_name = "FILE")]
+    pub tls_ca: Option<PathBuf>,
+    /// Who you are, for --mine; the server knows the caller itself and refuses a request whose
+    /// --owner names someone else (default: your login name).
+    #[arg(long, global = true, env = "RMUQ_OWNER")]
+    pub owner: Option<String>,
     /// No progress output.
     #[arg(long, short, global = true)]
     pub quiet: bool,
@@ -78,7 +87,7 @@ pub enum Command {
         /// Only studies of this owner (default: everyone's).
         #[arg(long = "of")]
         of_owner: Option<String>,
-        /// Only my studies (those of --owner).
+        /// Only my studies (those of --owner, by default my login name).
         #[arg(long, conflicts_with = "of_owner")]
         mine: bool,
     },
@@ -162,7 +171,7 @@ pub fn execute(cli: Cli) -> Result<()> {
         Command::Watch { id, out } => block_on(watch::watch(g, &id, out.as_deref())),
         Command::Status { id } => block_on(manage::status(g, &id)),
         Command::List { state, of_owner, mine } => {
-            let owner = if mine { Some(g.owner.clone()) } else { of_owner };
+            let owner = if mine { Some(g.owner.clone().unwrap_or_else(crate::client::login_name)) } else { of_owner };
             block_on(manage::list(g, state, owner))
         }
         Command::Cancel { id } => block_on(manage::cancel(g, &id)),

@@ -38,7 +38,9 @@ pub fn study(dir: &Path, name: &str, text: &str) -> PathBuf {
 /// The `rmuq` binary with no server settings inherited from the environment.
 pub fn rmuq() -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_rmuq"));
-    cmd.env_remove("RMUQ_SERVER").env_remove("RMUQ_OWNER").env_remove("RMUQ_DATA_DIR");
+    for name in ["RMUQ_SERVER", "RMUQ_OWNER", "RMUQ_DATA_DIR", "RMUQ_TOKEN", "RMUQ_TOKEN_FILE", "RMUQ_TLS_CA"] {
+        cmd.env_remove(name);
+    }
     cmd
 }
 

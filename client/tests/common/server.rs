@@ -1,4 +1,7 @@
-//! A real rmuq server on a loopback port chosen by the system, for one test.
+//! A real rmuq server for one test: on a Unix socket in the test's own
+//! directory (what the CLI and the Python package use, as local users do),
+//! and on a loopback port chosen by the system, with one bearer token (for
+//! the tests that go through TCP, such as the cutting proxy).
 
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
@@ -6,13 +9,19 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+use rmuq_server::store::sqlite::SqliteStore;
+use rmuq_server::store::{NewToken, Store};
 use rmuq_server::{Config, Limits, ServerHandle};
 
 pub struct TestServer {
     runtime: tokio::runtime::Runtime,
     handle: Option<ServerHandle>,
-    /// `http://127.0.0.1:PORT`
+    /// `unix:///tmp/.../rmuq.sock`
     pub address: String,
+    /// `http://127.0.0.1:PORT`
+    pub tcp: String,
+    /// A token of owner `tester` for `tcp`.
+    pub token: String,
     pub dir: tempfile::TempDir,
 }
 
@@ -24,22 +33,37 @@ impl TestServer {
     pub fn with_limits(limits: Limits) -> TestServer {
         let dir = tempfile::tempdir().unwrap();
         let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+        let socket = dir.path().join("rmuq.sock");
         let config = Config {
-            listen: "127.0.0.1:0".parse().unwrap(),
+            socket: Some(socket.clone()),
+            listen: Some("127.0.0.1:0".parse().unwrap()),
             db: dir.path().join("server.db"),
             threads: 2,
             max_running: 1,
             limits,
             shutdown_grace: Duration::from_secs(2),
+            ..Config::default()
         };
-        let handle = runtime.block_on(rmuq_server::start(config)).unwrap();
-        let address = format!("http://{}", handle.local_addr());
-        TestServer { runtime, handle: Some(handle), address, dir }
+        let token = rmuq_server::token::generate().unwrap();
+        let handle = runtime.block_on(async {
+            let store = SqliteStore::open(&config.db).await.unwrap();
+            let new = NewToken { hash: rmuq_server::token::hash(&token), owner: "tester".into(), admin: false, create_time: 1 };
+            store.insert_token(new).await.unwrap();
+            store.close().await.unwrap();
+            rmuq_server::start(config).await.unwrap()
+        });
+        let tcp = format!("http://{}", handle.tcp_addr().unwrap());
+        TestServer { runtime, handle: Some(handle), address: format!("unix://{}", socket.display()), tcp, token, dir }
     }
 
     /// `host:port`, for the proxy.
     pub fn socket(&self) -> String {
-        self.address.trim_start_matches("http://").to_string()
+        self.tcp.trim_start_matches("http://").to_string()
+    }
+
+    /// Client options that carry this server's token.
+    pub fn token_options(&self) -> rmuq_client::client::Options {
+        rmuq_client::client::Options { token: Some(self.token.clone()), ..Default::default() }
     }
 }
 

@@ -15,7 +15,10 @@ use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteRow, SqliteSynchronous,
 };
 
-use super::{ListQuery, Nanos, NewStudy, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow};
+use super::{
+    ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow,
+    TokenRow,
+};
 
 /// A [`Store`] in a SQLite database file.
 #[derive(Clone, Debug)]
@@ -65,6 +68,18 @@ fn row_of(r: &SqliteRow) -> Result<StudyRow, StoreError> {
         attempts: r.try_get::<i64, _>("attempts")? as u32,
         error: r.try_get("error")?,
         summary: r.try_get("summary")?,
+    })
+}
+
+const TOKEN_COLUMNS: &str = "id, owner, admin, create_time, revoke_time";
+
+fn token_of(r: &SqliteRow) -> Result<TokenRow, StoreError> {
+    Ok(TokenRow {
+        id: r.try_get("id")?,
+        owner: r.try_get("owner")?,
+        admin: r.try_get::<i64, _>("admin")? != 0,
+        create_time: r.try_get("create_time")?,
+        revoke_time: r.try_get("revoke_time")?,
     })
 }
 
@@ -243,6 +258,47 @@ impl Store for SqliteStore {
         })
     }
 
+    fn insert_token(&self, new: NewToken) -> StoreFuture<'_, TokenRow> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!(
+                "INSERT INTO tokens (hash, owner, admin, create_time) VALUES (?1, ?2, ?3, ?4) RETURNING {TOKEN_COLUMNS}"
+            ));
+            let row = sqlx::query(sql)
+                .bind(&new.hash[..])
+                .bind(&new.owner)
+                .bind(i64::from(new.admin))
+                .bind(new.create_time)
+                .fetch_one(&self.pool)
+                .await?;
+            token_of(&row)
+        })
+    }
+
+    fn token_by_hash<'a>(&'a self, hash: &'a [u8; 32]) -> StoreFuture<'a, Option<TokenRow>> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!("SELECT {TOKEN_COLUMNS} FROM tokens WHERE hash = ?1"));
+            sqlx::query(sql).bind(&hash[..]).fetch_optional(&self.pool).await?.as_ref().map(token_of).transpose()
+        })
+    }
+
+    fn tokens(&self) -> StoreFuture<'_, Vec<TokenRow>> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!("SELECT {TOKEN_COLUMNS} FROM tokens ORDER BY id"));
+            sqlx::query(sql).fetch_all(&self.pool).await?.iter().map(token_of).collect()
+        })
+    }
+
+    fn revoke_token(&self, id: i64, time: Nanos) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            let done = sqlx::query("UPDATE tokens SET revoke_time = ?2 WHERE id = ?1 AND revoke_time IS NULL")
+                .bind(id)
+                .bind(time)
+                .execute(&self.pool)
+                .await?;
+            Ok(done.rows_affected() > 0)
+        })
+    }
+
     fn close(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             self.pool.close().await;
@@ -309,6 +365,25 @@ mod tests {
         store.insert(new_study("ann", "")).await.unwrap();
         store.insert(new_study("ann", "x")).await.unwrap();
         assert!(store.insert(new_study("bob", "x")).await.is_err());
+    }
+
+    #[tokio::test]
+    async fn tokens_are_found_by_hash_until_revoked_and_stay_listed() {
+        let (dir, store) = store().await;
+        let new = |hash: u8, owner: &str, admin| NewToken { hash: [hash; 32], owner: owner.into(), admin, create_time: 3 };
+        let ann = store.insert_token(new(1, "ann", false)).await.unwrap();
+        let root = store.insert_token(new(2, "ops", true)).await.unwrap();
+        assert!(store.insert_token(new(1, "eve", false)).await.is_err(), "a hash is unique");
+        assert_eq!(store.token_by_hash(&[1; 32]).await.unwrap(), Some(ann.clone()));
+        assert!(store.token_by_hash(&[2; 32]).await.unwrap().unwrap().admin);
+        assert_eq!(store.token_by_hash(&[9; 32]).await.unwrap(), None);
+        assert!(store.revoke_token(ann.id, 4).await.unwrap());
+        assert!(!store.revoke_token(ann.id, 5).await.unwrap(), "revoked once");
+        assert!(!store.revoke_token(99, 5).await.unwrap());
+        store.close().await.unwrap();
+        let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
+        let all = store.tokens().await.unwrap();
+        assert_eq!(all.iter().map(|t| (t.id, t.revoke_time)).collect::<Vec<_>>(), vec![(ann.id, Some(4)), (root.id, None)]);
     }
 
     #[tokio::test]

@@ -2,7 +2,11 @@
 grpcio-tools (no system protoc), a small study created, watched to its end,
 and the health service checked.
 
-Usage: watch_study.py PROTO_DIR ADDRESS
+The server is reached over its Unix socket, as a local user would, with
+the HTTP/2 authority set (grpcio would otherwise send the socket's path as
+the authority); the owner is then this process's operating-system user.
+
+Usage: watch_study.py PROTO_DIR unix:///PATH
 Prints one JSON line with what it saw, for the Rust test to check.
 """
 
@@ -32,7 +36,7 @@ def main():
     generate(proto_dir, tempfile.mkdtemp(prefix="rmuq-stubs-"))
     from rmuq.v1 import stats_pb2, studies_pb2, studies_pb2_grpc, study_pb2
 
-    channel = grpc.insecure_channel(address)
+    channel = grpc.insecure_channel(address, options=[("grpc.default_authority", "localhost")])
     grpc.channel_ready_future(channel).result(timeout=10)
 
     health = health_pb2_grpc.HealthStub(channel)
@@ -56,8 +60,12 @@ def main():
             calibration=study_pb2.Calibration(samples=4),
         ),
     )
-    metadata = [("x-rmuq-owner", "python")]
-    created = studies.CreateStudy(studies_pb2.CreateStudyRequest(study=study, request_id="py-1"), metadata=metadata, timeout=10)
+    created = studies.CreateStudy(studies_pb2.CreateStudyRequest(study=study, request_id="py-1"), timeout=10)
+    try:
+        studies.GetStudy(studies_pb2.GetStudyRequest(name=created.name), metadata=[("x-rmuq-owner", "mallory")], timeout=10)
+        sys.exit("a request naming another owner was accepted on the socket")
+    except grpc.RpcError as e:
+        assert e.code() == grpc.StatusCode.PERMISSION_DENIED, e
     assert created.state == studies_pb2.QUEUED, created
 
     try:

@@ -1,5 +1,6 @@
-//! Integration tests of rmuq-server over real loopback TCP: each test starts
-//! its own server on port 0 with its own database.
+//! Integration tests of rmuq-server over real loopback TCP and Unix
+//! sockets: each test starts its own server on port 0, with its socket and
+//! database in a temporary directory.
 
 mod support;
 
@@ -7,10 +8,12 @@ mod support;
 mod python;
 
 mod create_watch;
+mod identity;
 mod python_client;
 mod requests;
 mod restart;
 mod scheduling;
 mod services;
+mod tls;
 mod validation;
 mod watchers;

@@ -1,5 +1,6 @@
 //! A Python client (grpcio, stubs generated from proto/ in the test) creates
-//! a study, watches it to its end and checks the health service.
+//! a study over the Unix socket, watches it to its end and checks the
+//! health service; the owner is the operating-system user of the script.
 
 use std::ffi::OsStr;
 use std::path::Path;
@@ -13,7 +14,7 @@ async fn a_python_client_creates_watches_and_checks_health() {
     let server = TestServer::start(|_| {}).await;
     let proto = python::workspace_root().join("proto");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/watch_study.py");
-    let address = server.handle.local_addr().to_string();
+    let address = format!("unix://{}", server.handle.socket().unwrap().display());
     let output = tokio::task::spawn_blocking(move || python.run(&script, &[proto.as_os_str(), OsStr::new(&address)]))
         .await
         .unwrap();
@@ -22,7 +23,7 @@ async fn a_python_client_creates_watches_and_checks_health() {
     let seen: serde_json::Value = serde_json::from_str(seen).unwrap();
 
     assert_eq!(seen["first"], "snapshot");
-    assert_eq!(seen["owner"], "python");
+    assert_eq!(seen["owner"], rmuq_server::os_user::name_of(rmuq_server::os_user::current_uid()));
     assert_eq!(seen["state"], "SUCCEEDED");
     let steps: Vec<u64> = seen["steps"].as_array().unwrap().iter().map(|s| s.as_u64().unwrap()).collect();
     assert_eq!(steps, (0..=100).collect::<Vec<u64>>(), "every step once, in order");

@@ -28,7 +28,7 @@ async fn the_same_request_id_and_body_return_the_same_study() {
     let refused = client.create_study(from("ann", changed)).await.unwrap_err();
     assert_eq!(refused.code(), Code::AlreadyExists);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::REQUEST_ID_REUSED));
-    let other_priority = v1::CreateStudyRequest { priority: 3, ..request() };
+    let other_priority = v1::CreateStudyRequest { priority: -1, ..request() };
     assert_eq!(client.create_study(from("ann", other_priority)).await.unwrap_err().code(), Code::AlreadyExists);
     let other_owner = client.create_study(from("bob", request())).await.unwrap_err();
     assert_eq!(other_owner.code(), Code::AlreadyExists);
@@ -97,11 +97,11 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
     wait_for(&mut client, &running.name, State::Running).await;
 
     // A running study cannot be deleted.
-    let refused = client.delete_study(v1::DeleteStudyRequest { name: running.name.clone() }).await.unwrap_err();
+    let refused = client.delete_study(from("ann", v1::DeleteStudyRequest { name: running.name.clone() })).await.unwrap_err();
     assert_eq!(refused.code(), Code::FailedPrecondition);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::STUDY_NOT_FINISHED));
 
-    let cancelled = client.cancel_study(v1::CancelStudyRequest { name: queued.name.clone() }).await.unwrap();
+    let cancelled = client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap();
     let cancelled = cancelled.into_inner();
     assert_eq!(cancelled.state, State::Cancelled as i32);
     assert_eq!(cancelled.error.as_ref().unwrap().code, Code::Cancelled as i32);
@@ -112,7 +112,7 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
         let name = running.name.clone();
         tokio::spawn(async move { watch(&mut watcher, &name, 0).await })
     };
-    let stopped = client.cancel_study(v1::CancelStudyRequest { name: running.name.clone() }).await.unwrap();
+    let stopped = client.cancel_study(from("ann", v1::CancelStudyRequest { name: running.name.clone() })).await.unwrap();
     let stopped = stopped.into_inner();
     assert_eq!(stopped.state, State::Cancelled as i32, "cancel answers once the engine has stopped");
     assert!(stopped.steps_done < stopped.total_steps, "it stopped early");
@@ -122,14 +122,14 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
     assert_eq!(steps(&watched.windows).len() as u64, stopped.steps_done, "every stored step was streamed");
 
     // Finished studies cannot be cancelled; they can be deleted, with their windows.
-    let again = client.cancel_study(v1::CancelStudyRequest { name: queued.name.clone() }).await.unwrap_err();
+    let again = client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap_err();
     assert_eq!(again.code(), Code::FailedPrecondition);
     assert_eq!(error::reason_of(&again).as_deref(), Some(reason::STUDY_FINISHED));
     for name in [&queued.name, &running.name] {
-        client.delete_study(v1::DeleteStudyRequest { name: name.clone() }).await.unwrap();
+        client.delete_study(from("ann", v1::DeleteStudyRequest { name: name.clone() })).await.unwrap();
         let gone = client.get_study(v1::GetStudyRequest { name: name.clone() }).await.unwrap_err();
         assert_eq!(gone.code(), Code::NotFound);
-        let gone = client.delete_study(v1::DeleteStudyRequest { name: name.clone() }).await.unwrap_err();
+        let gone = client.delete_study(from("ann", v1::DeleteStudyRequest { name: name.clone() })).await.unwrap_err();
         assert_eq!(gone.code(), Code::NotFound);
         let watch = client.watch_study(v1::WatchStudyRequest { name: name.clone(), from_step: 0 }).await;
         assert_eq!(watch.unwrap_err().code(), Code::NotFound);
@@ -144,7 +144,7 @@ async fn a_finished_study_succeeds_and_cannot_be_cancelled() {
     let record = create(&mut client, "ann", "[task]\nt_end = 0.05").await;
     let done = wait_for(&mut client, &record.name, State::Succeeded).await;
     assert_eq!(done.steps_done, done.total_steps);
-    let refused = client.cancel_study(v1::CancelStudyRequest { name: record.name }).await.unwrap_err();
+    let refused = client.cancel_study(from("ann", v1::CancelStudyRequest { name: record.name })).await.unwrap_err();
     assert_eq!(refused.code(), Code::FailedPrecondition);
     server.handle.shutdown().await;
 }

@@ -19,18 +19,25 @@ struct ServerProcess {
 }
 
 impl ServerProcess {
-    fn start(db: &Path) -> ServerProcess {
+    async fn start(db: &Path) -> ServerProcess {
+        store_tokens(db).await;
         let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
         command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"]).arg(db);
+        command.arg("--socket").arg(db.with_extension("sock"));
         ServerProcess::spawn(command.env("RUST_LOG", "warn"))
     }
 
+    /// Starts `command` and reads where it listens: one line per listener,
+    /// the socket first, then TCP (which the tests use).
     fn spawn(command: &mut Command) -> ServerProcess {
         let mut child = command.stdout(Stdio::piped()).spawn().expect("the server binary starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
-        let addr = line.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
-        ServerProcess { url: format!("http://{addr}"), child: Some(child) }
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let socket = lines.next().expect("a first line").unwrap();
+        assert!(socket.starts_with("rmuq-server listening on unix:///"), "{socket}");
+        let tcp = lines.next().expect("a second line").unwrap();
+        let url = tcp.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
+        assert!(url.starts_with("http://127.0.0.1:"), "{url}");
+        ServerProcess { url: url.to_string(), child: Some(child) }
     }
 
     /// Sends signal `name` (`-TERM`, `-INT`) and waits for the exit, off the
@@ -90,7 +97,7 @@ async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_dupl
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
     let study = long(7);
-    let first = ServerProcess::start(&db);
+    let first = ServerProcess::start(&db).await;
     let mut client = connect(&first.url).await;
     let created = create(&mut client, "ann", &study).await;
     let (mut seen, _stream) = watch_some(&mut client, &created.name, 200).await;
@@ -98,7 +105,7 @@ async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_dupl
     let next = steps(&seen.windows).len() as u64;
     assert!(next < 1201, "killed before the end");
 
-    let second = ServerProcess::start(&db);
+    let second = ServerProcess::start(&db).await;
     let mut client = connect(&second.url).await;
     let resumed = watch(&mut client, &created.name, next).await;
     assert!(resumed.status.is_none(), "{:?}", resumed.status);
@@ -119,7 +126,7 @@ async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
     let study = long(8);
-    let first = ServerProcess::start(&db);
+    let first = ServerProcess::start(&db).await;
     let mut client = connect(&first.url).await;
     let created = create(&mut client, "ann", &study).await;
     let (mut watched, mut stream) = watch_some(&mut client, &created.name, 100).await;
@@ -136,7 +143,7 @@ async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
     assert!(exit.success(), "{exit:?}");
     assert!(took < Duration::from_secs(4), "stopped in {took:?}, within the grace period");
 
-    let second = ServerProcess::start(&db);
+    let second = ServerProcess::start(&db).await;
     let mut client = connect(&second.url).await;
     let resumed = watch(&mut client, &created.name, steps(&watched.windows).len() as u64).await;
     watched.windows.extend(resumed.windows);
@@ -153,15 +160,11 @@ async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
 async fn a_rerun_that_would_change_a_streamed_step_fails_instead() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
-    let configure = |c: &mut rmuq_server::Config| {
-        c.listen = "127.0.0.1:0".parse().unwrap();
-        c.db = db.clone();
-        c.threads = 1;
-    };
-    let mut config = rmuq_server::Config::default();
-    configure(&mut config);
+    let mut config = config_in(dir.path());
+    config.threads = 1;
+    store_tokens(&db).await;
     let first = rmuq_server::start(config.clone()).await.unwrap();
-    let mut client = connect(&format!("http://{}", first.local_addr())).await;
+    let mut client = connect(&format!("http://{}", first.tcp_addr().unwrap())).await;
     let created = create(&mut client, "ann", &long(10)).await;
     let (_, stream) = watch_some(&mut client, &created.name, 40).await;
     first.shutdown().await;
@@ -186,7 +189,7 @@ async fn a_rerun_that_would_change_a_streamed_step_fails_instead() {
     pool.close().await;
 
     let second = rmuq_server::start(config).await.unwrap();
-    let mut client = connect(&format!("http://{}", second.local_addr())).await;
+    let mut client = connect(&format!("http://{}", second.tcp_addr().unwrap())).await;
     let failed = wait_for(&mut client, &created.name, State::Failed).await;
     let error = tonic_types::pb::Status::clone(failed.error.as_ref().unwrap());
     assert_eq!(
@@ -206,8 +209,12 @@ async fn a_config_file_sets_json_logs_that_name_the_study() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("server.toml");
     let db = dir.path().join("data/rmuq.db");
-    let text = format!("listen = \"127.0.0.1:0\"\ndb = {:?}\nlog_format = \"json\"\n[limits]\nmax_samples = 50\n", db);
+    let socket = dir.path().join("rmuq.sock");
+    let text = format!(
+        "socket = {socket:?}\nlisten = \"127.0.0.1:0\"\ndb = {db:?}\nlog_format = \"json\"\n[limits]\nmax_samples = 50\n"
+    );
     std::fs::write(&config, text).unwrap();
+    store_tokens(&db).await;
     let log = std::fs::File::create(dir.path().join("log")).unwrap();
     let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
     command.arg("--config").arg(&config).env("RUST_LOG", "info").stderr(log);

@@ -13,7 +13,11 @@ fn started(record: &v1::StudyRecord) -> (i64, i32) {
 
 #[tokio::test]
 async fn priority_first_then_owners_take_turns_then_age() {
-    let server = TestServer::start(|c| c.max_running = 1).await;
+    let server = TestServer::start(|c| {
+        c.max_running = 1;
+        c.limits.max_priority = 5;
+    })
+    .await;
     let mut client = server.client().await;
     let blocker = create(&mut client, "cy", &long(4)).await;
     wait_for(&mut client, &blocker.name, State::Running).await;
@@ -25,7 +29,7 @@ async fn priority_first_then_owners_take_turns_then_age() {
     let bob = create(&mut client, "bob", quick).await.name;
     let urgent = v1::CreateStudyRequest { priority: 5, ..create_request(quick) };
     let urgent = client.create_study(from("ann", urgent)).await.unwrap().into_inner().name;
-    client.cancel_study(v1::CancelStudyRequest { name: blocker.name.clone() }).await.unwrap();
+    client.cancel_study(from("cy", v1::CancelStudyRequest { name: blocker.name.clone() })).await.unwrap();
 
     let mut order = Vec::new();
     for name in ann.iter().chain([&bob, &urgent]) {
@@ -58,6 +62,6 @@ async fn an_owner_with_a_full_queue_is_refused_and_others_are_not() {
     // A retry of an accepted request is still answered; another owner still queues.
     client.create_study(from("ann", keyed("b"))).await.unwrap();
     client.create_study(from("bob", create_request(SMALL))).await.unwrap();
-    client.cancel_study(v1::CancelStudyRequest { name: blocker.name }).await.unwrap();
+    client.cancel_study(from("ann", v1::CancelStudyRequest { name: blocker.name })).await.unwrap();
     server.handle.shutdown().await;
 }

@@ -97,7 +97,7 @@ async fn watch_streams_beyond_the_limit_are_refused_until_one_closes() {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     assert!(reopened.is_some(), "a closed stream frees its place");
-    client.cancel_study(v1::CancelStudyRequest { name: blocker.name.clone() }).await.unwrap();
+    client.cancel_study(from("ann", v1::CancelStudyRequest { name: blocker.name.clone() })).await.unwrap();
     wait_for(&mut client, &queued.name, State::Succeeded).await;
     server.handle.shutdown().await;
 }

@@ -1,16 +1,67 @@
-//! What every server test needs: a server on a loopback port 0 with its own
-//! database, a client, and a watch collected to its end.
+//! What every server test needs: a server with its own database on a
+//! loopback port 0 and a socket in a temporary directory, bearer tokens for
+//! the test owners, a client, and a watch collected to its end.
+//!
+//! Most tests speak TCP, because one test process is one operating-system
+//! user and the tests need several owners: each owner of [`OWNERS`] has a
+//! token stored before the server starts, derived from its name so that
+//! [`from`] can attach it. Requests without one carry `anonymous`'s token.
 
+use std::path::Path;
 use std::time::Duration;
 
 use rmuq::{RunSummary, Window};
+use rmuq_proto::StudiesClient;
 use rmuq_proto::v1::{self, watch_study_response::Event};
-use rmuq_proto::{OWNER_HEADER, StudiesClient};
+use rmuq_server::store::sqlite::SqliteStore;
+use rmuq_server::store::{NewToken, Store};
 use rmuq_server::{Config, ServerHandle};
-use tonic::transport::Channel;
+use tonic::metadata::MetadataValue;
+use tonic::service::Interceptor;
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Channel, Endpoint};
 use tonic::{Request, Status};
 
-pub type Client = StudiesClient<Channel>;
+pub type Client = StudiesClient<InterceptedService<Channel, Bearer>>;
+
+/// Owners with a token on every test server; `ops` is an admin.
+pub const OWNERS: [&str; 6] = ["anonymous", "ann", "bob", "cy", "python", "ops"];
+
+/// The test token of `owner`: well formed, and the same on every run.
+pub fn token_of(owner: &str) -> String {
+    let hash = rmuq_server::token::hash(&format!("test token of {owner}"));
+    format!("rmuq_{}", hash.iter().map(|b| format!("{b:02x}")).collect::<String>())
+}
+
+/// Stores the tokens of [`OWNERS`] in the database at `db`.
+pub async fn store_tokens(db: &Path) {
+    let store = SqliteStore::open(db).await.unwrap();
+    for owner in OWNERS {
+        let hash = rmuq_server::token::hash(&token_of(owner));
+        if store.token_by_hash(&hash).await.unwrap().is_none() {
+            let new = NewToken { hash, owner: owner.into(), admin: owner == "ops", create_time: 1 };
+            store.insert_token(new).await.unwrap();
+        }
+    }
+    store.close().await.unwrap();
+}
+
+fn bearer(owner: &str) -> MetadataValue<tonic::metadata::Ascii> {
+    format!("Bearer {}", token_of(owner)).parse().unwrap()
+}
+
+/// Adds `anonymous`'s token to a request that carries none.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Bearer;
+
+impl Interceptor for Bearer {
+    fn call(&mut self, mut request: Request<()>) -> Result<Request<()>, Status> {
+        if !request.metadata().contains_key("authorization") {
+            request.metadata_mut().insert("authorization", bearer("anonymous"));
+        }
+        Ok(request)
+    }
+}
 
 /// Tests that keep the cores busy for seconds take turns, so that the one
 /// that compares wall times does not measure the others.
@@ -28,35 +79,59 @@ pub struct TestServer {
 impl TestServer {
     pub async fn start(configure: impl FnOnce(&mut Config)) -> TestServer {
         let dir = tempfile::tempdir().unwrap();
-        let mut config = Config {
-            listen: "127.0.0.1:0".parse().unwrap(),
-            db: dir.path().join("rmuq.db"),
-            threads: 2,
-            ..Config::default()
-        };
+        let mut config = config_in(dir.path());
         configure(&mut config);
+        store_tokens(&config.db).await;
         let handle = rmuq_server::start(config).await.unwrap();
         TestServer { handle, _dir: dir }
     }
 
     pub fn url(&self) -> String {
-        format!("http://{}", self.handle.local_addr())
+        format!("http://{}", self.handle.tcp_addr().expect("the test server listens on TCP"))
     }
 
     pub async fn client(&self) -> Client {
         connect(&self.url()).await
     }
+
+    /// A client on the Unix socket: its owner is this process's user.
+    pub async fn socket_client(&self) -> Client {
+        StudiesClient::with_interceptor(unix_channel(self.handle.socket().unwrap()).await, Bearer)
+    }
+}
+
+/// A test server's settings: a socket and a database in `dir`, loopback port 0.
+pub fn config_in(dir: &Path) -> Config {
+    Config {
+        socket: Some(dir.join("rmuq.sock")),
+        listen: Some("127.0.0.1:0".parse().unwrap()),
+        db: dir.join("rmuq.db"),
+        threads: 2,
+        ..Config::default()
+    }
 }
 
 pub async fn connect(url: &str) -> Client {
     let channel = Channel::from_shared(url.to_string()).unwrap().connect().await.unwrap();
-    StudiesClient::new(channel)
+    StudiesClient::with_interceptor(channel, Bearer)
 }
 
-/// A request from `owner`.
+/// A channel to the Unix socket at `path`.
+pub async fn unix_channel(path: &Path) -> Channel {
+    let path = path.to_owned();
+    Endpoint::from_static("http://localhost")
+        .connect_with_connector(tower::service_fn(move |_| {
+            let path = path.clone();
+            async move { Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(tokio::net::UnixStream::connect(path).await?)) }
+        }))
+        .await
+        .unwrap()
+}
+
+/// A request from `owner` (with `owner`'s bearer token).
 pub fn from<T>(owner: &str, message: T) -> Request<T> {
     let mut request = Request::new(message);
-    request.metadata_mut().insert(OWNER_HEADER, owner.parse().unwrap());
+    request.metadata_mut().insert("authorization", bearer(owner));
     request
 }
 

@@ -69,7 +69,7 @@ async fn a_watcher_that_falls_behind_catches_up_from_the_store() {
     // of this client, so its watcher falls far behind the broadcast.
     let endpoint = tonic::transport::Endpoint::from_shared(server.url()).unwrap();
     let endpoint = endpoint.initial_stream_window_size(Some(16 << 10)).initial_connection_window_size(Some(16 << 10));
-    let mut late = rmuq_proto::StudiesClient::new(endpoint.connect().await.unwrap());
+    let mut late = rmuq_proto::StudiesClient::with_interceptor(endpoint.connect().await.unwrap(), Bearer);
     let request = v1::WatchStudyRequest { name: created.name.clone(), from_step: 0 };
     let mut stream = late.watch_study(request).await.unwrap().into_inner();
     wait_for(&mut client, &created.name, State::Succeeded).await;
