@@ -51,7 +51,7 @@ pub struct Options {
     /// Bearer token for TCP servers (`RMUQ_TOKEN`, `--token-file`).
     pub token: Option<String>,
     /// CA certificate (PEM) that signs an `https://` server's certificate,
-    /// besides the system's roots.
+    /// trusted instead of the system's roots.
     pub tls_ca: Option<PathBuf>,
     /// Deadline of each unary call.
     pub deadline: Duration,
@@ -194,11 +194,14 @@ impl Client {
             let host = endpoint.uri().host().unwrap_or_default().to_string();
             let endpoint = match endpoint.uri().scheme_str() {
                 Some("https") => {
-                    let mut tls = ClientTlsConfig::new().with_native_roots().domain_name(host.trim_matches(['[', ']']));
-                    if let Some(ca) = &options.tls_ca {
-                        let pem = std::fs::read(ca).map_err(|e| Error::io(ca, "read the TLS CA certificate", e))?;
-                        tls = tls.ca_certificate(Certificate::from_pem(pem));
-                    }
+                    let tls = ClientTlsConfig::new().domain_name(host.trim_matches(['[', ']']));
+                    let tls = match &options.tls_ca {
+                        Some(ca) => {
+                            let pem = std::fs::read(ca).map_err(|e| Error::io(ca, "read the TLS CA certificate", e))?;
+                            tls.ca_certificate(Certificate::from_pem(pem))
+                        }
+                        None => tls.with_native_roots(),
+                    };
                     endpoint.tls_config(tls).map_err(|e| bad(transport_cause(&e)))?
                 }
                 Some("http") if options.token.is_some() && !loopback_host(&host) => {

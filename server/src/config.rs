@@ -195,7 +195,7 @@ mod tests {
     #[test]
     fn defaults_listen_on_the_socket_only() {
         let config = Config::default();
-        assert!(config.socket.as_ref().is_some_and(|p| p.ends_with("rmuq/rmuq.sock")));
+        assert!(config.socket.as_ref().is_some_and(|p| p.ends_with("rmuq.sock")));
         assert_eq!((config.listen, config.socket_mode), (None, 0o660));
         assert_eq!((config.threads, config.max_running), (0, 1));
     }

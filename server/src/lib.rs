@@ -134,16 +134,8 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         }
         (None, _) => None,
     };
-    let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&config.db).await?);
-    let pool = Arc::new(rmuq::thread_pool(config.threads));
-    let shared = Arc::new(Shared {
-        store: store.clone(),
-        pool: pool.clone(),
-        limits: config.limits,
-        stopping: AtomicBool::new(false),
-    });
-    let queue = queue::start(shared, config.max_running).await?;
-    // Bind both before serving either, so a failure leaves nothing half-started.
+    // Bind first: a socket another server answers on is refused before
+    // this one touches the queue, and a failure leaves nothing half-started.
     let socket = match &config.socket {
         Some(path) => Some(
             transport::bind_socket(path, config.socket_mode)
@@ -164,6 +156,16 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         })?),
         None => None,
     };
+
+    let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&config.db).await?);
+    let pool = Arc::new(rmuq::thread_pool(config.threads));
+    let shared = Arc::new(Shared {
+        store: store.clone(),
+        pool: pool.clone(),
+        limits: config.limits,
+        stopping: AtomicBool::new(false),
+    });
+    let queue = queue::start(shared, config.max_running).await?;
 
     let (stop, stopped) = signal::channel(false);
     let (health, health_service) = tonic_health::server::health_reporter();

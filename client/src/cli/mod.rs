@@ -43,7 +43,7 @@ pub struct Global {
     /// File holding the bearer token for a TCP server (else the RMUQ_TOKEN variable is used).
     #[arg(long, global = true, env = "RMUQ_TOKEN_FILE", value_name = "FILE")]
     pub token_file: Option<PathBuf>,
-    /// CA certificate (PEM) of an https:// server, besides the system's roots.
+    /// CA certificate (PEM) of an https:// server, trusted instead of the system's roots.
     #[arg(long, global = true, env = "RMUQ_TLS_CA", value_name = "FILE")]
     pub tls_ca: Option<PathBuf>,
     /// Who you are, for --mine; the server knows the caller itself and refuses a request whose

@@ -20,7 +20,7 @@ async fn bare(server: &TestServer) -> StudiesClient<Channel> {
     StudiesClient::new(Channel::from_shared(server.url()).unwrap().connect().await.unwrap())
 }
 
-fn get(name: &str) -> v1::GetStudyRequest {
+fn get_request(name: &str) -> v1::GetStudyRequest {
     v1::GetStudyRequest { name: name.into() }
 }
 
@@ -41,7 +41,7 @@ fn token_command(db: &std::path::Path, args: &[&str]) -> String {
 async fn tcp_calls_need_a_well_formed_known_unrevoked_token() {
     let server = TestServer::start(|_| {}).await;
     let mut bare = bare(&server).await;
-    let missing = bare.get_study(get("studies/1")).await.unwrap_err();
+    let missing = bare.get_study(get_request("studies/1")).await.unwrap_err();
     assert_eq!(missing.code(), Code::Unauthenticated);
     assert_eq!(error::reason_of(&missing).as_deref(), Some(reason::TOKEN_REQUIRED));
     assert!(missing.message().contains("rmuq-server token create"), "{}", missing.message());
@@ -51,7 +51,7 @@ async fn tcp_calls_need_a_well_formed_known_unrevoked_token() {
         ("Bearer nonsense", "malformed token"),
         (&format!("Bearer rmuq_{}", "0".repeat(64)), "unknown token"),
     ] {
-        let refused = bare.get_study(with_auth(header, get("studies/1"))).await.unwrap_err();
+        let refused = bare.get_study(with_auth(header, get_request("studies/1"))).await.unwrap_err();
         assert_eq!(refused.code(), Code::Unauthenticated, "{header}");
         assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::TOKEN_INVALID));
         assert!(refused.message().contains(says), "{header}: {}", refused.message());
@@ -69,7 +69,7 @@ async fn tcp_calls_need_a_well_formed_known_unrevoked_token() {
     assert!(!listing.contains(&token), "the list never shows a token");
     let id = line.split_whitespace().next().unwrap();
     assert!(token_command(&db, &["revoke", id]).contains("revoked"));
-    let revoked = bare.get_study(with_auth(&auth, get(&created.name))).await.unwrap_err();
+    let revoked = bare.get_study(with_auth(&auth, get_request(&created.name))).await.unwrap_err();
     assert_eq!(revoked.code(), Code::Unauthenticated);
     assert!(revoked.message().contains("was revoked"), "{}", revoked.message());
     let listing = token_command(&db, &["list"]);
@@ -119,7 +119,7 @@ async fn the_owner_header_may_only_name_the_caller() {
     let mut local = server.socket_client().await;
     let mine = local.create_study(create_request(SMALL)).await.unwrap().into_inner();
     assert_eq!(mine.owner, me);
-    let mut claim = Request::new(get(&mine.name));
+    let mut claim = Request::new(get_request(&mine.name));
     claim.metadata_mut().insert("x-rmuq-owner", "mallory".parse().unwrap());
     let refused = local.get_study(claim).await.unwrap_err();
     assert_eq!(refused.code(), Code::PermissionDenied);
@@ -133,7 +133,7 @@ async fn owner_visibility_hides_other_owners_studies_except_from_admins() {
     let mut client = server.client().await;
     let ann = create(&mut client, "ann", SMALL).await;
     let bob = create(&mut client, "bob", SMALL).await;
-    let hidden = client.get_study(from("bob", get(&ann.name))).await.unwrap_err();
+    let hidden = client.get_study(from("bob", get_request(&ann.name))).await.unwrap_err();
     assert_eq!(hidden.code(), Code::NotFound, "another owner's study is not told to exist");
     let watch = client.watch_study(from("bob", v1::WatchStudyRequest { name: ann.name.clone(), from_step: 0 })).await;
     assert_eq!(watch.unwrap_err().code(), Code::NotFound);
@@ -145,7 +145,7 @@ async fn owner_visibility_hides_other_owners_studies_except_from_admins() {
     assert_eq!(names(client.list_studies(list("bob", "")).await.unwrap().into_inner()), vec![bob.name.clone()]);
     assert!(names(client.list_studies(list("bob", "ann")).await.unwrap().into_inner()).is_empty());
     assert_eq!(names(client.list_studies(list("ops", "")).await.unwrap().into_inner()), vec![bob.name, ann.name.clone()]);
-    assert_eq!(client.get_study(from("ops", get(&ann.name))).await.unwrap().into_inner().owner, "ann");
+    assert_eq!(client.get_study(from("ops", get_request(&ann.name))).await.unwrap().into_inner().owner, "ann");
     server.handle.shutdown().await;
 }
 
@@ -172,10 +172,10 @@ async fn a_page_token_is_refused_from_another_caller() {
 async fn unknown_and_malformed_study_names_are_told_apart() {
     let server = TestServer::start(|_| {}).await;
     let mut client = server.client().await;
-    let missing = client.get_study(get("studies/999")).await.unwrap_err();
+    let missing = client.get_study(get_request("studies/999")).await.unwrap_err();
     assert_eq!((missing.code(), missing.message()), (Code::NotFound, "no study studies/999"));
     for name in ["bogus", "studies/", "studies/-1", "studies/0"] {
-        let refused = client.get_study(get(name)).await.unwrap_err();
+        let refused = client.get_study(get_request(name)).await.unwrap_err();
         assert_eq!(refused.code(), Code::InvalidArgument, "{name}");
         assert_eq!(error::field_errors(&refused)[0].field, "name");
     }
@@ -199,22 +199,24 @@ async fn raised_priorities_are_for_admins() {
 
 #[tokio::test]
 async fn queued_work_per_owner_is_bounded_by_sample_steps() {
-    // SMALL: 12 samples × 51 reported steps = 612 sample-steps.
+    // 250 samples × 1201 reported steps = 300,250 sample-steps each.
     let server = TestServer::start(|c| {
         c.max_running = 1;
-        c.limits.max_queued_sample_steps_per_owner = 1_000;
+        c.limits.max_queued_sample_steps_per_owner = 500_000;
     })
     .await;
     let mut client = server.client().await;
     let blocker = create(&mut client, "cy", &long(2)).await;
     wait_for(&mut client, &blocker.name, State::Running).await;
-    create(&mut client, "ann", SMALL).await;
-    let refused = client.create_study(from("ann", create_request(SMALL))).await.unwrap_err();
+    let work = "samples = 250\n[task]\nt_end = 6.0";
+    create(&mut client, "ann", work).await;
+    let refused = client.create_study(from("ann", create_request(work))).await.unwrap_err();
     assert_eq!(refused.code(), Code::ResourceExhausted);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::OWNER_LIMIT));
-    assert!(refused.message().contains("max_queued_sample_steps_per_owner = 1000"), "{}", refused.message());
-    assert!(refused.message().contains("612"), "{}", refused.message());
-    create(&mut client, "bob", SMALL).await;
+    let message = refused.message();
+    assert!(message.contains("max_queued_sample_steps_per_owner = 500000"), "{message}");
+    assert!(message.contains("has 300250 sample-steps queued and this study adds 300250"), "{message}");
+    create(&mut client, "bob", work).await;
     client.cancel_study(from("cy", v1::CancelStudyRequest { name: blocker.name })).await.unwrap();
     server.handle.shutdown().await;
 }
@@ -251,13 +253,13 @@ async fn an_owner_over_the_request_rate_is_slowed_and_others_are_not() {
     .await;
     let mut client = server.client().await;
     for _ in 0..3 {
-        assert_eq!(client.get_study(from("ann", get("studies/9"))).await.unwrap_err().code(), Code::NotFound);
+        assert_eq!(client.get_study(from("ann", get_request("studies/9"))).await.unwrap_err().code(), Code::NotFound);
     }
-    let refused = client.get_study(from("ann", get("studies/9"))).await.unwrap_err();
+    let refused = client.get_study(from("ann", get_request("studies/9"))).await.unwrap_err();
     assert_eq!(refused.code(), Code::ResourceExhausted);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::RATE_LIMITED));
     assert!(refused.message().contains("requests_per_second_per_owner"), "{}", refused.message());
-    assert_eq!(client.get_study(from("bob", get("studies/9"))).await.unwrap_err().code(), Code::NotFound);
+    assert_eq!(client.get_study(from("bob", get_request("studies/9"))).await.unwrap_err().code(), Code::NotFound);
     server.handle.shutdown().await;
 }
 
@@ -265,13 +267,13 @@ async fn an_owner_over_the_request_rate_is_slowed_and_others_are_not() {
 async fn a_huge_header_is_refused_and_the_server_goes_on() {
     let server = TestServer::start(|_| {}).await;
     let mut client = server.client().await;
-    let mut huge = from("ann", get("studies/1"));
+    let mut huge = from("ann", get_request("studies/1"));
     huge.metadata_mut().insert("x-padding", "a".repeat(64 << 10).parse().unwrap());
     let refused = client.get_study(huge).await.unwrap_err();
     assert_ne!(refused.code(), Code::Ok);
     assert_ne!(refused.code(), Code::NotFound, "the request never reached the handler");
     let mut fresh = server.client().await;
-    assert_eq!(fresh.get_study(from("ann", get("studies/1"))).await.unwrap_err().code(), Code::NotFound);
+    assert_eq!(fresh.get_study(from("ann", get_request("studies/1"))).await.unwrap_err().code(), Code::NotFound);
     server.handle.shutdown().await;
 }
 
@@ -288,7 +290,7 @@ async fn connections_that_never_speak_cost_only_their_slot() {
     }
     let started = Instant::now();
     let mut client = server.client().await;
-    let answered = tokio::time::timeout(Duration::from_secs(5), client.get_study(from("ann", get("studies/1")))).await;
+    let answered = tokio::time::timeout(Duration::from_secs(5), client.get_study(from("ann", get_request("studies/1")))).await;
     assert_eq!(answered.expect("answered while 128 connections sit silent").unwrap_err().code(), Code::NotFound);
     let mut local = server.socket_client().await;
     let created = tokio::time::timeout(Duration::from_secs(5), local.create_study(create_request(SMALL))).await;
