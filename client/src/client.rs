@@ -168,8 +168,9 @@ impl Client {
     /// Connects to `address`; fails at once when nothing answers there.
     pub async fn connect(address: &str, options: Options) -> Result<Client> {
         let address = normalize_address(address);
-        let unreachable =
-            |e: tonic::transport::Error| Error::Unreachable(format!("no rmuq server answers at {address}: {}", transport_cause(&e)));
+        let unreachable = |e: tonic::transport::Error| {
+            Error::Unreachable(format!("no rmuq server answers at {address}: {}", transport_cause(&e)))
+        };
         let bad = |why: String| Error::Invalid(format!("bad server address {address:?}: {why}"));
         let channel = if let Some(path) = address.strip_prefix("unix://") {
             if path.is_empty() {

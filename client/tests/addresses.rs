@@ -37,7 +37,8 @@ fn https_with_a_test_ca_and_a_token_works_end_to_end() {
     let token = rmuq_server::token::generate().unwrap();
     let server = runtime.block_on(async {
         let store = SqliteStore::open(&config.db).await.unwrap();
-        let new = NewToken { hash: rmuq_server::token::hash(&token), owner: "remote".into(), admin: false, create_time: 1 };
+        let new =
+            NewToken { hash: rmuq_server::token::hash(&token), owner: "remote".into(), admin: false, create_time: 1 };
         store.insert_token(new).await.unwrap();
         store.close().await.unwrap();
         rmuq_server::start(config).await.unwrap()

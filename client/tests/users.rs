@@ -124,7 +124,10 @@ fn one_local_user_cannot_cancel_or_delete_anothers_study() {
     let peer = peer();
     let me = os_user::name_of(os_user::current_uid());
     let local = Local::start();
-    let long = local.file("long.toml", "samples = 400\n[uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 400\n");
+    let long = local.file(
+        "long.toml",
+        "samples = 400\n[uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 400\n",
+    );
     let tiny = local.file("tiny.toml", TINY_COMPARE);
 
     let mine = id_of(&local.as_me(&["submit", long.to_str().unwrap()]));

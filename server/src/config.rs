@@ -140,7 +140,10 @@ impl ConfigFile {
             transport.check().map_err(invalid)?;
         }
         if file.socket_mode.is_some_and(|m| m > 0o777) {
-            return Err(invalid(format!("socket_mode must be in 0o000..=0o777 (got {:#o})", file.socket_mode.unwrap_or(0))));
+            return Err(invalid(format!(
+                "socket_mode must be in 0o000..=0o777 (got {:#o})",
+                file.socket_mode.unwrap_or(0)
+            )));
         }
         Ok(file)
     }

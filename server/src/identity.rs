@@ -127,9 +127,12 @@ impl Identify {
         let admin = cred.uid() == 0
             || cred.uid() == self.server_uid
             || self.access.admins.iter().any(|a| *a == owner)
-            || self.access.admin_group.as_deref().and_then(os_user::gid_of).is_some_and(|group| {
-                os_user::in_group(&owner, cred.gid(), group)
-            });
+            || self
+                .access
+                .admin_group
+                .as_deref()
+                .and_then(os_user::gid_of)
+                .is_some_and(|group| os_user::in_group(&owner, cred.gid(), group));
         Ok(Caller { owner, admin })
     }
 
@@ -148,10 +151,7 @@ impl Identify {
             return Err(invalid("the authorization header must be `Bearer TOKEN`"));
         };
         if !token::well_formed(token) {
-            return Err(invalid(&format!(
-                "malformed token: an rmuq token is `{}` and 64 hex digits",
-                token::PREFIX
-            )));
+            return Err(invalid(&format!("malformed token: an rmuq token is `{}` and 64 hex digits", token::PREFIX)));
         }
         let row = self.store.token_by_hash(&token::hash(token)).await.map_err(store_failed)?;
         match row {

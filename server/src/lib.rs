@@ -50,9 +50,9 @@ use tokio::sync::{Semaphore, watch as signal};
 use tokio::task::JoinHandle;
 use tonic::transport::server::TcpIncoming;
 use tonic::transport::{Identity as TlsIdentity, ServerTlsConfig};
-use tower::limit::GlobalConcurrencyLimitLayer;
 use tonic_health::ServingStatus;
 use tonic_health::server::HealthReporter;
+use tower::limit::GlobalConcurrencyLimitLayer;
 use tracing::{info, warn};
 
 pub use config::{Config, ConfigFile, LogFormat};
@@ -144,9 +144,9 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
         None => None,
     };
     let tcp = match config.listen {
-        Some(addr) => Some(
-            TcpIncoming::bind(addr).map_err(|source| StartError::Bind { addr, source })?.with_nodelay(Some(true)),
-        ),
+        Some(addr) => {
+            Some(TcpIncoming::bind(addr).map_err(|source| StartError::Bind { addr, source })?.with_nodelay(Some(true)))
+        }
         None => None,
     };
     let tcp_addr = match &tcp {
@@ -217,7 +217,8 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
 
 /// The TLS settings of the TCP listener, from its PEM files.
 fn tls_config(files: &transport::TlsFiles, config: &Config) -> Result<ServerTlsConfig, StartError> {
-    let read = |path: &Path| std::fs::read(path).map_err(|source| StartError::TlsFile { path: path.to_owned(), source });
+    let read =
+        |path: &Path| std::fs::read(path).map_err(|source| StartError::TlsFile { path: path.to_owned(), source });
     let mut tls = ServerTlsConfig::new()
         .identity(TlsIdentity::from_pem(read(&files.cert)?, read(&files.key)?))
         .timeout(config.transport.tls_handshake_timeout());
@@ -244,12 +245,7 @@ impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
     fn serve<I, IO, IE>(&self, via: Via, tls: Option<ServerTlsConfig>, incoming: I) -> Result<Serving, StartError>
     where
         I: tokio_stream::Stream<Item = Result<IO, IE>> + Send + 'static,
-        IO: tokio::io::AsyncRead
-            + tokio::io::AsyncWrite
-            + tonic::transport::server::Connected
-            + Unpin
-            + Send
-            + 'static,
+        IO: tokio::io::AsyncRead + tokio::io::AsyncWrite + tonic::transport::server::Connected + Unpin + Send + 'static,
         IE: Into<Box<dyn std::error::Error + Send + Sync>> + Send + 'static,
     {
         let limits = self.config.limits;

@@ -189,7 +189,8 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     access.admins = args.admins.clone().unwrap_or(std::mem::take(&mut access.admins));
     access.admin_group = args.admin_group.clone().or(access.admin_group.take());
     let transport = &mut config.transport;
-    transport.max_streams_per_connection = args.max_streams_per_connection.unwrap_or(transport.max_streams_per_connection);
+    transport.max_streams_per_connection =
+        args.max_streams_per_connection.unwrap_or(transport.max_streams_per_connection);
     transport.max_concurrent_requests = args.max_concurrent_requests.unwrap_or(transport.max_concurrent_requests);
     transport.max_header_bytes = args.max_header_bytes.unwrap_or(transport.max_header_bytes);
     seconds(args.request_timeout, &mut transport.request_timeout_seconds);
@@ -238,7 +239,8 @@ async fn tokens(command: &TokenCommand, config: &Config) -> Result<(), String> {
                 return Err("--owner must be 1 to 128 printable characters".into());
             }
             let text = token::generate().map_err(|e| e.to_string())?;
-            let new = NewToken { hash: token::hash(&text), owner: owner.into(), admin: *admin, create_time: record::now() };
+            let new =
+                NewToken { hash: token::hash(&text), owner: owner.into(), admin: *admin, create_time: record::now() };
             let row = store.insert_token(new).await.map_err(|e| e.to_string())?;
             eprintln!(
                 "token {} for {}{}: shown once, store it now (only its hash is kept)",

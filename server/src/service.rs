@@ -93,15 +93,20 @@ fn study_id(name: &str) -> Result<StudyId, Status> {
 /// It also names the caller it was given to, so a token passed to another
 /// user is refused rather than read as theirs.
 fn page_token(before: StudyId, state: i32, owner: &str, caller: &str) -> String {
-    format!("{before}.{state}.{}.{caller}", owner.len()).bytes().chain(owner.bytes()).map(|b| format!("{b:02x}")).collect()
+    format!("{before}.{state}.{}.{caller}", owner.len())
+        .bytes()
+        .chain(owner.bytes())
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 fn parse_page_token(token: &str, state: i32, owner: &str, caller: &str) -> Result<Option<StudyId>, Status> {
     if token.is_empty() {
         return Ok(None);
     }
-    let invalid =
-        || error::invalid_request("page_token", "is not a token from a listing with the same filters by the same caller");
+    let invalid = || {
+        error::invalid_request("page_token", "is not a token from a listing with the same filters by the same caller")
+    };
     let bytes = (0..token.len())
         .step_by(2)
         .map(|i| token.get(i..i + 2).and_then(|h| u8::from_str_radix(h, 16).ok()))

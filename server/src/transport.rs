@@ -77,9 +77,10 @@ impl Transport {
                 return Err(format!("transport.{name} must be in (0, 86400] seconds (got {value})"));
             }
         }
-        for (name, value) in
-            [("requests_per_second_per_owner", self.requests_per_second_per_owner), ("request_burst_per_owner", self.request_burst_per_owner)]
-        {
+        for (name, value) in [
+            ("requests_per_second_per_owner", self.requests_per_second_per_owner),
+            ("request_burst_per_owner", self.request_burst_per_owner),
+        ] {
             if !(value >= 0.0 && value <= 1e9) {
                 return Err(format!("transport.{name} must be in [0, 1e9] (got {value})"));
             }
@@ -91,7 +92,10 @@ impl Transport {
             return Err("transport.max_streams_per_connection and max_concurrent_requests must be at least 1".into());
         }
         if !(1024..=1 << 20).contains(&self.max_header_bytes) {
-            return Err(format!("transport.max_header_bytes must be in [1024, 1048576] (got {})", self.max_header_bytes));
+            return Err(format!(
+                "transport.max_header_bytes must be in [1024, 1048576] (got {})",
+                self.max_header_bytes
+            ));
         }
         Ok(())
     }

@@ -47,7 +47,12 @@ impl TestServer {
         let token = rmuq_server::token::generate().unwrap();
         let handle = runtime.block_on(async {
             let store = SqliteStore::open(&config.db).await.unwrap();
-            let new = NewToken { hash: rmuq_server::token::hash(&token), owner: "tester".into(), admin: false, create_time: 1 };
+            let new = NewToken {
+                hash: rmuq_server::token::hash(&token),
+                owner: "tester".into(),
+                admin: false,
+                create_time: 1,
+            };
             store.insert_token(new).await.unwrap();
             store.close().await.unwrap();
             rmuq_server::start(config).await.unwrap()

@@ -370,7 +370,8 @@ mod tests {
     #[tokio::test]
     async fn tokens_are_found_by_hash_until_revoked_and_stay_listed() {
         let (dir, store) = store().await;
-        let new = |hash: u8, owner: &str, admin| NewToken { hash: [hash; 32], owner: owner.into(), admin, create_time: 3 };
+        let new =
+            |hash: u8, owner: &str, admin| NewToken { hash: [hash; 32], owner: owner.into(), admin, create_time: 3 };
         let ann = store.insert_token(new(1, "ann", false)).await.unwrap();
         let root = store.insert_token(new(2, "ops", true)).await.unwrap();
         assert!(store.insert_token(new(1, "eve", false)).await.is_err(), "a hash is unique");
@@ -383,7 +384,10 @@ mod tests {
         store.close().await.unwrap();
         let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
         let all = store.tokens().await.unwrap();
-        assert_eq!(all.iter().map(|t| (t.id, t.revoke_time)).collect::<Vec<_>>(), vec![(ann.id, Some(4)), (root.id, None)]);
+        assert_eq!(
+            all.iter().map(|t| (t.id, t.revoke_time)).collect::<Vec<_>>(),
+            vec![(ann.id, Some(4)), (root.id, None)]
+        );
     }
 
     #[tokio::test]

@@ -32,7 +32,8 @@ fn with_auth<T>(value: &str, message: T) -> Request<T> {
 
 /// `rmuq-server token ...` on `db`, returning its stdout.
 fn token_command(db: &std::path::Path, args: &[&str]) -> String {
-    let output = Command::new(env!("CARGO_BIN_EXE_rmuq-server")).arg("token").args(args).arg("--db").arg(db).output().unwrap();
+    let output =
+        Command::new(env!("CARGO_BIN_EXE_rmuq-server")).arg("token").args(args).arg("--db").arg(db).output().unwrap();
     assert!(output.status.success(), "token {args:?}: {}", String::from_utf8_lossy(&output.stderr));
     String::from_utf8(output.stdout).unwrap()
 }
@@ -140,11 +141,15 @@ async fn owner_visibility_hides_other_owners_studies_except_from_admins() {
     let cancel = client.cancel_study(from("bob", v1::CancelStudyRequest { name: ann.name.clone() })).await;
     assert_eq!(cancel.unwrap_err().code(), Code::NotFound);
 
-    let list = |owner: &str, filter: &str| from(owner, v1::ListStudiesRequest { owner: filter.into(), ..Default::default() });
+    let list =
+        |owner: &str, filter: &str| from(owner, v1::ListStudiesRequest { owner: filter.into(), ..Default::default() });
     let names = |r: v1::ListStudiesResponse| r.studies.into_iter().map(|s| s.name).collect::<Vec<_>>();
     assert_eq!(names(client.list_studies(list("bob", "")).await.unwrap().into_inner()), vec![bob.name.clone()]);
     assert!(names(client.list_studies(list("bob", "ann")).await.unwrap().into_inner()).is_empty());
-    assert_eq!(names(client.list_studies(list("ops", "")).await.unwrap().into_inner()), vec![bob.name, ann.name.clone()]);
+    assert_eq!(
+        names(client.list_studies(list("ops", "")).await.unwrap().into_inner()),
+        vec![bob.name, ann.name.clone()]
+    );
     assert_eq!(client.get_study(from("ops", get_request(&ann.name))).await.unwrap().into_inner().owner, "ann");
     server.handle.shutdown().await;
 }
@@ -159,7 +164,9 @@ async fn a_page_token_is_refused_from_another_caller() {
     let first = from("ann", v1::ListStudiesRequest { page_size: 1, ..Default::default() });
     let token = client.list_studies(first).await.unwrap().into_inner().next_page_token;
     assert!(!token.is_empty());
-    let next = |owner: &str| from(owner, v1::ListStudiesRequest { page_size: 1, page_token: token.clone(), ..Default::default() });
+    let next = |owner: &str| {
+        from(owner, v1::ListStudiesRequest { page_size: 1, page_token: token.clone(), ..Default::default() })
+    };
     assert_eq!(client.list_studies(next("ann")).await.unwrap().into_inner().studies.len(), 1);
     let refused = client.list_studies(next("bob")).await.unwrap_err();
     assert_eq!(refused.code(), Code::InvalidArgument);
@@ -192,7 +199,11 @@ async fn raised_priorities_are_for_admins() {
     let refused = client.create_study(from("ann", above.clone())).await.unwrap_err();
     assert_eq!(refused.code(), Code::PermissionDenied);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::PRIORITY_RESERVED));
-    assert!(refused.message().contains("priority 3") && refused.message().contains("ceiling of 2"), "{}", refused.message());
+    assert!(
+        refused.message().contains("priority 3") && refused.message().contains("ceiling of 2"),
+        "{}",
+        refused.message()
+    );
     assert_eq!(client.create_study(from("ops", above)).await.unwrap().into_inner().priority, 3);
     server.handle.shutdown().await;
 }
@@ -290,7 +301,8 @@ async fn connections_that_never_speak_cost_only_their_slot() {
     }
     let started = Instant::now();
     let mut client = server.client().await;
-    let answered = tokio::time::timeout(Duration::from_secs(5), client.get_study(from("ann", get_request("studies/1")))).await;
+    let answered =
+        tokio::time::timeout(Duration::from_secs(5), client.get_study(from("ann", get_request("studies/1")))).await;
     assert_eq!(answered.expect("answered while 128 connections sit silent").unwrap_err().code(), Code::NotFound);
     let mut local = server.socket_client().await;
     let created = tokio::time::timeout(Duration::from_secs(5), local.create_study(create_request(SMALL))).await;

@@ -97,11 +97,13 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
     wait_for(&mut client, &running.name, State::Running).await;
 
     // A running study cannot be deleted.
-    let refused = client.delete_study(from("ann", v1::DeleteStudyRequest { name: running.name.clone() })).await.unwrap_err();
+    let refused =
+        client.delete_study(from("ann", v1::DeleteStudyRequest { name: running.name.clone() })).await.unwrap_err();
     assert_eq!(refused.code(), Code::FailedPrecondition);
     assert_eq!(error::reason_of(&refused).as_deref(), Some(reason::STUDY_NOT_FINISHED));
 
-    let cancelled = client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap();
+    let cancelled =
+        client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap();
     let cancelled = cancelled.into_inner();
     assert_eq!(cancelled.state, State::Cancelled as i32);
     assert_eq!(cancelled.error.as_ref().unwrap().code, Code::Cancelled as i32);
@@ -112,7 +114,8 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
         let name = running.name.clone();
         tokio::spawn(async move { watch(&mut watcher, &name, 0).await })
     };
-    let stopped = client.cancel_study(from("ann", v1::CancelStudyRequest { name: running.name.clone() })).await.unwrap();
+    let stopped =
+        client.cancel_study(from("ann", v1::CancelStudyRequest { name: running.name.clone() })).await.unwrap();
     let stopped = stopped.into_inner();
     assert_eq!(stopped.state, State::Cancelled as i32, "cancel answers once the engine has stopped");
     assert!(stopped.steps_done < stopped.total_steps, "it stopped early");
@@ -122,7 +125,8 @@ async fn cancel_a_queued_and_a_running_study_then_delete_them() {
     assert_eq!(steps(&watched.windows).len() as u64, stopped.steps_done, "every stored step was streamed");
 
     // Finished studies cannot be cancelled; they can be deleted, with their windows.
-    let again = client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap_err();
+    let again =
+        client.cancel_study(from("ann", v1::CancelStudyRequest { name: queued.name.clone() })).await.unwrap_err();
     assert_eq!(again.code(), Code::FailedPrecondition);
     assert_eq!(error::reason_of(&again).as_deref(), Some(reason::STUDY_FINISHED));
     for name in [&queued.name, &running.name] {

@@ -70,15 +70,23 @@ async fn tls_carries_tokens_to_a_trusted_server_only() {
     let mut client = StudiesClient::with_interceptor(channel(&url, trusting).await.unwrap(), Bearer);
     let created = client.create_study(from("ann", create_request(SMALL))).await.unwrap().into_inner();
     assert_eq!(created.owner, "ann");
-    let unauthenticated = StudiesClient::new(channel(&url, ClientTlsConfig::new().ca_certificate(Certificate::from_pem(&pki.ca_pem)).domain_name("localhost")).await.unwrap())
-        .get_study(v1::GetStudyRequest { name: created.name.clone() })
+    let unauthenticated = StudiesClient::new(
+        channel(
+            &url,
+            ClientTlsConfig::new().ca_certificate(Certificate::from_pem(&pki.ca_pem)).domain_name("localhost"),
+        )
         .await
-        .unwrap_err();
+        .unwrap(),
+    )
+    .get_study(v1::GetStudyRequest { name: created.name.clone() })
+    .await
+    .unwrap_err();
     assert_eq!(unauthenticated.code(), Code::Unauthenticated, "TLS is no substitute for a token");
 
     // A client that does not trust the certificate fails the handshake.
     let other = Pki::new();
-    let distrusting = ClientTlsConfig::new().ca_certificate(Certificate::from_pem(&other.ca_pem)).domain_name("localhost");
+    let distrusting =
+        ClientTlsConfig::new().ca_certificate(Certificate::from_pem(&other.ca_pem)).domain_name("localhost");
     let failed = match channel(&url, distrusting).await {
         Err(_) => true,
         Ok(channel) => StudiesClient::new(channel).get_study(v1::GetStudyRequest { name: created.name }).await.is_err(),
