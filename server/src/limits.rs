@@ -9,6 +9,12 @@
 //! bounded too, at most a quarter of a message: a finished record carries it
 //! twice (the study and its summary's copy), and a listing page of records
 //! is cut by bytes so that one page always fits in a message.
+//!
+//! The per-owner limits keep one user from taking a shared server: how many
+//! of their studies run at once (the rest wait, without holding up other
+//! owners), how much work they may have queued (samples times steps, the
+//! engine's unit of cost), and how high a priority they may ask for (raised
+//! priorities are for admins, who are exempt).
 
 use serde::Deserialize;
 
@@ -28,6 +34,12 @@ pub struct Limits {
     /// Largest encoded `rmuq.v1.Study`, bytes (and never above a quarter of
     /// `max_message_bytes`).
     pub max_study_bytes: usize,
+    /// Studies of one owner running at once (0: only `max_running` bounds them).
+    pub max_running_per_owner: usize,
+    /// Samples × reported steps of one owner's queued studies, summed.
+    pub max_queued_sample_steps_per_owner: u64,
+    /// Highest `priority` a non-admin may ask for.
+    pub max_priority: i32,
 }
 
 /// The smallest `max_message_bytes` a server takes: room for the largest
@@ -43,6 +55,9 @@ impl Default for Limits {
             max_queued_per_owner: 1_000,
             max_watchers: 1_024,
             max_study_bytes: 256 << 10,
+            max_running_per_owner: 0,
+            max_queued_sample_steps_per_owner: 1_000_000_000_000,
+            max_priority: 0,
         }
     }
 }

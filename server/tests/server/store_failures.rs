@@ -19,16 +19,9 @@ use crate::support::*;
 
 /// A server on a store this test keeps a handle on.
 async fn server_on_store(dir: &tempfile::TempDir, retry_for: Duration) -> (ServerHandle, SqliteStore) {
-    let db = dir.path().join("rmuq.db");
-    let store = SqliteStore::open(&db).await.unwrap();
-    let config = Config {
-        listen: "127.0.0.1:0".parse().unwrap(),
-        db,
-        threads: 2,
-        max_running: 1,
-        store_retry_for: retry_for,
-        ..Config::default()
-    };
+    let config = Config { max_running: 1, store_retry_for: retry_for, ..config_in(dir.path()) };
+    store_tokens(&config.db).await;
+    let store = SqliteStore::open(&config.db).await.unwrap();
     let handle = rmuq_server::start_with_store(config, Arc::new(store.clone())).await.unwrap();
     (handle, store)
 }
@@ -69,7 +62,7 @@ async fn a_full_disk_holds_the_queue_and_every_study_finishes_when_space_returns
     let _heavy = heavy().await;
     let dir = tempfile::tempdir().unwrap();
     let (server, store) = server_on_store(&dir, Duration::from_secs(300)).await;
-    let url = format!("http://{}", server.local_addr());
+    let url = format!("http://{}", server.tcp_addr().unwrap());
     let mut client = connect(&url).await;
     wait_health(&url, ServingStatus::Serving).await;
 
@@ -116,7 +109,7 @@ async fn a_full_disk_holds_the_queue_and_every_study_finishes_when_space_returns
 async fn a_store_that_never_heals_fails_the_study_after_the_retry_period() {
     let dir = tempfile::tempdir().unwrap();
     let (server, store) = server_on_store(&dir, Duration::from_millis(600)).await;
-    let url = format!("http://{}", server.local_addr());
+    let url = format!("http://{}", server.tcp_addr().unwrap());
     let mut client = connect(&url).await;
     // Full before the study starts: its first window cannot be stored (its row still fits).
     store.limit_pages(Some(1)).await.unwrap();
@@ -176,12 +169,14 @@ struct TestServerOn {
 
 impl TestServerOn {
     async fn start(db: std::path::PathBuf) -> TestServerOn {
-        let config = Config { listen: "127.0.0.1:0".parse().unwrap(), db, threads: 1, ..Config::default() };
+        let dir = db.parent().unwrap();
+        let config = Config { db: db.clone(), threads: 1, ..config_in(dir) };
+        store_tokens(&db).await;
         TestServerOn { handle: rmuq_server::start(config).await.unwrap() }
     }
 
     fn url(&self) -> String {
-        format!("http://{}", self.handle.local_addr())
+        format!("http://{}", self.handle.tcp_addr().unwrap())
     }
 }
 
@@ -190,7 +185,9 @@ async fn a_second_server_on_one_database_is_refused_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("shared.db");
     let first = TestServerOn::start(db.clone()).await;
-    let config = Config { listen: "127.0.0.1:0".parse().unwrap(), db: db.clone(), ..Config::default() };
+    let second = dir.path().join("second");
+    std::fs::create_dir_all(&second).unwrap();
+    let config = Config { db: db.clone(), ..config_in(&second) };
     let refused = rmuq_server::start(config.clone()).await.err().expect("a second server is refused");
     let message = refused.to_string();
     assert!(message.contains(&db.display().to_string()) && message.contains("another rmuq server"), "{message}");
