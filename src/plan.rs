@@ -389,7 +389,8 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let calibration =
         check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
     let bytes = window_bytes(model, window_steps);
-    if bytes > bounds::MAX_WINDOW_BYTES {
+    // One refusal per field: a count already out of its range says enough.
+    if bytes > bounds::MAX_WINDOW_BYTES && !ck.errors.iter().any(|e| e.field == "window_steps") {
         let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, 1);
         let message = format!(
             "makes windows of up to {bytes} bytes, more than {} (at most {most} steps for the {} model)",
@@ -450,7 +451,10 @@ fn apply_overrides(
 fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (AnyMechanism, Vec<f64>) {
     let name = spec.kind.as_deref().unwrap_or("prrr3");
     let kind = AnyMechanism::builtin(name).unwrap_or_else(|| {
-        ck.refuse("mechanism.kind", format!("unknown value \"{name}\"; allowed: {}", AnyMechanism::BUILTIN.join(", ")));
+        ck.refuse(
+            "mechanism.kind",
+            format!("unknown value {}; allowed: {}", quoted(name), AnyMechanism::BUILTIN.join(", ")),
+        );
         AnyMechanism::builtin("prrr3").expect("a built-in")
     });
     let metrics = kind.metric_names().len();

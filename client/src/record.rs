@@ -107,6 +107,11 @@ impl StudyInfo {
 /// A server's timestamp; one this system cannot represent is a malformed
 /// record, never a panic.
 fn time(t: prost_types::Timestamp) -> Result<SystemTime> {
+    // google.protobuf.Timestamp's own range: 0001-01-01 to 9999-12-31.
+    const VALID: std::ops::RangeInclusive<i64> = -62_135_596_800..=253_402_300_799;
+    if !VALID.contains(&t.seconds) {
+        return Err(Error::Failure(format!("the server sent an impossible time ({} s from 1970)", t.seconds)));
+    }
     let offset = Duration::new(t.seconds.unsigned_abs(), t.nanos.clamp(0, 999_999_999) as u32);
     let time = if t.seconds >= 0 { UNIX_EPOCH.checked_add(offset) } else { UNIX_EPOCH.checked_sub(offset) };
     time.ok_or_else(|| Error::Failure(format!("the server sent an impossible time ({} s from 1970)", t.seconds)))

@@ -126,7 +126,7 @@ impl Identify {
         let owner = os_user::name_of(cred.uid());
         let admin = cred.uid() == 0
             || cred.uid() == self.server_uid
-            || self.access.admins.iter().any(|a| *a == owner)
+            || self.access.admins.contains(&owner)
             || self
                 .access
                 .admin_group

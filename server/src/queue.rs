@@ -439,7 +439,7 @@ impl Queue {
             self.health.set(false).await;
         }
         if self.probe_at.is_none() {
-            self.probe_at = Some(Instant::now() + self.backoff.next());
+            self.probe_at = Some(Instant::now() + self.backoff.wait());
         }
     }
 
@@ -463,7 +463,7 @@ impl Queue {
             }
             Err(e) => {
                 warn!(error = %e, held = self.held.len(), "the store still fails");
-                self.probe_at = Some(Instant::now() + self.backoff.next());
+                self.probe_at = Some(Instant::now() + self.backoff.wait());
             }
         }
     }

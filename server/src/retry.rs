@@ -36,7 +36,7 @@ impl Default for Backoff {
 
 impl Backoff {
     /// The next wait; each call doubles the one after.
-    pub fn next(&mut self) -> Duration {
+    pub fn wait(&mut self) -> Duration {
         let delay = self.next;
         self.next = (self.next * 2).min(MAX_DELAY);
         delay
@@ -70,13 +70,13 @@ mod tests {
     #[test]
     fn the_backoff_doubles_up_to_its_cap_and_resets() {
         let mut b = Backoff::default();
-        let waits: Vec<Duration> = (0..10).map(|_| b.next()).collect();
+        let waits: Vec<Duration> = (0..10).map(|_| b.wait()).collect();
         assert_eq!(waits[0], FIRST_DELAY);
         assert_eq!(waits[1], FIRST_DELAY * 2);
         assert!(waits.windows(2).all(|w| w[1] >= w[0]));
         assert_eq!(*waits.last().unwrap(), MAX_DELAY);
         b.reset();
-        assert_eq!(b.next(), FIRST_DELAY);
+        assert_eq!(b.wait(), FIRST_DELAY);
     }
 
     #[test]

@@ -81,7 +81,7 @@ impl Transport {
             ("requests_per_second_per_owner", self.requests_per_second_per_owner),
             ("request_burst_per_owner", self.request_burst_per_owner),
         ] {
-            if !(value >= 0.0 && value <= 1e9) {
+            if !(0.0..=1e9).contains(&value) {
                 return Err(format!("transport.{name} must be in [0, 1e9] (got {value})"));
             }
         }

@@ -58,9 +58,10 @@ except rmuq.StudyError as e:
     assert e.code == "INVALID_ARGUMENT", e
     assert "uncertainty.random_matrix.sigma_m: must satisfy 0 <= sigma < 1" in e.message, e
 
-with rmuq.Client(server, owner="python-test") as client:
-    mine = client.list(owner="python-test")
-    assert len(mine) == 0, mine
+# The caller is who the socket says it is; a listing of another owner's studies is empty.
+with rmuq.Client(server) as client:
+    theirs = client.list(owner="python-test")
+    assert len(theirs) == 0, theirs
     record = client.get(result.id)
     assert record.state == rmuq.client.studies_pb2.SUCCEEDED
 
