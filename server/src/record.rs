@@ -19,7 +19,12 @@ pub fn now() -> Nanos {
 
 /// `nanos` as a UTC time to the second (`2026-12-16T02:20:00Z`), for people.
 pub fn utc(nanos: Nanos) -> String {
-    let secs = nanos.div_euclid(1_000_000_000);
+    utc_seconds(nanos.div_euclid(1_000_000_000))
+}
+
+/// [`utc`] of whole seconds since the Unix epoch, for times past the
+/// nanosecond range of an `i64` (year 2262).
+pub fn utc_seconds(secs: i64) -> String {
     let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // Days to a civil date (H. Hinnant's algorithm, proleptic Gregorian).
     let z = days + 719_468;
