@@ -7,7 +7,8 @@ use std::path::PathBuf;
 
 use prost::Message;
 
-const PROTOS: [&str; 3] = ["rmuq/v1/study.proto", "rmuq/v1/stats.proto", "rmuq/v1/studies.proto"];
+const PROTOS: [&str; 4] =
+    ["rmuq/v1/study.proto", "rmuq/v1/stats.proto", "rmuq/v1/evaluation.proto", "rmuq/v1/studies.proto"];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR")?);

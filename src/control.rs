@@ -32,9 +32,44 @@ pub fn reference<const N: usize>(
     }
 }
 
-/// The PD law on the nominal model, `tau = E~^-1 (Kd edot + Kp e)`, and the
-/// 1-norm condition number of the nominal `E~` (a by-product of its inverse),
-/// with whether the nominal `E~` is regular.
+/// The desired accelerations at time `t` (the quintic's second derivative;
+/// zero once it is held, and for a step): what computed torque feeds forward.
+pub fn reference_acceleration<const N: usize>(
+    task: &Task,
+    z0: &SVector<f64, N>,
+    z_end: &SVector<f64, N>,
+    t: f64,
+) -> SVector<f64, N> {
+    match task.trajectory {
+        Trajectory::Quintic { duration } if t < duration => {
+            let s = t / duration;
+            (z_end - z0) * (s * (60.0 - 180.0 * s + 120.0 * s * s) / (duration * duration))
+        }
+        _ => SVector::zeros(),
+    }
+}
+
+/// The PD demand `Kd edot + Kp e`, before the input matrix.
+#[inline(always)]
+pub fn pd_demand<T: Real, const N: usize>(kp: &[f64; N], kd: &[f64; N], error: &[T; N], error_rate: &[T; N]) -> [T; N] {
+    std::array::from_fn(|i| error_rate[i] * kd[i] + error[i] * kp[i])
+}
+
+/// The torques `E~^-1 demand` on the nominal model and the 1-norm condition
+/// number of the nominal `E~` (a by-product of its inverse), with whether
+/// the nominal `E~` is regular: every control law ends here.
+#[inline(always)]
+pub fn through_input<T: Real, const N: usize>(
+    e_lu: &Lu<N, T>,
+    e: &Square<T, N>,
+    demand: &[T; N],
+) -> ([T; N], T, T::Mask) {
+    let (inverse, regular) = e_lu.inverse_rows();
+    (mul_rows(&inverse, demand), norm1_rows(e) * norm1_rows(&inverse), regular)
+}
+
+/// The PD law on the nominal model, `tau = E~^-1 (Kd edot + Kp e)`, with
+/// cond(E~) and whether `E~` is regular (see [`through_input`]).
 #[inline(always)]
 pub fn pd_law<T: Real, const N: usize>(
     e_lu: &Lu<N, T>,
@@ -44,9 +79,7 @@ pub fn pd_law<T: Real, const N: usize>(
     error: &[T; N],
     error_rate: &[T; N],
 ) -> ([T; N], T, T::Mask) {
-    let (inverse, regular) = e_lu.inverse_rows();
-    let demand = std::array::from_fn(|i| error_rate[i] * kd[i] + error[i] * kp[i]);
-    (mul_rows(&inverse, &demand), norm1_rows(e) * norm1_rows(&inverse), regular)
+    through_input(e_lu, e, &pd_demand(kp, kd, error, error_rate))
 }
 
 /// [`pd_law`] for one sample; `None` when the nominal `E~` is singular.

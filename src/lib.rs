@@ -15,12 +15,15 @@
 //! (serial robots read from URDF), [`control`]
 //! (reference, PD law, integrator), [`wishart`] and [`factor`] (the
 //! random-matrix model), and [`stats`] (what is reported). [`report`]
-//! formats the output files into any writer.
+//! formats the output files into any writer. [`design`] runs batches of
+//! design points (one base study, a few fields changed per design) with
+//! common random numbers, for optimisation loops.
 
 // Range checks are written `!(x > 0.0)` on purpose: NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod control;
+pub mod design;
 pub mod engine;
 pub mod factor;
 pub mod lanes;
@@ -35,6 +38,7 @@ pub mod study;
 pub mod summary;
 pub mod wishart;
 
+pub use design::{Design, Evaluation, evaluate};
 pub use engine::{RunError, RunOptions, run};
 pub use lanes::Simd;
 pub use mechanism::{AnyMechanism, Mechanism};

@@ -6,12 +6,15 @@
 //! refusals are collected, so a user fixes a file in one go. The server
 //! turns the same list into gRPC field violations.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::Range;
 
 use serde::Serialize;
 
+use crate::mechanism::urdf::{self, DISPERSIONS, URDF, Urdf, UrdfSpec};
 use crate::mechanism::{AnyMechanism, Domain, MAX_METRICS, Mechanism, ParamDef};
+use crate::serial::{DEFAULT_GRAVITY, SerialError};
 use crate::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, UncertaintySpec,
 };
@@ -105,6 +108,31 @@ pub enum Trajectory {
     Step,
 }
 
+/// The control law (docs/model.md section 4 and "Serial robots (URDF)"),
+/// always on the nominal model at the observed state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Controller {
+    /// The paper's law, `tau = E~^-1 (Kp e + Kd edot)`.
+    Pd,
+    /// The PD law plus the nominal gravity torques, `tau = E~^-1 (Kp e + Kd edot + g(q))`.
+    PdGravity,
+    /// `tau = E~^-1 (M (qdd_ref + Kp e + Kd edot) + C~ qd + g)`, nominal `M`, `C~`, `g`.
+    ComputedTorque,
+}
+
+impl Controller {
+    pub const ALL: [Controller; 3] = [Controller::Pd, Controller::PdGravity, Controller::ComputedTorque];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Controller::Pd => "pd",
+            Controller::PdGravity => "pd_gravity",
+            Controller::ComputedTorque => "computed_torque",
+        }
+    }
+}
+
 /// When the parametric model draws its parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -171,6 +199,7 @@ pub struct Task {
     pub trajectory: Trajectory,
     pub kp: Vec<f64>,
     pub kd: Vec<f64>,
+    pub controller: Controller,
 }
 
 /// Settings of the parametric model, resolved.
@@ -189,12 +218,15 @@ pub struct RandomMatrix {
     pub sigma_m: Schedule,
     pub sigma_c: Schedule,
     pub sigma_e: Schedule,
+    /// The gravity germ's schedule; `None` for a mechanism without gravity.
+    pub sigma_g: Option<Schedule>,
 }
 
 impl RandomMatrix {
     /// Whether any schedule needs the calibration pass.
     pub fn needs_calibration(&self) -> bool {
-        [&self.sigma_m, &self.sigma_c, &self.sigma_e].iter().any(|s| **s == Schedule::Calibrated)
+        [Some(&self.sigma_m), Some(&self.sigma_c), Some(&self.sigma_e), self.sigma_g.as_ref()]
+            .contains(&Some(&Schedule::Calibrated))
     }
 }
 
@@ -255,18 +287,25 @@ pub mod bounds {
     pub const MAX_WINDOW_BYTES: u64 = 4 << 20;
     /// Refusals listed for one study; the rest are counted.
     pub const MAX_REFUSALS: usize = 50;
+    /// Largest URDF document (`mechanism.urdf_text`), in bytes: a study
+    /// travels in every record of it, and a 7-joint arm with inertias and
+    /// limits is under 10 kB without meshes (which rmuq does not read), and
+    /// half the server's default bound on a whole study leaves room for the rest.
+    pub const MAX_URDF_BYTES: usize = 128 << 10;
     /// Characters of a refused value or key quoted back in a refusal.
     pub const MAX_QUOTED_CHARS: usize = 64;
 }
 
 /// An upper bound on the encoded size (rmuq.v1.Window) of `steps` steps of
-/// `model`. Per step: step and t (20 bytes and framing); per series 449
-/// (6 metrics of 7 doubles at 9 bytes with framing, 2 condition numbers,
+/// `model` for a mechanism reporting `metrics` metrics, with or without
+/// gravity. Per step: step and t (20 bytes and framing); per series 59 and
+/// 65 per metric (7 doubles at 9 bytes with framing; 2 condition numbers,
 /// 3 counters of at most 10 bytes, framing); 35 for the dispersions when the
-/// random-matrix series runs. Checked against real windows in tests/validation.rs.
-pub fn window_bytes(model: Model, steps: u64) -> u64 {
-    let sigma = if model.runs_random_matrix() { 35 } else { 0 };
-    steps * (24 + 449 * model.series() + sigma)
+/// random-matrix series runs, 9 more for `sigma_g`. Checked against real
+/// windows in tests/validation.rs.
+pub fn window_bytes(model: Model, metrics: usize, gravity: bool, steps: u64) -> u64 {
+    let sigma = if model.runs_random_matrix() { 35 + if gravity { 9 } else { 0 } } else { 0 };
+    steps * (24 + (59 + 65 * metrics as u64) * model.series() + sigma)
 }
 
 /// `text` cut to [`bounds::MAX_QUOTED_CHARS`] characters, marked when cut.
@@ -377,21 +416,29 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
             format!("must be at most {} characters (got {})", bounds::MAX_NAME_CHARS, name.chars().count()),
         );
     }
-    let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism);
+    let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism, &study.uncertainty.parametric);
     let metrics = mechanism.metric_names();
     // Reachability means nothing with a refused robot: judge the poses only on a valid one.
     let robot_ok = ck.errors.is_empty() || ck.errors.iter().all(|e| !e.field.starts_with("mechanism."));
     let model =
         ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
-    let task = check_task(&mut ck, &study.task, &mechanism, robot_ok.then_some(nominal.as_slice()), limits);
+    let task = check_task(
+        &mut ck,
+        &study.task,
+        study.mechanism.kind.as_deref(),
+        &mechanism,
+        robot_ok.then_some(nominal.as_slice()),
+        limits,
+    );
     let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, &mechanism);
-    let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, mechanism.dof());
+    let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, &mechanism);
     let calibration =
         check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
-    let bytes = window_bytes(model, window_steps);
+    let gravity = mechanism.has_gravity();
+    let bytes = window_bytes(model, metrics.len(), gravity, window_steps);
     // One refusal per field: a count already out of its range says enough.
     if bytes > bounds::MAX_WINDOW_BYTES && !ck.errors.iter().any(|e| e.field == "window_steps") {
-        let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, 1);
+        let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, metrics.len(), gravity, 1);
         let message = format!(
             "makes windows of up to {bytes} bytes, more than {} (at most {most} steps for the {} model)",
             bounds::MAX_WINDOW_BYTES,
@@ -448,13 +495,30 @@ fn apply_overrides(
     }
 }
 
-fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (AnyMechanism, Vec<f64>) {
+fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec, parametric: &ParametricSpec) -> (AnyMechanism, Vec<f64>) {
     let name = spec.kind.as_deref().unwrap_or("prrr3");
-    let kind = AnyMechanism::builtin(name).unwrap_or_else(|| {
-        ck.refuse(
-            "mechanism.kind",
-            format!("unknown value {}; allowed: {}", quoted(name), AnyMechanism::BUILTIN.join(", ")),
-        );
+    let serial = name == URDF;
+    if !serial {
+        let given = [
+            ("mechanism.urdf", spec.urdf.is_some() || spec.urdf_text.is_some()),
+            ("mechanism.base_link", spec.base_link.is_some()),
+            ("mechanism.tip_link", spec.tip_link.is_some()),
+            ("mechanism.gravity", spec.gravity.is_some()),
+            ("mechanism.gear", spec.gear.is_some()),
+            ("uncertainty.parametric.dispersion", !parametric.dispersion.is_empty()),
+        ];
+        for (field, _) in given.iter().filter(|(_, given)| *given) {
+            ck.refuse(*field, format!("applies only to mechanism.kind = \"{URDF}\" (got {})", quoted(name)));
+        }
+    }
+    let built = if serial { check_urdf(ck, spec, &parametric.dispersion).map(AnyMechanism::Urdf) } else { None };
+    let kind = built.or_else(|| AnyMechanism::builtin(name)).unwrap_or_else(|| {
+        if !serial {
+            ck.refuse(
+                "mechanism.kind",
+                format!("unknown value {}; allowed: {}, {URDF}", quoted(name), AnyMechanism::BUILTIN.join(", ")),
+            );
+        }
         AnyMechanism::builtin("prrr3").expect("a built-in")
     });
     let metrics = kind.metric_names().len();
@@ -479,31 +543,132 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec) -> (AnyMechanism, Vec
             }
         }
     }
+    if let AnyMechanism::Urdf(robot) = &kind
+        && !ck.errors.iter().any(|e| e.field.starts_with("mechanism.parameters"))
+        && let Some(reason) = robot.unphysical(&nominal)
+    {
+        ck.refuse("mechanism.parameters", format!("the nominal robot is not physical: {reason}"));
+    }
     (kind, nominal)
+}
+
+/// The URDF robot of `spec`, or `None` with its refusals.
+fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<String, f64>) -> Option<Urdf> {
+    let Some(text) = &spec.urdf_text else {
+        ck.refuse(
+            "mechanism.urdf",
+            "a URDF robot needs its file: give mechanism.urdf, the path of a URDF file relative to the study \
+             file (whoever reads the study sends the file's text as mechanism.urdf_text)",
+        );
+        return None;
+    };
+    if text.len() > bounds::MAX_URDF_BYTES {
+        let message = format!("the URDF text has {} bytes; at most {} are allowed", text.len(), bounds::MAX_URDF_BYTES);
+        ck.refuse("mechanism.urdf", message);
+        return None;
+    }
+    let errors_before = ck.refusals();
+    let gravity = spec.gravity.clone().unwrap_or(DEFAULT_GRAVITY.to_vec());
+    let gravity = ck.vector("mechanism.gravity", &Numbers::List(gravity), 3);
+    for (key, &value) in dispersion {
+        let field = format!("uncertainty.parametric.dispersion.{}", cut(key));
+        if !key.contains('.') && !DISPERSIONS.contains(&key.as_str()) {
+            let message = format!(
+                "unknown dispersion; allowed: {}, or one of them .<link> (.<joint> for origin)",
+                DISPERSIONS.join(", ")
+            );
+            ck.refuse(field, message);
+        } else if !(value >= 0.0) || !value.is_finite() {
+            ck.refuse(field, format!("must be a finite number >= 0 (got {value})"));
+        }
+    }
+    let chain = match crate::serial::Chain::from_urdf(text, spec.base_link.as_deref(), spec.tip_link.as_deref()) {
+        Ok(chain) => chain,
+        Err(e) => {
+            refuse_serial(ck, &e);
+            return None;
+        }
+    };
+    let gear = match &spec.gear {
+        None => None,
+        Some(given) => {
+            let gear = ck.vector("mechanism.gear", given, chain.dof());
+            for (i, g) in gear.iter().flatten().enumerate() {
+                if !(*g > 0.0) {
+                    ck.refuse(format!("mechanism.gear[{i}]"), format!("must be > 0 (got {g})"));
+                }
+            }
+            gear
+        }
+    };
+    if ck.refusals() > errors_before {
+        return None;
+    }
+    let spec = UrdfSpec {
+        text: text.clone(),
+        path: spec.urdf.clone(),
+        // Resolved, so that the plan's own study gives back the same plan.
+        base_link: Some(chain.base_link.clone()),
+        tip_link: Some(chain.tip_link.clone()),
+        gravity: nalgebra::Vector3::from_column_slice(&gravity?),
+        gear: Some(gear.unwrap_or_else(|| chain.joints.iter().map(|j| j.gear).collect())),
+        dispersions: urdf::dispersions(dispersion),
+    };
+    Urdf::new(spec).map_err(|e| refuse_serial(ck, &e)).ok()
+}
+
+/// A refused URDF robot, under the field it concerns.
+fn refuse_serial(ck: &mut Checker, e: &SerialError) {
+    let message = e.to_string();
+    let field = match e {
+        SerialError::Value { field, reason } => {
+            ck.refuse(format!("uncertainty.parametric.dispersion.{}", cut(field)), reason.clone());
+            return;
+        }
+        SerialError::Structure(m)
+            if m.starts_with("unknown base link") || m.contains("with base_link") || m.starts_with("no link hangs") =>
+        {
+            "mechanism.base_link"
+        }
+        SerialError::Structure(m) if m.contains("tip link") || m.contains("tip_link") => "mechanism.tip_link",
+        _ => "mechanism.urdf",
+    };
+    ck.refuse(field, message);
 }
 
 fn check_task(
     ck: &mut Checker,
     spec: &TaskSpec,
+    spec_kind: Option<&str>,
     kind: &AnyMechanism,
     robot: Option<&[f64]>,
     limits: &Limits,
 ) -> Option<Task> {
     let n = kind.dof();
     let errors_before = ck.refusals();
+    // The study's own word: a refused URDF robot stands in as a built-in here.
+    let serial = spec_kind == Some(URDF);
     let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
+        // A URDF robot's lengths mean nothing when the robot was refused.
+        if serial && robot.is_none() {
+            return None;
+        }
+        if serial && given.is_none() {
+            let joints = kind.coordinates().join(", ");
+            ck.refuse(field, format!("required for a URDF robot: {n} joint positions, in order {joints}"));
+            return None;
+        }
         let v = given.clone().unwrap_or(default);
         let v = ck.vector(field, &Numbers::List(v), n)?;
-        if robot.is_some_and(|nominal| !kind.closes_at(nominal, &v)) {
-            ck.refuse(
-                field,
-                format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", kind.name()),
-            );
+        if let Some(reason) = robot.and_then(|nominal| kind.pose_refusal(nominal, &v)) {
+            ck.refuse(field, reason);
         }
         Some(v)
     };
-    let z0 = pose(ck, "task.z0", &spec.z0, kind.default_z0());
-    let z_end = pose(ck, "task.z_end", &spec.z_end, kind.default_z_end());
+    // A URDF robot's coordinates are its joints: the study calls them q.
+    let (z0_field, z_end_field) = if serial { ("task.q0", "task.q_end") } else { ("task.z0", "task.z_end") };
+    let z0 = pose(ck, z0_field, &spec.z0, kind.default_z0());
+    let z_end = pose(ck, z_end_field, &spec.z_end, kind.default_z_end());
     let dt = spec.dt.unwrap_or(defaults::DT);
     let t_end = spec.t_end.unwrap_or(defaults::T_END);
     let mut steps = 0;
@@ -547,12 +712,26 @@ fn check_task(
         }
         Some(v)
     };
-    let kp = gains(ck, "task.kp", &spec.kp, defaults::KP);
-    let kd = gains(ck, "task.kd", &spec.kd, defaults::KD);
+    let (kp, kd) = if serial && robot.is_none() {
+        (None, None)
+    } else {
+        (gains(ck, "task.kp", &spec.kp, defaults::KP), gains(ck, "task.kd", &spec.kd, defaults::KD))
+    };
+    let default = if serial { Controller::PdGravity } else { Controller::Pd };
+    let controller =
+        ck.choice("task.controller", spec.controller.as_deref(), default, &Controller::ALL, Controller::name);
+    if !serial && controller != Controller::Pd {
+        let message = format!(
+            "the {} is a horizontal built-in mechanism and runs the paper's law only; allowed: {}",
+            kind.name(),
+            Controller::Pd.name()
+        );
+        ck.refuse("task.controller", message);
+    }
     if ck.refusals() > errors_before {
         return None;
     }
-    Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd? })
+    Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd?, controller })
 }
 
 fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism) -> Parametric {
@@ -580,7 +759,8 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism
     Parametric { resample, max_redraws, std }
 }
 
-fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> RandomMatrix {
+fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMechanism) -> RandomMatrix {
+    let n = kind.dof();
     let ensemble = ck.choice(
         "uncertainty.random_matrix.ensemble",
         spec.ensemble.as_deref(),
@@ -628,7 +808,17 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, n: usize) -> R
     let sigma_m = schedule("sigma_m", &spec.sigma_m);
     let sigma_c = schedule("sigma_c", &spec.sigma_c);
     let sigma_e = schedule("sigma_e", &spec.sigma_e);
-    RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e }
+    let sigma_g = if kind.has_gravity() {
+        Some(schedule("sigma_g", &spec.sigma_g))
+    } else {
+        // Without gravity a zero dispersion is the only one that means anything.
+        if spec.sigma_g.as_ref().is_some_and(|s| *s != Sigma::Constant(0.0)) {
+            let message = format!("the {} has no gravity term; only 0 is allowed", kind.name());
+            ck.refuse("uncertainty.random_matrix.sigma_g", message);
+        }
+        None
+    };
+    RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e, sigma_g }
 }
 
 fn check_calibration(
@@ -683,7 +873,7 @@ impl Plan {
             samples: Some(self.samples as u64),
             seed: Some(self.seed),
             window_steps: Some(self.window_steps as u64),
-            mechanism: MechanismSpec { kind: Some(self.mechanism.name().into()), parameters: by_name(&self.nominal) },
+            mechanism: self.mechanism_spec(by_name(&self.nominal)),
             task: TaskSpec {
                 z0: Some(self.task.z0.clone()),
                 z_end: Some(self.task.z_end.clone()),
@@ -693,6 +883,7 @@ impl Plan {
                 duration,
                 kp: Some(Numbers::List(self.task.kp.clone())),
                 kd: Some(Numbers::List(self.task.kd.clone())),
+                controller: Some(self.task.controller.name().into()),
             },
             uncertainty: UncertaintySpec {
                 model: Some(self.model.name().into()),
@@ -700,18 +891,45 @@ impl Plan {
                     resample: Some(self.parametric.resample.name().into()),
                     max_redraws: Some(self.parametric.max_redraws),
                     std: by_name(&self.parametric.std),
+                    dispersion: match &self.mechanism {
+                        AnyMechanism::Urdf(robot) => urdf::dispersion_map(&robot.description().spec.dispersions),
+                        _ => BTreeMap::new(),
+                    },
                 },
                 random_matrix: RandomMatrixSpec {
                     ensemble: Some(self.random_matrix.ensemble.name().into()),
                     sigma_m: Some(sigma(&self.random_matrix.sigma_m)),
                     sigma_c: Some(sigma(&self.random_matrix.sigma_c)),
                     sigma_e: Some(sigma(&self.random_matrix.sigma_e)),
+                    sigma_g: self.random_matrix.sigma_g.as_ref().map(sigma),
                 },
                 calibration: CalibrationSpec {
                     samples: Some(self.calibration.samples as u64),
                     sigma_max: Some(self.calibration.sigma_max),
                 },
             },
+        }
+    }
+}
+
+impl Plan {
+    /// The mechanism section with every default filled in.
+    fn mechanism_spec(&self, parameters: BTreeMap<String, Numbers>) -> MechanismSpec {
+        let kind = Some(self.mechanism.name().into());
+        let AnyMechanism::Urdf(robot) = &self.mechanism else {
+            return MechanismSpec { kind, parameters, ..MechanismSpec::default() };
+        };
+        let description = robot.description();
+        let (spec, chain) = (&description.spec, &description.chain);
+        MechanismSpec {
+            kind,
+            urdf: spec.path.clone(),
+            urdf_text: Some(spec.text.clone()),
+            base_link: Some(chain.base_link.clone()),
+            tip_link: Some(chain.tip_link.clone()),
+            gravity: Some(spec.gravity.as_slice().to_vec()),
+            gear: Some(Numbers::List(chain.joints.iter().map(|j| j.gear).collect())),
+            parameters,
         }
     }
 }

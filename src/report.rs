@@ -12,6 +12,14 @@ use crate::summary::RunSummary;
 
 pub const STATS_HEADER: &str = "series,step,t,metric,mean,std,min,max,p05,p50,p95,n";
 pub const SCHEDULE_HEADER: &str = "step,t,sigma_m,sigma_c,sigma_e,clamped";
+/// `schedule.csv`'s header for a mechanism with gravity (a URDF robot).
+pub const SCHEDULE_HEADER_GRAVITY: &str = "step,t,sigma_m,sigma_c,sigma_e,sigma_g,clamped";
+
+/// `schedule.csv`'s header: `sigma_g` only where the mechanism has gravity,
+/// so that the built-ins' files keep their columns.
+pub fn schedule_header(gravity: bool) -> &'static str {
+    if gravity { SCHEDULE_HEADER_GRAVITY } else { SCHEDULE_HEADER }
+}
 
 /// The header of `paths.csv`: one column per metric of the mechanism.
 pub fn trace_header(metrics: &[String]) -> String {
@@ -41,7 +49,11 @@ pub fn write_stats(out: &mut impl Write, metrics: &[String], window: &Window) ->
 pub fn write_schedule(out: &mut impl Write, window: &Window) -> io::Result<()> {
     for step in &window.steps {
         if let Some(s) = step.sigma {
-            writeln!(out, "{},{},{},{},{},{}", step.step, step.t, s.sigma_m, s.sigma_c, s.sigma_e, s.clamped)?;
+            write!(out, "{},{},{},{},{},", step.step, step.t, s.sigma_m, s.sigma_c, s.sigma_e)?;
+            if let Some(g) = s.sigma_g {
+                write!(out, "{g},")?;
+            }
+            writeln!(out, "{}", s.clamped)?;
         }
     }
     Ok(())

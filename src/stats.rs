@@ -37,6 +37,9 @@ impl Series {
 pub const E_X: &str = "e_x";
 /// The orientation error, summarized where a mechanism reports it.
 pub const E_PHI: &str = "e_phi";
+/// The joint-error metric of a URDF robot (`|q - q_end|`), which stands
+/// where the built-ins report `e_phi` in the summary.
+pub const E_Q: &str = "e_q";
 
 /// Summary of one metric over the running samples at one step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -172,7 +175,10 @@ pub struct SigmaStep {
     pub sigma_m: f64,
     pub sigma_c: f64,
     pub sigma_e: f64,
-    /// How many of the three were clamped to `sigma_max` (calibrated only).
+    /// The gravity germ's dispersion; `None` for a mechanism without gravity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_g: Option<f64>,
+    /// How many of the dispersions were clamped to `sigma_max` (calibrated only).
     pub clamped: u32,
 }
 

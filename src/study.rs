@@ -44,9 +44,32 @@ pub struct Study {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MechanismSpec {
-    /// `"prrr3"` (the paper's 3-(P)RRR, default) or `"arm2r"`.
+    /// `"prrr3"` (the paper's 3-(P)RRR, default), `"arm2r"`, or `"urdf"`
+    /// (a serial robot read from a URDF file).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
+    /// URDF robots: the file's path as written, relative to the study file.
+    /// Whoever reads the study file reads this file into `urdf_text`; the
+    /// path itself is only a label (a server never opens it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf: Option<String>,
+    /// URDF robots: the URDF document itself (what validation parses and
+    /// the server receives).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub urdf_text: Option<String>,
+    /// URDF robots: the link held fixed in the world. Default: the root link.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_link: Option<String>,
+    /// URDF robots: the link whose origin is the tool tip. Default: the single leaf.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tip_link: Option<String>,
+    /// URDF robots: gravity in the base frame, m/s². Default (0, 0, -9.81).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<Vec<f64>>,
+    /// URDF robots: per-joint scale of the input matrix B (gear ratio times
+    /// torque constant; a number is broadcast), > 0. Default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gear: Option<Numbers>,
     /// Nominal parameter overrides by name: a number (applied to every
     /// element of the group) or an array of the group's length.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
@@ -57,11 +80,12 @@ pub struct MechanismSpec {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskSpec {
-    /// Initial independent coordinates z0 (m, m, rad, m for the prrr3).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Initial independent coordinates z0 (m, m, rad, m for the prrr3; the
+    /// joint positions, rad or m, for a URDF robot, which may call it `q0`).
+    #[serde(default, alias = "q0", skip_serializing_if = "Option::is_none")]
     pub z0: Option<Vec<f64>>,
-    /// Target independent coordinates.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Target independent coordinates (`q_end` for a URDF robot).
+    #[serde(default, alias = "q_end", skip_serializing_if = "Option::is_none")]
     pub z_end: Option<Vec<f64>>,
     /// Simulated time span, s. Default 6.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -81,6 +105,11 @@ pub struct TaskSpec {
     /// Derivative gains. Default 5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kd: Option<Numbers>,
+    /// The control law: `"pd"` (the paper's, the only one for the built-ins),
+    /// `"pd_gravity"` (plus the nominal g(q); the default for URDF robots)
+    /// or `"computed_torque"` (nominal M, C, g).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
 }
 
 /// Which uncertainty model(s) to run, and their settings.
@@ -112,6 +141,13 @@ pub struct ParametricSpec {
     /// nominal overrides).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub std: BTreeMap<String, Numbers>,
+    /// URDF robots: the dispersions the table's deviations are built from.
+    /// `mass` and `inertia` are relative (1), `com` and `origin` absolute
+    /// (m); `mass.<link>`, `inertia.<link>`, `com.<link>` and
+    /// `origin.<joint>` override them for one body or joint. Defaults 0.05,
+    /// 0.05, 0.005 m, 0.001 m.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub dispersion: BTreeMap<String, f64>,
 }
 
 /// The random-matrix model: Wishart germs in the factorized system matrices.
@@ -130,6 +166,10 @@ pub struct RandomMatrixSpec {
     /// Dispersion of the input matrix germ. Default `"calibrated"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_e: Option<Sigma>,
+    /// Dispersion of the gravity germ (URDF robots; the built-ins have no
+    /// gravity and allow only 0). Default `"calibrated"` for URDF robots.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_g: Option<Sigma>,
 }
 
 /// How calibrated dispersions are estimated along the nominal trajectory.
@@ -154,10 +194,10 @@ macro_rules! all_none {
         }
     };
 }
-all_none!(MechanismSpec { kind ; parameters });
-all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd ; });
-all_none!(ParametricSpec { resample, max_redraws ; std });
-all_none!(RandomMatrixSpec { ensemble, sigma_m, sigma_c, sigma_e ; });
+all_none!(MechanismSpec { kind, urdf, urdf_text, base_link, tip_link, gravity, gear ; parameters });
+all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller ; });
+all_none!(ParametricSpec { resample, max_redraws ; std, dispersion });
+all_none!(RandomMatrixSpec { ensemble, sigma_m, sigma_c, sigma_e, sigma_g ; });
 all_none!(CalibrationSpec { samples, sigma_max ; });
 
 impl UncertaintySpec {

@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use crate::plan::Plan;
-use crate::stats::{E_PHI, E_X, Series, Window};
+use crate::stats::{E_PHI, E_Q, E_X, Series, Window};
 use crate::study::Study;
 
 /// What `summary.json` holds.
@@ -37,8 +37,17 @@ pub struct SeriesSummary {
     pub final_e_x_std: Option<f64>,
     pub final_e_phi_mean: Option<f64>,
     pub final_e_phi_std: Option<f64>,
+    /// Mean and std of e_q (the joint error of a URDF robot, which has no
+    /// e_phi) at the final step; absent for the built-ins.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_e_q_mean: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_e_q_std: Option<f64>,
     /// Trapezoidal integral over t of the mean e_x, m s.
     pub e_x_mean_integral: f64,
+    /// Trapezoidal integral over t of the std of e_x, m s: with the integral
+    /// of the mean, the two halves of a robust tracking objective.
+    pub e_x_std_integral: f64,
     /// Samples lost by the final step.
     pub lost: u64,
     /// Parameter redraws over the whole run.
@@ -54,12 +63,32 @@ pub struct Tally {
     samples: u64,
     calibration_draws: u64,
     series: Vec<SeriesSummary>,
-    /// Last seen (t, mean e_x) per series, for the trapezoid.
-    last: Vec<Option<(f64, f64)>>,
+    /// The integrals of the mean and of the std of e_x, per series.
+    e_x: Vec<[Trapezoid; 2]>,
     /// Where `e_x` and `e_phi` are among the mechanism's metrics.
-    e_x: Option<usize>,
-    e_phi: Option<usize>,
+    e_x_at: Option<usize>,
+    e_phi_at: Option<usize>,
+    e_q_at: Option<usize>,
     clamped: u64,
+}
+
+/// A running trapezoidal integral over t of values seen in step order: the
+/// one rule for every integral a summary reports.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Trapezoid {
+    last: Option<(f64, f64)>,
+    sum: f64,
+}
+
+impl Trapezoid {
+    /// Adds the point `(t, y)` and returns the integral so far.
+    pub fn add(&mut self, t: f64, y: f64) -> f64 {
+        if let Some((t0, y0)) = self.last {
+            self.sum += 0.5 * (t - t0) * (y0 + y);
+        }
+        self.last = Some((t, y));
+        self.sum
+    }
 }
 
 impl Tally {
@@ -76,9 +105,10 @@ impl Tally {
             samples: plan.samples as u64,
             calibration_draws,
             series: Vec::new(),
-            last: Vec::new(),
-            e_x: plan.metrics.iter().position(|m| m == E_X),
-            e_phi: plan.metrics.iter().position(|m| m == E_PHI),
+            e_x: Vec::new(),
+            e_x_at: plan.metrics.iter().position(|m| m == E_X),
+            e_phi_at: plan.metrics.iter().position(|m| m == E_PHI),
+            e_q_at: plan.metrics.iter().position(|m| m == E_Q),
             clamped: 0,
         }
     }
@@ -87,23 +117,23 @@ impl Tally {
         for step in &window.steps {
             if self.series.is_empty() {
                 self.series = step.series.iter().map(|s| self.empty(s.series)).collect();
-                self.last = vec![None; step.series.len()];
+                self.e_x = vec![Default::default(); step.series.len()];
             }
             self.clamped += step.sigma.map_or(0, |s| u64::from(s.clamped));
-            for ((sum, last), s) in self.series.iter_mut().zip(self.last.iter_mut()).zip(&step.series) {
+            for ((sum, [mean, std]), s) in self.series.iter_mut().zip(&mut self.e_x).zip(&step.series) {
                 sum.lost = s.lost;
                 sum.redraws += s.redraws;
                 let metrics = s.stats.as_ref().map(|st| st.metrics.as_slice());
                 let metric = |i: Option<usize>| metrics.and_then(|m| m.get(i?));
-                sum.final_e_x_mean = metric(self.e_x).map(|m| m.mean);
-                sum.final_e_x_std = metric(self.e_x).map(|m| m.std);
-                sum.final_e_phi_mean = metric(self.e_phi).map(|m| m.mean);
-                sum.final_e_phi_std = metric(self.e_phi).map(|m| m.std);
-                if let Some(e_x) = metric(self.e_x) {
-                    if let Some((t0, e0)) = *last {
-                        sum.e_x_mean_integral += 0.5 * (step.t - t0) * (e0 + e_x.mean);
-                    }
-                    *last = Some((step.t, e_x.mean));
+                sum.final_e_x_mean = metric(self.e_x_at).map(|m| m.mean);
+                sum.final_e_x_std = metric(self.e_x_at).map(|m| m.std);
+                sum.final_e_phi_mean = metric(self.e_phi_at).map(|m| m.mean);
+                sum.final_e_phi_std = metric(self.e_phi_at).map(|m| m.std);
+                sum.final_e_q_mean = metric(self.e_q_at).map(|m| m.mean);
+                sum.final_e_q_std = metric(self.e_q_at).map(|m| m.std);
+                if let Some(e_x) = metric(self.e_x_at) {
+                    sum.e_x_mean_integral = mean.add(step.t, e_x.mean);
+                    sum.e_x_std_integral = std.add(step.t, e_x.std);
                 }
             }
         }
@@ -117,7 +147,10 @@ impl Tally {
             final_e_x_std: None,
             final_e_phi_mean: None,
             final_e_phi_std: None,
+            final_e_q_mean: None,
+            final_e_q_std: None,
             e_x_mean_integral: 0.0,
+            e_x_std_integral: 0.0,
             lost: 0,
             redraws: 0,
         }

@@ -142,6 +142,57 @@ impl<const N: usize> Germ<N> {
     }
 }
 
+/// The gravity germ of a URDF robot (docs/model.md, "Gravity
+/// uncertainty"): `G = diag(a_1 .. a_N)` with independent
+/// `a_i ~ chi2(p) / p`, `p = 2 / sigma^2`, so that every `a_i > 0`,
+/// `E[a_i] = 1` and `Var[a_i] = sigma^2`, hence
+/// `E|G - I|_F^2 / |I|_F^2 = sigma^2`: the dispersion of the other germs.
+/// Diagonal, it scales each joint's gravity torque and never moves one
+/// joint's load onto another. (It is the 1 x 1 mean-matched Wishart germ,
+/// one per joint; its only limit is `sigma > 0`.)
+#[derive(Clone, Copy, Debug)]
+pub struct GravityGerm {
+    /// `chi2(p)` and `1 / p`; `None` when `sigma = 0` (every `a_i = 1`).
+    chi2: Option<(ChiSquared, f64)>,
+}
+
+impl GravityGerm {
+    /// The germ for dispersion `sigma >= 0`; exactly the identity for
+    /// `sigma <= NEGLIGIBLE_SIGMA`.
+    pub fn new(sigma: f64) -> GravityGerm {
+        if sigma <= NEGLIGIBLE_SIGMA {
+            return GravityGerm { chi2: None };
+        }
+        let p = 2.0 / (sigma * sigma);
+        GravityGerm { chi2: Some((ChiSquared::new(p), 1.0 / p)) }
+    }
+
+    /// True for the `sigma = 0` germ.
+    pub fn is_identity(&self) -> bool {
+        self.chi2.is_none()
+    }
+
+    /// One germ's diagonal; all ones (without touching `rng`) when `sigma = 0`.
+    pub fn draw<const N: usize, R: Rng + ?Sized>(&self, rng: &mut R) -> [f64; N] {
+        match &self.chi2 {
+            None => [1.0; N],
+            Some((chi2, inverse)) => std::array::from_fn(|_| chi2.sample(Normal::new(), rng) * inverse),
+        }
+    }
+
+    /// A germ in every lane: lane `l` gets the diagonal that
+    /// [`GravityGerm::draw`] draws from lane `l`'s stream.
+    #[inline(always)]
+    pub fn draw_lanes<const N: usize>(&self, streams: &mut Streams) -> [Lanes; N] {
+        match &self.chi2 {
+            None => [Lanes::splat(1.0); N],
+            Some((chi2, inverse)) => {
+                std::array::from_fn(|_| Lanes(chi2.sample_lanes(Normal::new(), streams)) * Lanes::splat(*inverse))
+            }
+        }
+    }
+}
+
 /// A drawn germ `A = scale T Tᵀ`, kept in factored form: the plant only ever
 /// needs `A v` and the Cholesky factor of `L A Lᵀ`, and both come cheaper
 /// from `T` than from `A`. Drawn for one sample; [`GermFactor::batch`] puts

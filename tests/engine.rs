@@ -251,6 +251,7 @@ fn the_papers_nominal_response() {
     assert_eq!(summary.final_e_x_std, Some(0.0));
     let integral: f64 = e_x.windows(2).map(|w| 0.5 * 0.005 * (w[0] + w[1])).sum();
     assert!((summary.e_x_mean_integral - integral).abs() < 1e-12, "{} vs {integral}", summary.e_x_mean_integral);
+    assert_eq!(summary.e_x_std_integral, 0.0, "one sample: no spread to integrate");
     assert_eq!(out.summary.steps, 1200);
     assert_eq!(out.summary.sample_steps, 1201);
 }
@@ -672,6 +673,7 @@ fn the_summary_is_rebuilt_from_the_windows_alone() {
             "final_e_phi_mean",
             "final_e_phi_std",
             "e_x_mean_integral",
+            "e_x_std_integral",
             "lost",
             "redraws",
         ] {

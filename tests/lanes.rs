@@ -271,7 +271,12 @@ fn dispersions_over_lanes_are_the_dispersion_of_the_closing_samples() {
     for b in 0..25 {
         let each: [Option<Reduced<4>>; LANES] = std::array::from_fn(|l| {
             let m = |rng: &mut rng::Stream| Matrix4::identity() + Matrix4::from_fn(|_, _| 0.1 * normal(rng));
-            ((b + l) % 5 != 0).then(|| Reduced { m: m(&mut rng), c: m(&mut rng), e: m(&mut rng) })
+            ((b + l) % 5 != 0).then(|| Reduced {
+                m: m(&mut rng),
+                c: m(&mut rng),
+                e: m(&mut rng),
+                g: nalgebra::SVector::zeros(),
+            })
         });
         let mut batch = ReducedBatch::of(&each);
         // What a lane that does not close holds must not matter.

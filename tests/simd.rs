@@ -60,3 +60,18 @@ fn the_arm_gives_the_same_bytes_wide_and_scalar() {
          model = \"compare\"\n[uncertainty.calibration]\nsamples = 8\n",
     );
 }
+
+#[test]
+fn a_urdf_robot_gives_the_same_bytes_wide_and_scalar() {
+    // Gravity, the gravity germ and its calibration, and both laws that
+    // need the nominal model beside a drawn plant.
+    let urdf = include_str!("../examples/robots/panda.urdf");
+    for controller in ["pd_gravity", "computed_torque"] {
+        assert_same_both_ways(&format!(
+            "samples = 7\nseed = 2\n[mechanism]\nkind = \"urdf\"\nurdf_text = '''{urdf}'''\n[task]\nt_end = 0.1\n\
+             q0 = [0, -0.3, 0, -2.2, 0, 2.0, 0.8]\nq_end = [0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4]\n\
+             controller = \"{controller}\"\nkp = [50, 50, 30, 15, 3, 3, 1]\nkd = [6, 6, 3, 1.5, 0.3, 0.3, 0.1]\n[uncertainty]\nmodel = \"compare\"\n\
+             [uncertainty.calibration]\nsamples = 8\n",
+        ));
+    }
+}

@@ -24,8 +24,19 @@ fn examples() -> Vec<(String, String)> {
     files
 }
 
+/// An example's study, with the URDF file it names read in as the study
+/// file readers do (relative to examples/).
+fn read_example(text: &str) -> Result<Study, toml::de::Error> {
+    let mut study = Study::from_toml(text)?;
+    if let Some(path) = &study.mechanism.urdf {
+        let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(path);
+        study.mechanism.urdf_text = Some(std::fs::read_to_string(&file).expect("the example's robot file"));
+    }
+    Ok(study)
+}
+
 fn plan_of(name: &str, text: &str) -> Plan {
-    let study = Study::from_toml(text).unwrap_or_else(|e| panic!("{name} parses: {e}"));
+    let study = read_example(text).unwrap_or_else(|e| panic!("{name} parses: {e}"));
     validate(&study, &Limits::default()).unwrap_or_else(|e| panic!("{name} is valid: {e}"))
 }
 
@@ -63,7 +74,7 @@ fn every_example_runs_when_shrunk() {
     // The same study with few samples and a short span: the example's task
     // and models run, and no sample is lost at the start.
     for (name, text) in examples() {
-        let mut study = Study::from_toml(&text).expect("parses");
+        let mut study = read_example(&text).expect("parses");
         study.samples = Some(4);
         study.task.t_end = Some(0.1);
         study.uncertainty.calibration.samples = Some(10);

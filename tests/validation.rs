@@ -348,7 +348,7 @@ fn a_window_is_bounded_by_its_encoded_bytes_for_its_model() {
     for (model, most) in [("compare", 2_983), ("random_matrix", 4_382), ("parametric", 4_549), ("nominal", 8_867)] {
         let text = |steps: u64| format!("window_steps = {steps}\n[uncertainty]\nmodel = \"{model}\"\n");
         let plan = accepted(&text(most));
-        assert!(window_bytes(plan.model, most) <= bounds::MAX_WINDOW_BYTES);
+        assert!(window_bytes(plan.model, plan.metrics.len(), false, most) <= bounds::MAX_WINDOW_BYTES);
         refused(&text(most + 1), "window_steps", &["bytes", &format!("at most {most} steps for the {model} model")]);
     }
     // The old step bound still holds on its own.

@@ -16,7 +16,7 @@ use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use rmuq::{RunSummary, Study, Window};
+use rmuq::{Design, RunSummary, Study, Window};
 use rmuq_proto::v1::{self, watch_study_response::Event as PbEvent};
 use rmuq_proto::{OWNER_HEADER, STUDY_PREFIX, StudiesClient};
 use tonic::metadata::MetadataValue;
@@ -334,16 +334,59 @@ impl Client {
     /// Creates `study`, watches it to the end and returns all its windows and its summary.
     pub async fn run(&self, study: &Study) -> Result<StudyResult> {
         let record = self.create(study, &CreateOptions::default()).await?;
-        let mut watch = self.watch(&record.id, 0);
-        let mut windows = Vec::new();
+        self.result(&record.id, true).await
+    }
+
+    /// Waits for study `id` to finish; returns its summary, and its windows
+    /// when `windows` (else the watch starts after the last step, so only
+    /// the summary is sent).
+    pub async fn result(&self, id: &str, windows: bool) -> Result<StudyResult> {
+        let from_step = if windows { 0 } else { self.get(id).await?.total_steps };
+        let mut watch = self.watch(id, from_step);
+        let mut kept = Vec::new();
         while let Some(event) = watch.next().await {
             match event? {
-                Event::Window(w) => windows.push(w),
-                Event::Finished(summary) => return Ok(StudyResult { id: record.id, windows, summary: *summary }),
+                Event::Window(w) => kept.push(w),
+                Event::Finished(summary) => {
+                    return Ok(StudyResult { id: id.to_string(), windows: kept, summary: *summary });
+                }
                 _ => {}
             }
         }
-        Err(Error::Failure(format!("the watch of {} ended without a result", record.id)))
+        Err(Error::Failure(format!("the watch of {id} ended without a result")))
+    }
+
+    /// Queues one study per design of a batch (the server's `CreateEvaluation`):
+    /// the base `study` with each design's fields set, on its seed. Returns
+    /// the studies in design order; a bad design is refused before any is
+    /// queued, naming `designs[k].field`.
+    pub async fn create_evaluation(
+        &self,
+        study: &Study,
+        designs: &[Design],
+        options: &CreateOptions,
+    ) -> Result<Vec<StudyInfo>> {
+        let message = v1::CreateEvaluationRequest {
+            study: Some(v1::Study::from(study)),
+            designs: designs.iter().map(v1::Design::from).collect(),
+            priority: options.priority,
+            request_id: options.request_id.clone(),
+        };
+        let response =
+            self.inner.clone().create_evaluation(self.request(message, true)).await.map_err(|s| self.fail(s))?;
+        response.into_inner().studies.into_iter().map(StudyInfo::from_pb).collect()
+    }
+
+    /// [`Client::create_evaluation`], then every design's result in order
+    /// (with its windows when `windows`): the numbers of the core's
+    /// `rmuq::evaluate`, bit for bit.
+    pub async fn evaluate(&self, study: &Study, designs: &[Design], windows: bool) -> Result<Vec<StudyResult>> {
+        let records = self.create_evaluation(study, designs, &CreateOptions::default()).await?;
+        let mut results = Vec::with_capacity(records.len());
+        for record in records {
+            results.push(self.result(&record.id, windows).await?);
+        }
+        Ok(results)
     }
 }
 

@@ -19,12 +19,14 @@ use crate::results::{Curve, Results};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Figure {
     /// Fig. 2: the nominal response over time (every metric that is not an
-    /// error: x_E, y_E, phi_E, delta for the built-ins).
+    /// error: x_E, y_E, phi_E, delta for the built-ins, the joints q_1 .. q_n
+    /// for a URDF robot).
     Nominal,
-    /// Fig. 3: the calibrated dispersions sigma_m, sigma_c, sigma_e over time.
+    /// Fig. 3: the calibrated dispersions sigma_m, sigma_c, sigma_e (and
+    /// sigma_g for a URDF robot) over time.
     Schedule,
     /// Fig. 4: mean and mean +/- std of each error metric (`e_...`: e_x and
-    /// e_phi for the built-ins) for each series.
+    /// e_phi for the built-ins, e_q and e_x for a URDF robot) for each series.
     Errors,
 }
 
@@ -218,11 +220,15 @@ fn schedule<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Results
     let (title, body) = root.split_vertically(40);
     let note = if clamped > 0 { format!(" ({clamped} matrix-steps clamped)") } else { String::new() };
     caption(&title, &format!("Fig. 3: calibrated dispersions{note}"))?;
-    let lines = [
+    let mut lines = vec![
         Line::plain("σ_M (mass)", RGBColor(31, 119, 180), &d.t, &d.sigma_m),
         Line::plain("σ_C (Coriolis)", RGBColor(255, 127, 14), &d.t, &d.sigma_c),
         Line::plain("σ_E (input)", RGBColor(44, 160, 44), &d.t, &d.sigma_e),
     ];
+    // Only a mechanism with gravity (a URDF robot) has a fourth dispersion.
+    if !d.sigma_g.is_empty() {
+        lines.push(Line::plain("σ_g (gravity)", RGBColor(148, 103, 189), &d.t, &d.sigma_g));
+    }
     panel(&body, "dispersion σ [-]", &lines)
 }
 
@@ -320,7 +326,10 @@ fn panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, y_label: &str, lines
         }
     }
     for line in lines {
-        let style = line.color.stroke_width(2);
+        // One pixel wide: plotters draws a wider stroke as a thin polygon,
+        // and its polygon filler paints stray columns up to the image's edge
+        // for some steep segments (a jagged calibrated σ hits it often).
+        let style = line.color.stroke_width(1);
         let points: Vec<(f64, f64)> = line.t.iter().copied().zip(line.y.iter().copied()).collect();
         let mut pieces = bounds.clip_path(&points).into_iter();
         let first = pieces.next().unwrap_or_default();
@@ -535,6 +544,50 @@ mod tests {
         assert!(cut.len() >= 6, "{cut:?}");
         assert!(cut.iter().all(|p| r.contains(*p)), "{cut:?}");
         assert!(cut.iter().any(|p| p.1 == 1.0) && cut.iter().any(|p| p.1 == 0.0), "touches both borders: {cut:?}");
+    }
+
+    /// Pixels of `color` in the top `rows` rows of a drawn figure.
+    fn pixels_above(results: &Results, figure: Figure, rows: u32, color: RGBColor) -> usize {
+        let (w, h) = (1200u32, 800u32);
+        let mut image = vec![255u8; (w * h * 3) as usize];
+        register_font();
+        draw(BitMapBackend::with_buffer(&mut image, (w, h)).into_drawing_area(), results, figure).unwrap();
+        image[..(rows * w * 3) as usize].chunks(3).filter(|p| *p == [color.0, color.1, color.2]).count()
+    }
+
+    #[test]
+    fn a_jagged_dispersion_stays_below_the_title() {
+        let n = 1201;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.005).collect();
+        for seed in 0..12u64 {
+            // A calibrated σ_C as the paper's study gives it: noisy, with
+            // spikes to the clamp and dips (a small LCG keeps it reproducible).
+            let mut state = seed;
+            let mut uniform = || {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let sigma_c: Vec<f64> = (0..n)
+                .map(|_| match uniform() {
+                    u if u < 0.012 => 0.9,
+                    u if u < 0.02 => 0.28,
+                    _ => 0.45 + 0.1 * uniform(),
+                })
+                .collect();
+            let flat = vec![0.1; n];
+            let schedule = crate::results::Dispersions {
+                t: t.clone(),
+                sigma_m: flat.clone(),
+                sigma_c,
+                sigma_e: flat.clone(),
+                sigma_g: flat,
+                clamped: vec![0; n],
+            };
+            let results = Results { series: vec![], schedule: Some(schedule) };
+            // The title takes the top 40 rows and the plot's margin 12 more.
+            let stray = pixels_above(&results, Figure::Schedule, 50, RGBColor(255, 127, 14));
+            assert_eq!(stray, 0, "seed {seed}: σ_C drawn over the title");
+        }
     }
 
     #[test]

@@ -9,7 +9,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER};
+use rmuq::report::{self, STATS_HEADER};
 use rmuq::{Plan, RunSummary, Window};
 
 use crate::error::{Error, Result};
@@ -73,7 +73,9 @@ impl OutputDir {
             dir: dir.to_path_buf(),
             metrics: plan.metrics.clone(),
             stats: CsvFile::create(dir, STATS, STATS_HEADER)?,
-            schedule: calibrates(plan).then(|| CsvFile::create(dir, SCHEDULE, SCHEDULE_HEADER)).transpose()?,
+            schedule: calibrates(plan)
+                .then(|| CsvFile::create(dir, SCHEDULE, report::schedule_header(plan.random_matrix.sigma_g.is_some())))
+                .transpose()?,
             paths: trace.then(|| CsvFile::create(dir, PATHS, &report::trace_header(&plan.metrics))).transpose()?,
         })
     }

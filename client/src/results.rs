@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use rmuq::report::{self, SCHEDULE_HEADER, STATS_HEADER};
+use rmuq::report::{self, SCHEDULE_HEADER, SCHEDULE_HEADER_GRAVITY, STATS_HEADER};
 use rmuq::{Series, Window};
 
 use crate::error::{Error, Result};
@@ -44,7 +44,9 @@ pub struct Dispersions {
     pub sigma_m: Vec<f64>,
     pub sigma_c: Vec<f64>,
     pub sigma_e: Vec<f64>,
-    /// Matrices clamped to `sigma_max` at each step.
+    /// The gravity germ's dispersion (URDF robots); empty for the built-ins.
+    pub sigma_g: Vec<f64>,
+    /// Dispersions clamped to `sigma_max` at each step.
     pub clamped: Vec<u32>,
 }
 
@@ -79,7 +81,8 @@ impl Results {
     /// `metrics` names the windows' summaries (the plan's).
     pub fn from_windows(windows: &[Window], metrics: &[String], calibrated: bool) -> Results {
         let mut stats = format!("{STATS_HEADER}\n").into_bytes();
-        let mut schedule = format!("{SCHEDULE_HEADER}\n").into_bytes();
+        let gravity = windows.iter().flat_map(|w| &w.steps).any(|s| s.sigma.is_some_and(|g| g.sigma_g.is_some()));
+        let mut schedule = format!("{}\n", report::schedule_header(gravity)).into_bytes();
         for w in windows {
             report::write_stats(&mut stats, metrics, w).expect("writing to memory cannot fail");
             report::write_schedule(&mut schedule, w).expect("writing to memory cannot fail");
@@ -160,18 +163,24 @@ pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
 
 /// Parses `schedule.csv`.
 pub fn parse_schedule(text: &str) -> Result<Dispersions, String> {
-    check_header(text, SCHEDULE_HEADER)?;
+    let gravity = text.lines().next() == Some(SCHEDULE_HEADER_GRAVITY);
+    check_header(text, if gravity { SCHEDULE_HEADER_GRAVITY } else { SCHEDULE_HEADER })?;
+    let fields = if gravity { 7 } else { 6 };
     let mut d = Dispersions::default();
     for (i, row) in text.lines().enumerate().skip(1) {
         let line = i + 1;
         let f: Vec<&str> = row.split(',').collect();
-        let [_step, t, m, c, e, clamped] = f[..] else {
-            return Err(format!("line {line}: expected 6 fields, found {}", f.len()));
-        };
+        if f.len() != fields {
+            return Err(format!("line {line}: expected {fields} fields, found {}", f.len()));
+        }
+        let (t, m, c, e, clamped) = (f[1], f[2], f[3], f[4], f[fields - 1]);
         d.t.push(number(t, "t", line)?);
         d.sigma_m.push(number(m, "sigma_m", line)?);
         d.sigma_c.push(number(c, "sigma_c", line)?);
         d.sigma_e.push(number(e, "sigma_e", line)?);
+        if gravity {
+            d.sigma_g.push(number(f[5], "sigma_g", line)?);
+        }
         d.clamped.push(clamped.parse().map_err(|_| format!("line {line}: clamped is not a count: {clamped:?}"))?);
     }
     Ok(d)

@@ -1,5 +1,7 @@
-//! The Python package (`python/rmuq`) and the optimisation example against
-//! a test server, with the pinned packages from `tests/support/python.rs`.
+//! The Python package (built and installed by `tests/support/python.rs`)
+//! against the command line: a server run and an in-process run of a study
+//! file give the statistics of `rmuq run --local`, to the last bit. The
+//! package's own suite is python/tests (run by rmuq-server's tests).
 
 #[path = "../../tests/support/python.rs"]
 mod python;
@@ -51,10 +53,6 @@ samples = 5
 sigma_max = 0.8
 "#;
 
-fn package() -> python::Python {
-    python::python().with_path(python::workspace_root().join("python"))
-}
-
 #[test]
 fn python_run_returns_the_same_statistics_as_a_local_run() {
     let server = TestServer::start();
@@ -63,25 +61,8 @@ fn python_run_returns_the_same_statistics_as_a_local_run() {
     let out = dir.path().join("local");
     ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q", "--no-figures"]));
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/run_study.py");
-    let o =
-        package().run(&script, &[OsStr::new(&server.address), study.as_os_str(), out.join("stats.csv").as_os_str()]);
+    let o = python::package()
+        .run(&script, &[OsStr::new(&server.address), study.as_os_str(), out.join("stats.csv").as_os_str()]);
     // Three series, 51 steps, six metrics, seven statistics.
     assert_eq!(stdout(&o).trim(), format!("checked {} statistics", 3 * 51 * 6 * 7));
-}
-
-#[test]
-fn the_optimisation_example_improves_its_objective() {
-    let server = TestServer::start();
-    let script = python::workspace_root().join("examples/optimise_gains.py");
-    let args = ["--server", &server.address, "--iterations", "3", "--samples", "4", "--t-end", "1.0", "--json"];
-    let args: Vec<&OsStr> = args.iter().map(OsStr::new).collect();
-    let o = package().run(&script, &args);
-    let text = stdout(&o);
-    let outcome: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-    let history: Vec<f64> = outcome["objective"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-    assert_eq!(history.len(), 4, "the start and three iterations:\n{text}");
-    assert!(history.windows(2).all(|w| w[1] <= w[0]), "the objective never gets worse: {history:?}");
-    assert!(history[3] < history[0], "the search improves on the start: {history:?}");
-    let (kp, kd) = (outcome["kp"].as_f64().unwrap(), outcome["kd"].as_f64().unwrap());
-    assert!((kp, kd) != (5.0, 2.0), "the gains moved");
 }

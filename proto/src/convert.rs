@@ -21,7 +21,7 @@ use rmuq::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, UncertaintySpec,
 };
 use rmuq::summary::SeriesSummary;
-use rmuq::{FieldError, InvalidStudy, RunSummary, Series, Study, Window};
+use rmuq::{Design, FieldError, InvalidStudy, RunSummary, Series, Study, Window};
 use tonic_types::{BadRequest, FieldViolation};
 
 use crate::v1;
@@ -83,11 +83,29 @@ fn section<T, P>(value: &T, is_empty: fn(&T) -> bool, convert: fn(&T) -> P) -> O
 }
 
 fn mechanism_to_pb(m: &MechanismSpec) -> v1::Mechanism {
-    v1::Mechanism { kind: m.kind.clone(), parameters: overrides_to_pb(&m.parameters) }
+    v1::Mechanism {
+        kind: m.kind.clone(),
+        parameters: overrides_to_pb(&m.parameters),
+        urdf: m.urdf.clone(),
+        urdf_text: m.urdf_text.clone(),
+        base_link: m.base_link.clone(),
+        tip_link: m.tip_link.clone(),
+        gravity: m.gravity.clone().map(list_to_pb),
+        gear: m.gear.as_ref().map(numbers_to_pb),
+    }
 }
 
 fn mechanism_from_pb(m: v1::Mechanism) -> MechanismSpec {
-    MechanismSpec { kind: m.kind, parameters: overrides_from_pb(m.parameters) }
+    MechanismSpec {
+        kind: m.kind,
+        parameters: overrides_from_pb(m.parameters),
+        urdf: m.urdf,
+        urdf_text: m.urdf_text,
+        base_link: m.base_link,
+        tip_link: m.tip_link,
+        gravity: m.gravity.map(|l| l.values),
+        gear: m.gear.and_then(numbers_from_pb),
+    }
 }
 
 fn task_to_pb(t: &TaskSpec) -> v1::Task {
@@ -100,6 +118,7 @@ fn task_to_pb(t: &TaskSpec) -> v1::Task {
         duration: t.duration,
         kp: t.kp.as_ref().map(numbers_to_pb),
         kd: t.kd.as_ref().map(numbers_to_pb),
+        controller: t.controller.clone(),
     }
 }
 
@@ -113,6 +132,7 @@ fn task_from_pb(t: v1::Task) -> TaskSpec {
         duration: t.duration,
         kp: t.kp.and_then(numbers_from_pb),
         kd: t.kd.and_then(numbers_from_pb),
+        controller: t.controller,
     }
 }
 
@@ -123,12 +143,14 @@ fn uncertainty_to_pb(u: &UncertaintySpec) -> v1::Uncertainty {
             resample: p.resample.clone(),
             max_redraws: p.max_redraws,
             std: overrides_to_pb(&p.std),
+            dispersion: p.dispersion.clone().into_iter().collect(),
         }),
         random_matrix: section(&u.random_matrix, RandomMatrixSpec::is_empty, |r| v1::RandomMatrix {
             ensemble: r.ensemble.clone(),
             sigma_m: r.sigma_m.as_ref().map(sigma_to_pb),
             sigma_c: r.sigma_c.as_ref().map(sigma_to_pb),
             sigma_e: r.sigma_e.as_ref().map(sigma_to_pb),
+            sigma_g: r.sigma_g.as_ref().map(sigma_to_pb),
         }),
         calibration: section(&u.calibration, CalibrationSpec::is_empty, |c| v1::Calibration {
             samples: c.samples,
@@ -142,7 +164,12 @@ fn uncertainty_from_pb(u: v1::Uncertainty) -> UncertaintySpec {
         model: u.model,
         parametric: u
             .parametric
-            .map(|p| ParametricSpec { resample: p.resample, max_redraws: p.max_redraws, std: overrides_from_pb(p.std) })
+            .map(|p| ParametricSpec {
+                resample: p.resample,
+                max_redraws: p.max_redraws,
+                std: overrides_from_pb(p.std),
+                dispersion: p.dispersion.into_iter().collect(),
+            })
             .unwrap_or_default(),
         random_matrix: u
             .random_matrix
@@ -151,6 +178,7 @@ fn uncertainty_from_pb(u: v1::Uncertainty) -> UncertaintySpec {
                 sigma_m: r.sigma_m.and_then(sigma_from_pb),
                 sigma_c: r.sigma_c.and_then(sigma_from_pb),
                 sigma_e: r.sigma_e.and_then(sigma_from_pb),
+                sigma_g: r.sigma_g.and_then(sigma_from_pb),
             })
             .unwrap_or_default(),
         calibration: u
@@ -285,6 +313,7 @@ fn step_to_pb(s: &StepStats) -> v1::StepStats {
             sigma_m: g.sigma_m,
             sigma_c: g.sigma_c,
             sigma_e: g.sigma_e,
+            sigma_g: g.sigma_g,
             clamped: g.clamped,
         }),
     }
@@ -292,8 +321,13 @@ fn step_to_pb(s: &StepStats) -> v1::StepStats {
 
 fn step_from_pb(field: &str, s: v1::StepStats) -> Result<StepStats, ConvertError> {
     let series = each(&format!("{field}.series"), s.series, series_step_from_pb)?;
-    let sigma =
-        s.sigma.map(|g| SigmaStep { sigma_m: g.sigma_m, sigma_c: g.sigma_c, sigma_e: g.sigma_e, clamped: g.clamped });
+    let sigma = s.sigma.map(|g| SigmaStep {
+        sigma_m: g.sigma_m,
+        sigma_c: g.sigma_c,
+        sigma_e: g.sigma_e,
+        sigma_g: g.sigma_g,
+        clamped: g.clamped,
+    });
     Ok(StepStats { step: s.step, t: s.t, series, sigma })
 }
 
@@ -386,7 +420,10 @@ fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
         final_e_x_std: s.final_e_x_std,
         final_e_phi_mean: s.final_e_phi_mean,
         final_e_phi_std: s.final_e_phi_std,
+        final_e_q_mean: s.final_e_q_mean,
+        final_e_q_std: s.final_e_q_std,
         e_x_mean_integral: s.e_x_mean_integral,
+        e_x_std_integral: s.e_x_std_integral,
         lost: s.lost,
         redraws: s.redraws,
     }
@@ -400,10 +437,30 @@ fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSum
         final_e_x_std: s.final_e_x_std,
         final_e_phi_mean: s.final_e_phi_mean,
         final_e_phi_std: s.final_e_phi_std,
+        final_e_q_mean: s.final_e_q_mean,
+        final_e_q_std: s.final_e_q_std,
         e_x_mean_integral: s.e_x_mean_integral,
+        e_x_std_integral: s.e_x_std_integral,
         lost: s.lost,
         redraws: s.redraws,
     })
+}
+
+// ---------------------------------------------------------------- designs
+
+/// A design's overrides, each value as its JSON text.
+impl From<&Design> for v1::Design {
+    fn from(d: &Design) -> v1::Design {
+        let overrides =
+            d.overrides.iter().map(|(field, value)| v1::Override { field: field.clone(), value: value.to_string() });
+        v1::Design { overrides: overrides.collect() }
+    }
+}
+
+/// The designs of a batch; a value that is not JSON is refused as
+/// `designs[k].field` (by the core's [`rmuq::design::parse`]).
+pub fn designs_from_pb(designs: Vec<v1::Design>) -> Result<Vec<Design>, InvalidStudy> {
+    rmuq::design::parse(designs.into_iter().map(|d| d.overrides.into_iter().map(|o| (o.field, o.value)).collect()))
 }
 
 // ----------------------------------------------------------------- errors
@@ -448,7 +505,15 @@ mod tests {
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .map(|p| Study::from_toml(&std::fs::read_to_string(&p).unwrap()).unwrap())
+            .map(|p| {
+                let mut study = Study::from_toml(&std::fs::read_to_string(&p).unwrap()).unwrap();
+                // As the study file readers do: the robot file, relative to the study.
+                if let Some(urdf) = &study.mechanism.urdf {
+                    let file = p.parent().unwrap().join(urdf);
+                    study.mechanism.urdf_text = Some(std::fs::read_to_string(file).unwrap());
+                }
+                study
+            })
             .collect();
         assert!(studies.len() >= 4, "the example studies are found");
         studies.sort_by(|a, b| a.name.cmp(&b.name));
@@ -549,6 +614,7 @@ mod tests {
             mechanism: Some(v1::Mechanism {
                 kind: None,
                 parameters: [("l1".to_string(), v1::Numbers { value: None })].into(),
+                ..Default::default()
             }),
             uncertainty: Some(v1::Uncertainty {
                 random_matrix: Some(v1::RandomMatrix {
@@ -657,5 +723,19 @@ mod tests {
         let fields: Vec<&str> = bad.field_violations.iter().map(|v| v.field.as_str()).collect();
         assert!(fields.contains(&"samples") && fields.contains(&"task.dt") && fields.contains(&"uncertainty.model"));
         assert_eq!(field_errors(&bad), invalid);
+    }
+
+    #[test]
+    fn designs_round_trip_through_json_text() {
+        let design = Design::new([
+            ("task.kp", serde_json::json!([20, 20.5, 20, 20])),
+            ("task.trajectory", serde_json::json!("step")),
+            ("uncertainty.random_matrix.sigma_c", serde_json::json!([[0.0, 0.1], [3.0, 0.4]])),
+        ]);
+        let pb = v1::Design::decode(v1::Design::from(&design).encode_to_vec().as_slice()).unwrap();
+        assert_eq!(designs_from_pb(vec![pb.clone(), pb]).unwrap(), vec![design.clone(), design]);
+        let bad = v1::Design { overrides: vec![v1::Override { field: "task.kd".into(), value: "four".into() }] };
+        let refused = designs_from_pb(vec![v1::Design::default(), bad]).unwrap_err();
+        assert_eq!(refused.0[0].field, "designs[1].task.kd");
     }
 }

@@ -105,9 +105,27 @@ fn sigma() -> impl Strategy<Value = v1::Sigma> {
 }
 
 fn mechanism() -> impl Strategy<Value = v1::Mechanism> {
-    let kind = proptest::option::of(word(&["prrr3", "arm2r"]));
+    let kind = proptest::option::of(word(&["prrr3", "arm2r", "urdf"]));
     let parameters = btree_map(word(&PARAMETERS), numbers(), 0..4);
-    (kind, parameters).prop_map(|(kind, parameters)| v1::Mechanism { kind, parameters })
+    // URDF text: a small robot, a fragment, or anything.
+    const ROBOT: &str = "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"><inertial><mass value=\"1\"/>\
+                 <inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>\
+                 <joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>\
+                 <axis xyz=\"0 0 1\"/></joint></robot>";
+    let text = proptest::option::of(word(&[ROBOT, "<robot", "", "\u{0}"]));
+    let link = || proptest::option::of(word(&["a", "b", "c"]));
+    (kind, parameters, text, link(), link(), proptest::option::of(list()), proptest::option::of(numbers())).prop_map(
+        |(kind, parameters, urdf_text, base_link, tip_link, gravity, gear)| v1::Mechanism {
+            kind,
+            parameters,
+            urdf: None,
+            urdf_text,
+            base_link,
+            tip_link,
+            gravity,
+            gear,
+        },
+    )
 }
 
 fn task() -> impl Strategy<Value = v1::Task> {
@@ -119,9 +137,9 @@ fn task() -> impl Strategy<Value = v1::Task> {
         proptest::option::of(word(&["quintic", "step"])),
         proptest::option::of(float()),
         proptest::option::of(numbers()),
-        proptest::option::of(numbers()),
+        (proptest::option::of(numbers()), proptest::option::of(word(&["pd", "pd_gravity", "computed_torque", "x"]))),
     )
-        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, kd)| v1::Task {
+        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller))| v1::Task {
             z0,
             z_end,
             t_end,
@@ -130,6 +148,7 @@ fn task() -> impl Strategy<Value = v1::Task> {
             duration,
             kp,
             kd,
+            controller,
         })
 }
 
@@ -138,15 +157,28 @@ fn uncertainty() -> impl Strategy<Value = v1::Uncertainty> {
         proptest::option::of(word(&["every_step", "once_per_sample"])),
         proptest::option::of(count()),
         btree_map(word(&PARAMETERS), numbers(), 0..3),
+        btree_map(word(&["mass", "com", "mass.b", "origin.j", "x"]), float(), 0..3),
     )
-        .prop_map(|(resample, max_redraws, std)| v1::Parametric { resample, max_redraws, std });
+        .prop_map(|(resample, max_redraws, std, dispersion)| v1::Parametric {
+            resample,
+            max_redraws,
+            std,
+            dispersion,
+        });
     let random_matrix = (
         proptest::option::of(word(&["optimal", "mean_matched"])),
         proptest::option::of(sigma()),
         proptest::option::of(sigma()),
         proptest::option::of(sigma()),
+        proptest::option::of(sigma()),
     )
-        .prop_map(|(ensemble, sigma_m, sigma_c, sigma_e)| v1::RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e });
+        .prop_map(|(ensemble, sigma_m, sigma_c, sigma_e, sigma_g)| v1::RandomMatrix {
+            ensemble,
+            sigma_m,
+            sigma_c,
+            sigma_e,
+            sigma_g,
+        });
     let calibration = (proptest::option::of(count()), proptest::option::of(float()))
         .prop_map(|(samples, sigma_max)| v1::Calibration { samples, sigma_max });
     (

@@ -1,14 +1,43 @@
-"""rmuq from Python: run Monte Carlo uncertainty studies on an rmuq server.
+"""rmuq from Python: Monte Carlo uncertainty studies of robot dynamics, in this process or on a server.
 
     import rmuq
-    result = rmuq.run({"samples": 50, "uncertainty": {"model": "compare"}}, server="127.0.0.1:50051")
-    result.t                                  # time of each step, s
-    result.series["random_matrix"].mean("e_x")  # mean position error per step, m
+    result = rmuq.run({"samples": 50, "uncertainty": {"model": "compare"}})
+    result.t                                          # time of each step, s (ndarray)
+    result.series["random_matrix"].stats["e_x"]["mean"]  # mean position error per step, m
+
+    batch = rmuq.evaluate("study.toml", designs=[{"task.kp": 20}, {"task.kp": 25}])
+    batch[0].series["random_matrix"].e_x_mean_integral
+
+    with rmuq.Client("unix:///run/user/1000/rmuq/rmuq.sock") as client:   # None: the local socket
+        same = client.run({"samples": 50, "uncertainty": {"model": "compare"}})
+        again = client.evaluate("study.toml", designs=[{"task.kp": 20}, {"task.kp": 25}])
 
 See docs/python.md.
 """
 
-from .client import STATISTICS, Client, Result, SeriesResult, StudyError, run
+from . import _native
+from .client import DEFAULT_SERVER, Client
+from .errors import InvalidStudy, StudyError
+from .local import Evaluation, SeriesFigures, evaluate, run, validate
+from .result import STATISTICS, Result, Schedule, SeriesResult
 from .study import load
 
-__all__ = ["Client", "Result", "SeriesResult", "StudyError", "STATISTICS", "load", "run"]
+__version__: str = _native.__version__
+
+__all__ = [
+    "DEFAULT_SERVER",
+    "STATISTICS",
+    "Client",
+    "Evaluation",
+    "InvalidStudy",
+    "Result",
+    "Schedule",
+    "SeriesFigures",
+    "SeriesResult",
+    "StudyError",
+    "evaluate",
+    "load",
+    "run",
+    "validate",
+    "__version__",
+]

@@ -1,22 +1,38 @@
-"""A small client of the rmuq.v1.Studies service: run a study, get its numbers.
+"""A client of an rmuq server (the ``rmuq.v1.Studies`` service): the same calls as in-process.
 
-``run(study)`` is the one call a design-optimisation loop needs: it queues
-the study, follows its watch stream to the end (reopening the stream from
-the next step if the connection drops, so no step is lost or repeated) and
-returns the per-step statistics as plain lists.
+``Client(address).run(study)`` queues the study, follows its watch stream to
+the end (reopening the stream from the next step if the connection drops, so
+no step is lost or repeated) and returns the same :class:`rmuq.Result` as
+:func:`rmuq.run`, bit for bit. A study is turned into its ``rmuq.v1.Study``
+message by the core's own conversion (in the extension), so a refused field
+is named before anything is sent, in the same words as in-process; a
+server's ``INVALID_ARGUMENT`` is raised as :class:`rmuq.InvalidStudy` with
+the fields its details carry.
+
+Addresses: ``unix:///path/to/socket`` (the caller is known by its
+operating-system user: no token), ``https://host:port`` (TLS) and
+``http://host:port`` or ``host:port`` (plaintext TCP, loopback only when a
+token is sent). A TCP server needs a bearer token, sent as ``authorization:
+Bearer <token>`` on every call (see :class:`Client` for where it is read).
 """
+
+from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any, Optional
 
 import grpc
 
-from . import _stubs
-from .study import to_message
+from . import _native
+from ._proto import StudiesStub, enum_value, message
+from .errors import InvalidStudy, StudyError
+from .local import Evaluation, encode_designs, evaluation
+from .result import Result, from_columns
+from .study import StudyLike, to_json
 
-study_pb2, stats_pb2, studies_pb2, studies_pb2_grpc = _stubs.load()
-
-def _local_sockets():
+def _local_sockets() -> list[str]:
     """The sockets of a local server, as the CLI looks for them: the user's own, then the system service's."""
     runtime = os.environ.get("XDG_RUNTIME_DIR")
     if runtime and os.path.isabs(runtime):
@@ -26,19 +42,15 @@ def _local_sockets():
     return [own, "/run/rmuq/rmuq.sock"]
 
 
-def default_server():
+def default_server() -> str:
     """``unix://`` and the first local socket that exists (else the user's own)."""
     sockets = _local_sockets()
     return "unix://" + next((p for p in sockets if os.path.exists(p)), sockets[0])
 
 
-DEFAULT_SERVER = None  # the local socket, found when a Client is made
-STATISTICS = ("mean", "std", "min", "max", "p05", "p50", "p95")
-SERIES = {
-    stats_pb2.SERIES_NOMINAL: "nominal",
-    stats_pb2.SERIES_PARAMETRIC: "parametric",
-    stats_pb2.SERIES_RANDOM_MATRIX: "random_matrix",
-}
+DEFAULT_SERVER: Optional[str] = None
+"""No fixed address: a Client without one dials the local socket (:func:`default_server`)."""
+
 # The retry rule of every rmuq client (docs/server.md, "Errors"): UNAVAILABLE
 # always (the server says "later": shutting down, or its store failing); the
 # codes below only without a reason attached, since then the connection
@@ -52,128 +64,43 @@ _TRANSPORT_CODES = (
     grpc.StatusCode.ABORTED,
     grpc.StatusCode.DEADLINE_EXCEEDED,
 )
-_DETAILS_KEY = "grpc-status-details-bin"
+_DETAILS = "grpc-status-details-bin"
 
 
-def _retryable(e):
+def _retryable(e: grpc.RpcError) -> bool:
     """Whether a failed call is worth sending again (the rule above)."""
     if e.code() == grpc.StatusCode.UNAVAILABLE:
         return True
     if e.code() not in _TRANSPORT_CODES:
         return False
     trailers = e.trailing_metadata() or ()
-    return not any(key == _DETAILS_KEY for key, _ in trailers)
+    return not any(key == _DETAILS for key, _ in trailers)
 
 
-class StudyError(Exception):
-    """A refused request or a study that failed or was cancelled: the gRPC code and the server's message."""
-
-    def __init__(self, code, message):
-        super().__init__(f"{code}: {message}")
-        self.code = code
-        self.message = message
-
-
-def _error(e):
-    return StudyError(e.code().name, e.details())
+def _error(e: grpc.RpcError) -> StudyError:
+    """The exception for a refused call: InvalidStudy when the details name fields."""
+    code = e.code()
+    details = dict(e.trailing_metadata() or ()).get(_DETAILS, b"")
+    if code == grpc.StatusCode.INVALID_ARGUMENT:
+        fields = _native.field_errors(code.value[0], e.details() or "", details)
+        if fields:
+            return InvalidStudy(fields)
+    return StudyError(code.name, e.details() or "")
 
 
-class SeriesResult:
-    """Per-step statistics of one series: ``stats[metric][statistic]`` is a list over steps
-    (None where no sample was running); ``n`` and ``lost`` count samples per step.
-    ``metrics`` names the metrics, in the server's order (the study's mechanism's)."""
-
-    def __init__(self, metrics):
-        self.metrics = tuple(metrics)
-        self.n = []
-        self.lost = []
-        self.redraws = []
-        self.stats = {m: {s: [] for s in STATISTICS} for m in self.metrics}
-
-    def mean(self, metric):
-        return self.stats[metric]["mean"]
-
-    def std(self, metric):
-        return self.stats[metric]["std"]
-
-    def _add(self, step):
-        self.n.append(step.n)
-        self.lost.append(step.lost)
-        self.redraws.append(step.redraws)
-        has = step.HasField("stats")
-        if has and len(step.stats.metrics) != len(self.metrics):
-            raise StudyError("DATA_LOSS", f"expected {len(self.metrics)} metrics, got {len(step.stats.metrics)}")
-        for i, metric in enumerate(self.metrics):
-            summary = step.stats.metrics[i] if has else None
-            for s in STATISTICS:
-                self.stats[metric][s].append(getattr(summary, s) if has else None)
+def _code_name(value: int) -> str:
+    for code in grpc.StatusCode:
+        if code.value[0] == value:
+            return code.name
+    return grpc.StatusCode.UNKNOWN.name
 
 
-class Result:
-    """A finished study: ``t`` and ``steps`` per step, ``series[name]``
-    (``nominal``, ``parametric``, ``random_matrix``), ``metrics`` (the names
-    of the reported metrics, from the study record), ``sigma`` (the
-    dispersions per step, when the random-matrix series ran) and ``summary``
-    (the end-of-study summary as a dict, as in summary.json)."""
-
-    def __init__(self, study_id, metrics):
-        self.id = study_id
-        self.metrics = tuple(metrics)
-        self.steps = []
-        self.t = []
-        self.series = {}
-        self.sigma = None
-        self.summary = None
-
-    def _add(self, window):
-        for step in window.steps:
-            self.steps.append(step.step)
-            self.t.append(step.t)
-            for s in step.series:
-                self.series.setdefault(SERIES[s.series], SeriesResult(self.metrics))._add(s)
-            if step.HasField("sigma"):
-                if self.sigma is None:
-                    self.sigma = {k: [] for k in ("sigma_m", "sigma_c", "sigma_e", "clamped")}
-                for k in self.sigma:
-                    self.sigma[k].append(getattr(step.sigma, k))
-
-    def integral(self, series, metric="e_x", statistic="mean"):
-        """Trapezoidal integral over t of one statistic (steps with no sample running are skipped)."""
-        points = [(t, y) for t, y in zip(self.t, self.series[series].stats[metric][statistic]) if y is not None]
-        return sum(0.5 * (t1 - t0) * (y0 + y1) for (t0, y0), (t1, y1) in zip(points, points[1:]))
-
-
-def _summary_dict(s):
-    return {
-        "seed": s.seed,
-        "steps": s.steps,
-        "series": [
-            {
-                "series": SERIES[x.series],
-                "samples": x.samples,
-                "final_e_x_mean": x.final_e_x_mean if x.HasField("final_e_x_mean") else None,
-                "final_e_x_std": x.final_e_x_std if x.HasField("final_e_x_std") else None,
-                "final_e_phi_mean": x.final_e_phi_mean if x.HasField("final_e_phi_mean") else None,
-                "final_e_phi_std": x.final_e_phi_std if x.HasField("final_e_phi_std") else None,
-                "e_x_mean_integral": x.e_x_mean_integral,
-                "lost": x.lost,
-                "redraws": x.redraws,
-            }
-            for x in s.series
-        ],
-        "clamped": s.clamped,
-        "sample_steps": s.sample_steps,
-        "wall_seconds": s.wall_seconds,
-        "sample_steps_per_second": s.sample_steps_per_second,
-    }
-
-
-def _name(study_id):
+def _name(study_id: str) -> str:
     study_id = str(study_id)
     return study_id if study_id.startswith("studies/") else f"studies/{study_id}"
 
 
-def _read_token(path):
+def _read_token(path: Optional[str]) -> Optional[str]:
     if not path:
         return None
     with open(path) as f:
@@ -183,7 +110,7 @@ def _read_token(path):
     return token
 
 
-def _channel(server, token, tls_ca):
+def _channel(server: str, token: Optional[str], tls_ca: Optional[str]) -> tuple[grpc.Channel, list]:
     """The channel to ``server`` and the metadata every call carries (the bearer token on TCP)."""
     if server.startswith("unix:"):
         # grpcio would put the socket path in the HTTP/2 :authority, which is no host name.
@@ -205,74 +132,95 @@ def _channel(server, token, tls_ca):
 
 
 class Client:
-    """A connection to one rmuq server. ``timeout`` is the deadline of each unary call, in seconds."""
+    """A connection to one rmuq server.
 
-    def __init__(self, server=DEFAULT_SERVER, owner=None, timeout=30.0, token=None, token_file=None, tls_ca=None):
-        """``server`` is ``unix:///path`` (a local server; it knows you by your OS user), ``https://host:port``
-        (TLS) or ``http://127.0.0.1:port`` (plaintext, loopback only); default: the local socket. A TCP server
-        needs a token: ``token``, else the first line of ``token_file`` or ``$RMUQ_TOKEN_FILE``, else
-        ``$RMUQ_TOKEN``. ``tls_ca`` (else ``$RMUQ_TLS_CA``) is a PEM file of the CA that signed an https
-        server's certificate. ``owner``, when given, must name the caller: the server refuses anyone else."""
-        self.server = server or default_server()
+    ``address``: ``unix:///path`` (a local server; it knows the caller by
+    its operating-system user, no token), ``https://host:port`` (TLS) or
+    ``http://127.0.0.1:port`` (plaintext, loopback only); ``None``: the local
+    socket (:func:`default_server`). A TCP server needs a bearer token:
+    ``token``, else the first line of ``token_file`` or ``$RMUQ_TOKEN_FILE``,
+    else ``$RMUQ_TOKEN``. ``owner``, when given, is sent as ``x-rmuq-owner``
+    and must name the caller (the server refuses anyone else). ``timeout``:
+    the deadline of each unary call, seconds. ``tls_ca`` (else
+    ``$RMUQ_TLS_CA``): a PEM file of the CA that signed an https server's
+    certificate, trusted instead of the system's roots.
+    """
+
+    def __init__(
+        self,
+        address: Optional[str] = DEFAULT_SERVER,
+        token: Optional[str] = None,
+        owner: Optional[str] = None,
+        timeout: float = 30.0,
+        token_file: Optional[str] = None,
+        tls_ca: Optional[str] = None,
+    ) -> None:
+        self.address = address or default_server()
         self.timeout = timeout
         token = token or _read_token(token_file or os.environ.get("RMUQ_TOKEN_FILE")) or os.environ.get("RMUQ_TOKEN")
-        self._channel, metadata = _channel(self.server, token, tls_ca or os.environ.get("RMUQ_TLS_CA"))
+        self._channel, metadata = _channel(self.address, token, tls_ca or os.environ.get("RMUQ_TLS_CA"))
         if owner:
             metadata.append(("x-rmuq-owner", owner))
         self._metadata = tuple(metadata)
-        self._stub = studies_pb2_grpc.StudiesStub(self._channel)
+        self._stub = StudiesStub(self._channel)
 
-    def close(self):
+    def close(self) -> None:
+        """Closes the connection."""
         self._channel.close()
 
-    def __enter__(self):
+    def __enter__(self) -> "Client":
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: Any) -> None:
         self.close()
 
-    def _call(self, method, request, timeout=None):
+    def _call(self, method, request, timeout: Optional[float] = None):
         try:
             return method(request, timeout=timeout or self.timeout, metadata=self._metadata)
         except grpc.RpcError as e:
             raise _error(e) from None
 
-    def create(self, study, priority=0, request_id=""):
-        """Queues a study (a dict shaped like the TOML file); returns its record."""
-        request = studies_pb2.CreateStudyRequest(
-            study=to_message(study, study_pb2), priority=priority, request_id=request_id
+    def create(self, study: StudyLike, priority: int = 0, request_id: str = ""):
+        """Queues ``study``; returns its ``rmuq.v1.StudyRecord``."""
+        Study = message("rmuq.v1.Study")
+        request = message("rmuq.v1.CreateStudyRequest")(
+            study=Study.FromString(_native.study_to_proto(to_json(study))), priority=priority, request_id=request_id
         )
         return self._call(self._stub.CreateStudy, request)
 
-    def get(self, study_id):
-        return self._call(self._stub.GetStudy, studies_pb2.GetStudyRequest(name=_name(study_id)))
+    def get(self, study_id: str):
+        """The record of one study."""
+        return self._call(self._stub.GetStudy, message("rmuq.v1.GetStudyRequest")(name=_name(study_id)))
 
-    def list(self, state=None, owner=""):
+    def list(self, state: Optional[str] = None, owner: str = "") -> list:
         """Every study (all pages), newest first; ``state`` is e.g. ``"SUCCEEDED"``."""
-        state = studies_pb2.State.Value(state) if state else studies_pb2.STATE_UNSPECIFIED
+        number = enum_value("rmuq.v1.State", state if state else "STATE_UNSPECIFIED")
         studies, token = [], ""
         while True:
-            request = studies_pb2.ListStudiesRequest(page_token=token, state=state, owner=owner)
+            request = message("rmuq.v1.ListStudiesRequest")(page_token=token, state=number, owner=owner)
             page = self._call(self._stub.ListStudies, request)
             studies.extend(page.studies)
             if not page.next_page_token:
                 return studies
             token = page.next_page_token
 
-    def cancel(self, study_id):
-        return self._call(self._stub.CancelStudy, studies_pb2.CancelStudyRequest(name=_name(study_id)))
+    def cancel(self, study_id: str):
+        """Cancels a queued or running study; returns its record."""
+        return self._call(self._stub.CancelStudy, message("rmuq.v1.CancelStudyRequest")(name=_name(study_id)))
 
-    def delete(self, study_id):
-        self._call(self._stub.DeleteStudy, studies_pb2.DeleteStudyRequest(name=_name(study_id)))
+    def delete(self, study_id: str) -> None:
+        """Deletes a finished study and its statistics."""
+        self._call(self._stub.DeleteStudy, message("rmuq.v1.DeleteStudyRequest")(name=_name(study_id)))
 
-    def watch(self, study_id, from_step=0, timeout=None, retries=8):
-        """Yields WatchStudyResponse events until the summary (or raises StudyError on
-        the study's error). A dropped connection is reopened from the next step."""
+    def watch(self, study_id: str, from_step: int = 0, timeout: Optional[float] = None, retries: int = 8) -> Iterator:
+        """Yields ``rmuq.v1.WatchStudyResponse`` events until the summary (or raises
+        StudyError on the study's error). A dropped connection is reopened from the next step."""
         deadline = None if timeout is None else time.monotonic() + timeout
         next_step, failures, snapshot_seen = from_step, 0, False
+        Request = message("rmuq.v1.WatchStudyRequest")
         while True:
             remaining = None if deadline is None else max(deadline - time.monotonic(), 0.001)
-            request = studies_pb2.WatchStudyRequest(name=_name(study_id), from_step=next_step)
+            request = Request(name=_name(study_id), from_step=next_step)
             try:
                 for event in self._stub.WatchStudy(request, timeout=remaining, metadata=self._metadata):
                     failures = 0
@@ -291,7 +239,7 @@ class Client:
                         event.window.steps.extend(steps)
                         next_step = steps[-1].step + 1
                     elif kind == "error":
-                        raise StudyError(grpc.StatusCode(_code(event.error.code)).name, event.error.message)
+                        raise StudyError(_code_name(event.error.code), event.error.message)
                     yield event
                     if kind == "summary":
                         return
@@ -305,32 +253,70 @@ class Client:
                 raise failure
             time.sleep(min(0.1 * 2**failures, 3.0))
 
-    def run(self, study, timeout=None):
-        """Creates the study, waits for it and returns its Result."""
-        started = time.monotonic()
+    def run(self, study: StudyLike, timeout: Optional[float] = None) -> Result:
+        """Creates the study, waits for it and returns its Result (as :func:`rmuq.run` does
+        in-process). ``timeout`` bounds the whole run, seconds."""
+        deadline = None if timeout is None else time.monotonic() + timeout
         record = self.create(study)
-        remaining = None if timeout is None else max(timeout - (time.monotonic() - started), 0.001)
-        result = Result(record.name.removeprefix("studies/"), record.metrics)
-        for event in self.watch(record.name, timeout=remaining):
+        columns, summary = self._follow(record, True, deadline)
+        return from_columns(columns, summary, record.name.removeprefix("studies/"))
+
+    def result(self, study_id: str, timeout: Optional[float] = None) -> Result:
+        """The Result of a study already created (waiting for it to finish),
+        e.g. one design's study of an evaluation after a reconnect."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        record = self.get(study_id)
+        columns, summary = self._follow(record, True, deadline)
+        return from_columns(columns, summary, record.name.removeprefix("studies/"))
+
+    def evaluate(
+        self,
+        study: StudyLike,
+        designs: Sequence[Mapping[str, Any]],
+        full: bool = False,
+        timeout: Optional[float] = None,
+        priority: int = 0,
+        request_id: str = "",
+    ) -> list[Evaluation]:
+        """:func:`rmuq.evaluate` on the server: one ``CreateEvaluation`` request
+        queues a study per design (the base study with the design's fields
+        set, on its seed), then each is followed to its summary (with every
+        window when ``full``). The numbers are those of the in-process batch,
+        bit for bit. A bad design is refused by the server before anything is
+        queued, as :class:`rmuq.InvalidStudy` naming ``designs[k].field``.
+        ``timeout`` bounds the whole batch, seconds; ``request_id`` makes a
+        repeat return the same studies. Each Evaluation's ``result.id`` (with
+        ``full``) names its study."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        designs, encoded = encode_designs(designs)
+        Study, Design, Override = (message(f"rmuq.v1.{n}") for n in ("Study", "Design", "Override"))
+        request = message("rmuq.v1.CreateEvaluationRequest")(
+            study=Study.FromString(_native.study_to_proto(to_json(study))),
+            designs=[Design(overrides=[Override(field=f, value=v) for f, v in d]) for d in encoded],
+            priority=priority,
+            request_id=request_id,
+        )
+        records = self._call(self._stub.CreateEvaluation, request).studies
+        out = []
+        for design, record in zip(designs, records):
+            columns, summary = self._follow(record, full, deadline)
+            result = from_columns(columns, summary, record.name.removeprefix("studies/")) if full else None
+            out.append(evaluation(design, summary, result))
+        return out
+
+    def _follow(self, record, windows: bool, deadline: Optional[float]):
+        """Watches a created study to its end; returns its columns and its
+        summary (JSON text). Without ``windows`` the watch starts after the
+        last step, so only the summary comes, and the columns are None."""
+        remaining = None if deadline is None else max(deadline - time.monotonic(), 0.001)
+        kept, summary, metrics = [], None, list(record.metrics)
+        from_step = 0 if windows else record.total_steps
+        for event in self.watch(record.name, from_step=from_step, timeout=remaining):
             kind = event.WhichOneof("event")
             if kind == "snapshot":
-                result.metrics = tuple(event.snapshot.metrics)
+                metrics = list(event.snapshot.metrics)
             elif kind == "window":
-                result._add(event.window)
+                kept.append(event.window.SerializeToString())
             elif kind == "summary":
-                result.summary = _summary_dict(event.summary)
-        return result
-
-
-def _code(value):
-    for code in grpc.StatusCode:
-        if code.value[0] == value:
-            return code.value
-    return grpc.StatusCode.UNKNOWN.value
-
-
-def run(study, server=DEFAULT_SERVER, timeout=None, owner=None, token=None):
-    """Runs ``study`` (a dict shaped like the TOML study file) on ``server`` (see
-    ``Client``) and returns its Result. ``timeout`` bounds the whole run, in seconds."""
-    with Client(server, owner=owner, timeout=timeout or 30.0, token=token) as client:
-        return client.run(study, timeout=timeout)
+                summary = _native.summary_from_proto(event.summary.SerializeToString())
+        return (_native.windows_from_proto(kept, metrics) if windows else None), summary

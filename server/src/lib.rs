@@ -26,6 +26,7 @@
 pub mod config;
 pub mod health;
 pub mod identity;
+pub mod idle;
 pub mod limits;
 pub mod live;
 pub mod os_user;
@@ -67,7 +68,6 @@ use crate::identity::{Access, Identify, Via};
 use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::service::StudiesService;
-use crate::store::sqlite::SqliteStore;
 use crate::store::{Store, StoreError};
 
 /// What the queue and the runners share.
@@ -124,8 +124,8 @@ type Serving = JoinHandle<Result<(), tonic::transport::Error>>;
 /// binds the socket and the TCP listener (each if configured) and starts
 /// serving. Returns once both are bound.
 pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
-    let store = SqliteStore::open(&config.db).await?;
-    start_with_store(config, Arc::new(store)).await
+    let store = store::Location::of(&config.db).open().await?;
+    start_with_store(config, store).await
 }
 
 /// [`start`] on a store the caller opened (`config.db` is then only logged):
@@ -213,7 +213,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
     info!(
         socket = %config.socket.as_deref().map_or("none".into(), |p| p.display().to_string()),
         tcp = %tcp_addr.map_or("none".into(), |a| a.to_string()),
-        db = %config.db.display(),
+        db = %store::Location::of(&config.db),
         threads = pool.current_num_threads(),
         max_running = config.max_running,
         visibility = ?access.visibility,
@@ -307,6 +307,9 @@ impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
                     .max_decoding_message_size(limits.max_message_bytes)
                     .max_encoding_message_size(limits.max_message_bytes),
             );
+        let idle = transport.idle_timeout();
+        let incoming =
+            tokio_stream::StreamExt::map(incoming, move |accepted| accepted.map(|io| idle::IdleLimited::new(io, idle)));
         let mut until = self.stopped.clone();
         Ok(tokio::spawn(router.serve_with_incoming_shutdown(incoming, async move {
             let _ = until.wait_for(|stop| *stop).await;

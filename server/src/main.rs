@@ -9,8 +9,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use rmuq_server::config::seconds;
 use rmuq_server::identity::Visibility;
-use rmuq_server::store::sqlite::SqliteStore;
-use rmuq_server::store::{NewToken, Store};
+use rmuq_server::store::Location;
+use rmuq_server::store::NewToken;
 use rmuq_server::transport::TlsFiles;
 use rmuq_server::{Config, ConfigFile, LogFormat, record, shutdown, telemetry, token};
 
@@ -22,7 +22,8 @@ struct Args {
     /// TOML file with any of the settings below (flags win over it).
     #[arg(long, value_name = "FILE", env = "RMUQ_SERVER_CONFIG", global = true)]
     config: Option<PathBuf>,
-    /// SQLite database file, created on first start [default: $XDG_DATA_HOME/rmuq/server.db].
+    /// SQLite database file, created on first start, or a PostgreSQL URL
+    /// (`postgres://USER@HOST/DB`) [default: $XDG_DATA_HOME/rmuq/server.db].
     #[arg(long, value_name = "PATH", global = true)]
     db: Option<PathBuf>,
 
@@ -83,6 +84,9 @@ struct Args {
     /// Seconds a TLS client has for its handshake [default: 10].
     #[arg(long, value_name = "SECONDS")]
     tls_handshake_timeout: Option<f64>,
+    /// Seconds a connection may go without a byte from its peer [default: 120].
+    #[arg(long, value_name = "SECONDS")]
+    idle_timeout: Option<f64>,
     /// Requests per second per owner, on average; 0 for no limit [default: 50].
     #[arg(long, value_name = "RATE")]
     requests_per_second_per_owner: Option<f64>,
@@ -204,6 +208,7 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     transport_seconds(args.keepalive_interval, &mut transport.keepalive_interval_seconds);
     transport_seconds(args.keepalive_timeout, &mut transport.keepalive_timeout_seconds);
     transport_seconds(args.tls_handshake_timeout, &mut transport.tls_handshake_timeout_seconds);
+    transport_seconds(args.idle_timeout, &mut transport.idle_timeout_seconds);
     transport.requests_per_second_per_owner =
         args.requests_per_second_per_owner.unwrap_or(transport.requests_per_second_per_owner);
     transport.request_burst_per_owner = args.request_burst_per_owner.unwrap_or(transport.request_burst_per_owner);
@@ -240,8 +245,8 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
 /// lets this run beside a live server, which reads tokens on every request,
 /// so a new token works and a revoked one fails from the next request on.
 async fn tokens(command: &TokenCommand, config: &Config) -> Result<(), String> {
-    let store =
-        SqliteStore::open_beside_server(&config.db).await.map_err(|e| format!("{}: {e}", config.db.display()))?;
+    let location = Location::of(&config.db);
+    let store = location.open_beside_server().await.map_err(|e| format!("{location}: {e}"))?;
     let result = match command {
         TokenCommand::Create { owner, admin } => {
             let owner = owner.trim();

@@ -47,6 +47,11 @@ pub enum Command {
         sample_steps: u64,
         reply: Reply<StudyRow>,
     },
+    /// The studies of an evaluation's designs, admitted together or not at all.
+    CreateBatch {
+        batch: Vec<(NewStudy, u64)>,
+        reply: Reply<Vec<StudyRow>>,
+    },
     Cancel {
         id: StudyId,
         reply: Reply<StudyRow>,
@@ -98,6 +103,12 @@ impl QueueHandle {
 
     pub async fn create(&self, new: NewStudy, sample_steps: u64) -> Result<StudyRow, Status> {
         self.call(|reply| Command::Create { new, sample_steps, reply }).await?
+    }
+
+    /// Queues every `(study, sample_steps)` of a batch, in order; the
+    /// owner's queue limits are checked for the whole batch first.
+    pub async fn create_batch(&self, batch: Vec<(NewStudy, u64)>) -> Result<Vec<StudyRow>, Status> {
+        self.call(|reply| Command::CreateBatch { batch, reply }).await?
     }
 
     pub async fn cancel(&self, id: StudyId) -> Result<StudyRow, Status> {
@@ -218,6 +229,9 @@ impl Queue {
             Command::Create { new, sample_steps, reply } => {
                 let _ = reply.send(self.create(new, sample_steps).await);
             }
+            Command::CreateBatch { batch, reply } => {
+                let _ = reply.send(self.create_batch(batch).await);
+            }
             Command::Cancel { id, reply } => self.cancel(id, reply).await,
             Command::Delete { id, reply } => {
                 let _ = reply.send(self.delete(id).await);
@@ -297,6 +311,57 @@ impl Queue {
         self.live.insert(row.id, live::channel());
         self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority, sample_steps });
         Ok(row)
+    }
+
+    /// A batch is admitted only if the owner's limits take all of it (those
+    /// already created under their request id count as done), so a refusal
+    /// queues nothing. A store failure part way leaves the earlier studies
+    /// queued; a repeat with the same request id returns them and creates
+    /// the rest.
+    async fn create_batch(&mut self, batch: Vec<(NewStudy, u64)>) -> Result<Vec<StudyRow>, Status> {
+        let Some((first, _)) = batch.first() else { return Ok(Vec::new()) };
+        let owner = first.owner.clone();
+        let store = self.shared.store.clone();
+        let (mut count, mut work) = (0usize, 0u64);
+        for (new, sample_steps) in &batch {
+            let earlier = match new.request_id.is_empty() {
+                true => None,
+                false => self.stored(store.by_request_id(&new.owner, &new.request_id).await).await?,
+            };
+            if earlier.is_none() {
+                count += 1;
+                work = work.saturating_add(*sample_steps);
+            }
+        }
+        let limit = self.shared.limits.max_queued_per_owner;
+        let queued = self.scheduler.queued_by(&owner) + self.held.iter().filter(|e| e.owner == owner).count();
+        if queued + count > limit {
+            return Err(error::status(
+                Code::ResourceExhausted,
+                reason::QUEUE_FULL,
+                format!(
+                    "owner {owner:?} has {queued} queued studies and this evaluation adds {count}, over the limit of \
+                     {limit} (max_queued_per_owner); wait for some to start"
+                ),
+            ));
+        }
+        let most = self.shared.limits.max_queued_sample_steps_per_owner;
+        let queued_work = self.scheduler.queued_sample_steps_by(&owner);
+        if queued_work.saturating_add(work) > most {
+            return Err(error::status(
+                Code::ResourceExhausted,
+                reason::OWNER_LIMIT,
+                format!(
+                    "owner {owner:?} has {queued_work} sample-steps queued and this evaluation adds {work}, over \
+                     max_queued_sample_steps_per_owner = {most}; wait for some to start"
+                ),
+            ));
+        }
+        let mut rows = Vec::with_capacity(batch.len());
+        for (new, sample_steps) in batch {
+            rows.push(self.create(new, sample_steps).await?);
+        }
+        Ok(rows)
     }
 
     async fn cancel(&mut self, id: StudyId, reply: Reply<StudyRow>) {

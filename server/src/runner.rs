@@ -58,7 +58,7 @@ pub fn spawn(run: Run) {
     let span = info_span!("study", study = run.id);
     tokio::spawn(
         async move {
-            let ended = drive(&run).await.unwrap_or_else(|e| {
+            let ended = drive(&run, spawn_thread).await.unwrap_or_else(|e| {
                 error!(error = %e, "study stopped: the store failed");
                 Ended::StoreFailed(e)
             });
@@ -68,7 +68,7 @@ pub fn spawn(run: Run) {
     );
 }
 
-async fn drive(run: &Run) -> Result<Ended, StoreError> {
+async fn drive(run: &Run, spawn: impl FnOnce(String, Body) -> std::io::Result<()>) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
     let started = now();
     let row = store.start(run.id, started).await?;
@@ -84,7 +84,7 @@ async fn drive(run: &Run) -> Result<Ended, StoreError> {
         // Stored under other limits (the server was restarted with smaller ones).
         Err(invalid) => return fail(run, error::invalid_study(&invalid)).await,
     };
-    let mut from_engine = match start_engine(run, plan, spawn_thread) {
+    let mut from_engine = match start_engine(run, plan, spawn) {
         Ok(rx) => rx,
         Err(e) => {
             let message = format!("cannot start the study's engine thread: {e}");
@@ -144,8 +144,8 @@ async fn follow(run: &Run, row: &StudyRow, from_engine: &mut mpsc::Receiver<From
 
 type Body = Box<dyn FnOnce() + Send + 'static>;
 
-/// Starts a named thread; a parameter of [`start_engine`] so that a test can
-/// make it fail as the operating system may (no memory, a thread limit).
+/// Starts a named thread; a parameter of [`drive`] so that a test can make
+/// it fail as the operating system may (no memory, a thread limit).
 fn spawn_thread(name: String, body: Body) -> std::io::Result<()> {
     std::thread::Builder::new().name(name).spawn(body).map(drop)
 }
@@ -237,4 +237,45 @@ async fn finish(run: &Run, outcome: Outcome, status: tonic::Status) -> Result<En
 
 fn send_state(run: &Run, state: State, time: Nanos) {
     let _ = run.events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::sqlite::SqliteStore;
+    use crate::store::{NewStudy, Store};
+
+    const STUDY: &str = "name = \"tiny\"\nsamples = 2\nwindow_steps = 5\n[task]\nt_end = 0.05\n";
+
+    #[tokio::test]
+    async fn a_study_whose_thread_cannot_start_fails_and_ends_its_run() {
+        let dir = tempfile::tempdir().unwrap();
+        let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&dir.path().join("rmuq.db")).await.unwrap());
+        let spec = v1::Study::from(&rmuq::Study::from_toml(STUDY).unwrap()).encode_to_vec();
+        let new =
+            NewStudy { owner: "ann".into(), priority: 0, request_id: "r".into(), spec, total_steps: 6, create_time: 1 };
+        let row = store.insert(new).await.unwrap();
+        let (done, _queue) = mpsc::channel(1);
+        let shared = Shared {
+            store: store.clone(),
+            pool: Arc::new(rmuq::thread_pool(1)),
+            limits: crate::limits::Limits::default(),
+            stopping: AtomicBool::new(false),
+        };
+        let run = Run {
+            id: row.id,
+            shared: Arc::new(shared),
+            cancel: Arc::new(AtomicBool::new(false)),
+            events: live::channel(),
+            done,
+        };
+        let no_threads = |_: String, _: Body| Err(std::io::Error::other("thread limit reached"));
+        // Final, not held: the queue frees the slot and runs the next study.
+        assert!(matches!(drive(&run, no_threads).await, Ok(Ended::Final)));
+        let failed = store.get(row.id).await.unwrap().unwrap();
+        assert_eq!(failed.state, State::Failed);
+        let body = failed.error.expect("the failure is stored");
+        let status = tonic_types::pb::Status::decode(body.as_slice()).unwrap();
+        assert!(status.message.contains("cannot start the study's engine thread: thread limit reached"));
+    }
 }

@@ -67,6 +67,46 @@ impl StudiesService {
         Ok(row)
     }
 
+    /// A valid study as the queue stores it, with the work it adds.
+    fn new_study(
+        &self,
+        owner: String,
+        priority: i32,
+        request_id: String,
+        study: &rmuq::Study,
+        plan: &rmuq::Plan,
+    ) -> Result<(NewStudy, u64), Status> {
+        // Canonical bytes: equal studies compare equal for idempotent creates.
+        let spec = v1::Study::from(study).encode_to_vec();
+        let most = self.limits.study_bytes();
+        if spec.len() > most {
+            return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
+        }
+        let total_steps = plan.task.steps as u64 + 1;
+        let new = NewStudy { owner, priority, request_id, spec, total_steps, create_time: now() };
+        let sample_steps = (plan.samples as u64).max(1).saturating_mul(total_steps);
+        Ok((new, sample_steps))
+    }
+
+    /// Checks what a create request may ask for whatever its study: the
+    /// priority ceiling and the request id's length.
+    fn check_create(&self, caller: &Caller, priority: i32, request_id: &str) -> Result<(), Status> {
+        let ceiling = self.limits.max_priority;
+        if priority > ceiling && !caller.admin {
+            return Err(error::status(
+                Code::PermissionDenied,
+                reason::PRIORITY_RESERVED,
+                format!(
+                    "priority {priority} is above the ceiling of {ceiling} (max_priority); only an admin may raise it"
+                ),
+            ));
+        }
+        if request_id.len() > MAX_ID_LEN {
+            return Err(error::invalid_request("request_id", format!("must be at most {MAX_ID_LEN} characters")));
+        }
+        Ok(())
+    }
+
     /// The study `id` if `caller` may `verb` it (cancel, delete).
     async fn changeable(&self, caller: &Caller, id: StudyId, verb: &str) -> Result<StudyRow, Status> {
         let row = self.readable(caller, id).await?;
@@ -156,20 +196,7 @@ impl rmuq_proto::Studies for StudiesService {
         let caller = self.caller(&request).await?;
         let owner = caller.owner.clone();
         let request = request.into_inner();
-        let ceiling = self.limits.max_priority;
-        if request.priority > ceiling && !caller.admin {
-            return Err(error::status(
-                Code::PermissionDenied,
-                reason::PRIORITY_RESERVED,
-                format!(
-                    "priority {} is above the ceiling of {ceiling} (max_priority); only an admin may raise it",
-                    request.priority
-                ),
-            ));
-        }
-        if request.request_id.len() > MAX_ID_LEN {
-            return Err(error::invalid_request("request_id", format!("must be at most {MAX_ID_LEN} characters")));
-        }
+        self.check_create(&caller, request.priority, &request.request_id)?;
         let Some(spec) = request.study else {
             return Err(error::invalid_request("study", "is required (an empty study runs every default)"));
         };
@@ -178,23 +205,56 @@ impl rmuq_proto::Studies for StudiesService {
             info!(owner = %owner, fields = invalid.0.len(), "refused an invalid study");
             error::invalid_study(&invalid)
         })?;
-        // Canonical bytes: equal studies compare equal for idempotent creates.
-        let spec = v1::Study::from(&study).encode_to_vec();
-        let most = self.limits.study_bytes();
-        if spec.len() > most {
-            return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
-        }
-        let new = NewStudy {
-            owner,
-            priority: request.priority,
-            request_id: request.request_id,
-            spec,
-            total_steps: plan.task.steps as u64 + 1,
-            create_time: now(),
-        };
-        let sample_steps = (plan.samples as u64).max(1).saturating_mul(new.total_steps);
+        let (new, sample_steps) = self.new_study(owner, request.priority, request.request_id, &study, &plan)?;
         let row = self.queue.create(new, sample_steps).await?;
         Ok(Response::new(record(&row)))
+    }
+
+    async fn create_evaluation(
+        &self,
+        request: Request<v1::CreateEvaluationRequest>,
+    ) -> Result<Response<v1::CreateEvaluationResponse>, Status> {
+        let caller = self.caller(&request).await?;
+        let owner = caller.owner.clone();
+        let request = request.into_inner();
+        // Room for the "/designs[k]" suffix of each design's request id.
+        let suffix = format!("/designs[{}]", request.designs.len());
+        if !request.request_id.is_empty() && request.request_id.len() + suffix.len() > MAX_ID_LEN {
+            let most = MAX_ID_LEN - suffix.len();
+            return Err(error::invalid_request("request_id", format!("must be at most {most} characters here")));
+        }
+        self.check_create(&caller, request.priority, &request.request_id)?;
+        let most = self.limits.max_queued_per_owner;
+        if request.designs.is_empty() || request.designs.len() > most {
+            return Err(error::invalid_request(
+                "designs",
+                format!("must hold 1 to {most} designs (max_queued_per_owner; got {})", request.designs.len()),
+            ));
+        }
+        let Some(spec) = request.study else {
+            return Err(error::invalid_request("study", "is required (an empty study runs every default)"));
+        };
+        let base = rmuq::Study::from(spec);
+        let refused = |invalid: rmuq::InvalidStudy| {
+            info!(owner = %owner, fields = invalid.0.len(), "refused an invalid evaluation");
+            error::invalid_study(&invalid)
+        };
+        // The core's one override rule; nothing is queued unless every design is valid.
+        let designs = rmuq_proto::convert::designs_from_pb(request.designs).map_err(refused)?;
+        let plans = rmuq::design::prepare(&base, &designs, &self.limits.study()).map_err(refused)?;
+        let mut batch = Vec::with_capacity(designs.len());
+        for (k, (design, plan)) in designs.iter().zip(&plans).enumerate() {
+            let study = design.apply(&base).expect("prepare applied every design");
+            let request_id = if request.request_id.is_empty() {
+                String::new()
+            } else {
+                format!("{}/designs[{k}]", request.request_id)
+            };
+            batch.push(self.new_study(owner.clone(), request.priority, request_id, &study, plan)?);
+        }
+        let rows = self.queue.create_batch(batch).await?;
+        info!(owner = %owner, designs = rows.len(), "queued an evaluation");
+        Ok(Response::new(v1::CreateEvaluationResponse { studies: rows.iter().map(record).collect() }))
     }
 
     async fn get_study(&self, request: Request<v1::GetStudyRequest>) -> Result<Response<v1::StudyRecord>, Status> {

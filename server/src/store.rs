@@ -4,14 +4,17 @@
 //! acknowledged only once it is stored, and a window is streamed only once it
 //! is stored. Everything else (the queue order, the live broadcast) can be
 //! rebuilt from here after a crash. The trait is deliberately small and
-//! speaks in encoded protobuf blobs, so that a PostgreSQL backend is one more
-//! file beside [`sqlite`]; it is object-safe (boxed futures) so the server
+//! speaks in encoded protobuf blobs, so that the PostgreSQL backend
+//! ([`postgres`]) is one more file beside [`sqlite`]; it is object-safe (boxed futures) so the server
 //! holds an `Arc<dyn Store>` without making every type generic.
 
+pub mod postgres;
 pub mod sqlite;
 
 use std::future::Future;
+use std::path::Path;
 use std::pin::Pin;
+use std::sync::Arc;
 
 use rmuq_proto::v1::State;
 
@@ -146,6 +149,119 @@ pub enum StoreError {
         lock.display()
     )]
     Locked { db: std::path::PathBuf, lock: std::path::PathBuf },
+    #[error(
+        "{db} is in use by another rmuq server (it holds the advisory lock); stop that server or choose another database"
+    )]
+    InUse { db: String },
+}
+
+/// Where the studies live, from the `db` setting: a `postgres://` (or
+/// `postgresql://`) URL names a PostgreSQL database; anything else is a
+/// SQLite file, with or without a `sqlite://` prefix.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Location {
+    Sqlite(std::path::PathBuf),
+    Postgres(String),
+}
+
+impl Location {
+    pub fn of(db: &Path) -> Location {
+        let text = db.to_string_lossy();
+        if text.starts_with("postgres://") || text.starts_with("postgresql://") {
+            Location::Postgres(text.into_owned())
+        } else if let Some(path) = text.strip_prefix("sqlite://") {
+            Location::Sqlite(path.into())
+        } else {
+            Location::Sqlite(db.to_owned())
+        }
+    }
+
+    /// The store a server runs on: locked against a second server.
+    pub async fn open(&self) -> Result<Arc<dyn Store>, StoreError> {
+        Ok(match self {
+            Location::Sqlite(path) => Arc::new(sqlite::SqliteStore::open(path).await?),
+            Location::Postgres(url) => Arc::new(postgres::PgStore::open(url).await?),
+        })
+    }
+
+    /// The store for an administrative command beside a running server.
+    pub async fn open_beside_server(&self) -> Result<Arc<dyn Store>, StoreError> {
+        Ok(match self {
+            Location::Sqlite(path) => Arc::new(sqlite::SqliteStore::open_beside_server(path).await?),
+            Location::Postgres(url) => Arc::new(postgres::PgStore::open_beside_server(url).await?),
+        })
+    }
+}
+
+impl std::fmt::Display for Location {
+    /// For logs: a URL's password is never written out.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Location::Sqlite(path) => write!(f, "{}", path.display()),
+            Location::Postgres(url) => f.write_str(&redacted(url)),
+        }
+    }
+}
+
+/// `url` with the password of its user part replaced by `***`.
+pub fn redacted(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else { return url.to_owned() };
+    let authority_end = rest.find(['/', '?']).unwrap_or(rest.len());
+    let (authority, tail) = rest.split_at(authority_end);
+    match authority.rsplit_once('@') {
+        Some((user, host)) if user.contains(':') => {
+            let name = user.split_once(':').map_or(user, |(n, _)| n);
+            format!("{scheme}://{name}:***@{host}{tail}")
+        }
+        _ => url.to_owned(),
+    }
+}
+
+/// A `studies` row of either backend (both schemas give the same columns
+/// the same meaning; only their SQL types differ).
+pub(crate) fn study_row<'r, R>(r: &'r R) -> Result<StudyRow, StoreError>
+where
+    R: sqlx::Row,
+    &'r str: sqlx::ColumnIndex<R>,
+    i32: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    i64: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    String: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    Vec<u8>: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+{
+    let state: i32 = r.try_get("state")?;
+    Ok(StudyRow {
+        id: r.try_get("id")?,
+        owner: r.try_get("owner")?,
+        state: State::try_from(state).map_err(|_| StoreError::BadState(state))?,
+        priority: r.try_get("priority")?,
+        request_id: r.try_get("request_id")?,
+        spec: r.try_get("spec")?,
+        create_time: r.try_get("create_time")?,
+        start_time: r.try_get("start_time")?,
+        end_time: r.try_get("end_time")?,
+        steps_done: r.try_get::<i64, _>("steps_done")? as u64,
+        total_steps: r.try_get::<i64, _>("total_steps")? as u64,
+        attempts: r.try_get::<i64, _>("attempts")? as u32,
+        error: r.try_get("error")?,
+        summary: r.try_get("summary")?,
+    })
+}
+
+/// A `windows` row of either backend.
+pub(crate) fn window_row<'r, R>(r: &'r R) -> Result<StoredWindow, StoreError>
+where
+    R: sqlx::Row,
+    &'r str: sqlx::ColumnIndex<R>,
+    i32: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    i64: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    String: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+    Vec<u8>: sqlx::Decode<'r, R::Database> + sqlx::Type<R::Database>,
+{
+    Ok(StoredWindow {
+        first_step: r.try_get::<i64, _>("first_step")? as u64,
+        end_step: r.try_get::<i64, _>("end_step")? as u64,
+        body: r.try_get("body")?,
+    })
 }
 
 pub type StoreFuture<'a, T> = Pin<Box<dyn Future<Output = Result<T, StoreError>> + Send + 'a>>;
@@ -187,4 +303,20 @@ pub trait Store: Send + Sync + 'static {
     fn revoke_token(&self, id: i64, time: Nanos) -> StoreFuture<'_, bool>;
     /// Flushes and closes.
     fn close(&self) -> StoreFuture<'_, ()>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_db_setting_names_its_backend() {
+        assert_eq!(Location::of(Path::new("/var/lib/rmuq/rmuq.db")), Location::Sqlite("/var/lib/rmuq/rmuq.db".into()));
+        assert_eq!(Location::of(Path::new("sqlite:///tmp/a.db")), Location::Sqlite("/tmp/a.db".into()));
+        let url = "postgresql://rmuq:secret@db.lab:5432/rmuq?sslmode=require";
+        assert_eq!(Location::of(Path::new(url)), Location::Postgres(url.into()));
+        assert_eq!(Location::of(Path::new(url)).to_string(), "postgresql://rmuq:***@db.lab:5432/rmuq?sslmode=require");
+        assert_eq!(redacted("postgres://rmuq@db/rmuq"), "postgres://rmuq@db/rmuq");
+        assert_eq!(redacted("postgres:///rmuq?host=/run/postgresql"), "postgres:///rmuq?host=/run/postgresql");
+    }
 }

@@ -10,8 +10,9 @@
 //! tonic leaves a connection's resources unbounded by default; the
 //! [`Transport`] settings bound each of them (streams per connection,
 //! requests in flight, header size, a unary deadline, keepalive pings that
-//! close dead peers, a handshake timeout for TLS) so that a client that
-//! connects and never speaks costs one small task and nothing else.
+//! close dead peers, a handshake timeout for TLS, an idle timeout that
+//! closes a connection whose peer never speaks) so that a client that
+//! connects and stays silent costs one small task, and only for a while.
 
 use std::net::SocketAddr;
 use std::os::unix::fs::PermissionsExt;
@@ -41,6 +42,10 @@ pub struct Transport {
     pub keepalive_timeout_seconds: f64,
     /// Seconds a TLS client has to finish its handshake.
     pub tls_handshake_timeout_seconds: f64,
+    /// Seconds a connection may go without a byte from its peer before it
+    /// is closed (see [`crate::idle`]); more than a keepalive ping's
+    /// interval plus its timeout, so that only a silent peer is cut.
+    pub idle_timeout_seconds: f64,
     /// Requests per second one owner may send, on average (0: no limit).
     pub requests_per_second_per_owner: f64,
     /// Requests one owner may send at once above that rate.
@@ -57,6 +62,7 @@ impl Default for Transport {
             keepalive_interval_seconds: 30.0,
             keepalive_timeout_seconds: 20.0,
             tls_handshake_timeout_seconds: 10.0,
+            idle_timeout_seconds: 120.0,
             requests_per_second_per_owner: 50.0,
             request_burst_per_owner: 200.0,
         }
@@ -71,6 +77,7 @@ impl Transport {
             ("keepalive_interval_seconds", self.keepalive_interval_seconds),
             ("keepalive_timeout_seconds", self.keepalive_timeout_seconds),
             ("tls_handshake_timeout_seconds", self.tls_handshake_timeout_seconds),
+            ("idle_timeout_seconds", self.idle_timeout_seconds),
         ];
         for (name, value) in seconds {
             if !(value > 0.0 && value <= 86_400.0) {
@@ -87,6 +94,14 @@ impl Transport {
         }
         if self.requests_per_second_per_owner > 0.0 && self.request_burst_per_owner < 1.0 {
             return Err("transport.request_burst_per_owner must be at least 1 when a rate is set".into());
+        }
+        let ping = self.keepalive_interval_seconds + self.keepalive_timeout_seconds;
+        if self.idle_timeout_seconds <= ping {
+            return Err(format!(
+                "transport.idle_timeout_seconds must exceed keepalive_interval_seconds + keepalive_timeout_seconds \
+                 ({ping}), or healthy idle connections would be cut (got {})",
+                self.idle_timeout_seconds
+            ));
         }
         if self.max_streams_per_connection == 0 || self.max_concurrent_requests == 0 {
             return Err("transport.max_streams_per_connection and max_concurrent_requests must be at least 1".into());
@@ -114,6 +129,10 @@ impl Transport {
 
     pub fn tls_handshake_timeout(&self) -> Duration {
         Duration::from_secs_f64(self.tls_handshake_timeout_seconds)
+    }
+
+    pub fn idle_timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.idle_timeout_seconds)
     }
 }
 
@@ -179,6 +198,8 @@ mod tests {
         assert_eq!(Transport::default().check(), Ok(()));
         let bad = Transport { request_timeout_seconds: f64::INFINITY, ..Transport::default() };
         assert!(bad.check().unwrap_err().contains("request_timeout_seconds"));
+        let cuts_pings = Transport { idle_timeout_seconds: 40.0, ..Transport::default() };
+        assert!(cuts_pings.check().unwrap_err().contains("idle_timeout_seconds must exceed"));
         let bad = Transport { requests_per_second_per_owner: -1.0, ..Transport::default() };
         assert!(bad.check().unwrap_err().contains("requests_per_second_per_owner"));
         let bad = Transport { max_header_bytes: 10, ..Transport::default() };

@@ -40,13 +40,16 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                 let sigma_m = pick(&rm.sigma_m, 0);
                 let sigma_c = pick(&rm.sigma_c, 1);
                 let sigma_e = pick(&rm.sigma_e, 2);
-                SigmaStep { sigma_m, sigma_c, sigma_e, clamped }
+                let sigma_g = rm.sigma_g.as_ref().map(|g| pick(g, 3));
+                SigmaStep { sigma_m, sigma_c, sigma_e, sigma_g, clamped }
             })
             .collect()
     }
 
-    /// Raw (unclamped) calibrated dispersions of M~, C~, E~ at each step's nominal state.
-    fn calibrate(&self, pool: &ThreadPool, nominal_states: &[State<N>], steps: Range<u64>) -> Vec<[f64; 3]> {
+    /// Raw (unclamped) calibrated dispersions of M~, C~, E~ and g at each
+    /// step's nominal state (g's only where the mechanism has gravity).
+    fn calibrate(&self, pool: &ThreadPool, nominal_states: &[State<N>], steps: Range<u64>) -> Vec<[f64; 4]> {
+        let gravity = self.plan.random_matrix.sigma_g.is_some();
         let draws = self.plan.calibration.samples;
         let groups = draws.div_ceil(LANES);
         let first = steps.start;
@@ -67,7 +70,8 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                         let index = std::array::from_fn(|l| (g * LANES + l) as u64);
                         self.draw_plants(key, index, first + s as u64, (&each.0, &each.1), (&lanes.0, &lanes.1), live).0
                     }));
-                    dispersions(plants)
+                    let [m, c, e] = dispersions(plants);
+                    [m, c, e, if gravity { gravity_dispersion(plants) } else { 0.0 }]
                 })
                 .collect()
         })
@@ -138,4 +142,36 @@ pub fn dispersions<const N: usize>(batches: &[ReducedBatch<N>]) -> [f64; 3] {
         }
         (total(spread) / count as f64 / scale).sqrt()
     })
+}
+
+/// [`dispersion`] of the gravity torques `g` over the lanes of `batches`
+/// whose loops close, with the sums in the same fixed order as
+/// [`dispersions`]: `sqrt(mean |g_j - mean|^2 / |mean|^2)` (0 for a zero mean).
+pub fn gravity_dispersion<const N: usize>(batches: &[ReducedBatch<N>]) -> f64 {
+    let count = batches.iter().flat_map(|b| b.closes).filter(|&c| c).count();
+    if count == 0 {
+        return 0.0;
+    }
+    let closing =
+        |b: &ReducedBatch<N>, x: Lanes| Lanes(std::array::from_fn(|l| if b.closes[l] { x.0[l] } else { 0.0 }));
+    let total = |x: Lanes| x.0.iter().sum::<f64>();
+    let mut sum = [Lanes::zero(); N];
+    for b in batches {
+        for (s, &x) in sum.iter_mut().zip(&b.g) {
+            *s += closing(b, x);
+        }
+    }
+    let mean = sum.map(|s| total(s) / count as f64);
+    let scale: f64 = mean.iter().map(|x| x * x).sum();
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let mut spread = Lanes::zero();
+    for b in batches {
+        for (&x, &m) in b.g.iter().zip(&mean) {
+            let d = closing(b, x - Lanes::splat(m));
+            spread += d * d;
+        }
+    }
+    (total(spread) / count as f64 / scale).sqrt()
 }

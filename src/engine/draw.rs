@@ -17,7 +17,7 @@ use crate::normal::Normal;
 use crate::plan::Resample;
 use crate::rng;
 use crate::stats::{Series, SigmaStep};
-use crate::wishart::{Germ, GermFactor};
+use crate::wishart::{Germ, GermFactor, GravityGerm};
 
 /// A parameter that the parametric model perturbs.
 #[derive(Clone, Copy)]
@@ -62,15 +62,25 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
     }
 
     /// The germ factors of a random-matrix batch at step `k`, `None` for an
-    /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` from its own
-    /// stream; the lanes draw in lockstep (a lane without a sample draws a
-    /// germ that nobody uses).
+    /// identity germ. Each sample draws `A_M`, `A_C`, `A_E` and then the
+    /// gravity germ from its own stream (so a robot without gravity draws
+    /// exactly what it drew before there was one); the lanes draw in
+    /// lockstep (a lane without a sample draws a germ that nobody uses).
     pub(super) fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64) -> GermFactors<N> {
         let mut streams = rng::streams(&self.random_matrix_key, std::array::from_fn(|l| (first + l) as u64), k);
         let all = [&germs.m, &germs.c, &germs.e];
-        let mut drawn: GermFactors<N> = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
-        self.simd.run(|| draw_germs(all, &mut streams, &mut drawn));
-        drawn
+        let mut drawn = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
+        self.simd.run(
+            #[inline(always)]
+            || draw_germs(all, &mut streams, &mut drawn),
+        );
+        let gravity = germs.g.filter(|g| !g.is_identity()).map(|g| {
+            self.simd.run(
+                #[inline(always)]
+                || g.draw_lanes(&mut streams),
+            )
+        });
+        GermFactors { matrices: drawn, gravity }
     }
 
     /// [`Engine::perturb`] in every lane of `streams` at once (the normals
@@ -146,11 +156,17 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
         // that is not admissible holds garbage until it is redrawn below.
         let mut batch = self.nominal_batch.clone();
         let m = self.mechanism;
-        let admissible = self.simd.run(|| self.perturb_lanes(&mut streams, live, &mut batch));
+        let admissible = self.simd.run(
+            #[inline(always)]
+            || self.perturb_lanes(&mut streams, live, &mut batch),
+        );
         for l in (0..LANES).filter(|&l| live[l]) {
             m.prepare_lane(&mut batch, l, &self.prepared);
         }
-        let mut plants = self.simd.run(|| m.reduced_batch(&batch, z, zd));
+        let mut plants = self.simd.run(
+            #[inline(always)]
+            || m.reduced_batch(&batch, z, zd),
+        );
         let mut redraws = [0; LANES];
         for l in 0..LANES {
             if !live[l] {
@@ -171,13 +187,18 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
             m: Germ::new(ensemble, sigma.sigma_m),
             c: Germ::new(ensemble, sigma.sigma_c),
             e: Germ::new(ensemble, sigma.sigma_e),
+            g: sigma.sigma_g.map(GravityGerm::new),
         }
     }
 }
 
 /// Draws the germs `all` of a batch, in order, into `drawn`.
 #[inline(always)]
-fn draw_germs<const N: usize>(all: [&Germ<N>; 3], streams: &mut rng::Streams, drawn: &mut GermFactors<N>) {
+fn draw_germs<const N: usize>(
+    all: [&Germ<N>; 3],
+    streams: &mut rng::Streams,
+    drawn: &mut [Option<GermFactor<N, Lanes>>; 3],
+) {
     for (germ, batch) in all.iter().zip(drawn) {
         if let Some(batch) = batch {
             germ.draw_lanes(streams, batch);

@@ -29,18 +29,18 @@ use nalgebra::SVector;
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
-use crate::control::reference;
+use crate::control::{reference, reference_acceleration};
 use crate::lanes::{LANES, Lanes, Real, Simd};
 use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
-use crate::plan::Plan;
+use crate::plan::{Controller, Plan};
 use crate::rng::{self, Purpose};
 use crate::stats::{Extent, Series, StepStats, Summary, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
 use buffer::SampleBuffer;
 use draw::Perturbed;
-use step::{Germs, Plants, closed_loop};
+use step::{Germs, Law, Plants, closed_loop};
 
-pub use calibration::{dispersion, dispersions};
+pub use calibration::{dispersion, dispersions, gravity_dispersion};
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
 /// size; small enough that a few hundred samples still split evenly over
@@ -395,9 +395,17 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
         let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
         let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
-        let gains = (&self.kp, &self.kd);
-        let (z_next, zd_next, cond, regular) =
-            self.simd.run(|| closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), gains, dt));
+        let zdd_ref = match self.plan.task.controller {
+            Controller::ComputedTorque => {
+                reference_acceleration(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt).into()
+            }
+            _ => [0.0; N],
+        };
+        let law = Law { controller: self.plan.task.controller, kp: &self.kp, kd: &self.kd, zdd_ref };
+        let (z_next, zd_next, cond, regular) = self.simd.run(
+            #[inline(always)]
+            || closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt),
+        );
         let integrate = k < self.plan.task.steps as u64;
         let metrics = self.values - 1;
         std::array::from_fn(|l| {
@@ -432,10 +440,26 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     ) -> Plants<N> {
         let m = self.mechanism;
         if series != Series::Parametric {
-            let plant = self.simd.run(|| m.reduced_batch(&self.nominal_batch, z, zd));
-            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES] };
+            let plant = self.simd.run(
+                #[inline(always)]
+                || m.reduced_batch(&self.nominal_batch, z, zd),
+            );
+            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES], control: None };
         }
-        let (e, e_closes) = self.simd.run(|| m.input_matrix_batch(&self.nominal_batch, z));
+        // A law beyond PD needs the whole nominal model at the state, not only `E~`.
+        let (e, e_closes, control) = if self.plan.task.controller == Controller::Pd {
+            let (e, e_closes) = self.simd.run(
+                #[inline(always)]
+                || m.input_matrix_batch(&self.nominal_batch, z),
+            );
+            (e, e_closes, None)
+        } else {
+            let nominal = self.simd.run(
+                #[inline(always)]
+                || m.reduced_batch(&self.nominal_batch, z, zd),
+            );
+            (nominal.e, nominal.closes, Some(nominal))
+        };
         let (plant, redraws) = if once.is_empty() {
             let index = std::array::from_fn(|l| (first + l) as u64);
             self.draw_plants(&self.parametric_key, index, k, each, (z, zd), live)
@@ -444,9 +468,15 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             // A robot drawn once reports its redraws at step 0, when it was drawn.
             let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
             let batch = m.batch(sets);
-            (self.simd.run(|| m.reduced_batch(&batch, z, zd)), redraws)
+            (
+                self.simd.run(
+                    #[inline(always)]
+                    || m.reduced_batch(&batch, z, zd),
+                ),
+                redraws,
+            )
         };
-        Plants { e, e_closes, plant, redraws }
+        Plants { e, e_closes, plant, redraws, control }
     }
 }
 

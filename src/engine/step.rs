@@ -1,12 +1,13 @@
 //! One step of the closed loop for a batch of samples (docs/model.md
-//! section 4): the PD law on the nominal `E~`, the plant's load (nominal,
-//! drawn, or perturbed by factored germs), and the integrator.
+//! section 4): the control law on the nominal model, the plant's load
+//! (nominal, drawn, or perturbed by factored germs), and the integrator.
 
-use crate::control::{pd_law, semi_implicit_euler};
+use crate::control::{pd_demand, semi_implicit_euler, through_input};
 use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
 use crate::lanes::{LANES, Lanes, Real};
 use crate::mechanism::ReducedBatch;
-use crate::wishart::{Germ, GermFactor};
+use crate::plan::Controller;
+use crate::wishart::{Germ, GermFactor, GravityGerm};
 
 /// The plants of a batch at one step, with what the controller needs.
 pub(super) struct Plants<const N: usize> {
@@ -18,6 +19,16 @@ pub(super) struct Plants<const N: usize> {
     pub(super) plant: ReducedBatch<N>,
     /// Truncation redraws of each lane's drawn robot.
     pub(super) redraws: [u32; LANES],
+    /// The nominal model at each lane's state where the plant is a drawn
+    /// robot and the law needs more than `E~` (elsewhere the plant is nominal).
+    pub(super) control: Option<ReducedBatch<N>>,
+}
+
+impl<const N: usize> Plants<N> {
+    /// The nominal `M~`, `C~` and `g` at each lane's state, for the law.
+    fn nominal(&self) -> &ReducedBatch<N> {
+        self.control.as_ref().unwrap_or(&self.plant)
+    }
 }
 
 /// The germ samplers of one step.
@@ -25,12 +36,23 @@ pub(super) struct Germs<const N: usize> {
     pub(super) m: Germ<N>,
     pub(super) c: Germ<N>,
     pub(super) e: Germ<N>,
+    /// `None` for a mechanism without gravity.
+    pub(super) g: Option<GravityGerm>,
+}
+
+/// The control law of a step: which one, its gains, and the reference's
+/// acceleration (computed torque feeds it forward).
+pub(super) struct Law<'a, const N: usize> {
+    pub(super) controller: Controller,
+    pub(super) kp: &'a [f64; N],
+    pub(super) kd: &'a [f64; N],
+    pub(super) zdd_ref: [f64; N],
 }
 
 /// The coordinates and rates of a batch, and their errors from the reference.
 pub(super) type Pair<const N: usize> = ([Lanes; N], [Lanes; N]);
 
-/// One step of the closed loop for a batch: the PD law on the nominal `E~`,
+/// One step of the closed loop for a batch: the law on the nominal model,
 /// the plant's load, and the integrator. Returns the next coordinates and
 /// rates, cond(E~), and whether each lane's step exists (regular `E~`,
 /// positive definite `M~`).
@@ -40,12 +62,26 @@ pub(super) fn closed_loop<const N: usize>(
     factors: Option<&GermFactors<N>>,
     (z, zd): Pair<N>,
     (error, error_rate): Pair<N>,
-    (kp, kd): (&[f64; N], &[f64; N]),
+    law: &Law<N>,
     dt: f64,
 ) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
     // The controller knows only the nominal robot.
     let e_lu = Lu::of(&plants.e);
-    let (tau, cond, regular) = pd_law(&e_lu, &plants.e, kp, kd, &error, &error_rate);
+    let pd = pd_demand(law.kp, law.kd, &error, &error_rate);
+    let demand = match law.controller {
+        Controller::Pd => pd,
+        Controller::PdGravity => {
+            let g = &plants.nominal().g;
+            std::array::from_fn(|i| pd[i] + g[i])
+        }
+        Controller::ComputedTorque => {
+            let nominal = plants.nominal();
+            let acceleration = std::array::from_fn(|i| pd[i] + Lanes::splat(law.zdd_ref[i]));
+            let (inertial, rates) = (mul_rows(&nominal.m, &acceleration), mul_rows(&nominal.c, &zd));
+            std::array::from_fn(|i| inertial[i] + rates[i] + nominal.g[i])
+        }
+    };
+    let (tau, cond, regular) = through_input(&e_lu, &plants.e, &demand);
     let (mass, force, positive) = match factors {
         Some(factors) => random_load(&plants.plant, &e_lu, factors, &tau, &zd),
         None => plant_load(&plants.plant, &tau, &zd),
@@ -56,20 +92,25 @@ pub(super) fn closed_loop<const N: usize>(
     (z_next, zd_next, cond, Lanes::and(regular, positive))
 }
 
-/// The germ factors of `A_M`, `A_C`, `A_E` for a batch; `None` for an identity germ.
-pub(super) type GermFactors<const N: usize> = [Option<GermFactor<N, Lanes>>; 3];
+/// The germ factors of a batch: `A_M`, `A_C`, `A_E`, then the gravity
+/// germ's diagonal; `None` for an identity germ.
+pub(super) struct GermFactors<const N: usize> {
+    pub(super) matrices: [Option<GermFactor<N, Lanes>>; 3],
+    pub(super) gravity: Option<[Lanes; N]>,
+}
 
 /// What the integrator needs of a batch of plants, `M~ zdd = force`: the
-/// Cholesky factor of `M~`, the force `E~ tau - C~ zd`, and whether `M~` is
-/// positive definite.
+/// Cholesky factor of `M~`, the force `E~ tau - C~ zd - g`, and whether
+/// `M~` is positive definite.
 type Load<const N: usize> = (Square<Lanes, N>, [Lanes; N], [bool; LANES]);
 
-/// The load of plants used as they are.
+/// The load of plants used as they are. (A built-in's `g` is an exact
+/// zero: subtracting it changes no bit of its force.)
 #[inline(always)]
 fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[Lanes; N]) -> Load<N> {
     let (mass, positive) = cholesky_rows(&plant.m);
     let (e_tau, c_zd) = (mul_rows(&plant.e, tau), mul_rows(&plant.c, zd));
-    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i]), positive)
+    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i] - plant.g[i]), positive)
 }
 
 /// The random-matrix plant (docs/model.md Eq. 15, 16), `M = L A_M Lᵀ`,
@@ -82,10 +123,11 @@ fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[L
 fn random_load<const N: usize>(
     nominal: &ReducedBatch<N>,
     e_lu: &Lu<N, Lanes>,
-    [a_m, a_c, a_e]: &GermFactors<N>,
+    factors: &GermFactors<N>,
     tau: &[Lanes; N],
     zd: &[Lanes; N],
 ) -> Load<N> {
+    let [a_m, a_c, a_e] = &factors.matrices;
     let (l, positive) = cholesky_rows(&nominal.m);
     let (mass, positive) = match a_m {
         None => (l, positive),
@@ -105,5 +147,9 @@ fn random_load<const N: usize>(
         None => mul_rows(&nominal.e, tau),
         Some(a) => e_lu.pl_times(&a.apply(&e_lu.u_times(tau))),
     };
-    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i]), positive)
+    let g: [Lanes; N] = match &factors.gravity {
+        None => nominal.g,
+        Some(a) => std::array::from_fn(|i| a[i] * nominal.g[i]),
+    };
+    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i] - g[i]), positive)
 }

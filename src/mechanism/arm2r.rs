@@ -109,7 +109,7 @@ impl Dynamics<2> for Arm2r {
         let i2 = k * p[M + 1] * p[L + 1] * p[L + 1];
         let (m, c) = chain_blocks(p[L], p[M], p[M + 1], p[A], p[A + 1], i1, i2, (z[1].cos(), z[1].sin()), zd[0], zd[1]);
         let block = |b: [[f64; 2]; 2]| Matrix2::new(b[0][0], b[0][1], b[1][0], b[1][1]);
-        Some(Reduced { m: block(m), c: block(c), e: Matrix2::identity() })
+        Some(Reduced { m: block(m), c: block(c), e: Matrix2::identity(), g: Vector2::zeros() })
     }
 
     fn target(&self, p: &[f64; COUNT], z_end: &Vector2<f64>) -> Pose {

@@ -26,9 +26,11 @@
 
 mod arm2r;
 mod prrr3;
+pub mod urdf;
 
 pub use arm2r::Arm2r;
 pub use prrr3::Prrr3;
+pub use urdf::{Serial, Urdf};
 
 use std::fmt;
 
@@ -95,12 +97,19 @@ impl ParamDef {
     }
 }
 
-/// The reduced equations of motion at one state: `M~ zdd + C~ zd = E~ tau`.
+/// The reduced equations of motion at one state: `M~ zdd + C~ zd + g = E~ tau`.
+///
+/// `C~` is everything proportional to the rates (a serial robot's viscous
+/// joint damping `D` included: its `C~` is `C + D`), and `g` the torques
+/// that depend on the pose alone. The built-ins are horizontal and have no
+/// gravity: their `g` is zero, and subtracting an exact zero leaves every
+/// force bit for bit as it was.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reduced<const N: usize> {
     pub m: SMatrix<f64, N, N>,
     pub c: SMatrix<f64, N, N>,
     pub e: SMatrix<f64, N, N>,
+    pub g: SVector<f64, N>,
 }
 
 /// The reduced matrices of a batch of samples, as rows of [`Lanes`]: lane
@@ -111,6 +120,7 @@ pub struct ReducedBatch<const N: usize> {
     pub m: Square<Lanes, N>,
     pub c: Square<Lanes, N>,
     pub e: Square<Lanes, N>,
+    pub g: [Lanes; N],
     pub closes: [bool; LANES],
 }
 
@@ -121,6 +131,7 @@ impl<const N: usize> ReducedBatch<N> {
             m: [[Lanes::zero(); N]; N],
             c: [[Lanes::zero(); N]; N],
             e: [[Lanes::zero(); N]; N],
+            g: [Lanes::zero(); N],
             closes: [false; LANES],
         };
         for (j, r) in lanes.iter().enumerate() {
@@ -132,7 +143,12 @@ impl<const N: usize> ReducedBatch<N> {
     /// Lane `j`, if its loops close.
     pub fn get(&self, j: usize) -> Option<Reduced<N>> {
         let lane = |a: &Square<Lanes, N>| SMatrix::from_fn(|r, c| a[r][c].0[j]);
-        self.closes[j].then(|| Reduced { m: lane(&self.m), c: lane(&self.c), e: lane(&self.e) })
+        self.closes[j].then(|| Reduced {
+            m: lane(&self.m),
+            c: lane(&self.c),
+            e: lane(&self.e),
+            g: SVector::from_fn(|r, _| self.g[r].0[j]),
+        })
     }
 
     /// Puts `r` in lane `j`; `None` marks the lane as not closing.
@@ -140,6 +156,7 @@ impl<const N: usize> ReducedBatch<N> {
         self.closes[j] = r.is_some();
         if let Some(r) = r {
             for row in 0..N {
+                self.g[row].0[j] = r.g[row];
                 for col in 0..N {
                     self.m[row][col].0[j] = r.m[(row, col)];
                     self.c[row][col].0[j] = r.c[(row, col)];
@@ -174,6 +191,19 @@ pub trait Mechanism: Send + Sync + fmt::Debug {
     /// the order of [`crate::stats::StepSummary::metrics`]. A metric named
     /// `e_x` (and `e_phi`, where there is one) feeds the run summary.
     fn metric_names(&self) -> Vec<String>;
+
+    /// Whether the robot's equations have a gravity term `g` (the built-ins
+    /// are horizontal: they have none, and refuse a gravity dispersion).
+    fn has_gravity(&self) -> bool {
+        false
+    }
+
+    /// Why the robot with flat parameters `p` cannot be at `z`, or `None`
+    /// where [`Mechanism::closes_at`] holds: what validation says of a task pose.
+    fn pose_refusal(&self, p: &[f64], z: &[f64]) -> Option<String> {
+        (!self.closes_at(p, z))
+            .then(|| format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", self.name()))
+    }
 
     /// Number of independent coordinates (and of actuators).
     fn dof(&self) -> usize {
@@ -310,6 +340,12 @@ impl<M: Mechanism> Mechanism for Lanewise<M> {
     fn metric_names(&self) -> Vec<String> {
         self.0.metric_names()
     }
+    fn has_gravity(&self) -> bool {
+        self.0.has_gravity()
+    }
+    fn pose_refusal(&self, p: &[f64], z: &[f64]) -> Option<String> {
+        self.0.pose_refusal(p, z)
+    }
 }
 
 impl<M: Dynamics<N>, const N: usize> Dynamics<N> for Lanewise<M> {
@@ -396,6 +432,8 @@ pub trait Visit {
 pub enum AnyMechanism {
     Prrr3(Prrr3),
     Arm2r(Lanewise<Arm2r>),
+    /// A serial robot read from URDF (`mechanism.kind = "urdf"`).
+    Urdf(Urdf),
 }
 
 impl AnyMechanism {
@@ -422,6 +460,7 @@ impl AnyMechanism {
         match self {
             AnyMechanism::Prrr3(m) => m,
             AnyMechanism::Arm2r(m) => m,
+            AnyMechanism::Urdf(m) => m.describe(),
         }
     }
 
@@ -431,6 +470,7 @@ impl AnyMechanism {
         match self {
             AnyMechanism::Prrr3(m) => v.visit::<Prrr3, 4>(m),
             AnyMechanism::Arm2r(m) => v.visit::<Lanewise<Arm2r>, 2>(m),
+            AnyMechanism::Urdf(u) => urdf::with_serial!(u, m, N => v.visit::<Lanewise<Serial<N>>, N>(m.as_ref())),
         }
     }
 }
@@ -456,6 +496,12 @@ impl Mechanism for AnyMechanism {
     }
     fn metric_names(&self) -> Vec<String> {
         self.describe().metric_names()
+    }
+    fn has_gravity(&self) -> bool {
+        self.describe().has_gravity()
+    }
+    fn pose_refusal(&self, p: &[f64], z: &[f64]) -> Option<String> {
+        self.describe().pose_refusal(p, z)
     }
 }
 

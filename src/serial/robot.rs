@@ -88,6 +88,38 @@ impl<const N: usize> SerialRobot<N> {
         self.gravity
     }
 
+    /// The robot with the random-variable parameters `values` (the order of
+    /// [`Chain::parameters`]: per body mass, com x y z, inertia xx yy zz;
+    /// then per joint origin x y z), or `None` when they are not a physical
+    /// robot (a mass ≤ 0, an inertia not positive definite or failing the
+    /// triangle inequality). The same robot, bit for bit, as
+    /// `SerialRobot::new(&chain.with_values(values)?, gravity)`, without
+    /// cloning the chain's names: the parametric model builds one per draw.
+    pub fn with_values(&self, values: &[f64]) -> Option<SerialRobot<N>> {
+        assert_eq!(values.len(), 10 * N, "a parameter set of {N} joints has {} values", 10 * N);
+        let mut robot = *self;
+        for i in 0..N {
+            let v = &values[7 * i..7 * i + 7];
+            if !(v[0] > 0.0) || !v[0].is_finite() {
+                return None;
+            }
+            robot.mass[i] = v[0];
+            robot.com[i] = Vector3::new(v[1], v[2], v[3]);
+            for a in 0..3 {
+                robot.inertia[i][(a, a)] = v[4 + a];
+            }
+            if super::chain::unphysical_inertia(&robot.inertia[i]).is_some() {
+                return None;
+            }
+            robot.body_inertia[i] = spatial_inertia(robot.mass[i], &robot.com[i], &robot.inertia[i]);
+        }
+        for i in 0..N {
+            let v = &values[7 * N + 3 * i..7 * N + 3 * i + 3];
+            robot.origin_position[i] = Vector3::new(v[0], v[1], v[2]);
+        }
+        Some(robot)
+    }
+
     /// The frame of body `i` in the base frame after joint `i` moved by `q`.
     fn body_placement(&self, parent: &Placement, i: usize, q: f64) -> (Placement, Vector3<f64>) {
         let joint = parent.then(&Placement { position: self.origin_position[i], rotation: self.origin_rotation[i] });

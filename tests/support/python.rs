@@ -1,5 +1,7 @@
 //! Python for Rust tests: finds `python3`, makes sure the pinned packages of
-//! `python/requirements.txt` are importable, and runs scripts with them.
+//! `python/requirements.txt` are importable, and runs scripts with them;
+//! [`package`] also builds and installs the `rmuq` package into a virtual
+//! environment under target/, as a user's `pip install ./python` would.
 //!
 //! Packages already installed (as `.ci/run` does) are used as they are;
 //! otherwise they are installed once from PyPI with
@@ -163,4 +165,66 @@ fn install(python: &Python) -> Result<(), String> {
     }
     let _ = std::fs::remove_dir_all(&target);
     std::fs::rename(&staging, &target).map_err(|e| format!("moving {} into place: {e}", staging.display()))
+}
+
+/// Where the package's virtual environment lives.
+pub fn venv_dir() -> PathBuf {
+    workspace_root().join("target/python-venv")
+}
+
+/// A virtual environment with the pinned packages and the `rmuq` package
+/// itself, built from `python/` by maturin as `pip install ./python` builds
+/// it (made once per test process; pip reinstalls the package every time, so
+/// a test never runs an extension older than the sources).
+pub fn package() -> Python {
+    static READY: OnceLock<Result<Python, String>> = OnceLock::new();
+    READY.get_or_init(install_package).clone().unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn install_package() -> Result<Python, String> {
+    let system = find_python3()?;
+    let venv = venv_dir();
+    let exe = venv.join("bin/python");
+    if !exe.is_file() {
+        step(Command::new(&system).args(["-m", "venv"]).arg(&venv), "creating the virtual environment")?;
+    }
+    let pip = || {
+        let mut c = Command::new(&exe);
+        c.args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-input"]);
+        c
+    };
+    step(pip().args(["--only-binary=:all:", "-r"]).arg(requirements()), "installing python/requirements.txt")?;
+    // The build tools come from the pins just installed (no isolated build
+    // environment to download, maturin found on the venv's PATH), and the
+    // build shares the workspace's target directory, whose compiled
+    // dependencies it reuses (the cargo that runs this test holds no lock
+    // on it while tests run).
+    let mut path = vec![venv.join("bin")];
+    path.extend(std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default());
+    step(
+        pip()
+            .args(["--no-build-isolation", "--no-deps", "--force-reinstall"])
+            .arg(workspace_root().join("python"))
+            .env("PATH", std::env::join_paths(path).map_err(|e| e.to_string())?)
+            .env("MATURIN_PEP517_ARGS", "--profile dev")
+            // A one-off build: incremental state would only grow target/ (and
+            // an interrupted incremental build has left unlinkable objects).
+            .env("CARGO_INCREMENTAL", "0")
+            .env("CARGO_TARGET_DIR", workspace_root().join("target")),
+        "building and installing the rmuq package (pip install ./python)",
+    )?;
+    Ok(Python { exe, path: Vec::new() })
+}
+
+fn step(command: &mut Command, what: &str) -> Result<(), String> {
+    let output = command.output().map_err(|e| format!("{what}: {e}"))?;
+    if output.status.success() {
+        return Ok(());
+    }
+    Err(format!(
+        "{what} failed ({}):\n--- stdout\n{}\n--- stderr\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    ))
 }

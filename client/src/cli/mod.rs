@@ -6,6 +6,7 @@
 //! single line and an exit code.
 
 mod connect;
+mod evaluate;
 mod manage;
 mod model;
 mod plot;
@@ -60,6 +61,8 @@ pub struct Global {
 pub enum Command {
     /// Run a study to the end and write stats.csv, schedule.csv, summary.json and figures into a directory.
     Run(RunArgs),
+    /// Run a batch of designs over one base study (common random numbers) and print each design's figures as CSV.
+    Evaluate(EvaluateArgs),
     /// Queue a study on the server and print its id.
     Submit {
         /// The study file (TOML).
@@ -136,6 +139,27 @@ pub struct RunArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// The base study file (TOML).
+    pub study: PathBuf,
+    /// The designs (CSV): a header of dotted field names (task.kp, mechanism.parameters.l1), one row per
+    /// design, each cell a JSON value ("[20, 20, 20, 20]" quoted for a vector), empty to keep the base's.
+    pub designs: PathBuf,
+    /// Also write evaluation.csv and design-K/summary.json into this directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run in this process instead of on a server.
+    #[arg(long)]
+    pub local: bool,
+    /// Engine worker threads of a local run or an embedded server (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Data directory of an embedded server (as for `run`).
+    #[arg(long, value_name = "DIR", env = "RMUQ_DATA_DIR")]
+    pub data_dir: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
 pub struct PlotArgs {
     /// An output directory of `rmuq run`, or the id of a study on the server.
     pub source: String,
@@ -190,6 +214,7 @@ pub fn execute(cli: Cli) -> Result<()> {
     let g = &cli.global;
     match cli.command {
         Command::Run(args) => run::run(g, &args),
+        Command::Evaluate(args) => evaluate::evaluate(g, &args),
         Command::Plot(args) => plot::plot(g, &args),
         Command::Model(args) => model::model(&args),
         Command::Submit { study, priority, request_id } => block_on(manage::submit(g, &study, priority, request_id)),

@@ -30,7 +30,7 @@ use sqlx::sqlite::{
 
 use super::{
     ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow,
-    TokenRow,
+    TokenRow, study_row, window_row,
 };
 
 /// A [`Store`] in a SQLite database file.
@@ -140,29 +140,6 @@ fn lock(db: &Path) -> Result<File, StoreError> {
     }
 }
 
-fn state_of(value: i32) -> Result<State, StoreError> {
-    State::try_from(value).map_err(|_| StoreError::BadState(value))
-}
-
-fn row_of(r: &SqliteRow) -> Result<StudyRow, StoreError> {
-    Ok(StudyRow {
-        id: r.try_get("id")?,
-        owner: r.try_get("owner")?,
-        state: state_of(r.try_get("state")?)?,
-        priority: r.try_get("priority")?,
-        request_id: r.try_get("request_id")?,
-        spec: r.try_get("spec")?,
-        create_time: r.try_get("create_time")?,
-        start_time: r.try_get("start_time")?,
-        end_time: r.try_get("end_time")?,
-        steps_done: r.try_get::<i64, _>("steps_done")? as u64,
-        total_steps: r.try_get::<i64, _>("total_steps")? as u64,
-        attempts: r.try_get::<i64, _>("attempts")? as u32,
-        error: r.try_get("error")?,
-        summary: r.try_get("summary")?,
-    })
-}
-
 const TOKEN_COLUMNS: &str = "id, owner, admin, create_time, revoke_time";
 
 fn token_of(r: &SqliteRow) -> Result<TokenRow, StoreError> {
@@ -175,18 +152,10 @@ fn token_of(r: &SqliteRow) -> Result<TokenRow, StoreError> {
     })
 }
 
-fn window_of(r: &SqliteRow) -> Result<StoredWindow, StoreError> {
-    Ok(StoredWindow {
-        first_step: r.try_get::<i64, _>("first_step")? as u64,
-        end_step: r.try_get::<i64, _>("end_step")? as u64,
-        body: r.try_get("body")?,
-    })
-}
-
 impl SqliteStore {
     async fn get_row(&self, id: StudyId) -> Result<Option<StudyRow>, StoreError> {
         let sql = sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE id = ?1"));
-        sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?.as_ref().map(row_of).transpose()
+        sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?.as_ref().map(study_row).transpose()
     }
 
     async fn existing(&self, id: StudyId) -> Result<StudyRow, StoreError> {
@@ -212,7 +181,7 @@ impl Store for SqliteStore {
                 .bind(new.total_steps as i64)
                 .fetch_one(&self.pool)
                 .await?;
-            row_of(&row)
+            study_row(&row)
         })
     }
 
@@ -225,7 +194,7 @@ impl Store for SqliteStore {
             let sql =
                 sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE owner = ?1 AND request_id = ?2"));
             let row = sqlx::query(sql).bind(owner).bind(request_id).fetch_optional(&self.pool).await?;
-            row.as_ref().map(row_of).transpose()
+            row.as_ref().map(study_row).transpose()
         })
     }
 
@@ -243,7 +212,7 @@ impl Store for SqliteStore {
                 .bind(i64::from(q.limit))
                 .fetch_all(&self.pool)
                 .await?;
-            rows.iter().map(row_of).collect()
+            rows.iter().map(study_row).collect()
         })
     }
 
@@ -253,7 +222,7 @@ impl Store for SqliteStore {
                 sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE state IN (?1, ?2) ORDER BY id ASC"));
             let rows =
                 sqlx::query(sql).bind(State::Queued as i32).bind(State::Running as i32).fetch_all(&self.pool).await?;
-            rows.iter().map(row_of).collect()
+            rows.iter().map(study_row).collect()
         })
     }
 
@@ -311,7 +280,7 @@ impl Store for SqliteStore {
             .bind(i64::from(limit))
             .fetch_all(&self.pool)
             .await?;
-            rows.iter().map(window_of).collect()
+            rows.iter().map(window_row).collect()
         })
     }
 
@@ -323,7 +292,7 @@ impl Store for SqliteStore {
                     .bind(first_step as i64)
                     .fetch_optional(&self.pool)
                     .await?;
-            row.as_ref().map(window_of).transpose()
+            row.as_ref().map(window_row).transpose()
         })
     }
 
@@ -420,6 +389,8 @@ impl Store for SqliteStore {
     }
 }
 
+/// What every backend must do is tested on both in
+/// `server/tests/server/store_conformance.rs`; here, what only SQLite has.
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -439,48 +410,6 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
         (dir, store)
-    }
-
-    #[tokio::test]
-    async fn a_study_goes_through_its_life_and_survives_reopening() {
-        let (dir, store) = store().await;
-        let row = store.insert(new_study("ann", "r1")).await.unwrap();
-        assert_eq!((row.state, row.attempts, row.steps_done), (State::Queued, 0, 0));
-        let row = store.start(row.id, 7).await.unwrap();
-        assert_eq!((row.state, row.attempts, row.start_time), (State::Running, 1, Some(7)));
-        for (a, b) in [(0, 4), (4, 8), (8, 11)] {
-            store.put_window(row.id, StoredWindow { first_step: a, end_step: b, body: vec![a as u8] }).await.unwrap();
-        }
-        let from5 = store.windows(row.id, 5, 10).await.unwrap();
-        assert_eq!(from5.iter().map(|w| w.first_step).collect::<Vec<_>>(), vec![4, 8]);
-        assert_eq!(store.windows(row.id, 0, 1).await.unwrap().len(), 1);
-        assert_eq!(store.window_at(row.id, 8).await.unwrap().unwrap().body, vec![8]);
-        store.close().await.unwrap();
-
-        let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
-        let unfinished = store.unfinished().await.unwrap();
-        assert_eq!(unfinished.len(), 1);
-        assert_eq!(unfinished[0].steps_done, 11);
-        assert_eq!(store.by_request_id("ann", "r1").await.unwrap().unwrap().id, row.id);
-        assert!(store.by_request_id("bob", "r1").await.unwrap().is_none());
-        store.finish(row.id, Outcome::Succeeded(vec![9]), 8).await.unwrap();
-        let done = store.get(row.id).await.unwrap().unwrap();
-        assert_eq!((done.state, done.summary, done.end_time), (State::Succeeded, Some(vec![9]), Some(8)));
-        assert!(store.unfinished().await.unwrap().is_empty());
-        assert!(store.delete(row.id).await.unwrap());
-        assert!(!store.delete(row.id).await.unwrap());
-        assert!(store.windows(row.id, 0, 10).await.unwrap().is_empty(), "windows go with their study");
-    }
-
-    #[tokio::test]
-    async fn request_ids_are_unique_per_owner_but_empty_ones_are_not_ids() {
-        let (_dir, store) = store().await;
-        store.insert(new_study("ann", "")).await.unwrap();
-        store.insert(new_study("ann", "")).await.unwrap();
-        store.insert(new_study("ann", "x")).await.unwrap();
-        assert!(store.insert(new_study("ann", "x")).await.is_err());
-        let bob = store.insert(new_study("bob", "x")).await.unwrap();
-        assert_eq!(store.by_request_id("bob", "x").await.unwrap().unwrap().id, bob.id);
     }
 
     #[tokio::test]
@@ -514,50 +443,5 @@ mod tests {
             1,
             "probes leave nothing"
         );
-    }
-
-    #[tokio::test]
-    async fn tokens_are_found_by_hash_until_revoked_and_stay_listed() {
-        let (dir, store) = store().await;
-        let new =
-            |hash: u8, owner: &str, admin| NewToken { hash: [hash; 32], owner: owner.into(), admin, create_time: 3 };
-        let ann = store.insert_token(new(1, "ann", false)).await.unwrap();
-        let root = store.insert_token(new(2, "ops", true)).await.unwrap();
-        assert!(store.insert_token(new(1, "eve", false)).await.is_err(), "a hash is unique");
-        assert_eq!(store.token_by_hash(&[1; 32]).await.unwrap(), Some(ann.clone()));
-        assert!(store.token_by_hash(&[2; 32]).await.unwrap().unwrap().admin);
-        assert_eq!(store.token_by_hash(&[9; 32]).await.unwrap(), None);
-        assert!(store.revoke_token(ann.id, 4).await.unwrap());
-        assert!(!store.revoke_token(ann.id, 5).await.unwrap(), "revoked once");
-        assert!(!store.revoke_token(99, 5).await.unwrap());
-        store.close().await.unwrap();
-        let store = SqliteStore::open(&dir.path().join("sub/rmuq.db")).await.unwrap();
-        let all = store.tokens().await.unwrap();
-        assert_eq!(
-            all.iter().map(|t| (t.id, t.revoke_time)).collect::<Vec<_>>(),
-            vec![(ann.id, Some(4)), (root.id, None)]
-        );
-    }
-
-    #[tokio::test]
-    async fn listing_pages_newest_first_with_filters() {
-        let (_dir, store) = store().await;
-        for i in 0..5 {
-            store.insert(new_study(if i % 2 == 0 { "ann" } else { "bob" }, "")).await.unwrap();
-        }
-        let page = |before, owner: Option<&str>| ListQuery {
-            before,
-            limit: 2,
-            state: Some(State::Queued),
-            owner: owner.map(Into::into),
-        };
-        let first = store.list(page(None, None)).await.unwrap();
-        assert_eq!(first.iter().map(|r| r.id).collect::<Vec<_>>(), vec![5, 4]);
-        let second = store.list(page(Some(4), None)).await.unwrap();
-        assert_eq!(second.iter().map(|r| r.id).collect::<Vec<_>>(), vec![3, 2]);
-        let ann = store.list(page(None, Some("ann"))).await.unwrap();
-        assert_eq!(ann.iter().map(|r| r.id).collect::<Vec<_>>(), vec![5, 3]);
-        let running = store.list(ListQuery { state: Some(State::Running), limit: 10, ..Default::default() });
-        assert!(running.await.unwrap().is_empty());
     }
 }

@@ -20,7 +20,13 @@ import grpc_tools
 from grpc_health.v1 import health_pb2, health_pb2_grpc
 from grpc_tools import protoc
 
-PROTOS = ["rmuq/v1/study.proto", "rmuq/v1/stats.proto", "rmuq/v1/studies.proto", "google/rpc/status.proto"]
+PROTOS = [
+    "rmuq/v1/study.proto",
+    "rmuq/v1/stats.proto",
+    "rmuq/v1/evaluation.proto",
+    "rmuq/v1/studies.proto",
+    "google/rpc/status.proto",
+]
 
 
 def generate(proto_dir, out):

@@ -312,6 +312,59 @@ async fn connections_that_never_speak_cost_only_their_slot() {
     server.handle.shutdown().await;
 }
 
+/// Fast pings and a short idle timeout, so that the test waits seconds.
+fn quick_idle(config: &mut rmuq_server::Config) {
+    config.transport.keepalive_interval_seconds = 0.2;
+    config.transport.keepalive_timeout_seconds = 0.3;
+    config.transport.idle_timeout_seconds = 1.0;
+}
+
+#[tokio::test]
+async fn a_silent_connection_is_closed_after_the_idle_timeout() {
+    use tokio::io::AsyncReadExt;
+    let server = TestServer::start(quick_idle).await;
+    let mut tcp = tokio::net::TcpStream::connect(server.handle.tcp_addr().unwrap()).await.unwrap();
+    let mut unix = tokio::net::UnixStream::connect(server.handle.socket().unwrap()).await.unwrap();
+    let started = Instant::now();
+    let mut sink = Vec::new();
+    // The server closes: the read ends (EOF or reset) instead of waiting for ever.
+    let tcp_closed = tokio::time::timeout(Duration::from_secs(20), tcp.read_to_end(&mut sink)).await;
+    let unix_closed = tokio::time::timeout(Duration::from_secs(20), unix.read_to_end(&mut sink)).await;
+    assert!(tcp_closed.is_ok(), "a silent TCP connection stayed open");
+    assert!(unix_closed.is_ok(), "a silent Unix connection stayed open");
+    assert!(started.elapsed() >= Duration::from_secs(1), "closed before the idle timeout");
+    server.handle.shutdown().await;
+}
+
+#[tokio::test]
+async fn a_quiet_but_healthy_client_keeps_its_connection() {
+    let server = TestServer::start(quick_idle).await;
+    let connects = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let addr = server.handle.tcp_addr().unwrap();
+    let counted = connects.clone();
+    let channel =
+        tonic::transport::Endpoint::from_shared(server.url())
+            .unwrap()
+            .connect_with_connector(tower::service_fn(move |_| {
+                counted.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                async move {
+                    Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(tokio::net::TcpStream::connect(addr).await?))
+                }
+            }))
+            .await
+            .unwrap();
+    let mut client = StudiesClient::with_interceptor(channel, Bearer);
+    for _ in 0..2 {
+        let missing = client.get_study(from("ann", get_request("studies/1"))).await.unwrap_err();
+        assert_eq!(missing.code(), Code::NotFound);
+        // Three idle timeouts without a call: the client's answers to the
+        // server's pings are what keep the connection open.
+        tokio::time::sleep(Duration::from_secs(3)).await;
+    }
+    assert_eq!(connects.load(std::sync::atomic::Ordering::SeqCst), 1, "the connection was cut and remade");
+    server.handle.shutdown().await;
+}
+
 #[tokio::test]
 async fn plaintext_off_loopback_needs_the_loud_flag() {
     let dir = tempfile::tempdir().unwrap();

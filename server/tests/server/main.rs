@@ -2,6 +2,7 @@
 //! sockets: each test starts its own server on port 0, with its socket and
 //! database in a temporary directory.
 
+mod postgres;
 mod support;
 
 #[path = "../../../tests/support/python.rs"]
@@ -11,10 +12,12 @@ mod bounds;
 mod create_watch;
 mod identity;
 mod python_client;
+mod python_package;
 mod requests;
 mod restart;
 mod scheduling;
 mod services;
+mod store_conformance;
 mod store_failures;
 mod tls;
 mod validation;

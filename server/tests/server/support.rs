@@ -13,8 +13,7 @@ use std::time::Duration;
 use rmuq::{RunSummary, Window};
 use rmuq_proto::StudiesClient;
 use rmuq_proto::v1::{self, watch_study_response::Event};
-use rmuq_server::store::sqlite::SqliteStore;
-use rmuq_server::store::{NewToken, Store};
+use rmuq_server::store::{Location, NewToken};
 use rmuq_server::{Config, ServerHandle};
 use tonic::metadata::MetadataValue;
 use tonic::service::Interceptor;
@@ -33,9 +32,9 @@ pub fn token_of(owner: &str) -> String {
     format!("rmuq_{}", hash.iter().map(|b| format!("{b:02x}")).collect::<String>())
 }
 
-/// Stores the tokens of [`OWNERS`] in the database at `db`.
+/// Stores the tokens of [`OWNERS`] in the database `db` (a file or a URL).
 pub async fn store_tokens(db: &Path) {
-    let store = SqliteStore::open(db).await.unwrap();
+    let store = Location::of(db).open().await.unwrap();
     for owner in OWNERS {
         let hash = rmuq_server::token::hash(&token_of(owner));
         if store.token_by_hash(&hash).await.unwrap().is_none() {

@@ -98,6 +98,7 @@ async fn all_refusals_come_together_and_message_level_gaps_are_named() {
         mechanism: Some(v1::Mechanism {
             kind: None,
             parameters: [("l1".to_string(), v1::Numbers { value: None })].into(),
+            ..Default::default()
         }),
         ..Default::default()
     };

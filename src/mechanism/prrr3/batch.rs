@@ -4,7 +4,7 @@
 
 use super::Prrr3;
 use super::params::*;
-use crate::lanes::{LANES, Lanes, V2};
+use crate::lanes::{LANES, Lanes, Real, V2};
 use crate::mechanism::ReducedBatch;
 
 /// A 3-(P)RRR parameter set with the unit vectors of its fixed angles
@@ -67,7 +67,7 @@ pub(super) fn reduced_lanes(p: &PreparedOf<Lanes>, z: &[Lanes; 4], zd: &[Lanes; 
             m[row][col] = m[col][row];
         }
     }
-    ReducedBatch { m, c: r.c, e: r.e, closes: r.closes }
+    ReducedBatch { m, c: r.c, e: r.e, g: [Lanes::zero(); 4], closes: r.closes }
 }
 
 #[inline(always)]

@@ -102,7 +102,12 @@ impl Dynamics<4> for Prrr3 {
 
     fn reduced_with(&self, prepared: &Prepared, z: &Vector4<f64>, zd: &Vector4<f64>) -> Option<Reduced<4>> {
         let r = Self::reduced_of(prepared, &arr(z), &arr(zd));
-        r.closes.then(|| Reduced { m: matrix(&r.m, true), c: matrix(&r.c, false), e: matrix(&r.e, false) })
+        r.closes.then(|| Reduced {
+            m: matrix(&r.m, true),
+            c: matrix(&r.c, false),
+            e: matrix(&r.e, false),
+            g: Vector4::zeros(),
+        })
     }
 
     fn input_matrix_with(&self, prepared: &Prepared, z: &Vector4<f64>) -> Option<Matrix4<f64>> {

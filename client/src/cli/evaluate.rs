@@ -1,0 +1,173 @@
+//! `rmuq evaluate`: a batch of designs over one base study, in-process or on
+//! a server, printed as one line of figures per design and series.
+//!
+//! The designs file is CSV because that is what a spreadsheet or a design of
+//! experiments tool writes: the header names dotted study fields, each row
+//! is a design, each cell a value written as JSON (`20`, `"quintic"`, or a
+//! quoted list `"[20, 20, 20, 20]"` for a vector field), an empty cell
+//! leaves that field as the base study has it. A whole vector per cell,
+//! rather than a column per element, keeps one override per field: the
+//! core's rule (src/design.rs) sets whole fields, so a half-given vector
+//! could not be expressed.
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use rmuq::{Design, Limits, RunSummary};
+
+use super::connect::connect_or_embed;
+use super::{EvaluateArgs, Global};
+use crate::error::{Error, Result};
+use crate::progress::{Mode, Progress};
+use crate::study_file;
+
+pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
+    let (study, _) = study_file::load(&args.study)?;
+    let designs = read_designs(&args.designs)?;
+    let origin = args.designs.display().to_string();
+    let progress = Progress::new(Mode::detect(global.quiet));
+    let summaries = if args.local {
+        let plans = rmuq::design::prepare(&study, &designs, &Limits::default())
+            .map_err(|e| Error::invalid_study(&origin, &e))?;
+        let pool = rmuq::thread_pool(args.threads);
+        let batch = rmuq::evaluate(&plans, &pool, &AtomicBool::new(false), false)
+            .map_err(|e| Error::Cancelled(format!("the batch stopped: {e}")))?;
+        batch.into_iter().map(|e| e.summary).collect()
+    } else {
+        super::block_on(async {
+            let connection = connect_or_embed(global, args.data_dir.clone(), args.threads, &progress).await?;
+            let results = connection.client.evaluate(&study, &designs, false).await;
+            if let Some(embedded) = connection.embedded {
+                embedded.stop().await;
+            }
+            Ok::<_, Error>(results?.into_iter().map(|r| r.summary).collect::<Vec<_>>())
+        })?
+    };
+    let table = figures_csv(&summaries);
+    print!("{table}");
+    if let Some(dir) = &args.out {
+        write_out(dir, &table, &summaries)?;
+        progress.note(&format!("wrote {}: evaluation.csv, design-K/summary.json", dir.display()));
+    }
+    Ok(())
+}
+
+/// One row per design and series: the figures an objective is made of.
+fn figures_csv(summaries: &[RunSummary]) -> String {
+    let mut out = String::from(
+        "design,series,e_x_mean_integral,e_x_std_integral,final_e_x_mean,final_e_x_std,final_e_phi_mean,final_e_phi_std,lost\n",
+    );
+    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    for (k, summary) in summaries.iter().enumerate() {
+        for s in &summary.series {
+            out.push_str(&format!(
+                "{k},{},{},{},{},{},{},{},{}\n",
+                s.series.name(),
+                s.e_x_mean_integral,
+                s.e_x_std_integral,
+                opt(s.final_e_x_mean),
+                opt(s.final_e_x_std),
+                opt(s.final_e_phi_mean),
+                opt(s.final_e_phi_std),
+                s.lost
+            ));
+        }
+    }
+    out
+}
+
+fn write_out(dir: &Path, table: &str, summaries: &[RunSummary]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
+    let file = dir.join("evaluation.csv");
+    std::fs::write(&file, table).map_err(|e| Error::io(&file, "write", e))?;
+    for (k, summary) in summaries.iter().enumerate() {
+        let sub = dir.join(format!("design-{k}"));
+        std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, "create", e))?;
+        let file = sub.join("summary.json");
+        std::fs::write(&file, rmuq::report::summary_json(summary)).map_err(|e| Error::io(&file, "write", e))?;
+    }
+    Ok(())
+}
+
+/// The designs of a CSV file (see the module's doc).
+pub fn read_designs(path: &Path) -> Result<Vec<Design>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "read", e))?;
+    parse_designs(&path.display().to_string(), &text)
+}
+
+pub fn parse_designs(origin: &str, text: &str) -> Result<Vec<Design>> {
+    let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = rows.next() else {
+        return Err(Error::Invalid(format!("{origin}: empty; the first line names the fields (task.kp,task.kd)")));
+    };
+    let fields = cells(header).map_err(|e| Error::Invalid(format!("{origin}:1: {e}")))?;
+    if let Some(bad) = fields.iter().find(|f| f.trim().is_empty()) {
+        return Err(Error::Invalid(format!("{origin}:1: a column has no field name ({bad:?})")));
+    }
+    let mut designs = Vec::new();
+    for (line, row) in rows {
+        let at = |e: String| Error::Invalid(format!("{origin}:{}: {e}", line + 1));
+        let values = cells(row).map_err(at)?;
+        if values.len() != fields.len() {
+            return Err(at(format!("{} cells for {} fields", values.len(), fields.len())));
+        }
+        let pairs = fields.iter().zip(values).filter(|(_, v)| !v.trim().is_empty());
+        designs.push(pairs.map(|(f, v)| (f.trim().to_string(), v.trim().to_string())).collect());
+    }
+    if designs.is_empty() {
+        return Err(Error::Invalid(format!("{origin}: no designs (one row per design after the header)")));
+    }
+    rmuq::design::parse(designs).map_err(|e| Error::invalid_study(origin, &e))
+}
+
+/// The cells of one CSV line: commas separate, double quotes enclose a cell
+/// that holds commas, and `""` inside quotes is one quote.
+fn cells(line: &str) -> Result<Vec<String>, String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        let cell = out.last_mut().expect("one cell at least");
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                cell.push('"');
+            }
+            ('"', true) => quoted = false,
+            ('"', false) if cell.trim().is_empty() => quoted = true,
+            (',', false) => out.push(String::new()),
+            (c, _) => cell.push(c),
+        }
+    }
+    if quoted { Err("a quoted cell is not closed".into()) } else { Ok(out) }
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+
+    #[test]
+    fn a_csv_row_is_a_design_of_json_cells() {
+        let text = "task.kp,task.kd,task.trajectory\n\"[20, 20, 20, 20]\",4,\n10,,\"\"\"step\"\"\"\n";
+        let designs = parse_designs("d.csv", text).unwrap();
+        assert_eq!(
+            designs,
+            [
+                Design::new([("task.kp", json!([20, 20, 20, 20])), ("task.kd", json!(4))]),
+                Design::new([("task.kp", json!(10)), ("task.trajectory", json!("step"))]),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_bad_cell_names_the_design_and_the_field() {
+        let e = parse_designs("d.csv", "task.kp\n20\n\"[1, x]\"\n").unwrap_err().to_string();
+        assert!(e.contains("designs[1].task.kp"), "{e}");
+        let e = parse_designs("d.csv", "task.kp,task.kd\n20\n").unwrap_err().to_string();
+        assert!(e.contains("d.csv:2") && e.contains("1 cells for 2 fields"), "{e}");
+        assert!(parse_designs("d.csv", "task.kp\n").is_err(), "no designs");
+        assert!(parse_designs("d.csv", "task.kp\n\"[1, 2\n").is_err(), "unclosed quote");
+    }
+}

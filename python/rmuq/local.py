@@ -1,0 +1,131 @@
+"""Studies and batches of designs run in this process, on the core engine.
+
+No server is needed for one person's loop: :func:`run` and :func:`evaluate`
+call the engine through the native extension, which releases the GIL while
+it runs (other Python threads go on) and stops at the next window when
+Ctrl-C arrives, raising ``KeyboardInterrupt``. The numbers are those of
+``rmuq run --local`` and of a server, bit for bit, on any number of threads.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
+from typing import Any, Optional
+
+from . import _native
+from .result import Result, from_columns
+from .study import StudyLike, to_json, value_json
+
+
+def run(study: StudyLike, threads: Optional[int] = None) -> Result:
+    """Runs ``study`` (a dict shaped like the TOML study file, or a file's path)
+    on ``threads`` worker threads (None: one per core) and returns its Result.
+
+    Raises :class:`rmuq.InvalidStudy` (with ``.fields``) before any work when
+    the study breaks a rule.
+    """
+    columns, summary = _native.run(to_json(study), _threads(threads))
+    return from_columns(columns, summary)
+
+
+def validate(study: StudyLike) -> str:
+    """Checks ``study`` without running it; returns it as TOML with every default
+    filled in, or raises :class:`rmuq.InvalidStudy`."""
+    return _native.validate(to_json(study))
+
+
+@dataclass
+class SeriesFigures:
+    """One series' figures of merit over a whole run of one design.
+
+    Integrals are trapezoidal over t (m s), skipping steps with no sample
+    running; finals are at the last step (None if every sample was lost).
+    """
+
+    series: str
+    e_x_mean_integral: float
+    e_x_std_integral: float
+    final_e_x_mean: Optional[float]
+    final_e_x_std: Optional[float]
+    final_e_phi_mean: Optional[float]
+    final_e_phi_std: Optional[float]
+    lost: int
+
+
+@dataclass
+class Evaluation:
+    """One design's outcome: ``design`` as given, ``series`` its figures by
+    series name, ``summary`` its summary.json dict, and ``result`` its full
+    statistics (only when the batch was run with ``full=True``)."""
+
+    design: dict[str, Any]
+    series: dict[str, SeriesFigures]
+    summary: dict[str, Any]
+    result: Optional[Result]
+
+    def objective(self, weight: float = 0.0, series: str = "random_matrix") -> float:
+        """``integral of mean e_x + weight * integral of std e_x`` of ``series``,
+        infinite when the series lost a sample."""
+        figures = self.series[series]
+        if figures.lost > 0:
+            return float("inf")
+        return figures.e_x_mean_integral + weight * figures.e_x_std_integral
+
+
+def evaluate(
+    study: StudyLike,
+    designs: Sequence[Mapping[str, Any]],
+    threads: Optional[int] = None,
+    full: bool = False,
+) -> list[Evaluation]:
+    """Runs one batch: each design (a dict of dotted field names to values, e.g.
+    ``{"task.kp": [20, 20, 20, 20], "task.kd": 4}``) overrides fields of the
+    base ``study``; every design runs on the study's seed and the same random
+    streams (common random numbers), so differences between designs carry no
+    Monte Carlo noise. The designs run side by side on ``threads`` workers.
+
+    Returns one :class:`Evaluation` per design, in order; design ``k`` equals
+    :func:`run` of its overridden study bit for bit. ``full=True`` also keeps
+    each design's per-step statistics. A bad override is refused before any
+    work with :class:`rmuq.InvalidStudy` naming ``designs[k].field``.
+    """
+    designs, encoded = encode_designs(designs)
+    answers = _native.evaluate(to_json(study), encoded, _threads(threads), full)
+    out = []
+    for design, (text, columns) in zip(designs, answers):
+        summary = json.dumps(json.loads(text)["summary"])
+        out.append(evaluation(design, summary, None if columns is None else from_columns(columns, summary)))
+    return out
+
+
+def encode_designs(designs: Sequence[Mapping[str, Any]]) -> tuple[list[dict[str, Any]], list[list[tuple[str, str]]]]:
+    """The designs as given (dicts) and as ``(field, JSON text)`` pairs, the
+    form the core's override rule reads in-process and on a server."""
+    designs = [dict(d) for d in designs]
+    for k, d in enumerate(designs):
+        for name in d:
+            if not isinstance(name, str):
+                raise TypeError(f"designs[{k}]: field names are dotted strings such as 'task.kp', not {name!r}")
+    return designs, [[(name, value_json(value)) for name, value in d.items()] for d in designs]
+
+
+def evaluation(design: dict[str, Any], summary_text: str, result: Optional[Result]) -> Evaluation:
+    """One design's Evaluation from its summary (JSON text, as summary.json)."""
+    summary = json.loads(summary_text)
+    return Evaluation(design=design, series=figures_of(summary), summary=summary, result=result)
+
+
+def figures_of(summary: Mapping[str, Any]) -> dict[str, SeriesFigures]:
+    """The figures of merit of each series of a summary (summary.json's dict), by series name."""
+    names = [f.name for f in fields(SeriesFigures)]
+    return {s["series"]: SeriesFigures(**{k: s[k] for k in names}) for s in summary["series"]}
+
+
+def _threads(threads: Optional[int]) -> Optional[int]:
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads: expected a whole number >= 1 (or None for one per core), got {threads!r}")
+    return threads

@@ -1,0 +1,289 @@
+//! Batches of design points: one base study, many variants of a few fields,
+//! all run with common random numbers.
+//!
+//! A design-optimisation loop compares designs (gains, a link length, a
+//! dispersion) by their statistics. Comparing them on the *same* random
+//! streams removes the Monte Carlo noise from the differences, so a design
+//! here may change any field of the study except the seed, and every design
+//! of a batch draws exactly the numbers its own single run would draw: the
+//! result of design `k` equals, bit for bit, [`crate::run`] of the study
+//! [`Design::apply`] makes.
+//!
+//! This is the one place where the override rule lives (a dotted path into
+//! the study file, the value type-checked by the study's own reader, then
+//! the whole study validated by [`crate::validate`]), so that every front
+//! end (Python, the server, the command line) refuses a bad design with the
+//! same words: `designs[3].task.kp: ...`.
+
+use std::sync::atomic::AtomicBool;
+
+use rayon::ThreadPool;
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::engine::{RunError, RunOptions, run};
+use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+use crate::stats::Window;
+use crate::study::Study;
+use crate::summary::RunSummary;
+
+/// One design point: values for some fields of the base study.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Design {
+    /// `(dotted field, value)` pairs, applied in order: `("task.kp", [20, 20, 20, 20])`,
+    /// `("mechanism.parameters.l1", 0.52)`. A value is written as in the
+    /// study file (a number, an array, a string, a table).
+    pub overrides: Vec<(String, Value)>,
+}
+
+/// Fields a design may not set, and why.
+const FIXED: [(&str, &str); 1] =
+    [("seed", "every design of a batch runs on the base study's seed (common random numbers); set it in the study")];
+
+impl Design {
+    /// A design from `(field, value)` pairs.
+    pub fn new<S: Into<String>>(overrides: impl IntoIterator<Item = (S, Value)>) -> Design {
+        Design { overrides: overrides.into_iter().map(|(k, v)| (k.into(), v)).collect() }
+    }
+
+    /// The base study with this design's fields set. Each refusal names the
+    /// field as written (`task.kp`); [`prepare`] adds the design's index.
+    pub fn apply(&self, base: &Study) -> Result<Study, FieldError> {
+        let mut study = base.clone();
+        for (field, value) in &self.overrides {
+            if let Some((_, why)) = FIXED.iter().find(|(f, _)| *f == field.as_str()) {
+                return Err(FieldError { field: field.clone(), message: why.to_string() });
+            }
+            study = set(&study, field, value)?;
+        }
+        Ok(study)
+    }
+}
+
+/// A study from a tree of fields (a study file read as JSON, or a Python
+/// dict), each refusal naming its field by its dotted path. Every leaf is
+/// set on its own, by the same rule as a design's override, so an unknown
+/// name or a wrong type is named where it is, which a whole-document reader
+/// cannot do; all refusals are collected.
+pub fn study_from_tree(tree: &Value) -> Result<Study, InvalidStudy> {
+    let Value::Object(_) = tree else {
+        return Err(InvalidStudy(vec![FieldError {
+            field: "study".into(),
+            message: "expected a table of fields".into(),
+        }]));
+    };
+    let mut leaves = Vec::new();
+    collect_leaves(tree, String::new(), &mut leaves);
+    let mut study = Study::default();
+    let mut errors = Vec::new();
+    for (path, value) in leaves {
+        match set(&study, &path, value) {
+            Ok(next) => study = next,
+            Err(e) => errors.push(e),
+        }
+    }
+    if errors.is_empty() { Ok(study) } else { Err(InvalidStudy(errors)) }
+}
+
+fn collect_leaves<'v>(node: &'v Value, path: String, leaves: &mut Vec<(String, &'v Value)>) {
+    match node {
+        Value::Object(map) if !map.is_empty() => {
+            for (key, child) in map {
+                let child_path = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+                collect_leaves(child, child_path, leaves);
+            }
+        }
+        // An empty table sets nothing, as in a study file.
+        Value::Object(_) => {}
+        _ => leaves.push((path, node)),
+    }
+}
+
+/// `study` with the field at the dotted `path` set to `value`.
+fn set(study: &Study, path: &str, value: &Value) -> Result<Study, FieldError> {
+    let refuse = |message: String| FieldError { field: path.to_string(), message };
+    let keys: Vec<&str> = path.split('.').collect();
+    if keys.iter().any(|k| k.is_empty()) {
+        return Err(refuse("expected a dotted field name such as `task.kp`".into()));
+    }
+    let mut tree = serde_json::to_value(study).expect("a study always serializes");
+    let mut node = &mut tree;
+    for (depth, key) in keys.iter().enumerate() {
+        let Value::Object(map) = node else {
+            return Err(refuse(format!("`{}` is a value, not a table", keys[..depth].join("."))));
+        };
+        node = map.entry(key.to_string()).or_insert_with(|| Value::Object(Default::default()));
+    }
+    *node = value.clone();
+    // The study's own reader is the type check: unknown names and wrong types
+    // are refused exactly as in a study file.
+    serde_json::from_value(tree).map_err(|e| refuse(e.to_string()))
+}
+
+/// The plans of a batch: each design applied to `base` and validated.
+///
+/// The base study is checked first, its refusals named as in the study
+/// file; then every design, its refusals named `designs[k].field`. Nothing
+/// runs unless all are valid, and every refusal is reported at once.
+pub fn prepare(base: &Study, designs: &[Design], limits: &Limits) -> Result<Vec<Plan>, InvalidStudy> {
+    validate(base, limits)?;
+    let mut errors = Vec::new();
+    let mut plans = Vec::with_capacity(designs.len());
+    for (k, design) in designs.iter().enumerate() {
+        let named = |e: FieldError| FieldError { field: format!("designs[{k}].{}", e.field), message: e.message };
+        match design.apply(base).map_err(|e| InvalidStudy(vec![e])).and_then(|s| validate(&s, limits)) {
+            Ok(plan) => plans.push(plan),
+            Err(InvalidStudy(refused)) => errors.extend(refused.into_iter().map(named)),
+        }
+    }
+    if errors.is_empty() { Ok(plans) } else { Err(InvalidStudy(errors)) }
+}
+
+/// What one design's run gives: its summary (whose series carry the
+/// figures an objective is made of: the integrals of the mean and the std of
+/// e_x, the finals, the lost samples) and, when asked for, every window.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Evaluation {
+    /// The run's `summary.json`.
+    pub summary: RunSummary,
+    /// Every window of statistics (only when the batch keeps them).
+    #[serde(skip)]
+    pub windows: Option<Vec<Window>>,
+}
+
+/// Designs written as `(dotted field, JSON text)` pairs, as the wire and the
+/// Python package carry them; a value that is not JSON is refused as
+/// `designs[k].field`, every refusal at once.
+pub fn parse(designs: impl IntoIterator<Item = Vec<(String, String)>>) -> Result<Vec<Design>, InvalidStudy> {
+    let mut errors = Vec::new();
+    let mut parsed = Vec::new();
+    for (k, pairs) in designs.into_iter().enumerate() {
+        let mut overrides = Vec::with_capacity(pairs.len());
+        for (field, text) in pairs {
+            match serde_json::from_str(&text) {
+                Ok(value) => overrides.push((field, value)),
+                Err(e) => errors.push(FieldError {
+                    field: format!("designs[{k}].{field}"),
+                    message: format!("expected a value written as JSON (20, [20, 20], \"quintic\"): {e}"),
+                }),
+            }
+        }
+        parsed.push(Design { overrides });
+    }
+    if errors.is_empty() { Ok(parsed) } else { Err(InvalidStudy(errors)) }
+}
+
+/// Runs every plan of a batch on `pool`, the designs side by side (each
+/// design's samples also spread over the pool), and returns their results
+/// in order. `full` keeps every design's windows. `cancel` stops them all.
+pub fn evaluate(
+    plans: &[Plan],
+    pool: &ThreadPool,
+    cancel: &AtomicBool,
+    full: bool,
+) -> Result<Vec<Evaluation>, RunError> {
+    pool.install(|| plans.par_iter().map(|plan| evaluate_one(plan, pool, cancel, full)).collect())
+}
+
+fn evaluate_one(plan: &Plan, pool: &ThreadPool, cancel: &AtomicBool, full: bool) -> Result<Evaluation, RunError> {
+    let mut windows = full.then(Vec::new);
+    let summary = run(plan, pool, cancel, &RunOptions::default(), &mut |w| {
+        if let Some(kept) = windows.as_mut() {
+            kept.push(w);
+        }
+    })?;
+    Ok(Evaluation { summary, windows })
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+
+    fn base() -> Study {
+        Study::from_toml("samples = 3\n[task]\nt_end = 0.1\n[uncertainty]\nmodel = \"random_matrix\"\n").unwrap()
+    }
+
+    #[test]
+    fn an_override_sets_the_named_field_and_nothing_else() {
+        let design = Design::new([("task.kp", json!([20, 21, 22, 23])), ("mechanism.parameters.l1", json!(0.52))]);
+        let study = design.apply(&base()).unwrap();
+        let mut want = base();
+        want.task.kp = Some(crate::study::Numbers::List(vec![20.0, 21.0, 22.0, 23.0]));
+        want.mechanism.parameters.insert("l1".into(), crate::study::Numbers::Scalar(0.52));
+        assert_eq!(study, want);
+    }
+
+    #[test]
+    fn a_later_override_of_the_same_field_wins() {
+        let design = Design::new([("task.kd", json!(3)), ("task.kd", json!(4))]);
+        assert_eq!(design.apply(&base()).unwrap().task.kd, Some(crate::study::Numbers::Scalar(4.0)));
+    }
+
+    #[test]
+    fn refusals_name_the_design_and_the_field() {
+        let designs = [
+            Design::new([("task.kp", json!(20))]),
+            Design::new([("task.kpp", json!(20))]),
+            Design::new([("task.kp", json!("fast"))]),
+            Design::new([("task.dt", json!(-1.0))]),
+            Design::new([("seed", json!(5))]),
+            Design::new([("samples.x", json!(5))]),
+        ];
+        let refused = prepare(&base(), &designs, &Limits::default()).unwrap_err().0;
+        let fields: Vec<&str> = refused.iter().map(|e| e.field.as_str()).collect();
+        assert_eq!(
+            fields,
+            [
+                "designs[1].task.kpp",
+                "designs[2].task.kp",
+                "designs[3].task.dt",
+                "designs[4].seed",
+                "designs[5].samples.x"
+            ]
+        );
+        assert!(refused[0].message.contains("unknown field"), "{}", refused[0].message);
+        assert!(refused[1].message.contains("invalid type"), "{}", refused[1].message);
+        assert!(refused[2].message.contains("got -1"), "{}", refused[2].message);
+        assert!(refused[3].message.contains("common random numbers"), "{}", refused[3].message);
+    }
+
+    #[test]
+    fn a_tree_reads_as_the_same_study_as_its_file() {
+        let text = "samples = 4\nseed = 9\n[mechanism.parameters]\nl1 = [0.5, 0.51, 0.5]\n[task]\nkp = 16\n\
+                    [uncertainty]\nmodel = \"compare\"\n[uncertainty.random_matrix]\nsigma_m = [[0.0, 0.1], [1.0, 0.2]]\n";
+        let tree = json!({"samples": 4, "seed": 9, "mechanism": {"parameters": {"l1": [0.5, 0.51, 0.5]}},
+            "task": {"kp": 16}, "uncertainty": {"model": "compare", "random_matrix": {"sigma_m": [[0.0, 0.1], [1.0, 0.2]]}}});
+        assert_eq!(study_from_tree(&tree).unwrap(), Study::from_toml(text).unwrap());
+    }
+
+    #[test]
+    fn a_tree_names_every_refused_field() {
+        let tree =
+            json!({"samples": "many", "task": {"dtt": 0.1, "kp": [1, "x"]}, "uncertainty": {"model": "compare"}});
+        let refused = study_from_tree(&tree).unwrap_err().0;
+        let fields: Vec<&str> = refused.iter().map(|e| e.field.as_str()).collect();
+        assert_eq!(fields, ["samples", "task.dtt", "task.kp"]);
+        assert!(study_from_tree(&json!([1])).is_err());
+    }
+
+    #[test]
+    fn a_value_that_is_not_json_names_its_design_and_field() {
+        let pairs = vec![vec![("task.kp".to_string(), "20".to_string())], vec![("task.kd".into(), "[4, x]".into())]];
+        let refused = parse(pairs).unwrap_err().0;
+        assert_eq!(refused.len(), 1);
+        assert_eq!(refused[0].field, "designs[1].task.kd");
+        let ok = parse(vec![vec![("task.kp".to_string(), "[20, 21]".to_string())]]).unwrap();
+        assert_eq!(ok[0], Design::new([("task.kp", json!([20, 21]))]));
+    }
+
+    #[test]
+    fn an_invalid_base_is_named_as_in_the_study_file() {
+        let mut study = base();
+        study.samples = Some(0);
+        let refused = prepare(&study, &[Design::default()], &Limits::default()).unwrap_err().0;
+        assert_eq!(refused[0].field, "samples");
+    }
+}

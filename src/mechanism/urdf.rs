@@ -1,0 +1,316 @@
+//! A serial robot read from URDF, as a mechanism the engine runs
+//! (docs/model.md, "Serial robots (URDF)").
+//!
+//! [`crate::serial`] knows the physics of a chain; this file is the
+//! contract's side of it. A URDF robot arrives as text at validation, so
+//! everything the built-ins keep in code is data here: the parameter table
+//! (ten random-variable parameters per joint), the coordinates (the joints),
+//! the metrics (`e_q`, `e_x`, `q_1 ..= q_n`) and the joint count, which
+//! [`Urdf`] turns into one fixed-size [`Serial<N>`] per count: the only
+//! place a runtime joint count meets the engine's compiled code.
+//!
+//! The plant of a URDF robot is `M q̈ + (C + D) q̇ + g = B τ`: the viscous
+//! damping joins the Christoffel matrix in `C~` (both act on the rates,
+//! and the random-matrix germ on `C~` then perturbs them together), `g`
+//! is the gravity term that the built-ins do not have, and `E~ = B`.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use super::{Domain, Dynamics, Lanewise, Mechanism, ParamDef, Reduced};
+use crate::serial::{Chain, Dispersions, JointKind, ParamKind, SerialError, SerialRobot};
+
+/// Name of the URDF mechanism in study files (`mechanism.kind`).
+pub const URDF: &str = "urdf";
+
+/// The names of the study's dispersions of a URDF robot's random-variable
+/// model (`uncertainty.parametric.dispersion`), each overridable per body or
+/// joint as `<name>.<link>` (`<name>.<joint>` for `origin`).
+pub const DISPERSIONS: [&str; 4] = ["mass", "inertia", "com", "origin"];
+
+/// What a URDF study says of its robot, besides the nominal overrides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfSpec {
+    /// The URDF document.
+    pub text: String,
+    /// The path the study file gave, relative to it (a label only).
+    pub path: Option<String>,
+    pub base_link: Option<String>,
+    pub tip_link: Option<String>,
+    /// Gravity in the base frame, m/s².
+    pub gravity: Vector3<f64>,
+    /// Per-joint scale of B, `None` for the URDF's own (1).
+    pub gear: Option<Vec<f64>>,
+    pub dispersions: Dispersions,
+}
+
+/// The description every joint count shares.
+#[derive(Debug, PartialEq)]
+pub struct Description {
+    pub spec: UrdfSpec,
+    /// The validated chain, gears applied.
+    pub chain: Chain,
+    table: Vec<ParamDef>,
+    coordinates: Vec<String>,
+    metrics: Vec<String>,
+}
+
+/// A URDF robot with `N` joints: the description and the nominal robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Serial<const N: usize> {
+    description: Arc<Description>,
+    robot: SerialRobot<N>,
+}
+
+/// What the metrics compare a state with: the task's final joints and the
+/// nominal robot's tip there, with the nominal robot that finds the tip.
+#[derive(Clone, Debug)]
+pub struct Target<const N: usize> {
+    robot: SerialRobot<N>,
+    q_end: SVector<f64, N>,
+    tip: Vector3<f64>,
+}
+
+/// A URDF robot of any supported joint count.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Urdf {
+    J1(Box<Lanewise<Serial<1>>>),
+    J2(Box<Lanewise<Serial<2>>>),
+    J3(Box<Lanewise<Serial<3>>>),
+    J4(Box<Lanewise<Serial<4>>>),
+    J5(Box<Lanewise<Serial<5>>>),
+    J6(Box<Lanewise<Serial<6>>>),
+    J7(Box<Lanewise<Serial<7>>>),
+}
+
+/// Runs `$body` with `$m` bound to the fixed-size mechanism and `$n` its joint count.
+macro_rules! with_serial {
+    ($urdf:expr, $m:ident, $n:ident => $body:expr) => {
+        match $urdf {
+            Urdf::J1($m) => {
+                const $n: usize = 1;
+                $body
+            }
+            Urdf::J2($m) => {
+                const $n: usize = 2;
+                $body
+            }
+            Urdf::J3($m) => {
+                const $n: usize = 3;
+                $body
+            }
+            Urdf::J4($m) => {
+                const $n: usize = 4;
+                $body
+            }
+            Urdf::J5($m) => {
+                const $n: usize = 5;
+                $body
+            }
+            Urdf::J6($m) => {
+                const $n: usize = 6;
+                $body
+            }
+            Urdf::J7($m) => {
+                const $n: usize = 7;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_serial;
+
+impl Urdf {
+    /// The robot `spec` describes, or why not.
+    pub fn new(spec: UrdfSpec) -> Result<Urdf, SerialError> {
+        let mut chain = Chain::from_urdf(&spec.text, spec.base_link.as_deref(), spec.tip_link.as_deref())?;
+        if let Some(gear) = &spec.gear {
+            for (joint, &g) in chain.joints.iter_mut().zip(gear) {
+                joint.gear = g;
+            }
+        }
+        let params = chain.parameters(&spec.dispersions)?;
+        let table = params
+            .iter()
+            .map(|p| {
+                let domain = match p.kind {
+                    ParamKind::Mass | ParamKind::Inertia(_) => Domain::Positive,
+                    ParamKind::Com(_) | ParamKind::Origin(_) => Domain::Any,
+                };
+                let doc = match p.kind {
+                    ParamKind::Mass => "body mass",
+                    ParamKind::Com(_) => "centre of mass coordinate, body frame",
+                    ParamKind::Inertia(_) => "principal-axis moment of inertia about the centre of mass, body frame",
+                    ParamKind::Origin(_) => "joint origin coordinate in the frame of the body before it",
+                };
+                ParamDef::new(&p.name, &[p.nominal], p.std, p.unit, domain, doc)
+            })
+            .collect();
+        let coordinates = chain
+            .joints
+            .iter()
+            .map(|j| format!("{} ({})", j.name, if j.kind == JointKind::Prismatic { "m" } else { "rad" }))
+            .collect();
+        let metrics = ["e_q", "e_x"].into_iter().map(String::from).chain((1..=chain.dof()).map(|i| format!("q_{i}")));
+        let gravity = spec.gravity;
+        let description = Arc::new(Description { spec, chain, table, coordinates, metrics: metrics.collect() });
+        let chain = &description.chain;
+        let robot = crate::serial::Robot::new(chain, gravity)?;
+        macro_rules! wrap {
+            ($variant:ident, $r:expr) => {
+                Urdf::$variant(Box::new(Lanewise(Serial { description: description.clone(), robot: *$r })))
+            };
+        }
+        use crate::serial::Robot;
+        Ok(match robot {
+            Robot::J1(r) => wrap!(J1, r),
+            Robot::J2(r) => wrap!(J2, r),
+            Robot::J3(r) => wrap!(J3, r),
+            Robot::J4(r) => wrap!(J4, r),
+            Robot::J5(r) => wrap!(J5, r),
+            Robot::J6(r) => wrap!(J6, r),
+            Robot::J7(r) => wrap!(J7, r),
+        })
+    }
+
+    /// The robot as the object-safe description.
+    pub fn describe(&self) -> &dyn Mechanism {
+        with_serial!(self, m, _N => m.as_ref())
+    }
+
+    /// What the study said of the robot.
+    pub fn description(&self) -> &Description {
+        with_serial!(self, m, _N => &m.0.description)
+    }
+
+    /// Why the nominal parameters `values` are not a physical robot, naming
+    /// the body, or `None`.
+    pub fn unphysical(&self, values: &[f64]) -> Option<String> {
+        self.description().chain.with_values(values).err().map(|e| e.to_string())
+    }
+}
+
+impl<const N: usize> Serial<N> {
+    fn joint_limits(&self) -> [(f64, f64); N] {
+        self.robot.limits()
+    }
+}
+
+impl<const N: usize> Mechanism for Serial<N> {
+    fn name(&self) -> &str {
+        URDF
+    }
+
+    fn coordinates(&self) -> Vec<String> {
+        self.description.coordinates.clone()
+    }
+
+    fn table(&self) -> &[ParamDef] {
+        &self.description.table
+    }
+
+    /// None: a URDF study gives its own task (validation asks for it).
+    fn default_z0(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    fn default_z_end(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
+        self.pose_refusal(p, z).is_none()
+    }
+
+    fn pose_refusal(&self, p: &[f64], z: &[f64]) -> Option<String> {
+        if let Err(e) = self.description.chain.with_values(p) {
+            return Some(format!("the nominal robot is not physical: {e}"));
+        }
+        let joints = &self.description.chain.joints;
+        z.iter().zip(self.joint_limits()).zip(joints).find_map(|((&x, (lo, hi)), joint)| {
+            (!(x >= lo && x <= hi))
+                .then(|| format!("joint \"{}\" at {x} is outside its limits [{lo}, {hi}]", joint.name))
+        })
+    }
+
+    fn metric_names(&self) -> Vec<String> {
+        self.description.metrics.clone()
+    }
+
+    fn has_gravity(&self) -> bool {
+        true
+    }
+}
+
+impl<const N: usize> Dynamics<N> for Serial<N> {
+    type Params = Vec<f64>;
+    /// The drawn robot, or `None` when the draw is not physical (the
+    /// engine redraws it and counts the redraw).
+    type Prepared = Option<SerialRobot<N>>;
+    type Target = Target<N>;
+
+    fn params(&self, values: &[f64]) -> Vec<f64> {
+        assert_eq!(values.len(), 10 * N, "a URDF robot of {N} joints takes {} parameter values", 10 * N);
+        values.to_vec()
+    }
+
+    /// A serial chain has no loops: a state exists wherever the robot is physical.
+    fn closes(&self, p: &Vec<f64>, z: &SVector<f64, N>) -> bool {
+        z.iter().all(|x| x.is_finite()) && self.robot.with_values(p).is_some()
+    }
+
+    fn prepare(&self, p: &Vec<f64>, _base: Option<&Self::Prepared>) -> Self::Prepared {
+        self.robot.with_values(p)
+    }
+
+    fn reduced_with(&self, p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
+        let robot = p.as_ref()?;
+        let d = robot.dynamics(z, zd);
+        Some(Reduced { m: d.m, c: d.c + robot.damping(), e: robot.input_matrix(), g: d.g })
+    }
+
+    fn input_matrix_with(&self, p: &Self::Prepared, _z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        p.as_ref().map(|r| r.input_matrix())
+    }
+
+    fn target(&self, p: &Vec<f64>, z_end: &SVector<f64, N>) -> Target<N> {
+        let robot = self.robot.with_values(p).expect("validation refuses an unphysical nominal robot");
+        Target { robot, q_end: *z_end, tip: robot.tip_position(z_end) }
+    }
+
+    /// `e_q = |q − q_end|` (rad and m mixed, as the joints are), `e_x = |tip − tip(q_end)|` (m), then `q`.
+    fn metrics(&self, _p: &Vec<f64>, target: &Target<N>, z: &SVector<f64, N>, out: &mut [f64]) {
+        out[0] = (z - target.q_end).norm();
+        out[1] = (target.robot.tip_position(z) - target.tip).norm();
+        out[2..2 + N].copy_from_slice(z.as_slice());
+    }
+}
+
+/// The study's dispersions as the serial module takes them: the four
+/// defaults by name, every other key an override.
+pub fn dispersions(given: &BTreeMap<String, f64>) -> Dispersions {
+    let mut d = Dispersions::default();
+    for (key, &value) in given {
+        match key.as_str() {
+            "mass" => d.mass = value,
+            "inertia" => d.inertia = value,
+            "com" => d.com = value,
+            "origin" => d.origin = value,
+            _ => {
+                d.overrides.insert(key.clone(), value);
+            }
+        }
+    }
+    d
+}
+
+/// The inverse of [`dispersions`], every default written out.
+pub fn dispersion_map(d: &Dispersions) -> BTreeMap<String, f64> {
+    let mut map = d.overrides.clone();
+    for (key, value) in DISPERSIONS.iter().zip([d.mass, d.inertia, d.com, d.origin]) {
+        map.insert((*key).into(), value);
+    }
+    map
+}
