@@ -1,51 +1,145 @@
-//! The serial-robot dynamics benchmark: `cargo bench -p rmuq --bench serial`.
+//! The serial-robot benchmark: `cargo bench -p rmuq --bench serial [-- quick]`.
 //!
-//! Prints the time of one evaluation of M(q), C(q, q̇) and g(q) together
-//! (`SerialRobot::dynamics`) for the two-link arm and the 7-joint Panda in
-//! examples/robots/: the median over several runs of a loop over distinct
-//! states, so that nothing is hoisted out of the loop.
+//! Prints markdown tables for BENCHMARKS.md: the time of one evaluation of
+//! M(q), C(q, q̇) and g(q) together (`SerialRobot::dynamics`) for the
+//! two-link arm and the 7-joint Panda of examples/robots/; the random-matrix
+//! series' sample-steps per second per core for both (on 1 and 2 threads,
+//! with the parallel efficiency at 10³ samples); and the wall time of the
+//! Panda's compare study of 500 samples × 1,201 steps on 2 threads. Every
+//! figure is the median of several runs; `quick` shrinks every size so that
+//! CI can run it as a smoke test.
 
 use std::hint::black_box;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use nalgebra::{SVector, Vector3};
 use rmuq::serial::{Chain, SerialRobot};
+use rmuq::study::Sigma;
+use rmuq::{Plan, RunOptions, Study};
 
-const RUNS: usize = 9;
-const CALLS: usize = 200_000;
+const PLANAR2R_URDF: &str = include_str!("../examples/robots/planar2r.urdf");
+const PANDA_URDF: &str = include_str!("../examples/robots/panda.urdf");
+const PLANAR2R: &str = include_str!("../examples/planar2r.toml");
+const PANDA: &str = include_str!("../examples/panda.toml");
+
+/// How much of everything to run.
+struct Sizes {
+    runs: usize,
+    calls: usize,
+    samples: u64,
+    compare_samples: u64,
+}
 
 fn robot<const N: usize>(text: &str) -> SerialRobot<N> {
     let chain = Chain::from_urdf(text, None, None).expect("example robot is valid");
     SerialRobot::new(&chain, Vector3::new(0.0, 0.0, -9.81)).expect("joint count")
 }
 
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
 /// Median nanoseconds per `dynamics` call.
-fn time<const N: usize>(robot: &SerialRobot<N>) -> f64 {
+fn dynamics_ns<const N: usize>(robot: &SerialRobot<N>, sizes: &Sizes) -> f64 {
     let states: Vec<(SVector<f64, N>, SVector<f64, N>)> = (0..64)
         .map(|k| {
             let x = k as f64 * 0.01;
             (SVector::from_fn(|i, _| 0.3 + x + 0.1 * i as f64), SVector::from_fn(|i, _| 0.5 - x * i as f64))
         })
         .collect();
-    let mut runs: Vec<f64> = (0..RUNS)
+    let runs = (0..sizes.runs)
         .map(|_| {
             let started = Instant::now();
-            for k in 0..CALLS {
+            for k in 0..sizes.calls {
                 let (q, qd) = &states[k % states.len()];
                 black_box(robot.dynamics(black_box(q), black_box(qd)));
             }
-            started.elapsed().as_secs_f64() * 1e9 / CALLS as f64
+            started.elapsed().as_secs_f64() * 1e9 / sizes.calls as f64
         })
         .collect();
-    runs.sort_by(f64::total_cmp);
-    runs[RUNS / 2]
+    median(runs)
+}
+
+/// An example study with its robot's text inline (as the CLI sends it), of
+/// `model` with `samples` samples; `constant` replaces the calibrated
+/// dispersions by the constants a random-matrix rate is measured with.
+fn example(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool) -> Plan {
+    let mut study = Study::from_toml(toml).expect("example study parses");
+    study.mechanism.urdf_text = Some(urdf.to_string());
+    study.samples = Some(samples);
+    study.uncertainty.model = Some(model.to_string());
+    study.uncertainty.calibration.samples = Some(samples);
+    if constant {
+        let rm = &mut study.uncertainty.random_matrix;
+        (rm.sigma_m, rm.sigma_c, rm.sigma_e, rm.sigma_g) = (
+            Some(Sigma::Constant(0.1)),
+            Some(Sigma::Constant(0.2)),
+            Some(Sigma::Constant(0.05)),
+            Some(Sigma::Constant(0.05)),
+        );
+    }
+    rmuq::validate(&study, &Default::default()).expect("benchmark study is valid")
+}
+
+/// Median wall seconds of `runs` runs after a warm-up.
+fn median_wall(plan: &Plan, threads: usize, runs: usize) -> f64 {
+    let pool = rmuq::thread_pool(threads);
+    let once = || {
+        let started = Instant::now();
+        rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions::default(), &mut |_| {}).expect("benchmark runs");
+        started.elapsed().as_secs_f64()
+    };
+    once();
+    median((0..runs).map(|_| once()).collect())
 }
 
 fn main() {
-    let arm = robot::<2>(include_str!("../examples/robots/planar2r.urdf"));
-    let panda = robot::<7>(include_str!("../examples/robots/panda.urdf"));
+    let quick = std::env::args().any(|a| a == "quick");
+    let sizes = if quick {
+        Sizes { runs: 1, calls: 1_000, samples: 10, compare_samples: 5 }
+    } else {
+        Sizes { runs: 5, calls: 200_000, samples: 1_000, compare_samples: 500 }
+    };
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load at the start: {}\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" "));
+
     println!("| robot | joints | ns per (M, C, g) |");
     println!("|---|---|---|");
-    println!("| planar2r | 2 | {:.0} |", time(&arm));
-    println!("| panda | 7 | {:.0} |", time(&panda));
+    println!("| planar2r | 2 | {:.0} |", dynamics_ns(&robot::<2>(PLANAR2R_URDF), &sizes));
+    println!("| panda | 7 | {:.0} |\n", dynamics_ns(&robot::<7>(PANDA_URDF), &sizes));
+
+    println!(
+        "| random_matrix series | samples x steps | 1 thread (sample-steps/s) | 2 threads (sample-steps/s) | parallel efficiency |"
+    );
+    println!("|---|---|---|---|---|");
+    for (name, toml, urdf) in [("planar2r", PLANAR2R, PLANAR2R_URDF), ("panda", PANDA, PANDA_URDF)] {
+        let plan = example(toml, urdf, "random_matrix", sizes.samples, true);
+        let work = (plan.samples * (plan.task.steps + 1)) as f64;
+        let one = median_wall(&plan, 1, sizes.runs);
+        let two = median_wall(&plan, 2, sizes.runs);
+        let efficiency = one / (2.0 * two);
+        println!(
+            "| {name} | {} x {} | {:.3e} | {:.3e} | {:.0} % |",
+            plan.samples,
+            plan.task.steps + 1,
+            work / one,
+            work / two,
+            efficiency * 100.0
+        );
+    }
+    println!();
+
+    let plan = example(PANDA, PANDA_URDF, "compare", sizes.compare_samples, false);
+    println!("| panda compare study | 1 thread (s) | 2 threads (s) |");
+    println!("|---|---|---|");
+    let one = median_wall(&plan, 1, sizes.runs.min(3));
+    let two = median_wall(&plan, 2, sizes.runs.min(3));
+    println!(
+        "| samples {}, calibration {}, {} steps | {one:.3} | {two:.3} |",
+        plan.samples,
+        plan.calibration.samples,
+        plan.task.steps + 1
+    );
 }

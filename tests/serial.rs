@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use rmuq::mechanism::{Arm2r, Dynamics, Mechanism};
-use rmuq::serial::{Chain, Dispersions, Robot, SerialError, SerialRobot};
+use rmuq::serial::{Chain, Dispersions, Robot, SerialError, SerialRobot, unphysical_inertia};
 
 const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
 const PANDA: &str = include_str!("../examples/robots/panda.urdf");
@@ -388,7 +388,7 @@ fn feasibility_is_within_the_joint_limits() {
 // The parameter table.
 
 #[test]
-fn the_parameter_table_has_ten_values_per_joint_with_the_documented_defaults() {
+fn the_parameter_table_has_eight_values_per_joint_with_the_documented_defaults() {
     let c = chain(PLANAR2R);
     let table = c.parameters(&Dispersions::default()).unwrap();
     let names: Vec<&str> = table.iter().map(|p| p.name.as_str()).collect();
@@ -399,16 +399,12 @@ fn the_parameter_table_has_ten_values_per_joint_with_the_documented_defaults() {
             "com.link1.x",
             "com.link1.y",
             "com.link1.z",
-            "inertia.link1.xx",
-            "inertia.link1.yy",
-            "inertia.link1.zz",
+            "inertia.link1",
             "mass.link2",
             "com.link2.x",
             "com.link2.y",
             "com.link2.z",
-            "inertia.link2.xx",
-            "inertia.link2.yy",
-            "inertia.link2.zz",
+            "inertia.link2",
             "origin.shoulder.x",
             "origin.shoulder.y",
             "origin.shoulder.z",
@@ -419,8 +415,8 @@ fn the_parameter_table_has_ten_values_per_joint_with_the_documented_defaults() {
     );
     assert_eq!((table[0].nominal, table[0].std), (1.0, 0.05));
     assert_eq!((table[1].nominal, table[1].std), (0.25, 0.005));
-    assert!((table[6].std - 0.05 * 0.020833333333333332).abs() < 1e-18);
-    assert_eq!((table[17].nominal, table[17].std), (0.5, 0.001));
+    assert_eq!((table[4].nominal, table[4].std, table[4].unit), (1.0, 0.05, "1"));
+    assert_eq!((table[13].nominal, table[13].std), (0.5, 0.001));
     // The nominal values give back the same robot.
     assert_eq!(c.with_values(&c.nominal_values()).unwrap(), c);
 }
@@ -432,9 +428,9 @@ fn per_link_overrides_replace_the_defaults_and_unknown_names_are_refused() {
     d.overrides.insert("mass.link2".into(), 0.2);
     d.overrides.insert("origin.elbow".into(), 0.0);
     let table = c.parameters(&d).unwrap();
-    assert_eq!(table[7].std, 0.2);
+    assert_eq!(table[5].std, 0.2);
     assert_eq!(table[0].std, 0.05);
-    assert_eq!(table[17].std, 0.0);
+    assert_eq!(table[13].std, 0.0);
     d.overrides.insert("mass.link9".into(), 0.1);
     let e = c.parameters(&d).unwrap_err().to_string();
     assert!(e.starts_with("mass.link9: names no body or joint"), "{e}");
@@ -449,17 +445,32 @@ fn drawn_values_that_are_not_physical_are_detected() {
     let c = chain(PLANAR2R);
     let nominal = c.nominal_values();
     let mut v = nominal.clone();
-    v[7] = -0.1;
+    v[5] = -0.1;
     let e = c.with_values(&v).unwrap_err();
     assert_eq!(e.what, "mass.link2");
     let mut v = nominal.clone();
-    v[4] = 0.05; // xx > yy + zz breaks the triangle inequality
+    v[4] = -0.01;
     let e = c.with_values(&v).unwrap_err();
     assert_eq!(e.what, "inertia.link1");
-    assert!(e.reason.contains("triangle inequality"), "{e}");
-    let mut v = nominal;
-    v[5] = -0.01;
-    assert!(c.with_values(&v).unwrap_err().reason.contains("not positive definite"));
+    assert!(e.reason.contains("inertia scale -0.01 is not > 0"), "{e}");
+}
+
+#[test]
+fn an_inertia_scale_keeps_a_slender_link_physical() {
+    // A slender rod's moments (0, I, I) sit on the triangle inequality's
+    // edge; scaling the whole tensor, however far, keeps it a rigid body,
+    // where perturbing one moment by a few per cent would not.
+    let c = chain(PLANAR2R);
+    let mut v = c.nominal_values();
+    for scale in [1e-3, 0.9, 1.1, 1e3] {
+        v[4] = scale;
+        let drawn = c.with_values(&v).unwrap();
+        assert_eq!(drawn.bodies[0].inertia, c.bodies[0].inertia * scale);
+        assert!(unphysical_inertia(&drawn.bodies[0].inertia).is_none());
+    }
+    let mut bent = c.bodies[0].inertia;
+    bent[(2, 2)] *= 1.05;
+    assert!(unphysical_inertia(&bent).unwrap().contains("triangle inequality"));
 }
 
 // ---------------------------------------------------------------------------

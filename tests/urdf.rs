@@ -297,7 +297,11 @@ fn each_urdf_field_is_refused_by_name() {
     refused(&arm("gear = [1, 2, 3]", ""), "mechanism.gear", &["must have 2 values"]);
     refused(&arm("gear = [1, 0]", ""), "mechanism.gear[1]", &["> 0"]);
     refused(&arm("[mechanism.parameters]\n\"mass.link1\" = -1", ""), "mechanism.parameters.mass.link1[0]", &["> 0"]);
-    refused(&arm("[mechanism.parameters]\n\"inertia.link1.xx\" = 1", ""), "mechanism.parameters", &["triangle"]);
+    refused(
+        &arm("[mechanism.parameters]\n\"inertia.link1\" = 0", ""),
+        "mechanism.parameters.inertia.link1[0]",
+        &["> 0"],
+    );
     refused(
         &urdf_study(PLANAR2R, "", "[task]\nq_end = [0.6, 0.8]\n"),
         "task.q0",

@@ -4,7 +4,7 @@
 //! [`crate::serial`] knows the physics of a chain; this file is the
 //! contract's side of it. A URDF robot arrives as text at validation, so
 //! everything the built-ins keep in code is data here: the parameter table
-//! (ten random-variable parameters per joint), the coordinates (the joints),
+//! (eight random-variable parameters per joint), the coordinates (the joints),
 //! the metrics (`e_q`, `e_x`, `q_1 ..= q_n`) and the joint count, which
 //! [`Urdf`] turns into one fixed-size [`Serial<N>`] per count: the only
 //! place a runtime joint count meets the engine's compiled code.
@@ -20,6 +20,7 @@ use std::sync::Arc;
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::{Domain, Dynamics, Lanewise, Mechanism, ParamDef, Reduced};
+use crate::serial::params::VALUES_PER_JOINT;
 use crate::serial::{Chain, Dispersions, JointKind, ParamKind, SerialError, SerialRobot};
 
 /// Name of the URDF mechanism in study files (`mechanism.kind`).
@@ -136,13 +137,15 @@ impl Urdf {
             .iter()
             .map(|p| {
                 let domain = match p.kind {
-                    ParamKind::Mass | ParamKind::Inertia(_) => Domain::Positive,
+                    ParamKind::Mass | ParamKind::Inertia => Domain::Positive,
                     ParamKind::Com(_) | ParamKind::Origin(_) => Domain::Any,
                 };
                 let doc = match p.kind {
                     ParamKind::Mass => "body mass",
                     ParamKind::Com(_) => "centre of mass coordinate, body frame",
-                    ParamKind::Inertia(_) => "principal-axis moment of inertia about the centre of mass, body frame",
+                    ParamKind::Inertia => {
+                        "factor on the whole rotational inertia about the centre of mass (1: the file's)"
+                    }
                     ParamKind::Origin(_) => "joint origin coordinate in the frame of the body before it",
                 };
                 ParamDef::new(&p.name, &[p.nominal], p.std, p.unit, domain, doc)
@@ -252,7 +255,8 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
     type Target = Target<N>;
 
     fn params(&self, values: &[f64]) -> Vec<f64> {
-        assert_eq!(values.len(), 10 * N, "a URDF robot of {N} joints takes {} parameter values", 10 * N);
+        let len = VALUES_PER_JOINT * N;
+        assert_eq!(values.len(), len, "a URDF robot of {N} joints takes {len} parameter values");
         values.to_vec()
     }
 

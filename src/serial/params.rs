@@ -2,17 +2,24 @@
 //!
 //! The paper's parametric model draws a robot's physical parameters around
 //! their nominal values. For a URDF robot the table is built at run time from
-//! the chain, ten values per joint: for each body (after fixed-joint merging)
-//! its mass, centre of mass (x, y, z) and the diagonal of its rotational
-//! inertia about the centre of mass (xx, yy, zz, body-frame axes; products
-//! of inertia stay nominal); for each actuated joint the position of its
-//! origin (x, y, z). Mass and inertia get *relative* dispersions (a heavier
-//! link is known to the same few per cent), centre of mass and origins
-//! *absolute* ones (machining and measurement tolerances in metres).
+//! the chain, eight values per joint: for each body (after fixed-joint
+//! merging) its mass, centre of mass (x, y, z) and one scale of its whole
+//! rotational inertia about the centre of mass; for each actuated joint the
+//! position of its origin (x, y, z). Mass and inertia get *relative*
+//! dispersions (a heavier link is known to the same few per cent), centre of
+//! mass and origins *absolute* ones (machining and measurement tolerances in
+//! metres).
+//!
+//! The inertia is scaled as a whole rather than moment by moment because
+//! independent moments are not a rigid body: a slender link has two equal
+//! large moments and one near zero, so perturbing each by 5 % breaks the
+//! triangle inequality I1 + I2 ≥ I3 in about half the draws. A positive
+//! multiple of a physical inertia is physical, and the shape of a link's
+//! mass distribution is usually better known than its density.
 //!
 //! *Assumptions* (documented defaults, overridable per link or joint): 5 %
-//! on mass and on each principal-axis moment, 5 mm on the centre of mass,
-//! 1 mm on joint origins.
+//! on mass and on the inertia scale, 5 mm on the centre of mass, 1 mm on
+//! joint origins.
 
 use std::collections::BTreeMap;
 
@@ -28,14 +35,21 @@ pub enum ParamKind {
     Mass,
     /// One coordinate (0 = x, 1 = y, 2 = z) of the body's centre of mass (m); absolute.
     Com(usize),
-    /// One diagonal moment (0 = xx, 1 = yy, 2 = zz) of the body's inertia (kg m²); relative.
-    Inertia(usize),
+    /// The factor on the body's whole rotational inertia (1, nominal 1); relative.
+    Inertia,
     /// One coordinate of the joint origin (m); absolute.
     Origin(usize),
 }
 
+/// Values per actuated joint in a parameter set: the body's mass, centre of
+/// mass (3) and inertia scale, then the joint's origin (3).
+pub const VALUES_PER_JOINT: usize = 8;
+
+/// Values per body, at the front of a parameter set (bodies first, then origins).
+pub const BODY_VALUES: usize = 5;
+
 /// One random parameter: its name (`mass.<link>`, `com.<link>.x`,
-/// `inertia.<link>.xx`, `origin.<joint>.x`), nominal value and standard
+/// `inertia.<link>`, `origin.<joint>.x`), nominal value and standard
 /// deviation of its zero-mean Gaussian perturbation, in `unit`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Param {
@@ -53,7 +67,7 @@ pub struct Param {
 pub struct Dispersions {
     /// Relative standard deviation of every body's mass (1; default 0.05).
     pub mass: f64,
-    /// Relative standard deviation of every diagonal inertia moment (1; default 0.05).
+    /// Relative standard deviation of every body's inertia scale (1; default 0.05).
     pub inertia: f64,
     /// Standard deviation of every centre-of-mass coordinate (m; default 0.005).
     pub com: f64,
@@ -80,7 +94,6 @@ pub struct Unphysical {
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
-const MOMENTS: [&str; 3] = ["xx", "yy", "zz"];
 
 impl Chain {
     /// The parameter table under `dispersions`; an override naming no link
@@ -105,7 +118,7 @@ impl Chain {
             }
             Ok(value)
         };
-        let mut table = Vec::with_capacity(10 * self.dof());
+        let mut table = Vec::with_capacity(VALUES_PER_JOINT * self.dof());
         for (i, body) in self.bodies.iter().enumerate() {
             let link = &body.link;
             let mass = pick("mass", link, dispersions.mass)?;
@@ -129,17 +142,14 @@ impl Chain {
                 });
             }
             let inertia = pick("inertia", link, dispersions.inertia)?;
-            for (a, moment) in MOMENTS.iter().enumerate() {
-                let nominal = body.inertia[(a, a)];
-                table.push(Param {
-                    name: format!("inertia.{link}.{moment}"),
-                    kind: ParamKind::Inertia(a),
-                    index: i,
-                    nominal,
-                    std: inertia * nominal,
-                    unit: "kg m^2",
-                });
-            }
+            table.push(Param {
+                name: format!("inertia.{link}"),
+                kind: ParamKind::Inertia,
+                index: i,
+                nominal: 1.0,
+                std: inertia,
+                unit: "1",
+            });
         }
         for (i, joint) in self.joints.iter().enumerate() {
             let origin = pick("origin", &joint.name, dispersions.origin)?;
@@ -172,15 +182,16 @@ impl Chain {
     }
 
     /// The chain with the parameter values `values` (in the order of
-    /// [`Chain::parameters`], 10 per joint), or why they are not a physical
-    /// robot: a mass ≤ 0, or an inertia not positive definite or failing
-    /// the triangle inequality (the engine redraws such a set and counts it).
+    /// [`Chain::parameters`], [`VALUES_PER_JOINT`] per joint), or why they
+    /// are not a physical robot: a mass or an inertia scale ≤ 0 (the engine
+    /// redraws such a set and counts it).
     pub fn with_values(&self, values: &[f64]) -> Result<Chain, Unphysical> {
         let n = self.dof();
-        assert_eq!(values.len(), 10 * n, "a parameter set of {n} joints has {} values", 10 * n);
+        let len = VALUES_PER_JOINT * n;
+        assert_eq!(values.len(), len, "a parameter set of {n} joints has {len} values");
         let mut chain = self.clone();
         for (i, body) in chain.bodies.iter_mut().enumerate() {
-            let v = &values[7 * i..7 * i + 7];
+            let v = &values[BODY_VALUES * i..BODY_VALUES * (i + 1)];
             if !(v[0] > 0.0) || !v[0].is_finite() {
                 return Err(Unphysical {
                     what: format!("mass.{}", body.link),
@@ -189,15 +200,19 @@ impl Chain {
             }
             body.mass = v[0];
             body.com = Vector3::new(v[1], v[2], v[3]);
-            for a in 0..3 {
-                body.inertia[(a, a)] = v[4 + a];
+            if !(v[4] > 0.0) || !v[4].is_finite() {
+                return Err(Unphysical {
+                    what: format!("inertia.{}", body.link),
+                    reason: format!("drawn inertia scale {} is not > 0", v[4]),
+                });
             }
+            body.inertia *= v[4];
             if let Some(reason) = unphysical_inertia(&body.inertia) {
                 return Err(Unphysical { what: format!("inertia.{}", body.link), reason: format!("drawn {reason}") });
             }
         }
         for (i, joint) in chain.joints.iter_mut().enumerate() {
-            let v = &values[7 * n + 3 * i..7 * n + 3 * i + 3];
+            let v = &values[BODY_VALUES * n + 3 * i..BODY_VALUES * n + 3 * (i + 1)];
             joint.origin.position = Vector3::new(v[0], v[1], v[2]);
         }
         Ok(chain)

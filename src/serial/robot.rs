@@ -22,6 +22,7 @@
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use super::chain::{Chain, Placement};
+use super::params::{BODY_VALUES, VALUES_PER_JOINT};
 use super::spatial::{Force, Motion, Plucker, RigidInertia, axis_rotation, cross_force, cross_motion, spatial_inertia};
 
 /// Default gravity (m/s²) in the base frame: −9.81 along z.
@@ -89,32 +90,34 @@ impl<const N: usize> SerialRobot<N> {
     }
 
     /// The robot with the random-variable parameters `values` (the order of
-    /// [`Chain::parameters`]: per body mass, com x y z, inertia xx yy zz;
-    /// then per joint origin x y z), or `None` when they are not a physical
-    /// robot (a mass ≤ 0, an inertia not positive definite or failing the
-    /// triangle inequality). The same robot, bit for bit, as
+    /// [`Chain::parameters`]: per body mass, com x y z, inertia scale; then
+    /// per joint origin x y z), or `None` when they are not a physical robot
+    /// (a mass or an inertia scale ≤ 0). The same robot, bit for bit, as
     /// `SerialRobot::new(&chain.with_values(values)?, gravity)`, without
     /// cloning the chain's names: the parametric model builds one per draw.
     pub fn with_values(&self, values: &[f64]) -> Option<SerialRobot<N>> {
-        assert_eq!(values.len(), 10 * N, "a parameter set of {N} joints has {} values", 10 * N);
+        assert_eq!(
+            values.len(),
+            VALUES_PER_JOINT * N,
+            "a parameter set of {N} joints has {} values",
+            VALUES_PER_JOINT * N
+        );
         let mut robot = *self;
         for i in 0..N {
-            let v = &values[7 * i..7 * i + 7];
-            if !(v[0] > 0.0) || !v[0].is_finite() {
+            let v = &values[BODY_VALUES * i..BODY_VALUES * (i + 1)];
+            if !(v[0] > 0.0) || !v[0].is_finite() || !(v[4] > 0.0) || !v[4].is_finite() {
                 return None;
             }
             robot.mass[i] = v[0];
             robot.com[i] = Vector3::new(v[1], v[2], v[3]);
-            for a in 0..3 {
-                robot.inertia[i][(a, a)] = v[4 + a];
-            }
+            robot.inertia[i] = self.inertia[i] * v[4];
             if super::chain::unphysical_inertia(&robot.inertia[i]).is_some() {
                 return None;
             }
             robot.body_inertia[i] = spatial_inertia(robot.mass[i], &robot.com[i], &robot.inertia[i]);
         }
         for i in 0..N {
-            let v = &values[7 * N + 3 * i..7 * N + 3 * i + 3];
+            let v = &values[BODY_VALUES * N + 3 * i..BODY_VALUES * N + 3 * (i + 1)];
             robot.origin_position[i] = Vector3::new(v[0], v[1], v[2]);
         }
         Some(robot)

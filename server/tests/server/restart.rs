@@ -120,6 +120,67 @@ async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_dupl
     assert_identical_to_direct(&mut client, &created.name, &engine).await;
 }
 
+/// The Panda of examples/ (7 joints, gravity, the PD law with gravity
+/// compensation) with its URDF inline, as the CLI sends it: sized to run
+/// for seconds on one thread, so that it is killed mid-study.
+fn panda(seed: u64) -> String {
+    let urdf = include_str!("../../../examples/robots/panda.urdf");
+    format!(
+        r#"
+name = "panda"
+samples = 60
+seed = {seed}
+window_steps = 20
+[mechanism]
+kind = "urdf"
+urdf_text = '''{urdf}'''
+[task]
+q0 = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]
+q_end = [0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4]
+controller = "pd_gravity"
+kp = [50, 50, 30, 15, 3, 3, 1]
+kd = [6, 6, 3, 1.5, 0.3, 0.3, 0.1]
+[uncertainty]
+model = "compare"
+[uncertainty.calibration]
+samples = 60
+"#
+    )
+}
+
+#[tokio::test]
+async fn a_killed_server_reruns_a_urdf_study_to_the_same_bytes() {
+    let _turn = heavy().await;
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("rmuq.db");
+    let study = panda(3);
+    let plan = rmuq::validate(&rmuq::Study::from_toml(&study).unwrap(), &rmuq::Limits::default()).unwrap();
+    assert_eq!(plan.metrics.len(), 2 + 7, "e_q, e_x and one q_i per joint");
+    let first = ServerProcess::start(&db).await;
+    let mut client = connect(&first.url).await;
+    let created = create(&mut client, "ann", &study).await;
+    let (mut seen, _stream) = watch_some(&mut client, &created.name, 100).await;
+    drop(first); // SIGKILL, mid-study
+    let next = steps(&seen.windows).len() as u64;
+    assert!(next < 1201, "killed before the end");
+
+    let second = ServerProcess::start(&db).await;
+    let mut client = connect(&second.url).await;
+    let resumed = watch(&mut client, &created.name, next).await;
+    assert!(resumed.status.is_none() && resumed.error.is_none(), "{:?} {:?}", resumed.status, resumed.error);
+    seen.windows.extend(resumed.windows);
+    let engine = direct(&study);
+    assert_eq!(steps(&seen.windows), steps(&engine.0), "every step once, in order, unchanged");
+    let done = get(&mut client, &created.name).await;
+    assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2));
+    let replay = watch(&mut client, &created.name, 0).await;
+    assert_eq!(
+        csv_of(&plan.metrics, &replay.windows),
+        csv_of(&plan.metrics, &engine.0),
+        "byte-identical statistics of every joint"
+    );
+}
+
 #[tokio::test]
 async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
     let _turn = heavy().await;

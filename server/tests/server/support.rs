@@ -156,9 +156,14 @@ pub fn direct(toml: &str) -> (Vec<Window>, RunSummary) {
 
 /// `stats.csv` and `schedule.csv` bytes of `windows`: what a user compares.
 pub fn csv(windows: &[Window]) -> Vec<u8> {
+    csv_of(&builtin_metrics(), windows)
+}
+
+/// [`csv`] of a mechanism with these metric names.
+pub fn csv_of(metrics: &[String], windows: &[Window]) -> Vec<u8> {
     let mut out = Vec::new();
     for w in windows {
-        rmuq::report::write_stats(&mut out, &builtin_metrics(), w).unwrap();
+        rmuq::report::write_stats(&mut out, metrics, w).unwrap();
         rmuq::report::write_schedule(&mut out, w).unwrap();
     }
     out
