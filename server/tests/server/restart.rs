@@ -91,33 +91,45 @@ async fn assert_identical_to_direct(
     assert_eq!(got, *summary);
 }
 
-#[tokio::test]
-async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_duplicate() {
-    let _turn = heavy().await;
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("rmuq.db");
-    let study = long(7);
-    let first = ServerProcess::start(&db).await;
+/// Kills a server once it has streamed `after_steps` steps of `study`,
+/// starts another on the same database, and checks that the rerun gives a
+/// resumed watch every step once, in order, as a direct run computes them.
+/// Returns the second server (alive while its client is used), a client,
+/// the study's name and the direct run.
+async fn kill_mid_study(
+    db: &Path,
+    study: &str,
+    after_steps: usize,
+) -> (ServerProcess, Client, String, (Vec<rmuq::Window>, rmuq::RunSummary)) {
+    let first = ServerProcess::start(db).await;
     let mut client = connect(&first.url).await;
-    let created = create(&mut client, "ann", &study).await;
-    let (mut seen, _stream) = watch_some(&mut client, &created.name, 200).await;
+    let name = create(&mut client, "ann", study).await.name;
+    let (mut seen, _stream) = watch_some(&mut client, &name, after_steps).await;
     drop(first); // SIGKILL, mid-study
     let next = steps(&seen.windows).len() as u64;
     assert!(next < 1201, "killed before the end");
 
-    let second = ServerProcess::start(&db).await;
+    let second = ServerProcess::start(db).await;
     let mut client = connect(&second.url).await;
-    let resumed = watch(&mut client, &created.name, next).await;
-    assert!(resumed.status.is_none(), "{:?}", resumed.status);
+    let resumed = watch(&mut client, &name, next).await;
+    assert!(resumed.status.is_none() && resumed.error.is_none(), "{:?} {:?}", resumed.status, resumed.error);
     let snapshot = resumed.snapshot.as_ref().unwrap();
     assert!(snapshot.steps_done >= next, "what was streamed had been stored");
     assert!(resumed.summary.is_some());
     seen.windows.extend(resumed.windows);
-    let engine = direct(&study);
+    let engine = direct(study);
     assert_eq!(steps(&seen.windows), steps(&engine.0), "every step once, in order, unchanged");
-    let done = get(&mut client, &created.name).await;
+    let done = get(&mut client, &name).await;
     assert_eq!((done.state, done.attempts, done.steps_done), (State::Succeeded as i32, 2, 1201));
-    assert_identical_to_direct(&mut client, &created.name, &engine).await;
+    (second, client, name, engine)
+}
+
+#[tokio::test]
+async fn a_killed_server_reruns_its_study_and_a_resumed_watch_has_no_gap_or_duplicate() {
+    let _turn = heavy().await;
+    let dir = tempfile::tempdir().unwrap();
+    let (_server, mut client, name, engine) = kill_mid_study(&dir.path().join("rmuq.db"), &long(7), 200).await;
+    assert_identical_to_direct(&mut client, &name, &engine).await;
 }
 
 /// The Panda of examples/ (7 joints, gravity, the PD law with gravity
@@ -152,28 +164,11 @@ samples = 60
 async fn a_killed_server_reruns_a_urdf_study_to_the_same_bytes() {
     let _turn = heavy().await;
     let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("rmuq.db");
     let study = panda(3);
     let plan = rmuq::validate(&rmuq::Study::from_toml(&study).unwrap(), &rmuq::Limits::default()).unwrap();
     assert_eq!(plan.metrics.len(), 2 + 7, "e_q, e_x and one q_i per joint");
-    let first = ServerProcess::start(&db).await;
-    let mut client = connect(&first.url).await;
-    let created = create(&mut client, "ann", &study).await;
-    let (mut seen, _stream) = watch_some(&mut client, &created.name, 100).await;
-    drop(first); // SIGKILL, mid-study
-    let next = steps(&seen.windows).len() as u64;
-    assert!(next < 1201, "killed before the end");
-
-    let second = ServerProcess::start(&db).await;
-    let mut client = connect(&second.url).await;
-    let resumed = watch(&mut client, &created.name, next).await;
-    assert!(resumed.status.is_none() && resumed.error.is_none(), "{:?} {:?}", resumed.status, resumed.error);
-    seen.windows.extend(resumed.windows);
-    let engine = direct(&study);
-    assert_eq!(steps(&seen.windows), steps(&engine.0), "every step once, in order, unchanged");
-    let done = get(&mut client, &created.name).await;
-    assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2));
-    let replay = watch(&mut client, &created.name, 0).await;
+    let (_server, mut client, name, engine) = kill_mid_study(&dir.path().join("rmuq.db"), &study, 100).await;
+    let replay = watch(&mut client, &name, 0).await;
     assert_eq!(
         csv_of(&plan.metrics, &replay.windows),
         csv_of(&plan.metrics, &engine.0),
@@ -219,6 +214,9 @@ async fn sigterm_stops_within_seconds_and_leaves_the_study_for_rerun() {
 
 #[tokio::test]
 async fn a_rerun_that_would_change_a_streamed_step_fails_instead() {
+    // Its two servers run in this process: it takes its turn beside the
+    // other restart tests' child servers rather than share the cores.
+    let _turn = heavy().await;
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("rmuq.db");
     let mut config = config_in(dir.path());
