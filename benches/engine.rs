@@ -9,10 +9,11 @@
 //! runs one series once on one thread, for `perf` or callgrind.
 
 use std::process::Command;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
 
-use rmuq::{Plan, RunOptions, Study};
+use rmuq::{Plan, Study};
+
+mod timing;
+use timing::{load, median_wall, wall};
 
 const PAPER: &str = include_str!("../examples/paper.toml");
 
@@ -27,25 +28,6 @@ fn study(model: &str, samples: u64, t_end: f64, extra: &str) -> Plan {
 const CONSTANT_SIGMAS: &str = "[uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.4\nsigma_e = 0.1\n";
 const CALIBRATED: &str =
     "[uncertainty.random_matrix]\nsigma_m = \"calibrated\"\nsigma_c = \"calibrated\"\nsigma_e = \"calibrated\"\n";
-
-/// Wall seconds of one run.
-fn wall(plan: &Plan, threads: usize) -> f64 {
-    let pool = rmuq::thread_pool(threads);
-    let started = Instant::now();
-    rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions::default(), &mut |_| {}).expect("benchmark runs");
-    started.elapsed().as_secs_f64()
-}
-
-fn median(mut xs: Vec<f64>) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    xs[xs.len() / 2]
-}
-
-/// Median wall seconds over `runs` runs (after one warm-up).
-fn median_wall(plan: &Plan, threads: usize, runs: usize) -> f64 {
-    wall(plan, threads);
-    median((0..runs).map(|_| wall(plan, threads)).collect())
-}
 
 struct Sizes {
     runs: usize,
@@ -80,13 +62,6 @@ fn main() {
     scaling(&sizes, cores);
     memory(&sizes);
     println!("load at the end: {}", load());
-}
-
-/// The 1, 5 and 15 minute load averages: wall figures mean little on a
-/// machine that other work keeps busy, so every report says how busy it was.
-fn load() -> String {
-    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    text.split_whitespace().take(3).collect::<Vec<_>>().join(" ")
 }
 
 /// The study of one series as [`series_rates`] runs it: (plan, evaluations per step).

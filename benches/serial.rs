@@ -10,13 +10,15 @@
 //! CI can run it as a smoke test.
 
 use std::hint::black_box;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use nalgebra::{SVector, Vector3};
 use rmuq::serial::{Chain, SerialRobot};
 use rmuq::study::Sigma;
-use rmuq::{Plan, RunOptions, Study};
+use rmuq::{Plan, Study};
+
+mod timing;
+use timing::{median, median_wall};
 
 const PLANAR2R_URDF: &str = include_str!("../examples/robots/planar2r.urdf");
 const PANDA_URDF: &str = include_str!("../examples/robots/panda.urdf");
@@ -34,11 +36,6 @@ struct Sizes {
 fn robot<const N: usize>(text: &str) -> SerialRobot<N> {
     let chain = Chain::from_urdf(text, None, None).expect("example robot is valid");
     SerialRobot::new(&chain, Vector3::new(0.0, 0.0, -9.81)).expect("joint count")
-}
-
-fn median(mut xs: Vec<f64>) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    xs[xs.len() / 2]
 }
 
 /// Median nanoseconds per `dynamics` call.
@@ -83,18 +80,6 @@ fn example(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool) ->
     rmuq::validate(&study, &Default::default()).expect("benchmark study is valid")
 }
 
-/// Median wall seconds of `runs` runs after a warm-up.
-fn median_wall(plan: &Plan, threads: usize, runs: usize) -> f64 {
-    let pool = rmuq::thread_pool(threads);
-    let once = || {
-        let started = Instant::now();
-        rmuq::run(plan, &pool, &AtomicBool::new(false), &RunOptions::default(), &mut |_| {}).expect("benchmark runs");
-        started.elapsed().as_secs_f64()
-    };
-    once();
-    median((0..runs).map(|_| once()).collect())
-}
-
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let sizes = if quick {
@@ -102,8 +87,7 @@ fn main() {
     } else {
         Sizes { runs: 5, calls: 200_000, samples: 1_000, compare_samples: 500 }
     };
-    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!("load at the start: {}\n", load.split_whitespace().take(3).collect::<Vec<_>>().join(" "));
+    println!("load at the start: {}\n", timing::load());
 
     println!("| robot | joints | ns per (M, C, g) |");
     println!("|---|---|---|");
