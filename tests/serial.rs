@@ -468,6 +468,17 @@ fn an_inertia_scale_keeps_a_slender_link_physical() {
         assert_eq!(drawn.bodies[0].inertia, c.bodies[0].inertia * scale);
         assert!(unphysical_inertia(&drawn.bodies[0].inertia).is_none());
     }
+    // The hot path's check (no eigen-decomposition) takes and refuses the
+    // same draws as the chain's full one, down to a scale that underflows.
+    let arm = robot::<2>(PLANAR2R);
+    for scale in [1e-320, 1e-300, 1e-3, 1.0, 1e3, 1e300, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+        v[4] = scale;
+        let drawn = c.with_values(&v);
+        assert_eq!(arm.with_values(&v).is_some(), drawn.is_ok(), "scale {scale}");
+        if let Ok(drawn) = drawn {
+            assert_eq!(arm.with_values(&v), SerialRobot::new(&drawn, arm.gravity()), "scale {scale}");
+        }
+    }
     let mut bent = c.bodies[0].inertia;
     bent[(2, 2)] *= 1.05;
     assert!(unphysical_inertia(&bent).unwrap().contains("triangle inequality"));

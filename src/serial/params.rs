@@ -182,7 +182,8 @@ impl Chain {
     }
 
     /// The chain with the parameter values `values` (in the order of
-    /// [`Chain::parameters`], [`VALUES_PER_JOINT`] per joint), or why they
+    /// [`Chain::parameters`], [`VALUES_PER_JOINT`] per joint; the inertia
+    /// scale multiplies this chain's inertia), or why they
     /// are not a physical robot: a mass or an inertia scale ≤ 0 (the engine
     /// redraws such a set and counts it).
     pub fn with_values(&self, values: &[f64]) -> Result<Chain, Unphysical> {

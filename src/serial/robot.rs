@@ -91,8 +91,9 @@ impl<const N: usize> SerialRobot<N> {
 
     /// The robot with the random-variable parameters `values` (the order of
     /// [`Chain::parameters`]: per body mass, com x y z, inertia scale; then
-    /// per joint origin x y z), or `None` when they are not a physical robot
-    /// (a mass or an inertia scale ≤ 0). The same robot, bit for bit, as
+    /// per joint origin x y z; the inertia scale multiplies this robot's
+    /// inertia, so `self` is the nominal robot), or `None` when they are not
+    /// a physical robot (a mass or an inertia scale ≤ 0). The same robot, bit for bit, as
     /// `SerialRobot::new(&chain.with_values(values)?, gravity)`, without
     /// cloning the chain's names: the parametric model builds one per draw.
     pub fn with_values(&self, values: &[f64]) -> Option<SerialRobot<N>> {
@@ -110,8 +111,13 @@ impl<const N: usize> SerialRobot<N> {
             }
             robot.mass[i] = v[0];
             robot.com[i] = Vector3::new(v[1], v[2], v[3]);
+            // A positive multiple of a rigid body's inertia (the chain's,
+            // checked when it was read) keeps its triangle inequality: only
+            // overflow, or underflow to a singular tensor, can spoil it, so
+            // this per-draw check is a 3 × 3 Cholesky, not the full
+            // eigen-decomposition of `unphysical_inertia`.
             robot.inertia[i] = self.inertia[i] * v[4];
-            if super::chain::unphysical_inertia(&robot.inertia[i]).is_some() {
+            if robot.inertia[i].iter().any(|x| !x.is_finite()) || robot.inertia[i].cholesky().is_none() {
                 return None;
             }
             robot.body_inertia[i] = spatial_inertia(robot.mass[i], &robot.com[i], &robot.inertia[i]);
