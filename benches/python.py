@@ -52,25 +52,37 @@ def overhead(args):
     print(f"  CPU (user + system) {cpu / calls * 1e3:.3f} ms per call")
 
 
-def batch(args):
+STEPS = 1201
+
+
+def designs_of(args):
+    """The base study, its designs, and their work in sample-steps (the
+    random-matrix and nominal series of every design)."""
     base = study(args.samples, 6.0)
     designs = [{"task.kp": 10.0 + k * 0.25, "task.kd": 4.0} for k in range(args.designs)]
-    steps = 1201
-    # Sample-steps of the random-matrix and nominal series of every design.
-    work = args.designs * (args.samples + 1) * steps
+    return base, designs, args.designs * (args.samples + 1) * STEPS
+
+
+def one_design(base, design):
+    """The study of one design, as a separate call runs it."""
+    return {**base, "task": {"t_end": 6.0, "kp": design["task.kp"], "kd": design["task.kd"]}}
+
+
+def batch(args):
+    base, designs, work = designs_of(args)
     rmuq.run(study(1, 0.01), threads=args.threads)
     t_batch = timed(lambda: rmuq.evaluate(base, designs, threads=args.threads), args.repeats)
 
     def separate():
         for d in designs:
-            rmuq.run({**base, "task": {"t_end": 6.0, "kp": d["task.kp"], "kd": d["task.kd"]}}, threads=args.threads)
+            rmuq.run(one_design(base, d), threads=args.threads)
 
     t_separate = timed(separate, args.repeats)
     big = study(args.samples * args.designs, 6.0)
-    one_work = (args.samples * args.designs + 1) * steps
+    one_work = (args.samples * args.designs + 1) * STEPS
     t_one = timed(lambda: rmuq.run(big, threads=args.threads), args.repeats)
     rate = lambda w, t: w / t / 1e6
-    print(f"{args.designs} designs x {args.samples} samples x {steps} steps on {args.threads} threads (median of {args.repeats}):")
+    print(f"{args.designs} designs x {args.samples} samples x {STEPS} steps on {args.threads} threads (median of {args.repeats}):")
     print(f"  evaluate (one batch)   {t_batch:8.3f} s  {rate(work, t_batch):6.3f} M sample-steps/s")
     print(f"  {args.designs} x rmuq.run        {t_separate:8.3f} s  {rate(work, t_separate):6.3f} M sample-steps/s")
     print(f"  one study of {args.samples * args.designs} samples {t_one:8.3f} s  {rate(one_work, t_one):6.3f} M sample-steps/s")
@@ -78,21 +90,18 @@ def batch(args):
 
 
 def server(args):
-    base = study(args.samples, 6.0)
-    designs = [{"task.kp": 10.0 + k * 0.25, "task.kd": 4.0} for k in range(args.designs)]
-    steps = 1201
-    work = args.designs * (args.samples + 1) * steps
+    base, designs, work = designs_of(args)
     with rmuq.Client(args.server) as client:
         client.run(study(1, 0.01), timeout=60)
         t_batch = timed(lambda: client.evaluate(base, designs, timeout=3600), args.repeats)
 
         def separate():
             for d in designs:
-                client.run({**base, "task": {"t_end": 6.0, "kp": d["task.kp"], "kd": d["task.kd"]}}, timeout=3600)
+                client.run(one_design(base, d), timeout=3600)
 
         t_separate = timed(separate, args.repeats)
     rate = lambda w, t: w / t / 1e6
-    print(f"{args.designs} designs x {args.samples} samples x {steps} steps on {args.server} (median of {args.repeats}):")
+    print(f"{args.designs} designs x {args.samples} samples x {STEPS} steps on {args.server} (median of {args.repeats}):")
     print(f"  Client.evaluate (one request)  {t_batch:8.3f} s  {rate(work, t_batch):6.3f} M sample-steps/s")
     print(f"  {args.designs} x Client.run             {t_separate:8.3f} s  {rate(work, t_separate):6.3f} M sample-steps/s")
 
