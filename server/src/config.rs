@@ -35,6 +35,8 @@ pub struct Config {
     pub access: Access,
     /// Connection limits.
     pub transport: Transport,
+    /// Where `/metrics` is served, Prometheus text over HTTP (`None`: not served).
+    pub metrics: Option<SocketAddr>,
     // Store, engine and queue.
     /// The SQLite database file, created with its schema if missing.
     pub db: PathBuf,
@@ -48,6 +50,12 @@ pub struct Config {
     /// How long a study whose run fails on the store is retried before it
     /// fails with the store's error (see [`crate::retry`]); default 10 minutes.
     pub store_retry_for: Duration,
+    // Several servers on one PostgreSQL (ignored on SQLite).
+    /// This server's name, kept with the studies it holds (`None`: `host:pid`).
+    pub server_name: Option<String>,
+    /// How long a claim on a study lasts unless renewed (see
+    /// [`crate::lease`]); default 15 s, at least 0.3 s.
+    pub lease: Duration,
 }
 
 impl Default for Config {
@@ -60,12 +68,15 @@ impl Default for Config {
             insecure_plaintext_on_network: false,
             access: Access::default(),
             transport: Transport::default(),
+            metrics: None,
             db: default_db(),
             threads: 0,
             max_running: 1,
             limits: Limits::default(),
             shutdown_grace: Duration::from_secs(10),
             store_retry_for: crate::retry::DEFAULT_RETRY_FOR,
+            server_name: None,
+            lease: crate::lease::DEFAULT_LEASE,
         }
     }
 }
@@ -107,6 +118,7 @@ pub struct ConfigFile {
     pub insecure_plaintext_on_network: Option<bool>,
     pub access: Option<Access>,
     pub transport: Option<Transport>,
+    pub metrics: Option<SocketAddr>,
     // Store, engine and queue.
     pub db: Option<PathBuf>,
     pub threads: Option<usize>,
@@ -116,6 +128,9 @@ pub struct ConfigFile {
     pub shutdown_grace: Option<f64>,
     /// Seconds.
     pub store_retry_for: Option<f64>,
+    pub server_name: Option<String>,
+    /// Seconds.
+    pub lease_seconds: Option<f64>,
     #[serde(default)]
     pub limits: Option<Limits>,
 }
@@ -150,7 +165,12 @@ impl ConfigFile {
             std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_owned(), source })?;
         let file: ConfigFile =
             toml::from_str(&text).map_err(|source| ConfigError::Parse { path: path.to_owned(), source })?;
-        for (name, value) in [("shutdown_grace", file.shutdown_grace), ("store_retry_for", file.store_retry_for)] {
+        let periods = [
+            ("shutdown_grace", file.shutdown_grace),
+            ("store_retry_for", file.store_retry_for),
+            ("lease_seconds", file.lease_seconds),
+        ];
+        for (name, value) in periods {
             if let Some(value) = value {
                 seconds(name, value).map_err(|message| ConfigError::Seconds { path: path.to_owned(), message })?;
             }
@@ -178,12 +198,15 @@ impl ConfigFile {
             self.insecure_plaintext_on_network.unwrap_or(config.insecure_plaintext_on_network);
         config.access = self.access.clone().unwrap_or(config.access);
         config.transport = self.transport.unwrap_or(config.transport);
+        config.metrics = self.metrics.or(config.metrics);
         config.db = self.db.clone().unwrap_or(config.db);
         config.threads = self.threads.unwrap_or(config.threads);
         config.max_running = self.max_running.unwrap_or(config.max_running);
         let period = |value: Option<f64>, default| value.and_then(|v| seconds("", v).ok()).unwrap_or(default);
         config.shutdown_grace = period(self.shutdown_grace, config.shutdown_grace);
         config.store_retry_for = period(self.store_retry_for, config.store_retry_for);
+        config.lease = period(self.lease_seconds, config.lease);
+        config.server_name = self.server_name.clone().or(config.server_name);
         config.limits = self.limits.unwrap_or(config.limits);
         config
     }

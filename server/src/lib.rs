@@ -12,11 +12,14 @@
 //!   following the broadcast;
 //! - [`store`]: persistence behind a small trait ([`store::sqlite`] is the
 //!   embedded default);
+//! - [`lease`]: holding a study claimed from a store several servers share
+//!   ([`store::claims`]);
 //! - [`retry`]: how the queue lives through a failing store, and
 //!   [`health`], which tells clients while it does;
 //! - [`identity`]: who is calling (socket peer credentials, bearer
 //!   [`token`]s, the [`os_user`] database), with the per-owner [`rate`] limit;
 //! - [`transport`]: the Unix socket and TCP listeners and their limits;
+//! - [`metrics`]: the Prometheus endpoint;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -27,8 +30,10 @@ pub mod config;
 pub mod health;
 pub mod identity;
 pub mod idle;
+pub mod lease;
 pub mod limits;
 pub mod live;
+pub mod metrics;
 pub mod os_user;
 pub mod queue;
 pub mod rate;
@@ -78,6 +83,10 @@ pub struct Shared {
     pub limits: Limits,
     /// Set once a shutdown began: a cancelled engine then means "requeue".
     pub stopping: AtomicBool,
+    /// Set when the store is shared with other servers: studies are then
+    /// claimed from it with leases.
+    pub cluster: Option<lease::Cluster>,
+    pub metrics: Arc<metrics::Metrics>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -86,6 +95,8 @@ pub enum StartError {
     Store(#[from] StoreError),
     #[error("cannot listen on {addr}: {source}")]
     Bind { addr: SocketAddr, source: std::io::Error },
+    #[error("cannot serve /metrics on {addr}: {source}")]
+    Metrics { addr: SocketAddr, source: std::io::Error },
     #[error("cannot listen on the socket {path}: {source}")]
     Socket { path: PathBuf, source: std::io::Error },
     #[error("cannot read {path}: {source}")]
@@ -108,6 +119,7 @@ pub enum StartError {
 /// A running server.
 pub struct ServerHandle {
     tcp_addr: Option<SocketAddr>,
+    metrics_addr: Option<SocketAddr>,
     tls: bool,
     socket: Option<PathBuf>,
     stop: signal::Sender<bool>,
@@ -115,6 +127,7 @@ pub struct ServerHandle {
     store: Arc<dyn Store>,
     health: HealthReporter,
     serve: Vec<JoinHandle<Result<(), tonic::transport::Error>>>,
+    metrics_task: Option<JoinHandle<()>>,
     grace: std::time::Duration,
 }
 
@@ -133,6 +146,10 @@ pub async fn start(config: Config) -> Result<ServerHandle, StartError> {
 /// make it fail.
 pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<ServerHandle, StartError> {
     config.transport.check().map_err(StartError::Setting)?;
+    if config.lease < lease::MIN_LEASE {
+        let least = lease::MIN_LEASE.as_secs_f64();
+        return Err(StartError::Setting(format!("lease_seconds must be at least {least} (got {:?})", config.lease)));
+    }
     if config.socket.is_none() && config.listen.is_none() {
         return Err(StartError::NoListener);
     }
@@ -176,7 +193,21 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         pool: pool.clone(),
         limits: config.limits,
         stopping: AtomicBool::new(false),
+        cluster: store.claims().map(|_| lease::Cluster::new(config.server_name.clone(), config.lease)),
+        metrics: Arc::new(metrics::Metrics::default()),
     });
+    let metrics_listener = match config.metrics {
+        Some(addr) => Some(metrics::bind(addr).await.map_err(|source| StartError::Metrics { addr, source })?),
+        None => None,
+    };
+    let metrics_addr = match &metrics_listener {
+        Some(listener) => Some(listener.local_addr().map_err(|source| StartError::Metrics {
+            addr: config.metrics.unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], 0))),
+            source,
+        })?),
+        None => None,
+    };
+    let metrics = shared.metrics.clone();
     let (health, health_service) = tonic_health::server::health_reporter();
     let settings = queue::Settings {
         max_running: config.max_running,
@@ -188,12 +219,13 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
     let (stop, stopped) = signal::channel(false);
     health.set_serving::<StudiesServer<StudiesService>>().await;
     let access = Arc::new(config.access.clone());
+    let watchers = Arc::new(Semaphore::new(config.limits.max_watchers));
     let listener = Listener {
         store: store.clone(),
         queue: queue.clone(),
         config: &config,
         access: access.clone(),
-        watchers: Arc::new(Semaphore::new(config.limits.max_watchers)),
+        watchers: watchers.clone(),
         rate: Arc::new(RateLimit::new(
             config.transport.requests_per_second_per_owner,
             config.transport.request_burst_per_owner,
@@ -210,9 +242,14 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
     if let Some(incoming) = tcp {
         serve.push(listener.serve(Via::Tcp, tls, incoming)?);
     }
+    let metrics_task = metrics_listener.map(|listener| {
+        let watchers = metrics::Watchers { permits: watchers, max: config.limits.max_watchers };
+        metrics::serve(listener, metrics::Endpoint { metrics, store: store.clone(), watchers }, stopped.clone())
+    });
     info!(
         socket = %config.socket.as_deref().map_or("none".into(), |p| p.display().to_string()),
         tcp = %tcp_addr.map_or("none".into(), |a| a.to_string()),
+        metrics = %metrics_addr.map_or("none".into(), |a| a.to_string()),
         db = %store::Location::of(&config.db),
         threads = pool.current_num_threads(),
         max_running = config.max_running,
@@ -221,6 +258,8 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
     );
     Ok(ServerHandle {
         tcp_addr,
+        metrics_addr,
+        metrics_task,
         tls: serves_tls,
         socket: config.socket.clone(),
         stop,
@@ -323,6 +362,11 @@ impl ServerHandle {
         self.tcp_addr
     }
 
+    /// The bound `/metrics` address, if it is served.
+    pub fn metrics_addr(&self) -> Option<SocketAddr> {
+        self.metrics_addr
+    }
+
     /// Whether the TCP listener speaks TLS.
     pub fn tls(&self) -> bool {
         self.tls
@@ -348,6 +392,9 @@ impl ServerHandle {
                 None => serve.abort(),
                 _ => {}
             }
+        }
+        if let Some(task) = self.metrics_task {
+            task.abort();
         }
         if let Some(path) = &self.socket {
             // The next server would replace it anyway; removing it tells clients at once.

@@ -40,6 +40,9 @@ struct Args {
     /// Also listen on TCP here; every TCP request needs a bearer token [default: no TCP].
     #[arg(long, value_name = "ADDR")]
     listen: Option<SocketAddr>,
+    /// Serve Prometheus metrics at http://ADDR/metrics (e.g. 127.0.0.1:9464) [default: not served].
+    #[arg(long, value_name = "ADDR")]
+    metrics: Option<SocketAddr>,
     /// TLS certificate chain (PEM) of the TCP listener; required off loopback.
     #[arg(long, value_name = "FILE", requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -135,6 +138,15 @@ struct Args {
     /// retried before it fails with the store's error [default: 600].
     #[arg(long, value_name = "SECONDS")]
     store_retry_for: Option<f64>,
+    /// This server's name among several on one PostgreSQL, kept with the
+    /// studies it holds [default: HOST:PID].
+    #[arg(long, value_name = "NAME")]
+    server_name: Option<String>,
+    /// Seconds a claim on a study lasts unless renewed, on a PostgreSQL
+    /// shared by several servers: how soon a dead server's study is taken
+    /// over [default: 15].
+    #[arg(long, value_name = "SECONDS")]
+    lease_seconds: Option<f64>,
     /// Log line format (filter with RUST_LOG) [default: text].
     #[arg(long, value_enum)]
     log_format: Option<LogFormat>,
@@ -191,6 +203,7 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     config.socket = args.socket.clone().or(config.socket);
     config.socket_mode = args.socket_mode.unwrap_or(config.socket_mode);
     config.listen = args.listen.or(config.listen);
+    config.metrics = args.metrics.or(config.metrics);
     if let (Some(cert), Some(key)) = (&args.tls_cert, &args.tls_key) {
         config.tls = Some(TlsFiles { cert: cert.clone(), key: key.clone(), client_ca: args.tls_client_ca.clone() });
     }
@@ -230,6 +243,12 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     limits.max_study_bytes = args.max_study_bytes.unwrap_or(limits.max_study_bytes);
     if let Some(value) = args.shutdown_grace {
         config.shutdown_grace = seconds("--shutdown-grace", value)?;
+    }
+    if let Some(value) = args.lease_seconds {
+        config.lease = seconds("--lease-seconds", value)?;
+    }
+    if let Some(name) = args.server_name.clone() {
+        config.server_name = Some(name);
     }
     if let Some(value) = args.store_retry_for {
         config.store_retry_for = seconds("--store-retry-for", value)?;
@@ -328,6 +347,9 @@ async fn main() -> ExitCode {
     }
     if let Some(addr) = server.tcp_addr() {
         println!("rmuq-server listening on {}://{addr}", if server.tls() { "https" } else { "http" });
+    }
+    if let Some(addr) = server.metrics_addr() {
+        println!("rmuq-server metrics on http://{addr}/metrics");
     }
     shutdown::signal().await;
     server.shutdown().await;

@@ -14,6 +14,13 @@
 //! that fails on it is held and retried, nothing new starts while it fails,
 //! and every refusal it causes is UNAVAILABLE with reason STORE_FAILED, so
 //! clients retry.
+//!
+//! On a store that several servers share ([`crate::store::claims`]) the
+//! waiting studies are the database's, not this task's: it claims the next
+//! one whenever it has a free slot (at once after a create or a finished
+//! run here, and every [`CLAIM_POLL`] for studies created elsewhere), the
+//! per-owner limits are counted in the database, and a cancel of a study
+//! that another server runs is recorded there for its holder to act on.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -36,20 +43,26 @@ use crate::retry::{Backoff, Failing};
 use crate::runner::{self, Run};
 use crate::scheduler::{Entry, Scheduler};
 use crate::status::{not_found, shutting_down, store_failed, store_unavailable};
-use crate::store::{Nanos, NewStudy, Outcome, StoreError, StudyId, StudyRow};
+use crate::store::claims::{ClaimRequest, Claimed};
+use crate::store::{Fence, Nanos, NewStudy, Outcome, StoreError, StudyId, StudyRow};
 
 type Reply<T> = oneshot::Sender<Result<T, Status>>;
+
+/// On a shared store: how often a server with a free slot looks for work
+/// created on other servers.
+pub const CLAIM_POLL: Duration = Duration::from_millis(500);
+/// How often a cancel of a study held by another server reads it again,
+/// until its holder has stored it cancelled.
+const CANCEL_POLL: Duration = Duration::from_millis(100);
 
 pub enum Command {
     Create {
         new: NewStudy,
-        /// Samples × reported steps, for the per-owner work limit.
-        sample_steps: u64,
         reply: Reply<StudyRow>,
     },
     /// The studies of an evaluation's designs, admitted together or not at all.
     CreateBatch {
-        batch: Vec<(NewStudy, u64)>,
+        batch: Vec<NewStudy>,
         reply: Reply<Vec<StudyRow>>,
     },
     Cancel {
@@ -84,8 +97,11 @@ pub enum Ended {
     Final,
     /// Stopped for a shutdown and stored as QUEUED, to rerun at the next start.
     Requeued,
-    /// The store failed: the study is held and retried (see [`crate::retry`]).
-    StoreFailed(StoreError),
+    /// The store failed: the study is held and retried (see [`crate::retry`]);
+    /// the fence is the run's, for the writes that put it back.
+    StoreFailed(StoreError, Fence),
+    /// The run lost its claim (another server holds the study now); it wrote nothing more.
+    Lost,
 }
 
 /// The handlers' side of the queue task.
@@ -101,13 +117,13 @@ impl QueueHandle {
         answer.await.map_err(|_| shutting_down())
     }
 
-    pub async fn create(&self, new: NewStudy, sample_steps: u64) -> Result<StudyRow, Status> {
-        self.call(|reply| Command::Create { new, sample_steps, reply }).await?
+    pub async fn create(&self, new: NewStudy) -> Result<StudyRow, Status> {
+        self.call(|reply| Command::Create { new, reply }).await?
     }
 
-    /// Queues every `(study, sample_steps)` of a batch, in order; the
-    /// owner's queue limits are checked for the whole batch first.
-    pub async fn create_batch(&self, batch: Vec<(NewStudy, u64)>) -> Result<Vec<StudyRow>, Status> {
+    /// Queues every study of a batch, in order; the owner's queue limits
+    /// are checked for the whole batch first.
+    pub async fn create_batch(&self, batch: Vec<NewStudy>) -> Result<Vec<StudyRow>, Status> {
         self.call(|reply| Command::CreateBatch { batch, reply }).await?
     }
 
@@ -154,8 +170,13 @@ struct Queue {
     store_ok: bool,
     backoff: Backoff,
     probe_at: Option<Instant>,
+    /// On a shared store: when to claim next (`None`: no free slot, or the store fails).
+    claim_at: Option<Instant>,
     /// Studies whose run failed on the store, waiting for it in queue order.
     held: Vec<Entry>,
+    /// On a shared store: studies whose run failed on it, to give back to
+    /// the queue once it heals (else their leases run out first).
+    released: Vec<(StudyId, Fence)>,
     /// Every study that failed on the store and has not ended since.
     failing: HashMap<StudyId, Failing>,
 }
@@ -172,12 +193,22 @@ pub struct Settings {
 /// Rebuilds the queue from the store and starts its task. Studies that were
 /// running when the server last stopped go back in the queue: they rerun from
 /// step 0 (their stored windows are verified, not sent again).
+///
+/// On a shared store nothing is requeued: a study that was running here
+/// waits for its lease to run out, and is then claimed like any other.
 pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandle, StoreError> {
     let mut scheduler = Scheduler::default();
     let mut live = HashMap::new();
-    for row in shared.store.unfinished().await? {
+    let unfinished = match &shared.cluster {
+        Some(cluster) => {
+            info!(server = %cluster.server, lease_seconds = cluster.lease.as_secs_f64(), "sharing the queue of the database");
+            Vec::new()
+        }
+        None => shared.store.unfinished().await?,
+    };
+    for row in unfinished {
         if row.state == State::Running {
-            shared.store.requeue(row.id).await?;
+            shared.store.requeue(row.id, Fence::Attempt(row.attempts)).await?;
             info!(study = row.id, steps_done = row.steps_done, "requeued: it was running when the server stopped");
         }
         let sample_steps = record::sample_steps(&row);
@@ -185,6 +216,8 @@ pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandl
         live.insert(row.id, live::channel());
     }
     let (tx, rx) = mpsc::channel(256);
+    // On a shared store, look for work at once: other servers may have queued some.
+    let claim_at = shared.cluster.is_some().then(Instant::now);
     let queue = Queue {
         shared,
         tx: tx.downgrade(),
@@ -199,7 +232,9 @@ pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandl
         store_ok: true,
         backoff: Backoff::default(),
         probe_at: None,
+        claim_at,
         held: Vec::new(),
+        released: Vec::new(),
         failing: HashMap::new(),
     };
     tokio::spawn(queue.run(rx));
@@ -210,7 +245,7 @@ impl Queue {
     async fn run(mut self, mut rx: mpsc::Receiver<Command>) {
         self.schedule();
         loop {
-            let probe_at = self.probe_at;
+            let (probe_at, claim_at) = (self.probe_at, self.claim_at);
             tokio::select! {
                 command = rx.recv() => match command {
                     Some(command) => self.handle(command).await,
@@ -219,15 +254,22 @@ impl Queue {
                 () = tokio::time::sleep_until(probe_at.unwrap_or_else(Instant::now)), if probe_at.is_some() => {
                     self.probe().await;
                 }
+                () = tokio::time::sleep_until(claim_at.unwrap_or_else(Instant::now)), if claim_at.is_some() => {
+                    self.claim().await;
+                }
             }
             self.schedule();
         }
     }
 
+    fn is_shared(&self) -> bool {
+        self.shared.cluster.is_some()
+    }
+
     async fn handle(&mut self, command: Command) {
         match command {
-            Command::Create { new, sample_steps, reply } => {
-                let _ = reply.send(self.create(new, sample_steps).await);
+            Command::Create { new, reply } => {
+                let _ = reply.send(self.create(new).await);
             }
             Command::CreateBatch { batch, reply } => {
                 let _ = reply.send(self.create_batch(batch).await);
@@ -244,24 +286,99 @@ impl Queue {
         }
     }
 
-    /// Starts queued studies while there are free slots and the store takes writes.
+    /// Starts queued studies while there are free slots and the store takes
+    /// writes; on a shared store, asks for a claim at once instead.
     fn schedule(&mut self) {
+        if self.is_shared() {
+            return;
+        }
         while !self.stopping && self.store_ok && self.running.len() < self.max_running {
-            let Some(done) = self.tx.upgrade() else { return };
             let per_owner = self.shared.limits.max_running_per_owner;
             let running = &self.running;
             let may_start =
                 |owner: &str| per_owner == 0 || running.values().filter(|r| r.entry.owner == owner).count() < per_owner;
             let Some(entry) = self.scheduler.pop(may_start) else { return };
-            let cancel = Arc::new(AtomicBool::new(false));
-            let events = self.live.entry(entry.id).or_insert_with(live::channel).clone();
-            info!(study = entry.id, owner = %entry.owner, priority = entry.priority, "starting");
-            runner::spawn(Run { id: entry.id, shared: self.shared.clone(), cancel: cancel.clone(), events, done });
-            self.running.insert(entry.id, Running { entry, cancel, waiters: Vec::new() });
+            if !self.launch(entry, None) {
+                return;
+            }
         }
     }
 
-    async fn create(&mut self, new: NewStudy, sample_steps: u64) -> Result<StudyRow, Status> {
+    /// Spawns the runner of `entry` (with its claimed row on a shared
+    /// store); false once the queue is going away.
+    fn launch(&mut self, entry: Entry, claimed: Option<StudyRow>) -> bool {
+        let Some(done) = self.tx.upgrade() else { return false };
+        let cancel = Arc::new(AtomicBool::new(false));
+        let events = self.live.entry(entry.id).or_insert_with(live::channel).clone();
+        info!(study = entry.id, owner = %entry.owner, priority = entry.priority, "starting");
+        let lost = Arc::new(AtomicBool::new(false));
+        let run =
+            Run { id: entry.id, shared: self.shared.clone(), claimed, cancel: cancel.clone(), lost, events, done };
+        runner::spawn(run);
+        self.running.insert(entry.id, Running { entry, cancel, waiters: Vec::new() });
+        true
+    }
+
+    /// On a shared store: claims studies while this server has free slots,
+    /// then looks again after [`CLAIM_POLL`] if a slot is still free.
+    async fn claim(&mut self) {
+        self.claim_at = None;
+        let shared = self.shared.clone();
+        let (Some(claims), Some(cluster)) = (shared.store.claims(), &shared.cluster) else { return };
+        while !self.stopping && self.store_ok && self.running.len() < self.max_running {
+            let request = ClaimRequest {
+                server: cluster.server.clone(),
+                lease: cluster.lease,
+                max_running_per_owner: shared.limits.max_running_per_owner,
+                time: now(),
+            };
+            let asked = Instant::now();
+            let claimed = claims.claim(&request).await;
+            shared.metrics.store_call("claim", asked.elapsed());
+            match claimed {
+                Ok(Some(Claimed { row, taken_over })) => {
+                    if taken_over {
+                        shared.metrics.took_over();
+                        info!(study = row.id, attempt = row.attempts, "taking over: its holder's lease ran out");
+                    }
+                    let sample_steps = record::sample_steps(&row);
+                    let entry = Entry { id: row.id, owner: row.owner.clone(), priority: row.priority, sample_steps };
+                    if !self.launch(entry, Some(row)) {
+                        return;
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    warn!(error = %e, "could not claim a study");
+                    return self.store_failing().await;
+                }
+            }
+        }
+        if !self.stopping && self.store_ok && self.running.len() < self.max_running {
+            self.claim_at = Some(Instant::now() + CLAIM_POLL);
+        }
+    }
+
+    /// Claims at once (a study was created, or a slot freed).
+    fn claim_soon(&mut self) {
+        if self.is_shared() && self.store_ok && !self.stopping {
+            self.claim_at = Some(Instant::now());
+        }
+    }
+
+    /// The number and the samples × steps of `owner`'s waiting studies:
+    /// the database's on a shared store, else this queue's (held ones too).
+    async fn queued_of(&mut self, owner: &str) -> Result<(usize, u64), Status> {
+        let shared = self.shared.clone();
+        if let Some(claims) = shared.store.claims() {
+            return self.stored(claims.queued_by(owner).await).await;
+        }
+        let held: Vec<&Entry> = self.held.iter().filter(|e| e.owner == owner).collect();
+        let count = self.scheduler.queued_by(owner) + held.len();
+        Ok((count, self.scheduler.queued_sample_steps_by(owner)))
+    }
+
+    async fn create(&mut self, new: NewStudy) -> Result<StudyRow, Status> {
         if self.stopping {
             return Err(shutting_down());
         }
@@ -285,8 +402,8 @@ impl Queue {
             ));
         }
         let limit = self.shared.limits.max_queued_per_owner;
-        let held = self.held.iter().filter(|e| e.owner == new.owner).count();
-        if self.scheduler.queued_by(&new.owner) + held >= limit {
+        let (count, queued) = self.queued_of(&new.owner).await?;
+        if count >= limit {
             return Err(error::status(
                 Code::ResourceExhausted,
                 reason::QUEUE_FULL,
@@ -294,7 +411,7 @@ impl Queue {
             ));
         }
         let work = self.shared.limits.max_queued_sample_steps_per_owner;
-        let queued = self.scheduler.queued_sample_steps_by(&new.owner);
+        let sample_steps = new.sample_steps;
         if queued.saturating_add(sample_steps) > work {
             return Err(error::status(
                 Code::ResourceExhausted,
@@ -308,8 +425,12 @@ impl Queue {
         }
         let row = self.stored(store.insert(new).await).await?;
         info!(study = row.id, owner = %row.owner, priority = row.priority, "queued");
-        self.live.insert(row.id, live::channel());
-        self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority, sample_steps });
+        if self.is_shared() {
+            self.claim_soon();
+        } else {
+            self.live.insert(row.id, live::channel());
+            self.scheduler.push(Entry { id: row.id, owner: row.owner.clone(), priority: row.priority, sample_steps });
+        }
         Ok(row)
     }
 
@@ -318,23 +439,23 @@ impl Queue {
     /// queues nothing. A store failure part way leaves the earlier studies
     /// queued; a repeat with the same request id returns them and creates
     /// the rest.
-    async fn create_batch(&mut self, batch: Vec<(NewStudy, u64)>) -> Result<Vec<StudyRow>, Status> {
-        let Some((first, _)) = batch.first() else { return Ok(Vec::new()) };
+    async fn create_batch(&mut self, batch: Vec<NewStudy>) -> Result<Vec<StudyRow>, Status> {
+        let Some(first) = batch.first() else { return Ok(Vec::new()) };
         let owner = first.owner.clone();
         let store = self.shared.store.clone();
         let (mut count, mut work) = (0usize, 0u64);
-        for (new, sample_steps) in &batch {
+        for new in &batch {
             let earlier = match new.request_id.is_empty() {
                 true => None,
                 false => self.stored(store.by_request_id(&new.owner, &new.request_id).await).await?,
             };
             if earlier.is_none() {
                 count += 1;
-                work = work.saturating_add(*sample_steps);
+                work = work.saturating_add(new.sample_steps);
             }
         }
         let limit = self.shared.limits.max_queued_per_owner;
-        let queued = self.scheduler.queued_by(&owner) + self.held.iter().filter(|e| e.owner == owner).count();
+        let (queued, queued_work) = self.queued_of(&owner).await?;
         if queued + count > limit {
             return Err(error::status(
                 Code::ResourceExhausted,
@@ -346,7 +467,6 @@ impl Queue {
             ));
         }
         let most = self.shared.limits.max_queued_sample_steps_per_owner;
-        let queued_work = self.scheduler.queued_sample_steps_by(&owner);
         if queued_work.saturating_add(work) > most {
             return Err(error::status(
                 Code::ResourceExhausted,
@@ -358,8 +478,8 @@ impl Queue {
             ));
         }
         let mut rows = Vec::with_capacity(batch.len());
-        for (new, sample_steps) in batch {
-            rows.push(self.create(new, sample_steps).await?);
+        for new in batch {
+            rows.push(self.create(new).await?);
         }
         Ok(rows)
     }
@@ -373,34 +493,93 @@ impl Queue {
             run.waiters.push(reply);
             return;
         }
+        if self.is_shared() {
+            return self.cancel_elsewhere(id, reply).await;
+        }
         let _ = reply.send(self.cancel_queued(id).await);
     }
 
     async fn cancel_queued(&mut self, id: StudyId) -> Result<StudyRow, Status> {
         let store = self.shared.store.clone();
         let row = self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))?;
-        let waiting = self.scheduler.contains(id) || self.held.iter().any(|e| e.id == id);
-        if row.is_final() || !waiting {
-            return Err(error::status(
-                Code::FailedPrecondition,
-                reason::STUDY_FINISHED,
-                format!("{} has already finished ({})", record::name(id), row.state.as_str_name()),
-            ));
+        let held = self.failing.get(&id).map(|f| f.fence).filter(|_| self.held.iter().any(|e| e.id == id));
+        let fence = match held {
+            Some(fence) => fence,
+            None if self.scheduler.contains(id) => Fence::Queued,
+            None => return Err(finished(&row)),
+        };
+        if row.is_final() {
+            return Err(finished(&row));
         }
-        let status = error::status(Code::Cancelled, reason::CANCELLED, "cancelled before it started");
+        self.end_cancelled(id, fence).await?;
+        self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))
+    }
+
+    /// Stores a study that has not started as cancelled.
+    async fn end_cancelled(&mut self, id: StudyId, fence: Fence) -> Result<(), Status> {
         // Out of the queue only once the store says so: a failed cancel leaves it waiting.
-        let ended = self.end_unstarted(id, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), &status).await;
+        let ended = self.end_unstarted(id, fence, cancelled_unstarted(), &cancel_status()).await;
         self.stored(ended).await?;
         info!(study = id, "cancelled while queued");
-        self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))
+        Ok(())
+    }
+
+    /// On a shared store, the cancel of a study this server does not run:
+    /// a queued one ends here; a running one is asked, through the database,
+    /// of whichever server holds it (or will claim it, if its holder died),
+    /// and the answer waits until that server has stored it cancelled.
+    async fn cancel_elsewhere(&mut self, id: StudyId, reply: Reply<StudyRow>) {
+        let store = self.shared.store.clone();
+        let Some(claims) = store.claims() else { return };
+        // A claim or an end on another server may move the study between
+        // reading it and writing; each move is final or forward, so a few
+        // rounds settle it.
+        for _ in 0..3 {
+            let row = match self.stored(store.get(id).await).await {
+                Ok(Some(row)) => row,
+                Ok(None) => return drop(reply.send(Err(not_found(id)))),
+                Err(refused) => return drop(reply.send(Err(refused))),
+            };
+            if row.is_final() {
+                return drop(reply.send(Err(finished(&row))));
+            }
+            if row.state == State::Queued {
+                match self.end_unstarted(id, Fence::Queued, cancelled_unstarted(), &cancel_status()).await {
+                    Ok(()) => {
+                        info!(study = id, "cancelled while queued");
+                        let row = self.stored(store.get(id).await).await;
+                        return drop(reply.send(row.and_then(|row| row.ok_or_else(|| not_found(id)))));
+                    }
+                    Err(StoreError::Fenced(_)) => continue,
+                    Err(e) => return drop(reply.send(Err(self.stored::<()>(Err(e)).await.unwrap_err()))),
+                }
+            }
+            match self.stored(claims.request_cancel(id).await).await {
+                Ok(true) => {
+                    info!(study = id, "asked the server that runs the study to cancel it");
+                    let bound = self.shared.cluster.as_ref().map_or(Duration::ZERO, |c| c.lease * 2) + CANCEL_WAIT;
+                    tokio::spawn(await_final(store.clone(), id, bound, reply));
+                    return;
+                }
+                Ok(false) => continue,
+                Err(refused) => return drop(reply.send(Err(refused))),
+            }
+        }
+        let _ = reply.send(Err(store_unavailable("the study kept changing state; try the cancel again")));
     }
 
     /// Stores the final state of a study that is not running, takes it out
     /// of the queue and tells its watchers.
-    async fn end_unstarted(&mut self, id: StudyId, outcome: Outcome, status: &Status) -> Result<(), StoreError> {
+    async fn end_unstarted(
+        &mut self,
+        id: StudyId,
+        fence: Fence,
+        outcome: Outcome,
+        status: &Status,
+    ) -> Result<(), StoreError> {
         let state = outcome.state();
         let time: Nanos = now();
-        self.shared.store.finish(id, outcome, time).await?;
+        self.shared.store.finish(id, fence, outcome, time).await?;
         self.scheduler.remove(id);
         self.held.retain(|e| e.id != id);
         self.failing.remove(&id);
@@ -429,6 +608,10 @@ impl Queue {
 
     async fn finished(&mut self, id: StudyId, ended: Ended) {
         let Some(run) = self.running.remove(&id) else { return };
+        self.claim_soon();
+        if self.is_shared() && !matches!(ended, Ended::Final) {
+            return self.finished_elsewhere(run, ended).await;
+        }
         match ended {
             Ended::Final => {
                 self.failing.remove(&id);
@@ -447,7 +630,34 @@ impl Queue {
                     let _ = waiter.send(Err(shutting_down()));
                 }
             }
-            Ended::StoreFailed(e) => self.hold(run, e).await,
+            Ended::StoreFailed(e, fence) => self.hold(run, e, fence).await,
+            Ended::Lost => unreachable!("only a shared store takes a study over"),
+        }
+        if self.stopping && self.running.is_empty() {
+            for tx in self.stopped.drain(..) {
+                let _ = tx.send(());
+            }
+        }
+    }
+
+    /// On a shared store, a run that stopped without a final state: the
+    /// study is the database's again (requeued, taken over, or waiting for
+    /// the store), so it loses its broadcast here; watchers follow it from
+    /// the store, and cancels wait for whoever runs it next.
+    async fn finished_elsewhere(&mut self, run: Running, ended: Ended) {
+        let id = run.entry.id;
+        self.live.remove(&id);
+        if let Ended::StoreFailed(e, fence) = ended {
+            warn!(study = id, error = %e, "the store failed during the run: the study goes back once it heals");
+            self.store_failing().await;
+            self.released.push((id, fence));
+        }
+        for waiter in run.waiters {
+            if self.stopping {
+                let _ = waiter.send(Err(shutting_down()));
+            } else {
+                self.cancel_elsewhere(id, waiter).await;
+            }
         }
         if self.stopping && self.running.is_empty() {
             for tx in self.stopped.drain(..) {
@@ -457,13 +667,15 @@ impl Queue {
     }
 
     /// Holds a study whose run failed on the store until the store heals.
-    async fn hold(&mut self, run: Running, e: StoreError) {
+    async fn hold(&mut self, run: Running, e: StoreError, fence: Fence) {
         let id = run.entry.id;
         let error = e.to_string();
         warn!(study = id, error = %error, "the store failed during the run: the study waits for it");
         self.store_failing().await;
-        let failing = self.failing.entry(id).or_insert_with(|| Failing { since: Instant::now(), error: String::new() });
+        let failing =
+            self.failing.entry(id).or_insert_with(|| Failing { since: Instant::now(), error: String::new(), fence });
         failing.error = error;
+        failing.fence = fence;
         for waiter in run.waiters {
             let _ = waiter.send(Err(store_unavailable(&failing.error)));
         }
@@ -473,7 +685,7 @@ impl Queue {
         }
         // An update in place, which a full disk usually still takes; if not,
         // the next start stores it (a restart requeues RUNNING studies too).
-        if let Err(e) = self.shared.store.requeue(id).await {
+        if let Err(e) = self.shared.store.requeue(id, fence).await {
             warn!(study = id, error = %e, "could not store the held study as queued");
         }
         if let Some(events) = self.live.get(&id) {
@@ -525,6 +737,8 @@ impl Queue {
                 for entry in self.held.drain(..) {
                     self.scheduler.push(entry);
                 }
+                self.give_back_released().await;
+                self.claim_soon();
             }
             Err(e) => {
                 warn!(error = %e, held = self.held.len(), "the store still fails");
@@ -548,10 +762,24 @@ impl Queue {
                 self.failing[&id].error
             );
             let status = error::status(Code::Internal, reason::STORE_FAILED, message);
-            match self.end_unstarted(id, Outcome::Failed(error::to_rpc(&status).encode_to_vec()), &status).await {
+            let (fence, outcome) = (self.failing[&id].fence, Outcome::Failed(error::to_rpc(&status).encode_to_vec()));
+            match self.end_unstarted(id, fence, outcome, &status).await {
                 Ok(()) => warn!(study = id, "failed: the store did not heal within the retry period"),
                 // Still held: the next probe tries again.
                 Err(e) => self.failing.get_mut(&id).into_iter().for_each(|f| f.error = e.to_string()),
+            }
+        }
+    }
+
+    /// On a shared store that healed: the studies whose runs failed on it
+    /// go back to the queue now rather than when their leases run out. One
+    /// that another server has taken over meanwhile is fenced: nothing to do.
+    async fn give_back_released(&mut self) {
+        for (id, fence) in std::mem::take(&mut self.released) {
+            match self.shared.store.requeue(id, fence).await {
+                Ok(()) => info!(study = id, "back in the queue after the store healed"),
+                Err(StoreError::Fenced(_)) => {}
+                Err(e) => warn!(study = id, error = %e, "could not requeue; its lease runs out instead"),
             }
         }
     }
@@ -573,5 +801,51 @@ impl Queue {
         if !self.scheduler.is_empty() {
             info!(queued = true, "queued studies stay queued until the next start");
         }
+    }
+}
+
+/// How long a cancel waits for another server to store the study
+/// cancelled, beyond two leases (the holder renews within one; a dead
+/// holder's study is claimed after one, and stops at its first window).
+const CANCEL_WAIT: Duration = Duration::from_secs(30);
+
+fn cancel_status() -> Status {
+    error::status(Code::Cancelled, reason::CANCELLED, "cancelled before it started")
+}
+
+fn cancelled_unstarted() -> Outcome {
+    Outcome::Cancelled(error::to_rpc(&cancel_status()).encode_to_vec())
+}
+
+/// The refusal to cancel a study that has ended.
+fn finished(row: &StudyRow) -> Status {
+    error::status(
+        Code::FailedPrecondition,
+        reason::STUDY_FINISHED,
+        format!("{} has already finished ({})", record::name(row.id), row.state.as_str_name()),
+    )
+}
+
+/// Answers a cancel once the study's holder on another server has stored
+/// its final state (or after `bound`: the cancel stays recorded for it).
+async fn await_final(store: Arc<dyn crate::store::Store>, id: StudyId, bound: Duration, reply: Reply<StudyRow>) {
+    let deadline = Instant::now() + bound;
+    loop {
+        match store.get(id).await {
+            Ok(Some(row)) if row.is_final() => return drop(reply.send(Ok(row))),
+            Ok(Some(_)) => {}
+            Ok(None) => return drop(reply.send(Err(not_found(id)))),
+            Err(e) => return drop(reply.send(Err(store_failed(e)))),
+        }
+        if Instant::now() >= deadline {
+            let message = format!(
+                "{} is still running on another server after {} s; the cancel is recorded and it stops at its \
+                 holder's next renewal",
+                record::name(id),
+                bound.as_secs()
+            );
+            return drop(reply.send(Err(Status::deadline_exceeded(message))));
+        }
+        tokio::time::sleep(CANCEL_POLL).await;
     }
 }

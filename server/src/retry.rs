@@ -54,6 +54,8 @@ pub struct Failing {
     pub since: Instant,
     /// The last store error, which it fails with if the store never heals.
     pub error: String,
+    /// The fence of its last run: what its later writes are made under.
+    pub fence: crate::store::Fence,
 }
 
 impl Failing {
@@ -82,7 +84,7 @@ mod tests {
     #[test]
     fn a_held_study_expires_after_the_retry_period() {
         let since = Instant::now();
-        let held = Failing { since, error: "full".into() };
+        let held = Failing { since, error: "full".into(), fence: crate::store::Fence::Queued };
         assert!(!held.expired(since + Duration::from_secs(59), Duration::from_secs(60)));
         assert!(held.expired(since + Duration::from_secs(60), Duration::from_secs(60)));
     }

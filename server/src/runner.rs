@@ -13,6 +13,11 @@
 //! a mismatch fails the study rather than show a watcher two versions of a
 //! step.
 //!
+//! On a store shared by several servers the queue hands the runner a study
+//! it has claimed; a [`crate::lease`] keeper renews the claim while it runs,
+//! every write is fenced by the run's attempt, and a run that loses its
+//! claim stops without another write ([`Ended::Lost`]).
+//!
 //! When the store fails, the runner stops the engine, waits until its
 //! thread has ended (so that a held study never occupies a core beside the
 //! next one) and reports [`Ended::StoreFailed`]; the queue holds the study
@@ -31,17 +36,23 @@ use tonic::Code;
 use tracing::{Instrument, error, info, info_span, warn};
 
 use crate::Shared;
+use crate::lease::{self, Signals};
 use crate::live::{self, Event};
 use crate::queue::{Command, Ended};
 use crate::record::{self, now};
-use crate::store::{Nanos, Outcome, StoreError, StoredWindow, StudyId, StudyRow};
+use crate::store::{Fence, Nanos, Outcome, StoreError, StoredWindow, StudyId, StudyRow};
 
 /// A study the queue has started.
 pub struct Run {
     pub id: StudyId,
     pub shared: Arc<Shared>,
+    /// The study as claimed from a shared store (RUNNING, its attempt
+    /// counted); `None`: the runner starts it.
+    pub claimed: Option<StudyRow>,
     /// Set by a cancel or a shutdown; the engine checks it between windows.
     pub cancel: Arc<AtomicBool>,
+    /// Set once the claim on the study is lost: nothing more is written.
+    pub lost: Arc<AtomicBool>,
     pub events: live::Sender,
     /// Tells the queue when the study has stopped.
     pub done: mpsc::Sender<Command>,
@@ -58,37 +69,64 @@ pub fn spawn(run: Run) {
     let span = info_span!("study", study = run.id);
     tokio::spawn(
         async move {
-            let ended = drive(&run, spawn_thread).await.unwrap_or_else(|e| {
-                error!(error = %e, "study stopped: the store failed");
-                Ended::StoreFailed(e)
-            });
+            run.shared.metrics.study_started();
+            // Until the run has started the study, the study is queued.
+            let mut fence = Fence::Queued;
+            let ended = match drive(&run, &mut fence, spawn_thread).await {
+                Ok(ended) => ended,
+                Err(StoreError::Fenced(_)) => lost(&run),
+                Err(e) => {
+                    error!(error = %e, "study stopped: the store failed");
+                    Ended::StoreFailed(e, fence)
+                }
+            };
+            run.shared.metrics.study_stopped();
             let _ = run.done.send(Command::Finished { id: run.id, ended }).await;
         }
         .instrument(span),
     );
 }
 
-async fn drive(run: &Run, spawn: impl FnOnce(String, Body) -> std::io::Result<()>) -> Result<Ended, StoreError> {
+fn lost(run: &Run) -> Ended {
+    run.shared.metrics.lost_claim();
+    warn!("study stopped: another run holds it now; nothing more is written");
+    Ended::Lost
+}
+
+/// Runs the study; `fence` becomes the run's own as soon as it holds the study.
+async fn drive(
+    run: &Run,
+    fence: &mut Fence,
+    spawn: impl FnOnce(String, Body) -> std::io::Result<()>,
+) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
-    let started = now();
-    let row = store.start(run.id, started).await?;
-    send_state(run, State::Running, started);
+    let row = match &run.claimed {
+        Some(row) => row.clone(),
+        None => store.start(run.id, now()).await?,
+    };
+    *fence = Fence::Attempt(row.attempts);
+    let fence = *fence;
+    let _keeper = run.shared.cluster.as_ref().map(|cluster| {
+        let signals = Signals { cancel: run.cancel.clone(), lost: run.lost.clone() };
+        lease::keep(run.shared.clone(), run.id, row.attempts, cluster.lease, signals)
+    });
+    send_state(run, State::Running, row.start_time.unwrap_or_else(now));
     info!(attempt = row.attempts, steps_stored = row.steps_done, "running");
     let study = match v1::Study::decode(row.spec.as_slice()) {
         Ok(spec) => rmuq::Study::from(spec),
         // Never a default study in its place: that would succeed with results of another study.
-        Err(e) => return fail(run, undecodable(&e)).await,
+        Err(e) => return fail(run, fence, undecodable(&e)).await,
     };
     let plan = match rmuq::validate(&study, &run.shared.limits.study()) {
         Ok(plan) => plan,
         // Stored under other limits (the server was restarted with smaller ones).
-        Err(invalid) => return fail(run, error::invalid_study(&invalid)).await,
+        Err(invalid) => return fail(run, fence, error::invalid_study(&invalid)).await,
     };
     let mut from_engine = match start_engine(run, plan, spawn) {
         Ok(rx) => rx,
         Err(e) => {
             let message = format!("cannot start the study's engine thread: {e}");
-            return fail(run, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
+            return fail(run, fence, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
         }
     };
     let ended = follow(run, &row, &mut from_engine).await;
@@ -108,38 +146,43 @@ pub fn undecodable(e: &prost::DecodeError) -> tonic::Status {
 async fn follow(run: &Run, row: &StudyRow, from_engine: &mut mpsc::Receiver<FromEngine>) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
     let stored = row.steps_done;
+    let fence = Fence::Attempt(row.attempts);
     while let Some(message) = from_engine.recv().await {
+        if run.lost.load(Ordering::SeqCst) {
+            return Ok(lost(run));
+        }
         let done = match message {
             FromEngine::Window(window, computed) => {
-                if !record_window(run, &window, computed, stored, row.total_steps).await? {
+                let samples = record::sample_steps(row) / row.total_steps.max(1);
+                if !record_window(run, fence, &window, computed, (stored, row.total_steps), samples).await? {
                     run.cancel.store(true, Ordering::Relaxed);
                     let message =
                         format!("the rerun's window at step {} differs from the stored one", window.first_step());
-                    return fail(run, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
+                    return fail(run, fence, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
                 }
                 continue;
             }
             FromEngine::Done(done) => *done,
         };
         match done {
-            Ok(Ok(summary)) => return succeed(run, &summary).await,
+            Ok(Ok(summary)) => return succeed(run, fence, &summary).await,
             Ok(Err(RunError::Cancelled(step))) if run.shared.stopping.load(Ordering::Relaxed) => {
-                store.requeue(run.id).await?;
+                store.requeue(run.id, fence).await?;
                 info!(step, "stopped for shutdown; it reruns at the next start");
                 return Ok(Ended::Requeued);
             }
             Ok(Err(RunError::Cancelled(step))) => {
                 let status = error::status(Code::Cancelled, reason::CANCELLED, format!("cancelled at step {step}"));
-                return finish(run, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), status).await;
+                return finish(run, fence, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), status).await;
             }
             Err(panic) => {
                 let status =
                     error::status(Code::Internal, reason::ENGINE_FAILED, format!("the engine stopped: {panic}"));
-                return fail(run, status).await;
+                return fail(run, fence, status).await;
             }
         }
     }
-    fail(run, tonic::Status::internal("the engine thread ended without a result")).await
+    fail(run, fence, tonic::Status::internal("the engine thread ended without a result")).await
 }
 
 type Body = Box<dyn FnOnce() + Send + 'static>;
@@ -187,10 +230,11 @@ fn start_engine(
 /// the store. False if a recomputed window differs.
 async fn record_window(
     run: &Run,
+    fence: Fence,
     window: &Window,
     computed: Nanos,
-    stored: u64,
-    total: u64,
+    (stored, total): (u64, u64),
+    samples: u64,
 ) -> Result<bool, StoreError> {
     let pb = v1::Window::from(window);
     let body = pb.encode_to_vec();
@@ -205,30 +249,34 @@ async fn record_window(
         }
         return Ok(same);
     }
-    store.put_window(run.id, StoredWindow { first_step: first, end_step: end, body }).await?;
+    let started = std::time::Instant::now();
+    store.put_window(run.id, fence, StoredWindow { first_step: first, end_step: end, body }).await?;
+    let metrics = &run.shared.metrics;
+    metrics.store_call("put_window", started.elapsed());
+    metrics.computed(samples.saturating_mul(end - first));
     let _ = run.events.send(Event::Window(Arc::new(pb), computed));
     Ok(true)
 }
 
-async fn succeed(run: &Run, summary: &RunSummary) -> Result<Ended, StoreError> {
+async fn succeed(run: &Run, fence: Fence, summary: &RunSummary) -> Result<Ended, StoreError> {
     let pb = v1::Summary::from(summary);
     let time = now();
-    run.shared.store.finish(run.id, Outcome::Succeeded(pb.encode_to_vec()), time).await?;
+    run.shared.store.finish(run.id, fence, Outcome::Succeeded(pb.encode_to_vec()), time).await?;
     info!(wall_seconds = summary.wall_seconds, sample_steps = summary.sample_steps, "succeeded");
     send_state(run, State::Succeeded, time);
     let _ = run.events.send(Event::Summary(Arc::new(pb)));
     Ok(Ended::Final)
 }
 
-async fn fail(run: &Run, status: tonic::Status) -> Result<Ended, StoreError> {
+async fn fail(run: &Run, fence: Fence, status: tonic::Status) -> Result<Ended, StoreError> {
     let rpc = error::to_rpc(&status);
-    finish(run, Outcome::Failed(rpc.encode_to_vec()), status).await
+    finish(run, fence, Outcome::Failed(rpc.encode_to_vec()), status).await
 }
 
-async fn finish(run: &Run, outcome: Outcome, status: tonic::Status) -> Result<Ended, StoreError> {
+async fn finish(run: &Run, fence: Fence, outcome: Outcome, status: tonic::Status) -> Result<Ended, StoreError> {
     let state = outcome.state();
     let time = now();
-    run.shared.store.finish(run.id, outcome, time).await?;
+    run.shared.store.finish(run.id, fence, outcome, time).await?;
     info!(state = state.as_str_name(), reason = status.message(), "finished");
     send_state(run, state, time);
     let _ = run.events.send(Event::Error(Arc::new(error::to_rpc(&status))));
@@ -252,8 +300,15 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&dir.path().join("rmuq.db")).await.unwrap());
         let spec = v1::Study::from(&rmuq::Study::from_toml(STUDY).unwrap()).encode_to_vec();
-        let new =
-            NewStudy { owner: "ann".into(), priority: 0, request_id: "r".into(), spec, total_steps: 6, create_time: 1 };
+        let new = NewStudy {
+            owner: "ann".into(),
+            priority: 0,
+            request_id: "r".into(),
+            spec,
+            total_steps: 6,
+            sample_steps: 12,
+            create_time: 1,
+        };
         let row = store.insert(new).await.unwrap();
         let (done, _queue) = mpsc::channel(1);
         let shared = Shared {
@@ -261,17 +316,23 @@ mod tests {
             pool: Arc::new(rmuq::thread_pool(1)),
             limits: crate::limits::Limits::default(),
             stopping: AtomicBool::new(false),
+            cluster: None,
+            metrics: Default::default(),
         };
         let run = Run {
             id: row.id,
             shared: Arc::new(shared),
+            claimed: None,
             cancel: Arc::new(AtomicBool::new(false)),
+            lost: Arc::new(AtomicBool::new(false)),
             events: live::channel(),
             done,
         };
         let no_threads = |_: String, _: Body| Err(std::io::Error::other("thread limit reached"));
         // Final, not held: the queue frees the slot and runs the next study.
-        assert!(matches!(drive(&run, no_threads).await, Ok(Ended::Final)));
+        let mut fence = Fence::Queued;
+        assert!(matches!(drive(&run, &mut fence, no_threads).await, Ok(Ended::Final)));
+        assert_eq!(fence, Fence::Attempt(1));
         let failed = store.get(row.id).await.unwrap().unwrap();
         assert_eq!(failed.state, State::Failed);
         let body = failed.error.expect("the failure is stored");

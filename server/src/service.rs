@@ -67,7 +67,7 @@ impl StudiesService {
         Ok(row)
     }
 
-    /// A valid study as the queue stores it, with the work it adds.
+    /// A valid study as the queue stores it.
     fn new_study(
         &self,
         owner: String,
@@ -75,7 +75,7 @@ impl StudiesService {
         request_id: String,
         study: &rmuq::Study,
         plan: &rmuq::Plan,
-    ) -> Result<(NewStudy, u64), Status> {
+    ) -> Result<NewStudy, Status> {
         // Canonical bytes: equal studies compare equal for idempotent creates.
         let spec = v1::Study::from(study).encode_to_vec();
         let most = self.limits.study_bytes();
@@ -83,9 +83,8 @@ impl StudiesService {
             return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
         }
         let total_steps = plan.task.steps as u64 + 1;
-        let new = NewStudy { owner, priority, request_id, spec, total_steps, create_time: now() };
         let sample_steps = (plan.samples as u64).max(1).saturating_mul(total_steps);
-        Ok((new, sample_steps))
+        Ok(NewStudy { owner, priority, request_id, spec, total_steps, sample_steps, create_time: now() })
     }
 
     /// Checks what a create request may ask for whatever its study: the
@@ -205,8 +204,8 @@ impl rmuq_proto::Studies for StudiesService {
             info!(owner = %owner, fields = invalid.0.len(), "refused an invalid study");
             error::invalid_study(&invalid)
         })?;
-        let (new, sample_steps) = self.new_study(owner, request.priority, request.request_id, &study, &plan)?;
-        let row = self.queue.create(new, sample_steps).await?;
+        let new = self.new_study(owner, request.priority, request.request_id, &study, &plan)?;
+        let row = self.queue.create(new).await?;
         Ok(Response::new(record(&row)))
     }
 
@@ -357,6 +356,7 @@ impl rmuq_proto::Studies for StudiesService {
             shutdown: self.shutdown.clone(),
             permit,
             max_message_bytes: self.limits.max_message_bytes,
+            shared: self.store.claims().is_some(),
         };
         Ok(Response::new(ReceiverStream::new(watch::spawn(watcher, live, row))))
     }

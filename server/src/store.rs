@@ -8,6 +8,7 @@
 //! ([`postgres`]) is one more file beside [`sqlite`]; it is object-safe (boxed futures) so the server
 //! holds an `Arc<dyn Store>` without making every type generic.
 
+pub mod claims;
 pub mod postgres;
 pub mod sqlite;
 
@@ -66,7 +67,60 @@ pub struct NewStudy {
     pub request_id: String,
     pub spec: Vec<u8>,
     pub total_steps: u64,
+    /// Samples × reported steps: what the per-owner work limit counts (a
+    /// shared store keeps it, so that the limit holds across servers).
+    pub sample_steps: u64,
     pub create_time: Nanos,
+}
+
+/// Whose write a change of a study is. A run holds its study as attempt
+/// `n` (the row's `attempts` once started or claimed); every write it makes
+/// names that attempt, so once another server has taken the study over (the
+/// attempt moved on) the old run's late writes change nothing and fail with
+/// [`StoreError::Fenced`]. With one server per database no write is ever
+/// stale, and the same rule costs one comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fence {
+    /// The run of attempt `n`, while the study is unfinished.
+    Attempt(u32),
+    /// Nobody: only a QUEUED study is changed (a cancel before it starts).
+    Queued,
+}
+
+impl Fence {
+    /// The fence as one SQL parameter: the attempt, or -1 for [`Fence::Queued`]
+    /// (see [`fence_condition`]).
+    pub(crate) fn code(self) -> i64 {
+        match self {
+            Fence::Attempt(n) => i64::from(n),
+            Fence::Queued => -1,
+        }
+    }
+}
+
+/// `(state, count)` rows as the trait gives them.
+pub(crate) fn counts_of(
+    rows: impl Iterator<Item = Result<(i32, i64), sqlx::Error>>,
+) -> Result<Vec<(State, u64)>, StoreError> {
+    rows.map(|row| {
+        let (state, n) = row?;
+        Ok((State::try_from(state).map_err(|_| StoreError::BadState(state))?, n as u64))
+    })
+    .collect()
+}
+
+/// A fenced write's result: no row changed means the fence held it off.
+pub(crate) fn fenced(id: StudyId, rows_changed: u64) -> Result<(), StoreError> {
+    if rows_changed == 0 { Err(StoreError::Fenced(id)) } else { Ok(()) }
+}
+
+/// The SQL condition a fenced write adds, with `code` the placeholder that
+/// binds [`Fence::code`]; the same text in both backends' dialects.
+pub(crate) fn fence_condition(code: &str) -> String {
+    let (queued, running) = (State::Queued as i32, State::Running as i32);
+    format!(
+        "(({code} >= 0 AND attempts = {code} AND state IN ({queued}, {running})) OR ({code} < 0 AND state = {queued}))"
+    )
 }
 
 /// One engine window of statistics: steps `first_step .. end_step`.
@@ -143,16 +197,14 @@ pub enum StoreError {
     BadState(i32),
     #[error("study {0} is not in the database")]
     Missing(StudyId),
+    #[error("study {0} is no longer this run's: it was taken over by another run, or it ended")]
+    Fenced(StudyId),
     #[error(
         "{} is in use by another rmuq server (it holds the lock {}); stop that server or choose another database",
         db.display(),
         lock.display()
     )]
     Locked { db: std::path::PathBuf, lock: std::path::PathBuf },
-    #[error(
-        "{db} is in use by another rmuq server (it holds the advisory lock); stop that server or choose another database"
-    )]
-    InUse { db: String },
 }
 
 /// Where the studies live, from the `db` setting: a `postgres://` (or
@@ -176,7 +228,8 @@ impl Location {
         }
     }
 
-    /// The store a server runs on: locked against a second server.
+    /// The store a server runs on: a SQLite file is locked against a second
+    /// server; a PostgreSQL database is shared with any number of them.
     pub async fn open(&self) -> Result<Arc<dyn Store>, StoreError> {
         Ok(match self {
             Location::Sqlite(path) => Arc::new(sqlite::SqliteStore::open(path).await?),
@@ -279,15 +332,15 @@ pub trait Store: Send + Sync + 'static {
     /// Marks a study RUNNING for one more attempt.
     fn start(&self, id: StudyId, time: Nanos) -> StoreFuture<'_, StudyRow>;
     /// Puts a study back in the queue; its stored windows stay.
-    fn requeue(&self, id: StudyId) -> StoreFuture<'_, ()>;
+    fn requeue(&self, id: StudyId, fence: Fence) -> StoreFuture<'_, ()>;
     /// Stores a window and advances `steps_done` to its end, atomically.
-    fn put_window(&self, id: StudyId, window: StoredWindow) -> StoreFuture<'_, ()>;
+    fn put_window(&self, id: StudyId, fence: Fence, window: StoredWindow) -> StoreFuture<'_, ()>;
     /// Up to `limit` stored windows that end after `from_step`, in step order.
     fn windows(&self, id: StudyId, from_step: u64, limit: u32) -> StoreFuture<'_, Vec<StoredWindow>>;
     /// The stored window starting at `first_step`.
     fn window_at(&self, id: StudyId, first_step: u64) -> StoreFuture<'_, Option<StoredWindow>>;
     /// Records a final state.
-    fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()>;
+    fn finish(&self, id: StudyId, fence: Fence, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()>;
     /// Deletes a study and its windows; false if there was none.
     fn delete(&self, id: StudyId) -> StoreFuture<'_, bool>;
     /// Whether the store takes writes now: a small write, rolled back. The
@@ -303,6 +356,13 @@ pub trait Store: Send + Sync + 'static {
     fn revoke_token(&self, id: i64, time: Nanos) -> StoreFuture<'_, bool>;
     /// Flushes and closes.
     fn close(&self) -> StoreFuture<'_, ()>;
+    /// How many studies are in each state (states without one left out).
+    fn counts(&self) -> StoreFuture<'_, Vec<(State, u64)>>;
+    /// The claims of a store that several servers share (`None`: this
+    /// server is the database's only one, and its queue lives in memory).
+    fn claims(&self) -> Option<&dyn claims::Claims> {
+        None
+    }
 }
 
 #[cfg(test)]

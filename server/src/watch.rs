@@ -11,6 +11,11 @@
 //! slow client costs only itself, and how a resumed watch has no gap and no
 //! duplicate, across restarts too, since windows are step ranges covering
 //! every series of the study.
+//!
+//! On a store that several servers share, a study may run on another
+//! server, with no broadcast here: the watcher then reads the store again
+//! every [`POLL`], so a window computed elsewhere reaches it at most that
+//! long (plus a query) after it is stored, by the same replay rule.
 
 use std::sync::Arc;
 
@@ -31,6 +36,8 @@ use crate::store::{Nanos, Store, StudyId, StudyRow};
 const ENVELOPE_BYTES: usize = 64;
 /// Stored windows read per query while replaying.
 const REPLAY_BATCH: u32 = 16;
+/// How often a watcher of a study running on another server reads the store.
+pub const POLL: std::time::Duration = std::time::Duration::from_millis(250);
 
 pub type Item = Result<v1::WatchStudyResponse, Status>;
 
@@ -43,6 +50,19 @@ pub struct Watcher {
     pub permit: OwnedSemaphorePermit,
     /// The largest message the stream may send (the server's `max_message_bytes`).
     pub max_message_bytes: usize,
+    /// Whether the store is shared with other servers: a study without a
+    /// broadcast here may be running on one of them, so it is polled.
+    pub shared: bool,
+}
+
+/// Why [`Stream::follow_live`] handed back.
+enum Followed {
+    /// The study's last event was sent.
+    Ended,
+    /// Events were missed: catch up from the store.
+    CatchUp,
+    /// The broadcast ended without a last event (the run stopped here).
+    Closed,
 }
 
 enum Stop {
@@ -89,44 +109,15 @@ impl Stream {
             if row.is_final() {
                 return self.send_end(&row).await;
             }
-            let Some(rx) = live.as_mut() else {
+            match live.as_mut() {
+                Some(rx) => match self.follow_live(rx, &mut next, &mut state).await? {
+                    Followed::Ended => return Ok(()),
+                    Followed::CatchUp => {}
+                    Followed::Closed => live = None,
+                },
+                None if self.w.shared => self.pause(POLL).await?,
                 // Unfinished without a broadcast: its runner stopped for a shutdown.
-                return Err(Stop::Fail(shutting_down()));
-            };
-            loop {
-                let event = tokio::select! {
-                    event = rx.recv() => event,
-                    _ = self.w.shutdown.wait_for(|stop| *stop) => return Err(Stop::Fail(shutting_down())),
-                    _ = self.out.closed() => return Err(Stop::Gone),
-                };
-                match event {
-                    Ok(Event::Window(window, computed)) => {
-                        let (first, end) = span(&window);
-                        if end <= next {
-                            continue;
-                        }
-                        if first > next {
-                            break;
-                        }
-                        self.send_window(&window, next, Some(computed)).await?;
-                        next = end;
-                    }
-                    Ok(Event::Progress(p)) => self.send(Out::Progress(p)).await?,
-                    Ok(Event::State(change)) => {
-                        state = State::try_from(change.state).unwrap_or(state);
-                        self.send(Out::StateChange(change)).await?;
-                    }
-                    Ok(Event::Summary(summary)) => return self.send(Out::Summary((*summary).clone())).await,
-                    Ok(Event::Error(status)) => return self.send(Out::Error((*status).clone())).await,
-                    Err(RecvError::Lagged(skipped)) => {
-                        debug!(skipped, "lagged; catching up from the store");
-                        break;
-                    }
-                    Err(RecvError::Closed) => {
-                        live = None;
-                        break;
-                    }
-                }
+                None => return Err(Stop::Fail(shutting_down())),
             }
             row = self
                 .w
@@ -139,6 +130,63 @@ impl Stream {
                 state = row.state;
                 let time = row.end_time.or(row.start_time).map(timestamp);
                 self.send(Out::StateChange(v1::StateChange { state: state as i32, time })).await?;
+            }
+        }
+    }
+
+    /// Waits `period`, unless the server stops or the client leaves first.
+    async fn pause(&mut self, period: std::time::Duration) -> Result<(), Stop> {
+        tokio::select! {
+            () = tokio::time::sleep(period) => Ok(()),
+            _ = self.w.shutdown.wait_for(|stop| *stop) => Err(Stop::Fail(shutting_down())),
+            _ = self.out.closed() => Err(Stop::Gone),
+        }
+    }
+
+    /// Sends the broadcast's events from `next` on, until the study ends or
+    /// the broadcast can no longer vouch for continuity.
+    async fn follow_live(
+        &mut self,
+        rx: &mut live::Receiver,
+        next: &mut u64,
+        state: &mut State,
+    ) -> Result<Followed, Stop> {
+        loop {
+            let event = tokio::select! {
+                event = rx.recv() => event,
+                _ = self.w.shutdown.wait_for(|stop| *stop) => return Err(Stop::Fail(shutting_down())),
+                _ = self.out.closed() => return Err(Stop::Gone),
+            };
+            match event {
+                Ok(Event::Window(window, computed)) => {
+                    let (first, end) = span(&window);
+                    if end <= *next {
+                        continue;
+                    }
+                    if first > *next {
+                        return Ok(Followed::CatchUp);
+                    }
+                    self.send_window(&window, *next, Some(computed)).await?;
+                    *next = end;
+                }
+                Ok(Event::Progress(p)) => self.send(Out::Progress(p)).await?,
+                Ok(Event::State(change)) => {
+                    *state = State::try_from(change.state).unwrap_or(*state);
+                    self.send(Out::StateChange(change)).await?;
+                }
+                Ok(Event::Summary(summary)) => {
+                    self.send(Out::Summary((*summary).clone())).await?;
+                    return Ok(Followed::Ended);
+                }
+                Ok(Event::Error(status)) => {
+                    self.send(Out::Error((*status).clone())).await?;
+                    return Ok(Followed::Ended);
+                }
+                Err(RecvError::Lagged(skipped)) => {
+                    debug!(skipped, "lagged; catching up from the store");
+                    return Ok(Followed::CatchUp);
+                }
+                Err(RecvError::Closed) => return Ok(Followed::Closed),
             }
         }
     }

@@ -6,77 +6,61 @@
 //! study's `steps_done` move together in one transaction. The schema is in
 //! `server/migrations-postgres/`, applied on open.
 //!
-//! Until studies are claimed with leases (docs/server.md, "Several servers
-//! on one PostgreSQL"), one server per database: each requeues the studies
-//! it finds running, so two would rerun each other's work.
-//! [`PgStore::open`] takes a session-level advisory lock on a connection
-//! of its own and holds it until [`Store::close`]; a second server is
-//! refused. The lock goes with the session, so a server that dies frees
-//! the database as soon as PostgreSQL notices its connection is gone; by
-//! the same rule a restart of PostgreSQL ends it, and the running server
-//! goes on without it until its own next start.
+//! Any number of servers share one database: the queue is its `studies`
+//! table, claimed with leases and fenced by attempt ([`super::claims`]), so
+//! there is no lock on the database as a whole. Claims are made one at a
+//! time (a transaction-scoped advisory lock): per-owner limits and the
+//! owners' turns are then exact across servers, and a claim is a few
+//! milliseconds, once per study start. `SKIP LOCKED` passes over rows that
+//! another transaction holds (a renewal, a finishing write) instead of
+//! waiting for them.
 
 use std::str::FromStr;
-use std::sync::Arc;
 use std::time::Duration;
 
 use rmuq_proto::v1::State;
-use sqlx::postgres::{PgConnectOptions, PgConnection, PgPool, PgPoolOptions, PgRow};
-use sqlx::{ConnectOptions, Connection, Row};
-use tokio::sync::Mutex;
+use sqlx::Row;
+use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions, PgRow};
 
+use super::claims::{ClaimRequest, Claimed, Claims, Renewal};
 use super::{
-    ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow,
-    TokenRow, study_row, window_row,
+    Fence, ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId,
+    StudyRow, TokenRow, counts_of, fence_condition, fenced, study_row, window_row,
 };
 
-/// The advisory lock's key: "rmuq" in ASCII, so that it is recognisable in `pg_locks`.
-const LOCK_KEY: i64 = 0x726d_7571;
+/// The claim lock's key: "rmuq" in ASCII, so that it is recognisable in `pg_locks`.
+const CLAIM_LOCK: i64 = 0x726d_7571;
 const MAX_CONNECTIONS: u32 = 8;
 
 const COLUMNS: &str = "id, owner, state, priority, request_id, spec, create_time, start_time, end_time, \
                        steps_done, total_steps, attempts, error, summary";
 const TOKEN_COLUMNS: &str = "id, owner, admin, create_time, revoke_time";
 
-/// A [`Store`] in a PostgreSQL database.
+/// A [`Store`] in a PostgreSQL database, shared by any number of servers.
 #[derive(Clone, Debug)]
 pub struct PgStore {
     pool: PgPool,
-    /// The connection that holds the advisory lock, dropped by `close`.
-    lock: Arc<Mutex<Option<PgConnection>>>,
 }
 
 impl PgStore {
-    /// Connects to the database at `url` (`postgres://…`), brings its schema
-    /// up to date and takes the one-server lock. Refused with
-    /// [`StoreError::InUse`] while another server holds it.
+    /// Connects to the database at `url` (`postgres://…`) and brings its
+    /// schema up to date (sqlx serializes concurrent migrations itself).
     pub async fn open(url: &str) -> Result<PgStore, StoreError> {
-        PgStore::open_with(url, true).await
-    }
-
-    /// Connects for an administrative command (`rmuq-server token`) that
-    /// may run while a server holds the database: no lock, as for SQLite.
-    pub async fn open_beside_server(url: &str) -> Result<PgStore, StoreError> {
-        PgStore::open_with(url, false).await
-    }
-
-    async fn open_with(url: &str, locked: bool) -> Result<PgStore, StoreError> {
         let options = PgConnectOptions::from_str(url)?.application_name("rmuq-server");
-        let lock = if locked { Some(take_lock(&options, url).await?) } else { None };
         let pool = PgPoolOptions::new()
             .max_connections(MAX_CONNECTIONS)
             .acquire_timeout(Duration::from_secs(10))
             .connect_with(options)
             .await?;
         sqlx::migrate!("./migrations-postgres").run(&pool).await?;
-        Ok(PgStore { pool, lock: Arc::new(Mutex::new(lock)) })
+        Ok(PgStore { pool })
     }
-}
 
-async fn take_lock(options: &PgConnectOptions, url: &str) -> Result<PgConnection, StoreError> {
-    let mut conn = options.connect().await?;
-    let taken: bool = sqlx::query_scalar("SELECT pg_try_advisory_lock($1)").bind(LOCK_KEY).fetch_one(&mut conn).await?;
-    if taken { Ok(conn) } else { Err(StoreError::InUse { db: super::redacted(url) }) }
+    /// For an administrative command (`rmuq-server token`): the same as
+    /// [`PgStore::open`], since servers share the database anyway.
+    pub async fn open_beside_server(url: &str) -> Result<PgStore, StoreError> {
+        PgStore::open(url).await
+    }
 }
 
 fn token_of(r: &PgRow) -> Result<TokenRow, StoreError> {
@@ -101,8 +85,8 @@ impl Store for PgStore {
         Box::pin(async move {
             // One statement: once it commits, the acknowledgement cannot fail.
             let sql = sqlx::AssertSqlSafe(format!(
-                "INSERT INTO studies (owner, state, priority, request_id, spec, create_time, total_steps) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7) RETURNING {COLUMNS}"
+                "INSERT INTO studies (owner, state, priority, request_id, spec, create_time, total_steps, sample_steps) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8) RETURNING {COLUMNS}"
             ));
             let row = sqlx::query(sql)
                 .bind(&new.owner)
@@ -112,6 +96,7 @@ impl Store for PgStore {
                 .bind(&new.spec)
                 .bind(new.create_time)
                 .bind(new.total_steps as i64)
+                .bind(new.sample_steps as i64)
                 .fetch_one(&self.pool)
                 .await?;
             study_row(&row)
@@ -171,30 +156,34 @@ impl Store for PgStore {
         })
     }
 
-    fn requeue(&self, id: StudyId) -> StoreFuture<'_, ()> {
+    fn requeue(&self, id: StudyId, fence: Fence) -> StoreFuture<'_, ()> {
         Box::pin(async move {
-            sqlx::query("UPDATE studies SET state = $2 WHERE id = $1")
-                .bind(id)
-                .bind(State::Queued as i32)
-                .execute(&self.pool)
-                .await?;
-            Ok(())
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET state = $2, holder = NULL, lease_until = NULL WHERE id = $1 AND {}",
+                fence_condition("$3::BIGINT")
+            ));
+            let done =
+                sqlx::query(sql).bind(id).bind(State::Queued as i32).bind(fence.code()).execute(&self.pool).await?;
+            fenced(id, done.rows_affected())
         })
     }
 
-    fn put_window(&self, id: StudyId, w: StoredWindow) -> StoreFuture<'_, ()> {
+    fn put_window(&self, id: StudyId, fence: Fence, w: StoredWindow) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let mut tx = self.pool.begin().await?;
+            // The fenced update first: it locks the study's row, so a claim
+            // that takes the study over waits for this window or fences it.
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET steps_done = $2 WHERE id = $1 AND {}",
+                fence_condition("$3::BIGINT")
+            ));
+            let done = sqlx::query(sql).bind(id).bind(w.end_step as i64).bind(fence.code()).execute(&mut *tx).await?;
+            fenced(id, done.rows_affected())?;
             sqlx::query("INSERT INTO windows (study_id, first_step, end_step, body) VALUES ($1, $2, $3, $4)")
                 .bind(id)
                 .bind(w.first_step as i64)
                 .bind(w.end_step as i64)
                 .bind(&w.body)
-                .execute(&mut *tx)
-                .await?;
-            sqlx::query("UPDATE studies SET steps_done = $2 WHERE id = $1")
-                .bind(id)
-                .bind(w.end_step as i64)
                 .execute(&mut *tx)
                 .await?;
             tx.commit().await?;
@@ -229,22 +218,29 @@ impl Store for PgStore {
         })
     }
 
-    fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
+    fn finish(&self, id: StudyId, fence: Fence, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let state = outcome.state() as i32;
             let (error, summary) = match outcome {
                 Outcome::Succeeded(s) => (None, Some(s)),
                 Outcome::Failed(e) | Outcome::Cancelled(e) => (Some(e), None),
             };
-            sqlx::query("UPDATE studies SET state = $2, end_time = $3, error = $4, summary = $5 WHERE id = $1")
+            let sql = sqlx::AssertSqlSafe(format!(
+                // The holder stays: the server that ran the study, for the record.
+                "UPDATE studies SET state = $2, end_time = $3, error = $4, summary = $5, lease_until = NULL \
+                 WHERE id = $1 AND {}",
+                fence_condition("$6::BIGINT")
+            ));
+            let done = sqlx::query(sql)
                 .bind(id)
                 .bind(state)
                 .bind(time)
                 .bind(error)
                 .bind(summary)
+                .bind(fence.code())
                 .execute(&self.pool)
                 .await?;
-            Ok(())
+            fenced(id, done.rows_affected())
         })
     }
 
@@ -310,16 +306,117 @@ impl Store for PgStore {
         })
     }
 
+    fn counts(&self) -> StoreFuture<'_, Vec<(State, u64)>> {
+        Box::pin(async move {
+            let rows =
+                sqlx::query("SELECT state, count(*) AS n FROM studies GROUP BY state").fetch_all(&self.pool).await?;
+            counts_of(rows.iter().map(|r| Ok((r.try_get::<i32, _>("state")?, r.try_get::<i64, _>("n")?))))
+        })
+    }
+
     fn close(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             self.pool.close().await;
-            if let Some(conn) = self.lock.lock().await.take() {
-                // Ending the session releases the advisory lock for the next
-                // server. A session that already ended (PostgreSQL restarted)
-                // holds nothing, so failing to close it is no error.
-                let _ = conn.close().await;
-            }
             Ok(())
+        })
+    }
+
+    fn claims(&self) -> Option<&dyn Claims> {
+        Some(self)
+    }
+}
+
+impl Claims for PgStore {
+    fn claim<'a>(&'a self, request: &'a ClaimRequest) -> StoreFuture<'a, Option<Claimed>> {
+        Box::pin(async move {
+            let (queued, running) = (State::Queued as i32, State::Running as i32);
+            let mut tx = self.pool.begin().await?;
+            sqlx::query("SELECT pg_advisory_xact_lock($1)").bind(CLAIM_LOCK).execute(&mut *tx).await?;
+            // The scheduler's order (crate::scheduler): priority, then the
+            // owner served least recently (never: first), then age; owners
+            // at their running limit, counted over live leases on every
+            // server, are passed over.
+            let sql = sqlx::AssertSqlSafe(format!(
+                "WITH live AS (SELECT owner, count(*) AS n FROM studies \
+                   WHERE state = {running} AND lease_until >= clock_timestamp() GROUP BY owner) \
+                 SELECT s.id, s.owner, s.state FROM studies s \
+                   LEFT JOIN live ON live.owner = s.owner LEFT JOIN owner_turns t ON t.owner = s.owner \
+                 WHERE (s.state = {queued} OR (s.state = {running} AND s.lease_until < clock_timestamp())) \
+                   AND ($1::BIGINT = 0 OR coalesce(live.n, 0) < $1::BIGINT) \
+                 ORDER BY s.priority DESC, coalesce(t.turn, 0) ASC, s.id ASC \
+                 LIMIT 1 FOR UPDATE OF s SKIP LOCKED"
+            ));
+            let limit = request.max_running_per_owner as i64;
+            let Some(next) = sqlx::query(sql).bind(limit).fetch_optional(&mut *tx).await? else {
+                tx.rollback().await?;
+                return Ok(None);
+            };
+            let (id, owner): (StudyId, String) = (next.try_get("id")?, next.try_get("owner")?);
+            let taken_over = next.try_get::<i32, _>("state")? == running;
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET state = {running}, start_time = $2, attempts = attempts + 1, holder = $3, \
+                 lease_until = clock_timestamp() + make_interval(secs => $4) WHERE id = $1 RETURNING {COLUMNS}"
+            ));
+            let row = sqlx::query(sql)
+                .bind(id)
+                .bind(request.time)
+                .bind(&request.server)
+                .bind(request.lease.as_secs_f64())
+                .fetch_one(&mut *tx)
+                .await?;
+            sqlx::query(
+                "INSERT INTO owner_turns (owner, turn) VALUES ($1, nextval('owner_turn')) \
+                 ON CONFLICT (owner) DO UPDATE SET turn = EXCLUDED.turn",
+            )
+            .bind(&owner)
+            .execute(&mut *tx)
+            .await?;
+            let row = study_row(&row)?;
+            tx.commit().await?;
+            Ok(Some(Claimed { row, taken_over }))
+        })
+    }
+
+    fn renew(&self, id: StudyId, attempt: u32, lease: Duration) -> StoreFuture<'_, Renewal> {
+        Box::pin(async move {
+            let row = sqlx::query(
+                "UPDATE studies SET lease_until = clock_timestamp() + make_interval(secs => $3) \
+                 WHERE id = $1 AND attempts = $2 AND state = $4 RETURNING cancel_requested",
+            )
+            .bind(id)
+            .bind(i64::from(attempt))
+            .bind(lease.as_secs_f64())
+            .bind(State::Running as i32)
+            .fetch_optional(&self.pool)
+            .await?;
+            let row = row.ok_or(StoreError::Fenced(id))?;
+            Ok(Renewal { cancel_requested: row.try_get("cancel_requested")? })
+        })
+    }
+
+    fn request_cancel(&self, id: StudyId) -> StoreFuture<'_, bool> {
+        Box::pin(async move {
+            let done = sqlx::query("UPDATE studies SET cancel_requested = TRUE WHERE id = $1 AND state = $2")
+                .bind(id)
+                .bind(State::Running as i32)
+                .execute(&self.pool)
+                .await?;
+            Ok(done.rows_affected() > 0)
+        })
+    }
+
+    fn queued_by<'a>(&'a self, owner: &'a str) -> StoreFuture<'a, (usize, u64)> {
+        Box::pin(async move {
+            let row = sqlx::query(
+                "SELECT count(*) AS n, coalesce(sum(sample_steps), 0)::BIGINT AS work FROM studies \
+                 WHERE owner = $1 AND state = $2",
+            )
+            .bind(owner)
+            .bind(State::Queued as i32)
+            .fetch_one(&self.pool)
+            .await?;
+            let (n, work): (i64, i64) = (row.try_get("n")?, row.try_get("work")?);
+            Ok((n as usize, work as u64))
         })
     }
 }

@@ -29,8 +29,8 @@ use sqlx::sqlite::{
 };
 
 use super::{
-    ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId, StudyRow,
-    TokenRow, study_row, window_row,
+    Fence, ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId,
+    StudyRow, TokenRow, counts_of, fence_condition, fenced, study_row, window_row,
 };
 
 /// A [`Store`] in a SQLite database file.
@@ -238,30 +238,32 @@ impl Store for SqliteStore {
         })
     }
 
-    fn requeue(&self, id: StudyId) -> StoreFuture<'_, ()> {
+    fn requeue(&self, id: StudyId, fence: Fence) -> StoreFuture<'_, ()> {
         Box::pin(async move {
-            sqlx::query("UPDATE studies SET state = ?2 WHERE id = ?1")
-                .bind(id)
-                .bind(State::Queued as i32)
-                .execute(&self.pool)
-                .await?;
-            Ok(())
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET state = ?2 WHERE id = ?1 AND {}",
+                fence_condition("?3")
+            ));
+            let done =
+                sqlx::query(sql).bind(id).bind(State::Queued as i32).bind(fence.code()).execute(&self.pool).await?;
+            fenced(id, done.rows_affected())
         })
     }
 
-    fn put_window(&self, id: StudyId, w: StoredWindow) -> StoreFuture<'_, ()> {
+    fn put_window(&self, id: StudyId, fence: Fence, w: StoredWindow) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let mut tx = self.pool.begin().await?;
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET steps_done = ?2 WHERE id = ?1 AND {}",
+                fence_condition("?3")
+            ));
+            let done = sqlx::query(sql).bind(id).bind(w.end_step as i64).bind(fence.code()).execute(&mut *tx).await?;
+            fenced(id, done.rows_affected())?;
             sqlx::query("INSERT INTO windows (study_id, first_step, end_step, body) VALUES (?1, ?2, ?3, ?4)")
                 .bind(id)
                 .bind(w.first_step as i64)
                 .bind(w.end_step as i64)
                 .bind(&w.body)
-                .execute(&mut *tx)
-                .await?;
-            sqlx::query("UPDATE studies SET steps_done = ?2 WHERE id = ?1")
-                .bind(id)
-                .bind(w.end_step as i64)
                 .execute(&mut *tx)
                 .await?;
             tx.commit().await?;
@@ -296,22 +298,27 @@ impl Store for SqliteStore {
         })
     }
 
-    fn finish(&self, id: StudyId, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
+    fn finish(&self, id: StudyId, fence: Fence, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             let state = outcome.state() as i32;
             let (error, summary) = match outcome {
                 Outcome::Succeeded(s) => (None, Some(s)),
                 Outcome::Failed(e) | Outcome::Cancelled(e) => (Some(e), None),
             };
-            sqlx::query("UPDATE studies SET state = ?2, end_time = ?3, error = ?4, summary = ?5 WHERE id = ?1")
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET state = ?2, end_time = ?3, error = ?4, summary = ?5 WHERE id = ?1 AND {}",
+                fence_condition("?6")
+            ));
+            let done = sqlx::query(sql)
                 .bind(id)
                 .bind(state)
                 .bind(time)
                 .bind(error)
                 .bind(summary)
+                .bind(fence.code())
                 .execute(&self.pool)
                 .await?;
-            Ok(())
+            fenced(id, done.rows_affected())
         })
     }
 
@@ -379,6 +386,14 @@ impl Store for SqliteStore {
         })
     }
 
+    fn counts(&self) -> StoreFuture<'_, Vec<(State, u64)>> {
+        Box::pin(async move {
+            let rows =
+                sqlx::query("SELECT state, count(*) AS n FROM studies GROUP BY state").fetch_all(&self.pool).await?;
+            counts_of(rows.iter().map(|r| Ok((r.try_get::<i32, _>("state")?, r.try_get::<i64, _>("n")?))))
+        })
+    }
+
     fn close(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
             self.pool.close().await;
@@ -402,6 +417,7 @@ mod tests {
             request_id: request_id.into(),
             spec: vec![1, 2, 3],
             total_steps: 11,
+            sample_steps: 22,
             create_time: 5,
         }
     }
@@ -430,13 +446,13 @@ mod tests {
         store.probe().await.unwrap();
         store.limit_pages(Some(1)).await.unwrap();
         let big = || StoredWindow { first_step: 0, end_step: 1, body: vec![7; 64 << 10] };
-        let full = store.put_window(row.id, big()).await.unwrap_err();
+        let full = store.put_window(row.id, Fence::Attempt(row.attempts), big()).await.unwrap_err();
         assert!(full.to_string().contains("full"), "{full}");
         assert!(store.probe().await.is_err());
         assert_eq!(store.get(row.id).await.unwrap().unwrap().steps_done, 0, "a failed write changes nothing");
         store.limit_pages(None).await.unwrap();
         store.probe().await.unwrap();
-        store.put_window(row.id, big()).await.unwrap();
+        store.put_window(row.id, Fence::Attempt(row.attempts), big()).await.unwrap();
         assert_eq!(store.get(row.id).await.unwrap().unwrap().steps_done, 1);
         assert_eq!(
             store.list(ListQuery { limit: 10, ..Default::default() }).await.unwrap().len(),

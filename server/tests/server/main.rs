@@ -9,8 +9,11 @@ mod support;
 mod python;
 
 mod bounds;
+mod cluster;
 mod create_watch;
+mod deploy;
 mod identity;
+mod metrics;
 mod python_client;
 mod python_package;
 mod requests;

@@ -2,64 +2,14 @@
 //! reruns and completes with the same bytes, and a resumed watch sees every
 //! step exactly once.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use rmuq_proto::v1::{self, State};
 use tonic::Code;
 
 use crate::support::*;
-
-/// `rmuq-server` as a child process (killed when dropped).
-struct ServerProcess {
-    child: Option<Child>,
-    url: String,
-}
-
-impl ServerProcess {
-    async fn start(db: &Path) -> ServerProcess {
-        store_tokens(db).await;
-        let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
-        command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"]).arg(db);
-        command.arg("--socket").arg(db.with_extension("sock"));
-        ServerProcess::spawn(command.env("RUST_LOG", "warn"))
-    }
-
-    /// Starts `command` and reads where it listens: one line per listener,
-    /// the socket first, then TCP (which the tests use).
-    fn spawn(command: &mut Command) -> ServerProcess {
-        let mut child = command.stdout(Stdio::piped()).spawn().expect("the server binary starts");
-        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-        let socket = lines.next().expect("a first line").unwrap();
-        assert!(socket.starts_with("rmuq-server listening on unix:///"), "{socket}");
-        let tcp = lines.next().expect("a second line").unwrap();
-        let url = tcp.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
-        assert!(url.starts_with("http://127.0.0.1:"), "{url}");
-        ServerProcess { url: url.to_string(), child: Some(child) }
-    }
-
-    /// Sends signal `name` (`-TERM`, `-INT`) and waits for the exit, off the
-    /// runtime so that this process's clients keep answering meanwhile.
-    async fn stop(mut self, name: &str) -> (std::process::ExitStatus, Duration) {
-        let mut child = self.child.take().unwrap();
-        let asked = Instant::now();
-        let status = Command::new("kill").args([name, &child.id().to_string()]).status().unwrap();
-        assert!(status.success());
-        let exit = tokio::task::spawn_blocking(move || child.wait().unwrap()).await.unwrap();
-        (exit, asked.elapsed())
-    }
-}
-
-impl Drop for ServerProcess {
-    fn drop(&mut self) {
-        if let Some(mut child) = self.child.take() {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
-}
 
 /// Reads a watch until it has at least `steps` steps (or it ends).
 async fn watch_some(

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use rmuq_proto::v1::State;
-use rmuq_server::store::{ListQuery, Location, NewStudy, NewToken, Outcome, Store, StoreError, StoredWindow};
+use rmuq_server::store::{Fence, ListQuery, Location, NewStudy, NewToken, Outcome, Store, StoreError, StoredWindow};
 
 use crate::postgres::Cluster;
 use crate::support::*;
@@ -42,6 +42,7 @@ fn new_study(owner: &str, request_id: &str) -> NewStudy {
         request_id: request_id.into(),
         spec: vec![1, 2, 3],
         total_steps: 11,
+        sample_steps: 22,
         create_time: 5,
     }
 }
@@ -54,13 +55,13 @@ async fn a_study_goes_through_its_life_and_survives_reopening() {
         assert_eq!((row.state, row.attempts, row.steps_done), (State::Queued, 0, 0));
         let row = store.start(row.id, 7).await.unwrap();
         assert_eq!((row.state, row.attempts, row.start_time), (State::Running, 1, Some(7)));
+        let fence = Fence::Attempt(row.attempts);
         for (a, b) in [(0, 4), (4, 8), (8, 11)] {
-            store.put_window(row.id, StoredWindow { first_step: a, end_step: b, body: vec![a as u8] }).await.unwrap();
+            let window = StoredWindow { first_step: a, end_step: b, body: vec![a as u8] };
+            store.put_window(row.id, fence, window).await.unwrap();
         }
-        assert!(
-            store.put_window(row.id, StoredWindow { first_step: 4, end_step: 8, body: vec![0] }).await.is_err(),
-            "a window is stored once"
-        );
+        let again = StoredWindow { first_step: 4, end_step: 8, body: vec![0] };
+        assert!(store.put_window(row.id, fence, again).await.is_err(), "a window is stored once");
         let from5 = store.windows(row.id, 5, 10).await.unwrap();
         assert_eq!(from5.iter().map(|w| w.first_step).collect::<Vec<_>>(), vec![4, 8]);
         assert_eq!(store.windows(row.id, 0, 1).await.unwrap().len(), 1);
@@ -73,9 +74,9 @@ async fn a_study_goes_through_its_life_and_survives_reopening() {
         assert_eq!(unfinished[0].steps_done, 11);
         assert_eq!(store.by_request_id("ann", "r1").await.unwrap().unwrap().id, row.id);
         assert!(store.by_request_id("bob", "r1").await.unwrap().is_none());
-        store.requeue(row.id).await.unwrap();
+        store.requeue(row.id, fence).await.unwrap();
         assert_eq!(store.get(row.id).await.unwrap().unwrap().state, State::Queued);
-        store.finish(row.id, Outcome::Succeeded(vec![9]), 8).await.unwrap();
+        store.finish(row.id, fence, Outcome::Succeeded(vec![9]), 8).await.unwrap();
         let done = store.get(row.id).await.unwrap().unwrap();
         assert_eq!((done.state, done.summary, done.end_time), (State::Succeeded, Some(vec![9]), Some(8)));
         assert!(store.unfinished().await.unwrap().is_empty());
@@ -102,17 +103,58 @@ async fn request_ids_are_unique_per_owner_but_empty_ones_are_not_ids() {
 }
 
 #[tokio::test]
-async fn a_second_server_on_one_database_is_refused_until_the_first_closes() {
+async fn a_sqlite_file_has_one_server_and_a_postgresql_database_many() {
     for backend in Backend::both() {
         let store = backend.open().await;
-        let refused = backend.location().open().await.err().expect("a second server is refused");
-        assert!(matches!(refused, StoreError::Locked { .. } | StoreError::InUse { .. }), "{refused}");
-        assert!(refused.to_string().contains("in use by another rmuq server"), "{refused}");
+        match &backend {
+            Backend::Sqlite(_) => {
+                let refused = backend.location().open().await.err().expect("a second server is refused");
+                assert!(matches!(refused, StoreError::Locked { .. }), "{refused}");
+                assert!(refused.to_string().contains("in use by another rmuq server"), "{refused}");
+                assert!(store.claims().is_none(), "one server's queue lives in its memory");
+            }
+            Backend::Postgres(_) => {
+                let second = backend.open().await;
+                assert!(second.claims().is_some() && store.claims().is_some(), "the database is the queue");
+                second.close().await.unwrap();
+            }
+        }
         let beside = backend.location().open_beside_server().await.unwrap();
         assert!(beside.tokens().await.unwrap().is_empty(), "an administrative command opens beside it");
         beside.close().await.unwrap();
         store.close().await.unwrap();
         backend.open().await.close().await.unwrap();
+    }
+}
+
+#[tokio::test]
+async fn writes_of_an_attempt_that_no_longer_holds_the_study_change_nothing() {
+    for backend in Backend::both() {
+        let store = backend.open().await;
+        let at = backend.location();
+        let row = store.insert(new_study("ann", "")).await.unwrap();
+        let first = Fence::Attempt(store.start(row.id, 1).await.unwrap().attempts);
+        let window = |a: u64| StoredWindow { first_step: a, end_step: a + 1, body: vec![a as u8] };
+        store.put_window(row.id, first, window(0)).await.unwrap();
+        // A second run takes the study over (a restart, another server).
+        let second = Fence::Attempt(store.start(row.id, 2).await.unwrap().attempts);
+        assert_ne!(first, second);
+        let fenced = |r: Result<(), StoreError>| matches!(r, Err(StoreError::Fenced(id)) if id == row.id);
+        assert!(fenced(store.put_window(row.id, first, window(1)).await), "{at}: a late window");
+        assert!(fenced(store.finish(row.id, first, Outcome::Failed(vec![1]), 3).await), "{at}: a late end");
+        assert!(fenced(store.requeue(row.id, first).await), "{at}: a late requeue");
+        assert!(fenced(store.finish(row.id, Fence::Queued, Outcome::Cancelled(vec![2]), 3).await), "{at}: running");
+        let now = store.get(row.id).await.unwrap().unwrap();
+        assert_eq!((now.state, now.steps_done, now.error), (State::Running, 1, None), "{at}: untouched");
+        assert_eq!(store.windows(row.id, 0, 10).await.unwrap().len(), 1, "{at}");
+        store.put_window(row.id, second, window(1)).await.unwrap();
+        store.requeue(row.id, second).await.unwrap();
+        // Queued again: only a cancel before it starts may end it now.
+        store.finish(row.id, Fence::Queued, Outcome::Cancelled(vec![2]), 4).await.unwrap();
+        assert!(fenced(store.finish(row.id, second, Outcome::Succeeded(vec![3]), 5).await), "{at}: final stays");
+        let done = store.get(row.id).await.unwrap().unwrap();
+        assert_eq!((done.state, done.steps_done, done.end_time), (State::Cancelled, 2, Some(4)), "{at}");
+        store.close().await.unwrap();
     }
 }
 

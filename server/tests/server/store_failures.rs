@@ -148,6 +148,7 @@ async fn a_stored_spec_that_does_not_decode_fails_with_a_reason_instead_of_runni
         request_id: String::new(),
         spec: vec![0xff; 7],
         total_steps: 11,
+        sample_steps: 11,
         create_time: 1,
     };
     let row = store.insert(new).await.unwrap();

@@ -7,8 +7,10 @@
 //! token stored before the server starts, derived from its name so that
 //! [`from`] can attach it. Requests without one carry `anonymous`'s token.
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::time::Duration;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 use rmuq::{RunSummary, Window};
 use rmuq_proto::StudiesClient;
@@ -290,4 +292,60 @@ samples = 400
 /// The metric names of the built-in mechanisms, which every study here uses.
 fn builtin_metrics() -> Vec<String> {
     rmuq::mechanism::PLANAR_METRICS.map(String::from).to_vec()
+}
+
+/// `rmuq-server` as a child process (killed when dropped).
+pub struct ServerProcess {
+    child: Option<Child>,
+    pub url: String,
+}
+
+impl ServerProcess {
+    /// A server on the SQLite file `db`, one engine thread, its socket beside the file.
+    pub async fn start(db: &Path) -> ServerProcess {
+        ServerProcess::start_with(db, &db.with_extension("sock"), &[]).await
+    }
+
+    /// A server on the database `db` (a path or a URL) with its socket at
+    /// `socket`, one engine thread, and `args` besides.
+    pub async fn start_with(db: &Path, socket: &Path, args: &[&str]) -> ServerProcess {
+        store_tokens(db).await;
+        let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
+        command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"]).arg(db);
+        command.arg("--socket").arg(socket).args(args);
+        ServerProcess::spawn(command.env("RUST_LOG", "warn"))
+    }
+
+    /// Starts `command` and reads where it listens: one line per listener,
+    /// the socket first, then TCP (which the tests use).
+    pub fn spawn(command: &mut Command) -> ServerProcess {
+        let mut child = command.stdout(Stdio::piped()).spawn().expect("the server binary starts");
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let socket = lines.next().expect("a first line").unwrap();
+        assert!(socket.starts_with("rmuq-server listening on unix:///"), "{socket}");
+        let tcp = lines.next().expect("a second line").unwrap();
+        let url = tcp.trim().strip_prefix("rmuq-server listening on ").expect("the server says where it listens");
+        assert!(url.starts_with("http://127.0.0.1:"), "{url}");
+        ServerProcess { url: url.to_string(), child: Some(child) }
+    }
+
+    /// Sends signal `name` (`-TERM`, `-INT`) and waits for the exit, off the
+    /// runtime so that this process's clients keep answering meanwhile.
+    pub async fn stop(mut self, name: &str) -> (std::process::ExitStatus, Duration) {
+        let mut child = self.child.take().unwrap();
+        let asked = Instant::now();
+        let status = Command::new("kill").args([name, &child.id().to_string()]).status().unwrap();
+        assert!(status.success());
+        let exit = tokio::task::spawn_blocking(move || child.wait().unwrap()).await.unwrap();
+        (exit, asked.elapsed())
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }

@@ -1,0 +1,240 @@
+//! Several servers on one PostgreSQL: the database is the queue. Claims
+//! keep the single server's order and limits across servers, a lease that
+//! runs out hands the study to another server and fences the old holder,
+//! and three real server processes share a batch, follow each other's
+//! studies, cancel them, and rerun a killed one's study to the same bytes.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rmuq_proto::v1::{self, State};
+use rmuq_server::store::claims::{ClaimRequest, Renewal};
+use rmuq_server::store::{Fence, Location, NewStudy, Outcome, Store, StoreError, StoredWindow, StudyId};
+use tonic::Code;
+
+use crate::postgres::Cluster;
+use crate::support::*;
+
+async fn open(cluster: &Cluster) -> Arc<dyn Store> {
+    Location::Postgres(cluster.url.clone()).open().await.unwrap()
+}
+
+async fn queue(store: &Arc<dyn Store>, owner: &str, priority: i32) -> StudyId {
+    let new = NewStudy {
+        owner: owner.into(),
+        priority,
+        request_id: String::new(),
+        spec: vec![1],
+        total_steps: 10,
+        sample_steps: 100,
+        create_time: 1,
+    };
+    store.insert(new).await.unwrap().id
+}
+
+fn request(server: &str, lease: Duration, max_running_per_owner: usize) -> ClaimRequest {
+    ClaimRequest { server: server.into(), lease, max_running_per_owner, time: 2 }
+}
+
+async fn claim(store: &Arc<dyn Store>, request: &ClaimRequest) -> Option<(StudyId, u32)> {
+    let claimed = store.claims().unwrap().claim(request).await.unwrap()?;
+    let row = claimed.row;
+    assert_eq!(row.state, State::Running);
+    assert_eq!(claimed.taken_over, row.attempts > 1, "in these tests a second attempt is always a takeover");
+    Some((row.id, row.attempts))
+}
+
+#[tokio::test]
+async fn claims_from_two_servers_keep_one_server_s_order_priority_then_turns_then_age() {
+    let cluster = Cluster::start();
+    let (a, b) = (open(&cluster).await, open(&cluster).await);
+    let ann: Vec<StudyId> = [queue(&a, "ann", 0).await, queue(&a, "ann", 0).await, queue(&a, "ann", 0).await].into();
+    let bob = queue(&b, "bob", 0).await;
+    let cy = queue(&b, "cy", 5).await;
+    let lease = Duration::from_secs(60);
+    let mut order = Vec::new();
+    for k in 0.. {
+        let (store, server) = if k % 2 == 0 { (&a, "a") } else { (&b, "b") };
+        let Some((id, attempt)) = claim(store, &request(server, lease, 0)).await else { break };
+        assert_eq!(attempt, 1);
+        order.push(id);
+    }
+    // As crate::scheduler orders one server's queue: cy's urgent study, then
+    // the owners in turn, each oldest first.
+    assert_eq!(order, vec![cy, ann[0], bob, ann[1], ann[2]]);
+    a.close().await.unwrap();
+    b.close().await.unwrap();
+}
+
+#[tokio::test]
+async fn a_per_owner_running_limit_holds_across_servers() {
+    let cluster = Cluster::start();
+    let (a, b) = (open(&cluster).await, open(&cluster).await);
+    let ann = [queue(&a, "ann", 0).await, queue(&a, "ann", 0).await];
+    let bob = queue(&a, "bob", 0).await;
+    let lease = Duration::from_secs(60);
+    assert_eq!(claim(&a, &request("a", lease, 1)).await, Some((ann[0], 1)));
+    assert_eq!(claim(&b, &request("b", lease, 1)).await, Some((bob, 1)), "ann is at her limit on server a");
+    assert_eq!(claim(&b, &request("b", lease, 1)).await, None, "ann's second study waits");
+    assert_eq!(b.claims().unwrap().queued_by("ann").await.unwrap(), (1, 100));
+    a.finish(ann[0], Fence::Attempt(1), Outcome::Succeeded(vec![]), 3).await.unwrap();
+    assert_eq!(claim(&b, &request("b", lease, 1)).await, Some((ann[1], 1)));
+    assert_eq!(b.claims().unwrap().queued_by("ann").await.unwrap(), (0, 0));
+    a.close().await.unwrap();
+    b.close().await.unwrap();
+}
+
+#[tokio::test]
+async fn a_lease_that_runs_out_hands_the_study_over_and_fences_the_old_holder() {
+    let cluster = Cluster::start();
+    let (a, b) = (open(&cluster).await, open(&cluster).await);
+    let id = queue(&a, "ann", 0).await;
+    let lease = Duration::from_millis(400);
+    assert_eq!(claim(&a, &request("a", lease, 0)).await, Some((id, 1)));
+    let window = |k: u64| StoredWindow { first_step: k, end_step: k + 1, body: vec![k as u8] };
+    a.put_window(id, Fence::Attempt(1), window(0)).await.unwrap();
+    for _ in 0..3 {
+        // Renewed in time, the study stays a's however long it runs.
+        tokio::time::sleep(lease / 2).await;
+        let renewal = a.claims().unwrap().renew(id, 1, lease).await.unwrap();
+        assert_eq!(renewal, Renewal { cancel_requested: false });
+        assert_eq!(claim(&b, &request("b", lease, 0)).await, None);
+    }
+    // a stops renewing (it died, or lost the network): once the lease has
+    // run out, b takes the study over as attempt 2.
+    tokio::time::sleep(lease + Duration::from_millis(200)).await;
+    assert_eq!(claim(&b, &request("b", lease, 0)).await, Some((id, 2)));
+    let fenced = |r: Result<(), StoreError>| matches!(r, Err(StoreError::Fenced(f)) if f == id);
+    assert!(matches!(a.claims().unwrap().renew(id, 1, lease).await, Err(StoreError::Fenced(_))));
+    assert!(fenced(a.put_window(id, Fence::Attempt(1), window(1)).await), "a's late window is refused");
+    assert!(fenced(a.finish(id, Fence::Attempt(1), Outcome::Succeeded(vec![]), 9).await), "so is its end");
+    // A cancel asked anywhere reaches the holder with its next renewal.
+    assert!(a.claims().unwrap().request_cancel(id).await.unwrap());
+    let renewal = b.claims().unwrap().renew(id, 2, lease).await.unwrap();
+    assert!(renewal.cancel_requested);
+    b.finish(id, Fence::Attempt(2), Outcome::Cancelled(vec![]), 9).await.unwrap();
+    let row = b.get(id).await.unwrap().unwrap();
+    assert_eq!((row.state, row.attempts, row.steps_done), (State::Cancelled, 2, 1));
+    assert!(!a.claims().unwrap().request_cancel(id).await.unwrap(), "a finished study is not running");
+    a.close().await.unwrap();
+    b.close().await.unwrap();
+}
+
+/// Three `rmuq-server` processes on one database, named s0, s1, s2.
+struct Three {
+    servers: Vec<Option<ServerProcess>>,
+    _dir: tempfile::TempDir,
+}
+
+impl Three {
+    async fn start(cluster: &Cluster) -> Three {
+        let dir = tempfile::tempdir().unwrap();
+        let db = PathBuf::from(&cluster.url);
+        let mut servers = Vec::new();
+        for k in 0..3 {
+            let name = format!("s{k}");
+            let socket = dir.path().join(format!("{name}.sock"));
+            let args = ["--server-name", name.as_str(), "--lease-seconds", "1"];
+            servers.push(Some(ServerProcess::start_with(&db, &socket, &args).await));
+        }
+        Three { servers, _dir: dir }
+    }
+
+    async fn client(&self, k: usize) -> Client {
+        connect(&self.servers[k].as_ref().expect("that server is alive").url).await
+    }
+}
+
+/// The servers that ran (or run) each study, from the database.
+async fn holders(cluster: &Cluster) -> Vec<(i64, Option<String>)> {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let rows = sqlx::query_as("SELECT id, holder FROM studies ORDER BY id").fetch_all(&pool).await.unwrap();
+    pool.close().await;
+    rows
+}
+
+fn id_of(name: &str) -> i64 {
+    name.trim_start_matches("studies/").parse().unwrap()
+}
+
+/// A study of about a second on one thread: long enough that a batch
+/// spreads over servers that look for work every half second.
+fn medium(seed: u64) -> String {
+    format!(
+        "name = \"medium\"\nsamples = 60\nseed = {seed}\nwindow_steps = 25\n[task]\nt_end = 2.0\n\
+         [uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 30\n"
+    )
+}
+
+#[tokio::test]
+async fn three_servers_share_a_batch_and_follow_and_cancel_each_other_s_studies() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let three = Three::start(&cluster).await;
+    let mut first = three.client(0).await;
+    let mut names = Vec::new();
+    for seed in 0..6 {
+        names.push(create(&mut first, "ann", &medium(seed)).await.name);
+    }
+    // Watched on another server than the one that took it: every step once,
+    // in order, the engine's bytes.
+    let mut third = three.client(2).await;
+    for (seed, name) in names.iter().enumerate() {
+        let watched = watch(&mut third, name, 0).await;
+        assert!(watched.summary.is_some(), "{name}: {:?} {:?}", watched.status, watched.error);
+        assert_eq!(csv(&watched.windows), csv(&direct(&medium(seed as u64)).0), "{name}");
+    }
+    let ran_by: std::collections::BTreeSet<String> =
+        holders(&cluster).await.into_iter().filter_map(|(_, holder)| holder).collect();
+    assert_eq!(ran_by.into_iter().collect::<Vec<_>>(), ["s0", "s1", "s2"], "a batch sent to s0 ran on all three");
+
+    // A cancel on one server of a study that another runs.
+    let name = create(&mut first, "ann", &long(3)).await.name;
+    wait_for(&mut first, &name, State::Running).await;
+    let holder = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    let elsewhere = (0..3).find(|k| format!("s{k}") != holder).unwrap();
+    let mut other = three.client(elsewhere).await;
+    let cancel = v1::CancelStudyRequest { name: name.clone() };
+    let cancelled = other.cancel_study(from("ann", cancel)).await.unwrap().into_inner();
+    assert_eq!(cancelled.state, State::Cancelled as i32, "answered once {holder} stored it cancelled");
+    let again = other.cancel_study(from("ann", v1::CancelStudyRequest { name })).await.unwrap_err();
+    assert_eq!(again.code(), Code::FailedPrecondition);
+}
+
+#[tokio::test]
+async fn a_server_killed_mid_study_hands_it_to_another_and_the_bytes_are_a_single_run_s() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let mut three = Three::start(&cluster).await;
+    let study = long(11);
+    let mut first = three.client(0).await;
+    let name = create(&mut first, "ann", &study).await.name;
+    wait_for(&mut first, &name, State::Running).await;
+    let holder = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    let victim: usize = holder.trim_start_matches('s').parse().unwrap();
+    let watcher = (victim + 1) % 3;
+    // Follow it from a server that does not run it, through the kill.
+    let mut client = three.client(watcher).await;
+    let request = v1::WatchStudyRequest { name: name.clone(), from_step: 0 };
+    let mut stream = client.watch_study(from("ann", request)).await.unwrap().into_inner();
+    let mut watched = Watched::default();
+    while steps(&watched.windows).len() < 100 {
+        record(&mut watched, stream.message().await.unwrap().expect("still running").event.unwrap());
+    }
+    three.servers[victim] = None; // SIGKILL, mid-study
+    let read = async {
+        while let Some(message) = stream.message().await.unwrap() {
+            record(&mut watched, message.event.unwrap());
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(120), read).await.expect("another server finishes the study");
+    assert!(watched.summary.is_some(), "{:?}", watched.error);
+    let engine = direct(&study);
+    assert_eq!(steps(&watched.windows), steps(&engine.0), "one watch, every step once, in order, unchanged");
+    assert_eq!(csv(&watched.windows), csv(&engine.0), "byte for byte a single run's statistics");
+    let done = get(&mut client, &name).await;
+    assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2));
+    let rerun_by = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    assert_ne!(rerun_by, holder, "taken over by a live server");
+}
