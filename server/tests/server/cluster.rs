@@ -238,3 +238,55 @@ async fn a_server_killed_mid_study_hands_it_to_another_and_the_bytes_are_a_singl
     let rerun_by = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
     assert_ne!(rerun_by, holder, "taken over by a live server");
 }
+
+/// The study `name`, asked until the server answers (it refuses with
+/// UNAVAILABLE while its database is away).
+async fn get_when_answered(client: &mut Client, name: &str) -> v1::StudyRecord {
+    for _ in 0..400 {
+        if let Ok(record) = client.get_study(v1::GetStudyRequest { name: name.into() }).await {
+            return record.into_inner();
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("the server never answered for {name}");
+}
+
+#[tokio::test]
+async fn a_server_whose_postgresql_goes_away_reconnects_and_reruns_to_the_same_bytes() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let db = PathBuf::from(&cluster.url);
+    let server = TestServer::start(|c| {
+        c.db = db.clone();
+        c.threads = 1;
+        c.lease = Duration::from_secs(1);
+    })
+    .await;
+    let mut client = server.client().await;
+    let study = long(5);
+    let name = create(&mut client, "ann", &study).await.name;
+    while get(&mut client, &name).await.steps_done < 100 {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    // Down for longer than the lease: the run fails on it, and the study
+    // goes back to the queue once the database is back.
+    // (Off the runtime: the server runs on it, and meets the outage live.)
+    let outage = tokio::task::spawn_blocking(move || {
+        cluster.outage(Duration::from_secs(2));
+        cluster
+    });
+    let _cluster = outage.await.unwrap();
+    let mut done = get_when_answered(&mut client, &name).await;
+    for _ in 0..1200 {
+        if done.state == State::Succeeded as i32 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        done = get_when_answered(&mut client, &name).await;
+    }
+    assert_eq!(done.state, State::Succeeded as i32, "{done:?}");
+    assert_eq!(done.attempts, 2, "the run that met the outage was given back and run again, once");
+    let watched = watch(&mut client, &name, 0).await;
+    assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the engine's bytes, across the restart");
+    server.handle.shutdown().await;
+}

@@ -59,6 +59,11 @@ fn run(program: &Path, args: &[&str]) {
     );
 }
 
+/// The server's settings: only the Unix socket in `socket_dir`, no TCP.
+fn server_options(socket_dir: &str) -> String {
+    format!("-c listen_addresses='' -k {socket_dir} -c fsync=off -c max_connections=40")
+}
+
 impl Cluster {
     /// A fresh, running cluster with an empty database `rmuq`.
     pub fn start() -> Cluster {
@@ -74,7 +79,7 @@ impl Cluster {
             &bin.join("initdb"),
             &["-D", data.to_str().unwrap(), "-U", "rmuq", "--auth=trust", "-E", "UTF8", "--no-sync"],
         );
-        let options = format!("-c listen_addresses='' -k {socket} -c fsync=off -c max_connections=40");
+        let options = server_options(&socket);
         let log = dir.path().join("server.log");
         run(
             &bin.join("pg_ctl"),
@@ -91,6 +96,18 @@ impl Cluster {
         let log = self.dir.path().join("server.log");
         let (data, log) = (data.to_str().unwrap(), log.to_str().unwrap());
         run(&self.bin.join("pg_ctl"), &["-D", data, "-l", log, "-m", "immediate", "-w", "restart"]);
+    }
+
+    /// Stops the server at once, keeps it down for `down`, and starts it
+    /// again: long enough that every client meets the outage.
+    pub fn outage(&self, down: std::time::Duration) {
+        let data = self.dir.path().join("data");
+        let log = self.dir.path().join("server.log");
+        let (data, log) = (data.to_str().unwrap(), log.to_str().unwrap());
+        run(&self.bin.join("pg_ctl"), &["-D", data, "-m", "immediate", "-w", "stop"]);
+        std::thread::sleep(down);
+        let options = server_options(self.dir.path().to_str().unwrap());
+        run(&self.bin.join("pg_ctl"), &["-D", data, "-l", log, "-o", &options, "-w", "start"]);
     }
 }
 

@@ -1,0 +1,163 @@
+//! The shared-database benchmark: `cargo bench -p rmuq-server --bench cluster [-- quick]`.
+//!
+//! Figures for BENCHMARKS.md ("Several servers on one PostgreSQL"), with a
+//! throwaway PostgreSQL cluster started from the system's binaries as the
+//! tests start theirs:
+//! - the paper study created on one server and watched to its summary, on
+//!   SQLite and on PostgreSQL (medians of several runs after a warm-up): the
+//!   cost of the shared store;
+//! - a batch of 200 small studies (the paper's task and model, 100 samples)
+//!   created at once through one server, run by one server with both cores
+//!   and by three servers of one engine thread each on one database.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rmuq_proto::StudiesClient;
+use rmuq_proto::v1::{self, watch_study_response::Event};
+use rmuq_server::{Config, ServerHandle};
+use tonic::transport::{Channel, Endpoint};
+
+#[allow(dead_code)]
+#[path = "../tests/server/postgres.rs"]
+mod postgres;
+
+/// A server's engine threads and studies at once.
+type Shape = (usize, usize);
+
+const PAPER: &str = include_str!("../../examples/paper.toml");
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+fn paper(samples: u64) -> rmuq::Study {
+    let mut study = rmuq::Study::from_toml(PAPER).expect("examples/paper.toml parses");
+    study.samples = Some(samples);
+    study.uncertainty.calibration.samples = Some(samples);
+    study
+}
+
+async fn server(dir: &Path, name: &str, db: PathBuf, threads: usize, max_running: usize) -> ServerHandle {
+    let config = Config {
+        socket: Some(dir.join(format!("{name}.sock"))),
+        listen: None,
+        db,
+        threads,
+        max_running,
+        server_name: Some(name.into()),
+        ..Config::default()
+    };
+    rmuq_server::start(config).await.expect("the server starts")
+}
+
+async fn client(socket: &Path) -> StudiesClient<Channel> {
+    let socket = socket.to_owned();
+    let channel = Endpoint::from_static("http://localhost")
+        .connect_with_connector(tower::service_fn(move |_| {
+            let socket = socket.clone();
+            async move {
+                Ok::<_, std::io::Error>(hyper_util::rt::TokioIo::new(tokio::net::UnixStream::connect(socket).await?))
+            }
+        }))
+        .await
+        .expect("the server answers");
+    StudiesClient::new(channel).max_decoding_message_size(64 << 20)
+}
+
+async fn create(client: &mut StudiesClient<Channel>, study: &rmuq::Study) -> String {
+    let request = v1::CreateStudyRequest { study: Some(v1::Study::from(study)), ..Default::default() };
+    client.create_study(request).await.expect("the server takes the study").into_inner().name
+}
+
+/// Watches `name` to its end; the study's sample-steps.
+async fn finish(client: &mut StudiesClient<Channel>, name: String) -> u64 {
+    let mut stream = client.watch_study(v1::WatchStudyRequest { name, from_step: 0 }).await.unwrap().into_inner();
+    while let Some(message) = stream.message().await.expect("the stream stays up") {
+        match message.event {
+            Some(Event::Summary(summary)) => return summary.sample_steps,
+            Some(Event::Error(error)) => panic!("the study failed: {}", error.message),
+            _ => {}
+        }
+    }
+    panic!("the stream ended without a summary")
+}
+
+/// Wall seconds of one study created and watched to its summary.
+async fn one(client: &mut StudiesClient<Channel>, study: &rmuq::Study) -> f64 {
+    let started = Instant::now();
+    let name = create(client, study).await;
+    finish(client, name).await;
+    started.elapsed().as_secs_f64()
+}
+
+/// Wall seconds and sample-steps of `count` studies created at once and watched to their ends.
+async fn batch(client: &mut StudiesClient<Channel>, study: &rmuq::Study, count: usize) -> (f64, u64) {
+    let started = Instant::now();
+    let mut names = Vec::with_capacity(count);
+    for _ in 0..count {
+        names.push(create(client, study).await);
+    }
+    let mut sample_steps = 0;
+    for name in names {
+        sample_steps += finish(client, name).await;
+    }
+    (started.elapsed().as_secs_f64(), sample_steps)
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "quick");
+    let (runs, paper_samples, studies, small_samples) = if quick { (1, 10, 6, 10) } else { (5, 500, 200, 100) };
+    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let cluster = postgres::Cluster::start();
+    let pg = PathBuf::from(&cluster.url);
+    runtime.block_on(async {
+        println!("medians of {runs} runs after a warm-up; one server with 2 engine threads\n");
+        println!("| paper study ({paper_samples} samples) | SQLite (s) | PostgreSQL (s) | PostgreSQL against SQLite |");
+        println!("|---|---|---|---|");
+        let study = paper(paper_samples);
+        let mut seconds = Vec::new();
+        for (name, db) in [("sqlite", dir.path().join("bench.db")), ("postgres", pg.clone())] {
+            let handle = server(dir.path(), name, db, 2, 1).await;
+            let mut client = client(handle.socket().unwrap()).await;
+            one(&mut client, &study).await;
+            let mut times = Vec::new();
+            for _ in 0..runs {
+                times.push(one(&mut client, &study).await);
+            }
+            seconds.push(median(times));
+            handle.shutdown().await;
+        }
+        let (sqlite, postgres) = (seconds[0], seconds[1]);
+        println!(
+            "| created and watched to its summary | {sqlite:.3} | {postgres:.3} | {:+.1} % |\n",
+            (postgres / sqlite - 1.0) * 100.0
+        );
+
+        let small = paper(small_samples);
+        println!(
+            "| {studies} studies of {small_samples} samples, created at once | wall (s) | studies/s | sample-steps/s |"
+        );
+        println!("|---|---|---|---|");
+        let shapes: [(&str, PathBuf, &[Shape]); 3] = [
+            ("one server on SQLite, 2 threads, 2 at once", dir.path().join("batch.db"), &[(2, 2)]),
+            ("one server on PostgreSQL, 2 threads, 2 at once", pg.clone(), &[(2, 2)]),
+            ("three servers on PostgreSQL, 1 thread each", pg.clone(), &[(1, 1), (1, 1), (1, 1)]),
+        ];
+        for (label, db, servers) in shapes {
+            let mut handles = Vec::new();
+            for (k, &(threads, max_running)) in servers.iter().enumerate() {
+                handles.push(server(dir.path(), &format!("s{k}"), db.clone(), threads, max_running).await);
+            }
+            let mut client = client(handles[0].socket().unwrap()).await;
+            let (wall, sample_steps) = batch(&mut client, &small, studies).await;
+            println!("| {label} | {wall:.2} | {:.2} | {:.3e} |", studies as f64 / wall, sample_steps as f64 / wall);
+            for handle in handles {
+                handle.shutdown().await;
+            }
+        }
+    });
+    drop(cluster);
+}
