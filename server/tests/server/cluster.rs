@@ -290,3 +290,121 @@ async fn a_server_whose_postgresql_goes_away_reconnects_and_reruns_to_the_same_b
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the engine's bytes, across the restart");
     server.handle.shutdown().await;
 }
+
+/// A relay between a server and PostgreSQL's Unix socket that can be cut:
+/// the network between one server and the database, partitioned at will.
+struct Relay {
+    dir: tempfile::TempDir,
+    cut: Arc<std::sync::atomic::AtomicBool>,
+    links: Arc<std::sync::Mutex<Vec<tokio::task::JoinHandle<()>>>>,
+    accept: tokio::task::JoinHandle<()>,
+}
+
+impl Relay {
+    /// Relays to the cluster's socket (the URL's `host=` directory, default port).
+    fn start(cluster: &Cluster) -> Relay {
+        let target = PathBuf::from(cluster.url.split("host=").nth(1).unwrap()).join(".s.PGSQL.5432");
+        let dir = tempfile::tempdir().unwrap();
+        let listener = tokio::net::UnixListener::bind(dir.path().join(".s.PGSQL.5432")).unwrap();
+        let cut = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let links = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (cut_, links_) = (cut.clone(), links.clone());
+        let accept = tokio::spawn(async move {
+            while let Ok((mut near, _)) = listener.accept().await {
+                if cut_.load(std::sync::atomic::Ordering::SeqCst) {
+                    continue; // refused: dropped at once
+                }
+                let target = target.clone();
+                links_.lock().unwrap().push(tokio::spawn(async move {
+                    if let Ok(mut far) = tokio::net::UnixStream::connect(target).await {
+                        let _ = tokio::io::copy_bidirectional(&mut near, &mut far).await;
+                    }
+                }));
+            }
+        });
+        Relay { dir, cut, links, accept }
+    }
+
+    fn url(&self) -> String {
+        format!("postgres://rmuq@localhost/rmuq?host={}", self.dir.path().display())
+    }
+
+    /// Cuts every connection through the relay and refuses new ones.
+    fn partition(&self) {
+        self.cut.store(true, std::sync::atomic::Ordering::SeqCst);
+        for link in self.links.lock().unwrap().drain(..) {
+            link.abort();
+        }
+    }
+
+    fn heal(&self) {
+        self.cut.store(false, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+impl Drop for Relay {
+    fn drop(&mut self) {
+        self.accept.abort();
+        self.partition();
+    }
+}
+
+#[tokio::test]
+async fn a_partitioned_server_loses_its_study_to_another_and_its_late_writes_are_refused() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let relay = Relay::start(&cluster);
+    let configure = |name: &str, db: String| {
+        let name = name.to_string();
+        move |c: &mut rmuq_server::Config| {
+            c.db = PathBuf::from(db);
+            c.threads = 1;
+            c.lease = Duration::from_secs(1);
+            c.server_name = Some(name);
+        }
+    };
+    let a = TestServer::start(configure("a", relay.url())).await;
+    let mut client = a.client().await;
+    let study = long(9);
+    let name = create(&mut client, "ann", &study).await.name;
+    wait_for(&mut client, &name, State::Running).await;
+    let holder = |cluster: &Cluster| {
+        let url = cluster.url.clone();
+        let id = id_of(&name);
+        async move {
+            let pool = sqlx::PgPool::connect(&url).await.unwrap();
+            let row: (Option<String>, i64) = sqlx::query_as("SELECT holder, attempts FROM studies WHERE id = $1")
+                .bind(id)
+                .fetch_one(&pool)
+                .await
+                .unwrap();
+            pool.close().await;
+            row
+        }
+    };
+    assert_eq!(holder(&cluster).await, (Some("a".into()), 1));
+    // b starts once a holds the study, so that a is sure to be its first holder.
+    let b = TestServer::start(configure("b", cluster.url.clone())).await;
+    let mut other = b.client().await;
+    while get(&mut other, &name).await.steps_done < 100 {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    relay.partition();
+    // a's lease runs out; b takes the study over and reruns it.
+    for _ in 0..200 {
+        if holder(&cluster).await == (Some("b".into()), 2) {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(holder(&cluster).await, (Some("b".into()), 2), "taken over once a's lease ran out");
+    // a comes back and gives the study it lost back to the queue: refused,
+    // since b holds it. Had it been taken, the study would be claimed again.
+    relay.heal();
+    let watched = watch(&mut other, &name, 0).await;
+    assert!(watched.summary.is_some(), "{:?}", watched.error);
+    assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the bytes of a single run");
+    assert_eq!(holder(&cluster).await, (Some("b".into()), 2), "run by b alone after the takeover");
+    a.handle.shutdown().await;
+    b.handle.shutdown().await;
+}
