@@ -34,11 +34,15 @@ pub struct Cluster {
     /// Kept with each study this server holds, for operators (`holder`).
     pub server: String,
     pub lease: Duration,
+    /// The name was given (`--server-name`), not made up: the same server
+    /// after a restart, which may take back what it held at once.
+    pub named: bool,
 }
 
 impl Cluster {
     pub fn new(server: Option<String>, lease: Duration) -> Cluster {
-        Cluster { server: server.unwrap_or_else(default_server_name), lease }
+        let named = server.is_some();
+        Cluster { server: server.unwrap_or_else(default_server_name), lease, named }
     }
 }
 

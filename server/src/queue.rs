@@ -194,14 +194,21 @@ pub struct Settings {
 /// running when the server last stopped go back in the queue: they rerun from
 /// step 0 (their stored windows are verified, not sent again).
 ///
-/// On a shared store nothing is requeued: a study that was running here
-/// waits for its lease to run out, and is then claimed like any other.
+/// On a shared store a server whose name was given takes back at once the
+/// studies it held under that name (it is the same server, restarted);
+/// one with a made-up name leaves them until their leases run out, and
+/// they are then claimed like any other.
 pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandle, StoreError> {
     let mut scheduler = Scheduler::default();
     let mut live = HashMap::new();
     let unfinished = match &shared.cluster {
         Some(cluster) => {
             info!(server = %cluster.server, lease_seconds = cluster.lease.as_secs_f64(), "sharing the queue of the database");
+            if let (true, Some(claims)) = (cluster.named, shared.store.claims()) {
+                for id in claims.release_held_by(&cluster.server).await? {
+                    info!(study = id, "requeued: this server was running it when it last stopped");
+                }
+            }
             Vec::new()
         }
         None => shared.store.unfinished().await?,

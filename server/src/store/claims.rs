@@ -62,6 +62,10 @@ pub trait Claims: Send + Sync {
     /// next renewal, or its successor at the first); false if the study is
     /// not running.
     fn request_cancel(&self, id: StudyId) -> StoreFuture<'_, bool>;
+    /// Puts the RUNNING studies held under the name `server` back in the
+    /// queue, whatever their leases: what a server restarted under the
+    /// same name held before it stopped. Returns their ids.
+    fn release_held_by<'a>(&'a self, server: &'a str) -> StoreFuture<'a, Vec<StudyId>>;
     /// The number and the summed samples × steps of `owner`'s QUEUED studies.
     fn queued_by<'a>(&'a self, owner: &'a str) -> StoreFuture<'a, (usize, u64)>;
 }

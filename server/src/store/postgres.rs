@@ -405,6 +405,21 @@ impl Claims for PgStore {
         })
     }
 
+    fn release_held_by<'a>(&'a self, server: &'a str) -> StoreFuture<'a, Vec<StudyId>> {
+        Box::pin(async move {
+            let ids = sqlx::query_scalar(
+                "UPDATE studies SET state = $2, holder = NULL, lease_until = NULL \
+                 WHERE state = $3 AND holder = $1 RETURNING id",
+            )
+            .bind(server)
+            .bind(State::Queued as i32)
+            .bind(State::Running as i32)
+            .fetch_all(&self.pool)
+            .await?;
+            Ok(ids)
+        })
+    }
+
     fn queued_by<'a>(&'a self, owner: &'a str) -> StoreFuture<'a, (usize, u64)> {
         Box::pin(async move {
             let row = sqlx::query(

@@ -408,3 +408,27 @@ async fn a_partitioned_server_loses_its_study_to_another_and_its_late_writes_are
     a.handle.shutdown().await;
     b.handle.shutdown().await;
 }
+
+#[tokio::test]
+async fn a_named_server_restarted_after_a_kill_takes_its_study_back_without_waiting_for_the_lease() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let dir = tempfile::tempdir().unwrap();
+    let (db, socket) = (PathBuf::from(&cluster.url), dir.path().join("s0.sock"));
+    // A lease far longer than the study: only the name can explain a quick rerun.
+    let args = ["--server-name", "s0", "--lease-seconds", "600"];
+    let first = ServerProcess::start_with(&db, &socket, &args).await;
+    let mut client = connect(&first.url).await;
+    let study = long(13);
+    let name = create(&mut client, "ann", &study).await.name;
+    while get(&mut client, &name).await.steps_done < 100 {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    drop(first); // SIGKILL: its lease has ten minutes to run
+    let again = ServerProcess::start_with(&db, &socket, &args).await;
+    let mut client = connect(&again.url).await;
+    let watched = watch(&mut client, &name, 0).await;
+    assert!(watched.summary.is_some(), "{:?} {:?}", watched.status, watched.error);
+    assert_eq!(csv(&watched.windows), csv(&direct(&study).0));
+    assert_eq!(get(&mut client, &name).await.attempts, 2);
+}
