@@ -620,7 +620,10 @@ impl Queue {
             return self.finished_elsewhere(run, ended).await;
         }
         match ended {
-            Ended::Final => {
+            // With one server a run is fenced only if its study's row went
+            // away under it (removed from the database by hand): nothing
+            // more to run, as for a final state.
+            Ended::Final | Ended::Lost => {
                 self.failing.remove(&id);
                 self.live.remove(&id);
                 if !run.waiters.is_empty() {
@@ -638,7 +641,6 @@ impl Queue {
                 }
             }
             Ended::StoreFailed(e, fence) => self.hold(run, e, fence).await,
-            Ended::Lost => unreachable!("only a shared store takes a study over"),
         }
         if self.stopping && self.running.is_empty() {
             for tx in self.stopped.drain(..) {
