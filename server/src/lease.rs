@@ -85,10 +85,7 @@ async fn renew(shared: Arc<Shared>, id: StudyId, attempt: u32, lease: Duration, 
     let mut renewed = Instant::now();
     let mut cancel_heard = false;
     loop {
-        let asked = Instant::now();
-        let answer = claims.renew(id, attempt, lease).await;
-        shared.metrics.store_call("renew", asked.elapsed());
-        match answer {
+        match shared.metrics.timed("renew", claims.renew(id, attempt, lease)).await {
             Ok(renewal) => {
                 shared.metrics.renewed();
                 renewed = Instant::now();

@@ -197,16 +197,15 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         metrics: Arc::new(metrics::Metrics::default()),
     });
     let metrics_listener = match config.metrics {
-        Some(addr) => Some(metrics::bind(addr).await.map_err(|source| StartError::Metrics { addr, source })?),
+        Some(addr) => {
+            let failed = |source| StartError::Metrics { addr, source };
+            let listener = metrics::bind(addr).await.map_err(failed)?;
+            let bound = listener.local_addr().map_err(failed)?;
+            Some((listener, bound))
+        }
         None => None,
     };
-    let metrics_addr = match &metrics_listener {
-        Some(listener) => Some(listener.local_addr().map_err(|source| StartError::Metrics {
-            addr: config.metrics.unwrap_or_else(|| SocketAddr::from(([127, 0, 0, 1], 0))),
-            source,
-        })?),
-        None => None,
-    };
+    let metrics_addr = metrics_listener.as_ref().map(|(_, bound)| *bound);
     let metrics = shared.metrics.clone();
     let (health, health_service) = tonic_health::server::health_reporter();
     let settings = queue::Settings {
@@ -242,7 +241,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
     if let Some(incoming) = tcp {
         serve.push(listener.serve(Via::Tcp, tls, incoming)?);
     }
-    let metrics_task = metrics_listener.map(|listener| {
+    let metrics_task = metrics_listener.map(|(listener, _)| {
         let watchers = metrics::Watchers { permits: watchers, max: config.limits.max_watchers };
         metrics::serve(listener, metrics::Endpoint { metrics, store: store.clone(), watchers }, stopped.clone())
     });

@@ -247,9 +247,7 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     if let Some(value) = args.lease_seconds {
         config.lease = seconds("--lease-seconds", value)?;
     }
-    if let Some(name) = args.server_name.clone() {
-        config.server_name = Some(name);
-    }
+    config.server_name = args.server_name.clone().or(config.server_name);
     if let Some(value) = args.store_retry_for {
         config.store_retry_for = seconds("--store-retry-for", value)?;
     }

@@ -11,7 +11,7 @@
 
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::Instant;
 
 use http_body_util::Full;
 use hyper::body::Bytes;
@@ -118,9 +118,13 @@ impl Metrics {
         self.sample_steps.inc_by(sample_steps);
     }
 
-    /// A store call of `operation` that took `elapsed`.
-    pub fn store_call(&self, operation: &'static str, elapsed: Duration) {
-        self.store_seconds.get_or_create(&OperationLabel { operation }).observe(elapsed.as_secs_f64());
+    /// Awaits the store call `call` and records how long `operation` took.
+    pub async fn timed<T>(&self, operation: &'static str, call: impl Future<Output = T>) -> T {
+        let started = Instant::now();
+        let answer = call.await;
+        let seconds = started.elapsed().as_secs_f64();
+        self.store_seconds.get_or_create(&OperationLabel { operation }).observe(seconds);
+        answer
     }
 
     pub fn renewed(&self) {
@@ -137,9 +141,8 @@ impl Metrics {
 
     /// The text Prometheus scrapes, with the shared state read now.
     pub async fn scrape(&self, store: &dyn Store, watchers: &Watchers) -> Result<String, String> {
-        let started = std::time::Instant::now();
-        let counts = store.counts().await.map_err(|e| format!("the store did not answer: {e}"))?;
-        self.store_call("counts", started.elapsed());
+        let counts = self.timed("counts", store.counts()).await;
+        let counts = counts.map_err(|e| format!("the store did not answer: {e}"))?;
         for state in [State::Queued, State::Running, State::Succeeded, State::Failed, State::Cancelled] {
             let n = counts.iter().find(|(s, _)| *s == state).map_or(0, |(_, n)| *n);
             let label = StateLabel { state: state.as_str_name().to_ascii_lowercase() };

@@ -273,6 +273,12 @@ impl Queue {
         self.shared.cluster.is_some()
     }
 
+    /// Whether another study may start now: a slot is free, the store takes
+    /// writes and no shutdown has begun.
+    fn may_start_another(&self) -> bool {
+        !self.stopping && self.store_ok && self.running.len() < self.max_running
+    }
+
     async fn handle(&mut self, command: Command) {
         match command {
             Command::Create { new, reply } => {
@@ -299,7 +305,7 @@ impl Queue {
         if self.is_shared() {
             return;
         }
-        while !self.stopping && self.store_ok && self.running.len() < self.max_running {
+        while self.may_start_another() {
             let per_owner = self.shared.limits.max_running_per_owner;
             let running = &self.running;
             let may_start =
@@ -332,17 +338,14 @@ impl Queue {
         self.claim_at = None;
         let shared = self.shared.clone();
         let (Some(claims), Some(cluster)) = (shared.store.claims(), &shared.cluster) else { return };
-        while !self.stopping && self.store_ok && self.running.len() < self.max_running {
+        while self.may_start_another() {
             let request = ClaimRequest {
                 server: cluster.server.clone(),
                 lease: cluster.lease,
                 max_running_per_owner: shared.limits.max_running_per_owner,
                 time: now(),
             };
-            let asked = Instant::now();
-            let claimed = claims.claim(&request).await;
-            shared.metrics.store_call("claim", asked.elapsed());
-            match claimed {
+            match shared.metrics.timed("claim", claims.claim(&request)).await {
                 Ok(Some(Claimed { row, taken_over })) => {
                     if taken_over {
                         shared.metrics.took_over();
@@ -361,7 +364,7 @@ impl Queue {
                 }
             }
         }
-        if !self.stopping && self.store_ok && self.running.len() < self.max_running {
+        if self.may_start_another() {
             self.claim_at = Some(Instant::now() + CLAIM_POLL);
         }
     }
@@ -380,8 +383,7 @@ impl Queue {
         if let Some(claims) = shared.store.claims() {
             return self.stored(claims.queued_by(owner).await).await;
         }
-        let held: Vec<&Entry> = self.held.iter().filter(|e| e.owner == owner).collect();
-        let count = self.scheduler.queued_by(owner) + held.len();
+        let count = self.scheduler.queued_by(owner) + self.held.iter().filter(|e| e.owner == owner).count();
         Ok((count, self.scheduler.queued_sample_steps_by(owner)))
     }
 
@@ -518,15 +520,15 @@ impl Queue {
         if row.is_final() {
             return Err(finished(&row));
         }
-        self.end_cancelled(id, fence).await?;
+        // Out of the queue only once the store says so: a failed cancel leaves it waiting.
+        let ended = self.end_cancelled(id, fence).await;
+        self.stored(ended).await?;
         self.stored(store.get(id).await).await?.ok_or_else(|| not_found(id))
     }
 
     /// Stores a study that has not started as cancelled.
-    async fn end_cancelled(&mut self, id: StudyId, fence: Fence) -> Result<(), Status> {
-        // Out of the queue only once the store says so: a failed cancel leaves it waiting.
-        let ended = self.end_unstarted(id, fence, cancelled_unstarted(), &cancel_status()).await;
-        self.stored(ended).await?;
+    async fn end_cancelled(&mut self, id: StudyId, fence: Fence) -> Result<(), StoreError> {
+        self.end_unstarted(id, fence, cancelled_unstarted(), &cancel_status()).await?;
         info!(study = id, "cancelled while queued");
         Ok(())
     }
@@ -551,14 +553,13 @@ impl Queue {
                 return drop(reply.send(Err(finished(&row))));
             }
             if row.state == State::Queued {
-                match self.end_unstarted(id, Fence::Queued, cancelled_unstarted(), &cancel_status()).await {
+                match self.end_cancelled(id, Fence::Queued).await {
                     Ok(()) => {
-                        info!(study = id, "cancelled while queued");
                         let row = self.stored(store.get(id).await).await;
                         return drop(reply.send(row.and_then(|row| row.ok_or_else(|| not_found(id)))));
                     }
                     Err(StoreError::Fenced(_)) => continue,
-                    Err(e) => return drop(reply.send(Err(self.stored::<()>(Err(e)).await.unwrap_err()))),
+                    Err(e) => return drop(reply.send(Err(self.refused(e).await))),
                 }
             }
             match self.stored(claims.request_cancel(id).await).await {
@@ -617,8 +618,21 @@ impl Queue {
         let Some(run) = self.running.remove(&id) else { return };
         self.claim_soon();
         if self.is_shared() && !matches!(ended, Ended::Final) {
-            return self.finished_elsewhere(run, ended).await;
+            self.finished_elsewhere(run, ended).await;
+        } else {
+            self.finished_here(run, ended).await;
         }
+        if self.stopping && self.running.is_empty() {
+            for tx in self.stopped.drain(..) {
+                let _ = tx.send(());
+            }
+        }
+    }
+
+    /// A run that ended with its study still this server's to keep: final,
+    /// requeued for the next start, or held for a failing store.
+    async fn finished_here(&mut self, run: Running, ended: Ended) {
+        let id = run.entry.id;
         match ended {
             // With one server a run is fenced only if its study's row went
             // away under it (removed from the database by hand): nothing
@@ -642,11 +656,6 @@ impl Queue {
             }
             Ended::StoreFailed(e, fence) => self.hold(run, e, fence).await,
         }
-        if self.stopping && self.running.is_empty() {
-            for tx in self.stopped.drain(..) {
-                let _ = tx.send(());
-            }
-        }
     }
 
     /// On a shared store, a run that stopped without a final state: the
@@ -666,11 +675,6 @@ impl Queue {
                 let _ = waiter.send(Err(shutting_down()));
             } else {
                 self.cancel_elsewhere(id, waiter).await;
-            }
-        }
-        if self.stopping && self.running.is_empty() {
-            for tx in self.stopped.drain(..) {
-                let _ = tx.send(());
             }
         }
     }
@@ -710,11 +714,14 @@ impl Queue {
     async fn stored<T>(&mut self, result: Result<T, StoreError>) -> Result<T, Status> {
         match result {
             Ok(value) => Ok(value),
-            Err(e) => {
-                self.store_failing().await;
-                Err(store_failed(e))
-            }
+            Err(e) => Err(self.refused(e).await),
         }
+    }
+
+    /// The refusal a store error causes; the store is marked as failing.
+    async fn refused(&mut self, e: StoreError) -> Status {
+        self.store_failing().await;
+        store_failed(e)
     }
 
     /// Stops starting studies, reports NOT_SERVING and schedules a probe.

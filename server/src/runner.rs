@@ -122,6 +122,8 @@ async fn drive(
         // Stored under other limits (the server was restarted with smaller ones).
         Err(invalid) => return fail(run, fence, error::invalid_study(&invalid)).await,
     };
+    // Counted as the per-owner work limit counts them.
+    let samples = (plan.samples as u64).max(1);
     let mut from_engine = match start_engine(run, plan, spawn) {
         Ok(rx) => rx,
         Err(e) => {
@@ -129,7 +131,7 @@ async fn drive(
             return fail(run, fence, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
         }
     };
-    let ended = follow(run, &row, &mut from_engine).await;
+    let ended = follow(run, &row, fence, samples, &mut from_engine).await;
     // Whatever ended the run, the engine thread ends before the slot is freed.
     run.cancel.store(true, Ordering::Relaxed);
     while from_engine.recv().await.is_some() {}
@@ -142,19 +144,23 @@ pub fn undecodable(e: &prost::DecodeError) -> tonic::Status {
     error::status(Code::Internal, reason::ENGINE_FAILED, message)
 }
 
-/// Records the engine's windows and its result.
-async fn follow(run: &Run, row: &StudyRow, from_engine: &mut mpsc::Receiver<FromEngine>) -> Result<Ended, StoreError> {
+/// Records the engine's windows (of `samples` samples) and its result,
+/// every write under the run's `fence`.
+async fn follow(
+    run: &Run,
+    row: &StudyRow,
+    fence: Fence,
+    samples: u64,
+    from_engine: &mut mpsc::Receiver<FromEngine>,
+) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
-    let stored = row.steps_done;
-    let fence = Fence::Attempt(row.attempts);
     while let Some(message) = from_engine.recv().await {
         if run.lost.load(Ordering::SeqCst) {
             return Ok(lost(run));
         }
         let done = match message {
             FromEngine::Window(window, computed) => {
-                let samples = record::sample_steps(row) / row.total_steps.max(1);
-                if !record_window(run, fence, &window, computed, (stored, row.total_steps), samples).await? {
+                if !record_window(run, fence, &window, computed, row, samples).await? {
                     run.cancel.store(true, Ordering::Relaxed);
                     let message =
                         format!("the rerun's window at step {} differs from the stored one", window.first_step());
@@ -227,15 +233,16 @@ fn start_engine(
 }
 
 /// Stores and broadcasts a new window, or checks a recomputed one against
-/// the store. False if a recomputed window differs.
+/// the store (`row` as the run found it). False if a recomputed window differs.
 async fn record_window(
     run: &Run,
     fence: Fence,
     window: &Window,
     computed: Nanos,
-    (stored, total): (u64, u64),
+    row: &StudyRow,
     samples: u64,
 ) -> Result<bool, StoreError> {
+    let (stored, total) = (row.steps_done, row.total_steps);
     let pb = v1::Window::from(window);
     let body = pb.encode_to_vec();
     let (first, end) = (window.first_step(), window.end_step());
@@ -249,10 +256,9 @@ async fn record_window(
         }
         return Ok(same);
     }
-    let started = std::time::Instant::now();
-    store.put_window(run.id, fence, StoredWindow { first_step: first, end_step: end, body }).await?;
     let metrics = &run.shared.metrics;
-    metrics.store_call("put_window", started.elapsed());
+    let window = StoredWindow { first_step: first, end_step: end, body };
+    metrics.timed("put_window", store.put_window(run.id, fence, window)).await?;
     metrics.computed(samples.saturating_mul(end - first));
     let _ = run.events.send(Event::Window(Arc::new(pb), computed));
     Ok(true)

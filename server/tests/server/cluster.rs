@@ -154,6 +154,15 @@ async fn holders(cluster: &Cluster) -> Vec<(i64, Option<String>)> {
     rows
 }
 
+/// The server holding (or that last ran) the study `name`, and its attempts.
+async fn holding(cluster: &Cluster, name: &str) -> (Option<String>, i64) {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let sql = "SELECT holder, attempts FROM studies WHERE id = $1";
+    let row = sqlx::query_as(sql).bind(id_of(name)).fetch_one(&pool).await.unwrap();
+    pool.close().await;
+    row
+}
+
 fn id_of(name: &str) -> i64 {
     name.trim_start_matches("studies/").parse().unwrap()
 }
@@ -192,7 +201,7 @@ async fn three_servers_share_a_batch_and_follow_and_cancel_each_other_s_studies(
     // A cancel on one server of a study that another runs.
     let name = create(&mut first, "ann", &long(3)).await.name;
     wait_for(&mut first, &name, State::Running).await;
-    let holder = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    let holder = holding(&cluster, &name).await.0.unwrap();
     let elsewhere = (0..3).find(|k| format!("s{k}") != holder).unwrap();
     let mut other = three.client(elsewhere).await;
     let cancel = v1::CancelStudyRequest { name: name.clone() };
@@ -211,7 +220,7 @@ async fn a_server_killed_mid_study_hands_it_to_another_and_the_bytes_are_a_singl
     let mut first = three.client(0).await;
     let name = create(&mut first, "ann", &study).await.name;
     wait_for(&mut first, &name, State::Running).await;
-    let holder = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    let holder = holding(&cluster, &name).await.0.unwrap();
     let victim: usize = holder.trim_start_matches('s').parse().unwrap();
     let watcher = (victim + 1) % 3;
     // Follow it from a server that does not run it, through the kill.
@@ -235,7 +244,7 @@ async fn a_server_killed_mid_study_hands_it_to_another_and_the_bytes_are_a_singl
     assert_eq!(csv(&watched.windows), csv(&engine.0), "byte for byte a single run's statistics");
     let done = get(&mut client, &name).await;
     assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2));
-    let rerun_by = holders(&cluster).await.into_iter().find(|(id, _)| *id == id_of(&name)).unwrap().1.unwrap();
+    let rerun_by = holding(&cluster, &name).await.0.unwrap();
     assert_ne!(rerun_by, holder, "taken over by a live server");
 }
 
@@ -368,21 +377,7 @@ async fn a_partitioned_server_loses_its_study_to_another_and_its_late_writes_are
     let study = long(9);
     let name = create(&mut client, "ann", &study).await.name;
     wait_for(&mut client, &name, State::Running).await;
-    let holder = |cluster: &Cluster| {
-        let url = cluster.url.clone();
-        let id = id_of(&name);
-        async move {
-            let pool = sqlx::PgPool::connect(&url).await.unwrap();
-            let row: (Option<String>, i64) = sqlx::query_as("SELECT holder, attempts FROM studies WHERE id = $1")
-                .bind(id)
-                .fetch_one(&pool)
-                .await
-                .unwrap();
-            pool.close().await;
-            row
-        }
-    };
-    assert_eq!(holder(&cluster).await, (Some("a".into()), 1));
+    assert_eq!(holding(&cluster, &name).await, (Some("a".into()), 1));
     // b starts once a holds the study, so that a is sure to be its first holder.
     let b = TestServer::start(configure("b", cluster.url.clone())).await;
     let mut other = b.client().await;
@@ -392,19 +387,19 @@ async fn a_partitioned_server_loses_its_study_to_another_and_its_late_writes_are
     relay.partition();
     // a's lease runs out; b takes the study over and reruns it.
     for _ in 0..200 {
-        if holder(&cluster).await == (Some("b".into()), 2) {
+        if holding(&cluster, &name).await == (Some("b".into()), 2) {
             break;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    assert_eq!(holder(&cluster).await, (Some("b".into()), 2), "taken over once a's lease ran out");
+    assert_eq!(holding(&cluster, &name).await, (Some("b".into()), 2), "taken over once a's lease ran out");
     // a comes back and gives the study it lost back to the queue: refused,
     // since b holds it. Had it been taken, the study would be claimed again.
     relay.heal();
     let watched = watch(&mut other, &name, 0).await;
     assert!(watched.summary.is_some(), "{:?}", watched.error);
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the bytes of a single run");
-    assert_eq!(holder(&cluster).await, (Some("b".into()), 2), "run by b alone after the takeover");
+    assert_eq!(holding(&cluster, &name).await, (Some("b".into()), 2), "run by b alone after the takeover");
     a.handle.shutdown().await;
     b.handle.shutdown().await;
 }
