@@ -10,7 +10,6 @@
 use rayon::prelude::*;
 
 use super::{BLOCK, MAX_VALUES};
-use crate::stats::{Extent, Series, SeriesStep, StepSummary, Summary};
 
 /// The recorded values and redraws of one series' samples over a chunk.
 pub(super) struct SampleBuffer {
@@ -21,14 +20,6 @@ pub(super) struct SampleBuffer {
     len: usize,
     values: Vec<f64>,
     redraws: Vec<u32>,
-}
-
-/// The statistics of one recorded value at one step: a metric's full
-/// summary, or the mean and range of the condition number.
-#[derive(Clone, Copy)]
-pub(super) enum Column {
-    Metric(Option<Summary>),
-    Diagnostic(Option<Extent>),
 }
 
 /// One block's part of a [`SampleBuffer`], written by the task that advances it.
@@ -102,41 +93,28 @@ impl SampleBuffer {
         (!at(0).is_nan()).then(|| (0..self.values_per - 1).map(at).collect())
     }
 
+    /// Samples the buffer holds.
+    pub(super) fn samples(&self) -> usize {
+        self.samples
+    }
+
     /// Running samples at chunk step `s`.
-    fn running(&self, s: usize) -> usize {
+    pub(super) fn running(&self, s: usize) -> u64 {
         self.block_bases()
             .map(|(b, width)| {
                 let base = b * BLOCK * self.len * self.values_per + s * self.values_per * width;
-                self.values[base..base + width].iter().filter(|x| !x.is_nan()).count()
+                self.values[base..base + width].iter().filter(|x| !x.is_nan()).count() as u64
             })
             .sum()
     }
 
     /// Redraws at chunk step `s`, over all samples.
-    fn redraws(&self, s: usize) -> u64 {
+    pub(super) fn redraws(&self, s: usize) -> u64 {
         self.block_bases()
             .map(|(b, width)| {
                 let base = b * BLOCK * self.len + s * width;
                 self.redraws[base..base + width].iter().map(|&r| u64::from(r)).sum::<u64>()
             })
             .sum()
-    }
-
-    /// Assembles the series' statistics at chunk step `s` from its column
-    /// summaries (the metrics, then cond(E~)).
-    pub(super) fn series_step(&self, series: Series, s: usize, columns: &[Column]) -> SeriesStep {
-        let n = self.running(s);
-        let metrics = self.values_per - 1;
-        let summaries = columns[..metrics].iter().map(|c| match c {
-            Column::Metric(summary) => *summary,
-            Column::Diagnostic(_) => unreachable!("metrics come first"),
-        });
-        let stats = summaries.collect::<Option<Vec<Summary>>>().map(|m| {
-            let Column::Diagnostic(Some(cond)) = columns[metrics] else {
-                unreachable!("cond is present whenever metrics are")
-            };
-            StepSummary { metrics: m, cond_mean: cond.mean, cond_max: cond.max }
-        });
-        SeriesStep { series, n: n as u64, lost: (self.samples - n) as u64, redraws: self.redraws(s), stats }
     }
 }

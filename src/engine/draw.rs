@@ -50,7 +50,8 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
             (0..run.states.len())
                 .into_par_iter()
                 .map(|j| {
-                    let drawn = self.draw_params(&mut rng::stream(&self.parametric_key, j as u64, 0), &self.z0);
+                    let sample = (run.first + j) as u64;
+                    let drawn = self.draw_params(&mut rng::stream(&self.parametric_key, sample, 0), &self.z0);
                     drawn.map(|(p, redraws)| (self.mechanism.prepare(&p, Some(&self.prepared)), redraws))
                 })
                 .collect()

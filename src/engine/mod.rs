@@ -19,6 +19,8 @@
 mod buffer;
 mod calibration;
 mod draw;
+mod part;
+mod reduce;
 mod step;
 
 use std::ops::Range;
@@ -34,13 +36,15 @@ use crate::lanes::{LANES, Lanes, Real, Simd};
 use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
 use crate::plan::{Controller, Plan};
 use crate::rng::{self, Purpose};
-use crate::stats::{Extent, Series, StepStats, Summary, TracePoint, Window};
+use crate::stats::{Series, SigmaStep, StepStats, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
 use buffer::SampleBuffer;
 use draw::Perturbed;
+use reduce::{Column, series_step};
 use step::{Germs, Law, Plants, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
+pub use part::{MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, run_part};
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
 /// size; small enough that a few hundred samples still split evenly over
@@ -112,6 +116,14 @@ impl Visit for Runner<'_> {
     }
 }
 
+/// What [`Engine::windows`] reports as it goes.
+enum Event<'r, P, const N: usize> {
+    /// The buffers of `runs` hold `steps`, run with `sigmas`.
+    Chunk { runs: &'r [SeriesRun<P, N>], steps: Range<u64>, sigmas: Option<Vec<SigmaStep>> },
+    /// A window is complete.
+    WindowEnd,
+}
+
 /// One sample's state.
 #[derive(Clone, Copy, Debug)]
 struct State<const N: usize> {
@@ -134,6 +146,10 @@ type Records = [Option<([f64; MAX_VALUES], u32)>; LANES];
 /// One series' samples and the values they recorded in the current chunk.
 struct SeriesRun<P, const N: usize> {
     series: Series,
+    /// The study's index of `states[0]`: a part of a study holds samples
+    /// `first..first + states.len()`, and a sample's randomness is keyed by
+    /// this index, never by its place in the part.
+    first: usize,
     states: Vec<State<N>>,
     /// Parameters drawn once per sample, prepared, with the redraws they
     /// took (parametric, `once_per_sample` only).
@@ -202,6 +218,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         }
     }
 
+    /// The whole study: every series, reduced window by window.
     fn run(
         &self,
         pool: &ThreadPool,
@@ -209,69 +226,109 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         options: &RunOptions,
         sink: &mut dyn FnMut(Window),
     ) -> Result<(), RunError> {
-        let total = self.plan.task.steps as u64 + 1;
-        let mut runs = vec![self.series_run(Series::Nominal, 1)];
+        let mut runs = vec![self.series_run(Series::Nominal, 0..1)];
         if self.plan.model.runs_parametric() {
-            runs.push(self.series_run(Series::Parametric, self.plan.samples));
+            runs.push(self.series_run(Series::Parametric, 0..self.plan.samples));
         }
         if self.plan.model.runs_random_matrix() {
-            runs.push(self.series_run(Series::RandomMatrix, self.plan.samples));
+            runs.push(self.series_run(Series::RandomMatrix, 0..self.plan.samples));
         }
+        let total = self.total_steps();
+        let mut window = Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
+        self.windows(pool, cancel, &mut runs, None, &mut |event| match event {
+            Event::Chunk { runs, steps, sigmas } => self.reduce_chunk(pool, runs, steps, sigmas, options, &mut window),
+            Event::WindowEnd => sink(std::mem::replace(
+                &mut window,
+                Window { total_steps: total, steps: Vec::new(), traces: Vec::new() },
+            )),
+        })
+    }
+
+    /// Steps in the study (K + 1).
+    fn total_steps(&self) -> u64 {
+        self.plan.task.steps as u64 + 1
+    }
+
+    /// Advances `runs` window by window, in chunks that bound the buffer,
+    /// telling `event` of each chunk and each window's end. `given` holds
+    /// the dispersions of every step for a part that runs random-matrix
+    /// samples without the nominal series; otherwise they are computed
+    /// beside the parametric series.
+    fn windows(
+        &self,
+        pool: &ThreadPool,
+        cancel: &AtomicBool,
+        runs: &mut [SeriesRun<M::Prepared, N>],
+        given: Option<&[SigmaStep]>,
+        event: &mut dyn FnMut(Event<'_, M::Prepared, N>),
+    ) -> Result<(), RunError> {
+        let total = self.total_steps();
         let per_step_bytes: usize = runs.iter().map(|r| r.states.len() * (self.values * 8 + 4)).sum();
         let chunk = (BUFFER_BYTES / per_step_bytes.max(1)).clamp(1, self.plan.window_steps) as u64;
-        self.draw_once_per_sample(pool, &mut runs);
+        self.draw_once_per_sample(pool, runs);
         let mut window_start = 0;
         while window_start < total {
             if cancel.load(Ordering::Relaxed) {
                 return Err(RunError::Cancelled(window_start));
             }
             let window_end = (window_start + self.plan.window_steps as u64).min(total);
-            let mut window = Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
             let mut chunk_start = window_start;
             while chunk_start < window_end {
                 let steps = chunk_start..(chunk_start + chunk).min(window_end);
-                self.advance_chunk(pool, &mut runs, steps.clone(), options, &mut window);
+                let sigmas = given.map(|all| all[steps.start as usize..steps.end as usize].to_vec());
+                let sigmas = self.advance_chunk(pool, runs, steps.clone(), sigmas);
+                event(Event::Chunk { runs, steps: steps.clone(), sigmas });
                 chunk_start = steps.end;
             }
-            sink(window);
+            event(Event::WindowEnd);
             window_start = window_end;
         }
         Ok(())
     }
 
-    fn series_run(&self, series: Series, samples: usize) -> SeriesRun<M::Prepared, N> {
+    fn series_run(&self, series: Series, samples: Range<usize>) -> SeriesRun<M::Prepared, N> {
         let start = State { z: self.z0, zd: SVector::zeros(), alive: true };
         SeriesRun {
             series,
-            states: vec![start; samples],
+            first: samples.start,
+            states: vec![start; samples.len()],
             params: Vec::new(),
-            buffer: SampleBuffer::new(samples, self.values),
+            buffer: SampleBuffer::new(samples.len(), self.values),
         }
     }
 
-    /// Advances every series over `steps` and appends their statistics to `window`.
+    /// Advances every series in `runs` over `steps`, filling their buffers;
+    /// returns the dispersions of those steps when the random-matrix series
+    /// runs (`sigmas` when given, else computed at the nominal states).
     fn advance_chunk(
         &self,
         pool: &ThreadPool,
         runs: &mut [SeriesRun<M::Prepared, N>],
         steps: Range<u64>,
-        options: &RunOptions,
-        window: &mut Window,
-    ) {
-        let (nominal, uncertain) = runs.split_first_mut().expect("the nominal series always runs");
-        let nominal_states = self.advance_nominal(nominal, steps.clone());
-        let (mut parametric, mut random_matrix) = (None, None);
-        for run in uncertain.iter_mut() {
+        sigmas: Option<Vec<SigmaStep>>,
+    ) -> Option<Vec<SigmaStep>> {
+        let (mut nominal, mut parametric, mut random_matrix) = (None, None, None);
+        for run in runs.iter_mut() {
             match run.series {
+                Series::Nominal => nominal = Some(run),
                 Series::Parametric => parametric = Some(run),
-                _ => random_matrix = Some(run),
+                Series::RandomMatrix => random_matrix = Some(run),
             }
         }
+        let nominal_states = nominal.map(|run| self.advance_nominal(run, steps.clone()));
+        // A part of random-matrix samples is given its dispersions; the
+        // nominal series (a whole run, or the nominal part) computes them.
+        let calibrates = sigmas.is_none() && self.plan.model.runs_random_matrix() && nominal_states.is_some();
         // The parametric series needs no dispersion: it runs beside the
         // calibration, in one parallel pass with one barrier.
-        let (sigmas, ()) = pool.install(|| {
+        let (computed, ()) = pool.install(|| {
             rayon::join(
-                || self.plan.model.runs_random_matrix().then(|| self.sigmas(pool, &nominal_states, steps.clone())),
+                || {
+                    calibrates.then(|| {
+                        let states = nominal_states.as_deref().expect("a run that calibrates runs the nominal series");
+                        self.sigmas(pool, states, steps.clone())
+                    })
+                },
                 || {
                     if let Some(run) = parametric {
                         self.advance_series(pool, run, steps.clone(), &[]);
@@ -279,50 +336,67 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 },
             )
         });
-        let germs: Vec<Germs<N>> = match &sigmas {
-            Some(sigmas) => sigmas.iter().map(|s| self.germs(s)).collect(),
-            None => Vec::new(),
-        };
+        let sigmas = sigmas.or(computed);
         if let Some(run) = random_matrix {
-            self.advance_series(pool, run, steps.clone(), &germs);
+            let germs: Vec<Germs<N>> = sigmas
+                .as_deref()
+                .expect("random-matrix samples have their dispersions")
+                .iter()
+                .map(|s| self.germs(s))
+                .collect();
+            self.advance_series(pool, run, steps, &germs);
         }
+        sigmas
+    }
+
+    /// Reduces the buffers of `runs` over `steps` into statistics appended to `window`.
+    fn reduce_chunk(
+        &self,
+        pool: &ThreadPool,
+        runs: &[SeriesRun<M::Prepared, N>],
+        steps: Range<u64>,
+        sigmas: Option<Vec<SigmaStep>>,
+        options: &RunOptions,
+        window: &mut Window,
+    ) {
         let len = (steps.end - steps.start) as usize;
         let values = self.values;
         let metrics = values - 1;
         let tasks: Vec<(usize, usize, usize)> =
             (0..len).flat_map(|s| (0..runs.len()).flat_map(move |r| (0..values).map(move |v| (s, r, v)))).collect();
-        let columns: Vec<buffer::Column> = pool.install(|| {
-            tasks
-                .par_iter()
-                .map(|&(s, r, v)| {
-                    let mut column = runs[r].buffer.column(s, v);
-                    if v < metrics {
-                        buffer::Column::Metric(Summary::of(&mut column))
-                    } else {
-                        buffer::Column::Diagnostic(Extent::of(&column))
-                    }
-                })
-                .collect()
+        let columns: Vec<Column> = pool.install(|| {
+            tasks.par_iter().map(|&(s, r, v)| Column::of(&mut runs[r].buffer.column(s, v), v < metrics)).collect()
         });
         let mut columns = columns.chunks(values);
         for (s, k) in steps.clone().enumerate() {
             let series = runs
                 .iter()
                 .map(|run| {
-                    run.buffer.series_step(run.series, s, columns.next().expect("one column set per series and step"))
+                    let columns = columns.next().expect("one column set per series and step");
+                    let buffer = &run.buffer;
+                    series_step(run.series, buffer.samples() as u64, buffer.running(s), buffer.redraws(s), columns)
                 })
                 .collect();
             let sigma = sigmas.as_ref().map(|v| v[s]);
             window.steps.push(StepStats { step: k, t: k as f64 * self.plan.task.dt, series, sigma });
-            for run in runs.iter() {
-                for j in 0..options.trace.min(run.states.len()) {
-                    window.traces.push(TracePoint {
-                        series: run.series,
-                        sample: j as u64,
-                        step: k,
-                        values: run.buffer.trace(s, j),
-                    });
-                }
+            self.trace(runs, s, k, options, &mut window.traces);
+        }
+    }
+
+    /// The traced samples' values at chunk step `s` (study step `k`): the
+    /// study's first `options.trace` samples of each series, wherever they are held.
+    fn trace(
+        &self,
+        runs: &[SeriesRun<M::Prepared, N>],
+        s: usize,
+        k: u64,
+        options: &RunOptions,
+        traces: &mut Vec<TracePoint>,
+    ) {
+        for run in runs {
+            for j in run.first..options.trace.min(run.first + run.states.len()) {
+                let values = run.buffer.trace(s, j - run.first);
+                traces.push(TracePoint { series: run.series, sample: j as u64, step: k, values });
             }
         }
     }
@@ -351,7 +425,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     ) {
         let len = (steps.end - steps.start) as usize;
         run.buffer.start_chunk(len);
-        let series = run.series;
+        let (series, run_first) = (run.series, run.first);
         let params = &run.params;
         let states = &mut run.states;
         let buffer = &mut run.buffer;
@@ -359,8 +433,9 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             states.par_chunks_mut(BLOCK).zip(buffer.blocks()).enumerate().for_each(|(b, (states, mut block))| {
                 for (s, k) in steps.clone().enumerate() {
                     for (g, group) in states.chunks_mut(LANES).enumerate() {
-                        let first = b * BLOCK + g * LANES;
-                        let once = params.get(first..).unwrap_or_default();
+                        let local = b * BLOCK + g * LANES;
+                        let first = run_first + local;
+                        let once = params.get(local..).unwrap_or_default();
                         let records = self.advance_group(series, first, k, group, once, germs.get(s));
                         for (l, recorded) in records.iter().enumerate().take(group.len()) {
                             block.record(s, g * LANES + l, recorded.as_ref());
