@@ -7,8 +7,13 @@ use std::path::PathBuf;
 
 use prost::Message;
 
-const PROTOS: [&str; 4] =
-    ["rmuq/v1/study.proto", "rmuq/v1/stats.proto", "rmuq/v1/evaluation.proto", "rmuq/v1/studies.proto"];
+const PROTOS: [&str; 5] = [
+    "rmuq/v1/study.proto",
+    "rmuq/v1/stats.proto",
+    "rmuq/v1/evaluation.proto",
+    "rmuq/v1/studies.proto",
+    "rmuq/v1/part.proto",
+];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR")?);

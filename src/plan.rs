@@ -27,11 +27,19 @@ pub struct Limits {
     pub max_samples: u64,
     /// Largest number of time steps accepted.
     pub max_steps: u64,
+    /// Most shards (of `shard_samples` samples) one series is split into.
+    pub max_shards: u64,
+}
+
+impl Limits {
+    /// No bound but the validation's own: for re-reading a study that
+    /// some server already accepted.
+    pub const UNLIMITED: Limits = Limits { max_samples: u64::MAX, max_steps: u64::MAX, max_shards: u64::MAX };
 }
 
 impl Default for Limits {
     fn default() -> Limits {
-        Limits { max_samples: 1_000_000, max_steps: 1_000_000 }
+        Limits { max_samples: 1_000_000, max_steps: 1_000_000, max_shards: u64::MAX }
     }
 }
 
@@ -244,6 +252,9 @@ pub struct Plan {
     pub samples: usize,
     pub seed: u64,
     pub window_steps: usize,
+    /// Samples per shard of a study that servers split
+    /// ([`crate::engine::parts`]).
+    pub shard_samples: usize,
     /// The robot, as an instance carrying its data (the study names a
     /// built-in; validation turns the name into this).
     pub mechanism: AnyMechanism,
@@ -264,6 +275,7 @@ pub mod defaults {
     pub const SAMPLES: u64 = 100;
     pub const SEED: u64 = 0;
     pub const WINDOW_STEPS: u64 = 50;
+    pub const SHARD_SAMPLES: u64 = 1_000;
     pub const T_END: f64 = 6.0;
     pub const DT: f64 = 0.005;
     pub const DURATION: f64 = 3.0;
@@ -369,6 +381,25 @@ impl Checker {
         x.clamp(min, max)
     }
 
+    /// Samples per shard: at least 1, and few enough shards of `samples`
+    /// for `limits.max_shards`.
+    fn shard_samples(&mut self, x: u64, samples: u64, limits: &Limits) -> u64 {
+        let x = self.count("shard_samples", x, 1, limits.max_samples);
+        let shards = samples.div_ceil(x);
+        if shards > limits.max_shards {
+            let least = samples.div_ceil(limits.max_shards);
+            self.refuse(
+                "shard_samples",
+                format!(
+                    "splits the {samples} samples into {shards} shards, above this server's {} (max_shards); \
+                     must be between {least} and {}",
+                    limits.max_shards, limits.max_samples
+                ),
+            );
+        }
+        x
+    }
+
     /// One of the named choices.
     fn choice<T: Copy>(
         &mut self,
@@ -408,6 +439,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let mut ck = Checker::default();
     let samples = ck.count("samples", study.samples.unwrap_or(defaults::SAMPLES), 1, limits.max_samples);
     let window_steps = ck.count("window_steps", study.window_steps.unwrap_or(defaults::WINDOW_STEPS), 1, 100_000);
+    let shard_samples = ck.shard_samples(study.shard_samples.unwrap_or(defaults::SHARD_SAMPLES), samples, limits);
     if let Some(name) = &study.name
         && name.chars().count() > bounds::MAX_NAME_CHARS
     {
@@ -454,6 +486,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         samples: samples as usize,
         seed: study.seed.unwrap_or(defaults::SEED),
         window_steps: window_steps as usize,
+        shard_samples: shard_samples as usize,
         mechanism,
         metrics,
         nominal,
@@ -873,6 +906,7 @@ impl Plan {
             samples: Some(self.samples as u64),
             seed: Some(self.seed),
             window_steps: Some(self.window_steps as u64),
+            shard_samples: Some(self.shard_samples as u64),
             mechanism: self.mechanism_spec(by_name(&self.nominal)),
             task: TaskSpec {
                 z0: Some(self.task.z0.clone()),

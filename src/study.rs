@@ -32,6 +32,10 @@ pub struct Study {
     /// it never changes a number). Default 50.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_steps: Option<u64>,
+    /// Samples per shard when servers that share one database split the
+    /// study (never changes a number). Default 1,000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard_samples: Option<u64>,
     #[serde(default, skip_serializing_if = "MechanismSpec::is_empty")]
     pub mechanism: MechanismSpec,
     #[serde(default, skip_serializing_if = "TaskSpec::is_empty")]

@@ -123,6 +123,21 @@ fn samples_must_be_within_the_limits() {
 }
 
 #[test]
+fn shards_hold_at_least_one_sample_and_stay_within_the_server_s_count() {
+    refused("shard_samples = 0", "shard_samples", &["between 1 and 1000000", "got 0"]);
+    assert_eq!(accepted("samples = 10").shard_samples, 1000, "the default");
+    assert_eq!(accepted("samples = 10\nshard_samples = 3").shard_samples, 3);
+    let limits = Limits { max_shards: 4, ..Limits::default() };
+    let refusals = refusals_with("samples = 100\nshard_samples = 20", &limits);
+    assert_refused(
+        &refusals,
+        &["shard_samples"],
+        &["100 samples into 5 shards", "max_shards", "between 25 and 1000000"],
+    );
+    assert_eq!(validate(&parse("samples = 100\nshard_samples = 25"), &limits).unwrap().shard_samples, 25);
+}
+
+#[test]
 fn sigma_must_lie_in_the_optimal_ensembles_range() {
     let range = ["0 <= sigma < 1.0000", "optimal"];
     refused("[uncertainty.random_matrix]\nsigma_m = 1.0", "uncertainty.random_matrix.sigma_m", &range);

@@ -11,10 +11,10 @@ use prost::Message;
 use rmuq::{Limits, Study};
 use rmuq_proto::v1;
 
-const SECTIONS: [&str; 8] = ["name", "samples", "seed", "window_steps", "mechanism", "task", "uncertainty", "study"];
+const SECTIONS: [&str; 9] = ["name", "samples", "seed", "window_steps", "shard_samples", "mechanism", "task", "uncertainty", "study"];
 
 fn check(study: &Study) {
-    let limits = Limits { max_samples: 10_000, max_steps: 100_000 };
+    let limits = Limits { max_samples: 10_000, max_steps: 100_000, max_shards: 1_000 };
     if let Err(invalid) = rmuq::validate(study, &limits) {
         assert!(!invalid.0.is_empty());
         for e in &invalid.0 {

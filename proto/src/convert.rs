@@ -16,6 +16,7 @@
 
 use std::collections::BTreeMap;
 
+use rmuq::engine::{Part, PartStep, PartWindow, SeriesRecord};
 use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, UncertaintySpec,
@@ -50,6 +51,7 @@ impl From<&Study> for v1::Study {
             samples: s.samples,
             seed: s.seed,
             window_steps: s.window_steps,
+            shard_samples: s.shard_samples,
             mechanism: section(&s.mechanism, MechanismSpec::is_empty, mechanism_to_pb),
             task: section(&s.task, TaskSpec::is_empty, task_to_pb),
             uncertainty: section(&s.uncertainty, UncertaintySpec::is_empty, uncertainty_to_pb),
@@ -70,6 +72,7 @@ impl From<v1::Study> for Study {
             samples: s.samples,
             seed: s.seed,
             window_steps: s.window_steps,
+            shard_samples: s.shard_samples,
             mechanism: s.mechanism.map(mechanism_from_pb).unwrap_or_default(),
             task: s.task.map(task_from_pb).unwrap_or_default(),
             uncertainty: s.uncertainty.map(uncertainty_from_pb).unwrap_or_default(),
@@ -309,26 +312,71 @@ fn step_to_pb(s: &StepStats) -> v1::StepStats {
         step: s.step,
         t: s.t,
         series: s.series.iter().map(series_step_to_pb).collect(),
-        sigma: s.sigma.map(|g| v1::SigmaStep {
-            sigma_m: g.sigma_m,
-            sigma_c: g.sigma_c,
-            sigma_e: g.sigma_e,
-            sigma_g: g.sigma_g,
-            clamped: g.clamped,
-        }),
+        sigma: s.sigma.as_ref().map(v1::SigmaStep::from),
     }
 }
 
 fn step_from_pb(field: &str, s: v1::StepStats) -> Result<StepStats, ConvertError> {
     let series = each(&format!("{field}.series"), s.series, series_step_from_pb)?;
-    let sigma = s.sigma.map(|g| SigmaStep {
-        sigma_m: g.sigma_m,
-        sigma_c: g.sigma_c,
-        sigma_e: g.sigma_e,
-        sigma_g: g.sigma_g,
-        clamped: g.clamped,
-    });
-    Ok(StepStats { step: s.step, t: s.t, series, sigma })
+    Ok(StepStats { step: s.step, t: s.t, series, sigma: s.sigma.map(SigmaStep::from) })
+}
+
+impl From<&SigmaStep> for v1::SigmaStep {
+    fn from(g: &SigmaStep) -> v1::SigmaStep {
+        v1::SigmaStep {
+            sigma_m: g.sigma_m,
+            sigma_c: g.sigma_c,
+            sigma_e: g.sigma_e,
+            sigma_g: g.sigma_g,
+            clamped: g.clamped,
+        }
+    }
+}
+
+impl From<v1::SigmaStep> for SigmaStep {
+    fn from(g: v1::SigmaStep) -> SigmaStep {
+        SigmaStep { sigma_m: g.sigma_m, sigma_c: g.sigma_c, sigma_e: g.sigma_e, sigma_g: g.sigma_g, clamped: g.clamped }
+    }
+}
+
+impl From<&PartWindow> for v1::PartWindow {
+    fn from(w: &PartWindow) -> v1::PartWindow {
+        let record = |r: &SeriesRecord| v1::SeriesRecord {
+            series: v1::Series::from(r.series) as i32,
+            samples: r.samples,
+            running: r.running,
+            redraws: r.redraws,
+            columns: r.columns.iter().map(|c| v1::DoubleList { values: c.clone() }).collect(),
+        };
+        let steps = w.steps.iter().map(|s| v1::PartStep {
+            step: s.step,
+            records: s.records.iter().map(record).collect(),
+            sigma: s.sigma.as_ref().map(v1::SigmaStep::from),
+        });
+        v1::PartWindow { steps: steps.collect() }
+    }
+}
+
+/// The window of `part` that `pb` holds (its traces are not kept: servers
+/// trace nothing).
+pub fn part_window_from_pb(pb: v1::PartWindow, part: Part) -> Result<PartWindow, ConvertError> {
+    let record = |field: &str, r: v1::SeriesRecord| -> Result<SeriesRecord, ConvertError> {
+        Ok(SeriesRecord {
+            series: series_from_pb(&format!("{field}.series"), r.series)?,
+            samples: r.samples,
+            running: r.running,
+            redraws: r.redraws,
+            columns: r.columns.into_iter().map(|c| c.values).collect(),
+        })
+    };
+    let step = |field: &str, s: v1::PartStep| -> Result<PartStep, ConvertError> {
+        Ok(PartStep {
+            step: s.step,
+            records: each(&format!("{field}.records"), s.records, record)?,
+            sigma: s.sigma.map(SigmaStep::from),
+        })
+    };
+    Ok(PartWindow { part, steps: each("steps", pb.steps, step)?, traces: Vec::new() })
 }
 
 fn series_step_to_pb(s: &SeriesStep) -> v1::SeriesStep {

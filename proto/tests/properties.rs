@@ -16,7 +16,8 @@ use rmuq::{Limits, Study};
 use rmuq_proto::v1;
 
 /// The top-level keys of a study file: the first segment of every refused field.
-const SECTIONS: [&str; 8] = ["name", "samples", "seed", "window_steps", "mechanism", "task", "uncertainty", "study"];
+const SECTIONS: [&str; 9] =
+    ["name", "samples", "seed", "window_steps", "shard_samples", "mechanism", "task", "uncertainty", "study"];
 
 /// Every parameter name of both mechanisms, so that overrides often hit a real one.
 const PARAMETERS: [&str; 20] = [
@@ -48,7 +49,7 @@ fn config(cases: u32) -> ProptestConfig {
 
 /// Validates `study` with modest limits; every refusal must name a field.
 fn check(study: &Study) {
-    let limits = Limits { max_samples: 10_000, max_steps: 100_000 };
+    let limits = Limits { max_samples: 10_000, max_steps: 100_000, max_shards: 1_000 };
     if let Err(invalid) = rmuq::validate(study, &limits) {
         assert!(!invalid.0.is_empty(), "a refusal lists at least one field");
         for e in &invalid.0 {
@@ -202,15 +203,17 @@ fn study() -> impl Strategy<Value = v1::Study> {
         proptest::option::of(count()),
         proptest::option::of(count()),
         proptest::option::of(count()),
+        proptest::option::of(count()),
         proptest::option::of(mechanism()),
         proptest::option::of(task()),
         proptest::option::of(uncertainty()),
     )
-        .prop_map(|(name, samples, seed, window_steps, mechanism, task, uncertainty)| v1::Study {
+        .prop_map(|(name, samples, seed, window_steps, shard_samples, mechanism, task, uncertainty)| v1::Study {
             name,
             samples,
             seed,
             window_steps,
+            shard_samples,
             mechanism,
             task,
             uncertainty,
@@ -232,7 +235,7 @@ fn toml_value() -> impl Strategy<Value = String> {
 
 /// TOML text of known sections and keys (and some unknown ones) with arbitrary values.
 fn toml_study() -> impl Strategy<Value = String> {
-    let top = btree_map(word(&["name", "samples", "seed", "window_steps"]), toml_value(), 0..4);
+    let top = btree_map(word(&["name", "samples", "seed", "window_steps", "shard_samples"]), toml_value(), 0..4);
     let section = (
         word(&[
             "mechanism",

@@ -42,6 +42,7 @@ pub mod retry;
 pub mod runner;
 pub mod scheduler;
 pub mod service;
+pub mod shards;
 pub mod shutdown;
 pub mod status;
 pub mod store;

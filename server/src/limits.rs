@@ -27,6 +27,11 @@ pub struct Limits {
     pub max_samples: u64,
     /// Largest number of time steps per study.
     pub max_steps: u64,
+    /// Most shards one uncertain series of a study is split into on a
+    /// database that several servers share (`samples / shard_samples`,
+    /// rounded up): each shard is a row to claim and a set of rows of
+    /// values per window.
+    pub max_shards: u64,
     /// Queued (not yet running) studies per owner.
     pub max_queued_per_owner: usize,
     /// Open WatchStudy streams, all clients together.
@@ -52,6 +57,7 @@ impl Default for Limits {
             max_message_bytes: 4 << 20,
             max_samples: 100_000,
             max_steps: 1_000_000,
+            max_shards: 1_000,
             max_queued_per_owner: 1_000,
             max_watchers: 1_024,
             max_study_bytes: 256 << 10,
@@ -81,6 +87,6 @@ impl Limits {
 
     /// The limits validation enforces.
     pub fn study(&self) -> rmuq::Limits {
-        rmuq::Limits { max_samples: self.max_samples, max_steps: self.max_steps }
+        rmuq::Limits { max_samples: self.max_samples, max_steps: self.max_steps, max_shards: self.max_shards }
     }
 }

@@ -110,6 +110,9 @@ struct Args {
     /// Largest number of time steps per study [default: 1000000].
     #[arg(long, value_name = "N")]
     max_steps: Option<u64>,
+    /// Most shards (`samples / shard_samples`) per series of a study split over servers [default: 1000].
+    #[arg(long, value_name = "N")]
+    max_shards: Option<u64>,
     /// Queued studies per owner [default: 1000].
     #[arg(long, value_name = "N")]
     max_queued_per_owner: Option<usize>,
@@ -233,6 +236,7 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     let limits = &mut config.limits;
     limits.max_samples = args.max_samples.unwrap_or(limits.max_samples);
     limits.max_steps = args.max_steps.unwrap_or(limits.max_steps);
+    limits.max_shards = args.max_shards.unwrap_or(limits.max_shards);
     limits.max_queued_per_owner = args.max_queued_per_owner.unwrap_or(limits.max_queued_per_owner);
     limits.max_running_per_owner = args.max_running_per_owner.unwrap_or(limits.max_running_per_owner);
     limits.max_queued_sample_steps_per_owner =

@@ -47,6 +47,7 @@ pub struct Metrics {
     registry: Registry,
     studies: Family<StateLabel, Gauge>,
     running: Gauge,
+    running_shards: Gauge,
     watchers: Gauge,
     sample_steps: Counter,
     store_seconds: Family<OperationLabel, Histogram>,
@@ -65,6 +66,7 @@ impl Default for Metrics {
             registry: Registry::with_prefix("rmuq"),
             studies: Family::default(),
             running: Gauge::default(),
+            running_shards: Gauge::default(),
             watchers: Gauge::default(),
             sample_steps: Counter::default(),
             store_seconds,
@@ -79,6 +81,11 @@ impl Default for Metrics {
             metrics.studies.clone(),
         );
         r.register("running_studies", "Studies running on this server", metrics.running.clone());
+        r.register(
+            "running_shards",
+            "Parts of split studies running on this server (shared database)",
+            metrics.running_shards.clone(),
+        );
         r.register("watchers", "Open WatchStudy streams on this server", metrics.watchers.clone());
         r.register(
             "sample_steps",
@@ -112,6 +119,14 @@ impl Metrics {
 
     pub fn study_stopped(&self) {
         self.running.dec();
+    }
+
+    pub fn shard_started(&self) {
+        self.running_shards.inc();
+    }
+
+    pub fn shard_stopped(&self) {
+        self.running_shards.dec();
     }
 
     pub fn computed(&self, sample_steps: u64) {

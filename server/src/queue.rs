@@ -42,6 +42,7 @@ use crate::record::{self, now};
 use crate::retry::{Backoff, Failing};
 use crate::runner::{self, Run};
 use crate::scheduler::{Entry, Scheduler};
+use crate::shards;
 use crate::status::{not_found, shutting_down, store_failed, store_unavailable};
 use crate::store::claims::{ClaimRequest, Claimed};
 use crate::store::{Fence, Nanos, NewStudy, Outcome, StoreError, StudyId, StudyRow};
@@ -108,6 +109,8 @@ pub enum Ended {
 #[derive(Clone, Debug)]
 pub struct QueueHandle {
     tx: mpsc::Sender<Command>,
+    /// On a shared store, the parts of split studies this server runs.
+    parts: Option<Arc<shards::Worker>>,
 }
 
 impl QueueHandle {
@@ -139,9 +142,13 @@ impl QueueHandle {
         self.call(|reply| Command::Subscribe { id, reply }).await
     }
 
-    /// Returns once every running study has stopped and is stored.
+    /// Returns once every running study has stopped and is stored, and
+    /// every part this server ran is given back.
     pub async fn shutdown(&self) {
         let _ = self.call(|reply| Command::Shutdown { reply }).await;
+        if let Some(parts) = &self.parts {
+            parts.stopped().await;
+        }
     }
 }
 
@@ -223,6 +230,7 @@ pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandl
         live.insert(row.id, live::channel());
     }
     let (tx, rx) = mpsc::channel(256);
+    let parts = shards::Worker::start(shared.clone(), settings.max_running);
     // On a shared store, look for work at once: other servers may have queued some.
     let claim_at = shared.cluster.is_some().then(Instant::now);
     let queue = Queue {
@@ -245,7 +253,7 @@ pub async fn start(shared: Arc<Shared>, settings: Settings) -> Result<QueueHandl
         failing: HashMap::new(),
     };
     tokio::spawn(queue.run(rx));
-    Ok(QueueHandle { tx })
+    Ok(QueueHandle { tx, parts })
 }
 
 impl Queue {

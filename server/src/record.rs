@@ -94,7 +94,7 @@ pub fn record(row: &StudyRow) -> v1::StudyRecord {
 /// its mechanism (empty for a study that no longer validates). Limits are
 /// left out: they decide whether a study may run, not what it reports.
 fn metric_names(study: &v1::Study) -> Vec<String> {
-    let unlimited = rmuq::Limits { max_samples: u64::MAX, max_steps: u64::MAX };
+    let unlimited = rmuq::Limits::UNLIMITED;
     rmuq::validate(&rmuq::Study::from(study.clone()), &unlimited).map(|plan| plan.metrics).unwrap_or_default()
 }
 

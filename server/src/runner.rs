@@ -40,6 +40,7 @@ use crate::lease::{self, Signals};
 use crate::live::{self, Event};
 use crate::queue::{Command, Ended};
 use crate::record::{self, now};
+use crate::shards;
 use crate::store::{Fence, Nanos, Outcome, StoreError, StoredWindow, StudyId, StudyRow};
 
 /// A study the queue has started.
@@ -58,8 +59,8 @@ pub struct Run {
     pub done: mpsc::Sender<Command>,
 }
 
-/// What the engine thread sends back.
-enum FromEngine {
+/// What the engine thread (or the merge of a split study) sends back.
+pub(crate) enum FromEngine {
     /// A window, and when the engine finished it.
     Window(Window, Nanos),
     Done(Box<Result<Result<RunSummary, RunError>, String>>),
@@ -122,13 +123,19 @@ async fn drive(
         // Stored under other limits (the server was restarted with smaller ones).
         Err(invalid) => return fail(run, fence, error::invalid_study(&invalid)).await,
     };
-    // Counted as the per-owner work limit counts them.
-    let samples = (plan.samples as u64).max(1);
-    let mut from_engine = match start_engine(run, plan, spawn) {
-        Ok(rx) => rx,
-        Err(e) => {
-            let message = format!("cannot start the study's engine thread: {e}");
-            return fail(run, fence, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
+    // Counted as the per-owner work limit counts them; a split study's
+    // parts count their own, wherever they run.
+    let split = shards::splits(&run.shared, &plan);
+    let samples = if split { 0 } else { (plan.samples as u64).max(1) };
+    let mut from_engine = if split {
+        shards::merge(run.shared.clone(), run.id, plan, run.cancel.clone())
+    } else {
+        match start_engine(run, plan, spawn) {
+            Ok(rx) => rx,
+            Err(e) => {
+                let message = format!("cannot start the study's engine thread: {e}");
+                return fail(run, fence, error::status(Code::Internal, reason::ENGINE_FAILED, message)).await;
+            }
         }
     };
     let ended = follow(run, &row, fence, samples, &mut from_engine).await;
@@ -219,17 +226,19 @@ fn start_engine(
                 }
             })
         }));
-        let result = result.map_err(|panic| {
-            panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "panic".into())
-        });
-        let _ = tx.blocking_send(FromEngine::Done(Box::new(result)));
+        let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(panic_message))));
     };
     spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;
     Ok(rx)
+}
+
+/// The message of an engine thread's panic.
+pub(crate) fn panic_message(panic: Box<dyn std::any::Any + Send>) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".into())
 }
 
 /// Stores and broadcasts a new window, or checks a recomputed one against

@@ -10,6 +10,7 @@
 
 pub mod claims;
 pub mod postgres;
+pub mod shards;
 pub mod sqlite;
 
 use std::future::Future;
@@ -361,6 +362,10 @@ pub trait Store: Send + Sync + 'static {
     /// The claims of a store that several servers share (`None`: this
     /// server is the database's only one, and its queue lives in memory).
     fn claims(&self) -> Option<&dyn claims::Claims> {
+        None
+    }
+    /// The parts of studies split over the servers of a shared store.
+    fn shards(&self) -> Option<&dyn shards::Shards> {
         None
     }
 }

@@ -17,7 +17,7 @@ use crate::results::Results;
 
 /// The plan of a study the server accepted (its limits are the server's, so none apply here).
 pub fn plan_of(info: &StudyInfo) -> Result<Plan> {
-    let limits = Limits { max_samples: u64::MAX, max_steps: u64::MAX };
+    let limits = Limits::UNLIMITED;
     rmuq::validate(&info.study, &limits).map_err(|e| Error::invalid_study(&format!("study {}", info.id), &e))
 }
 

@@ -23,6 +23,7 @@ use sqlx::Row;
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions, PgRow};
 
 use super::claims::{ClaimRequest, Claimed, Claims, Renewal};
+use super::shards::{PartClaim, Shards};
 use super::{
     Fence, ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId,
     StudyRow, TokenRow, counts_of, fence_condition, fenced, study_row, window_row,
@@ -231,6 +232,7 @@ impl Store for PgStore {
                  WHERE id = $1 AND {}",
                 fence_condition("$6::BIGINT")
             ));
+            let mut tx = self.pool.begin().await?;
             let done = sqlx::query(sql)
                 .bind(id)
                 .bind(state)
@@ -238,9 +240,14 @@ impl Store for PgStore {
                 .bind(error)
                 .bind(summary)
                 .bind(fence.code())
-                .execute(&self.pool)
+                .execute(&mut *tx)
                 .await?;
-            fenced(id, done.rows_affected())
+            fenced(id, done.rows_affected())?;
+            // A split study's parts and their windows go with its end: a part
+            // still running somewhere is fenced at its next write.
+            sqlx::query("DELETE FROM parts WHERE study_id = $1").bind(id).execute(&mut *tx).await?;
+            tx.commit().await?;
+            Ok(())
         })
     }
 
@@ -322,6 +329,10 @@ impl Store for PgStore {
     }
 
     fn claims(&self) -> Option<&dyn Claims> {
+        Some(self)
+    }
+
+    fn shards(&self) -> Option<&dyn Shards> {
         Some(self)
     }
 }
@@ -432,6 +443,170 @@ impl Claims for PgStore {
             .await?;
             let (n, work): (i64, i64) = (row.try_get("n")?, row.try_get("work")?);
             Ok((n as usize, work as u64))
+        })
+    }
+}
+
+impl Shards for PgStore {
+    fn split<'a>(&'a self, id: StudyId, needs_nominal: &'a [bool]) -> StoreFuture<'a, ()> {
+        Box::pin(async move {
+            let parts: Vec<i32> = (0..needs_nominal.len() as i32).collect();
+            sqlx::query(
+                "INSERT INTO parts (study_id, part, needs_nominal) \
+                 SELECT $1, part, needs FROM unnest($2::INTEGER[], $3::BOOLEAN[]) AS p (part, needs) \
+                 ON CONFLICT DO NOTHING",
+            )
+            .bind(id)
+            .bind(&parts)
+            .bind(needs_nominal)
+            .execute(&self.pool)
+            .await?;
+            Ok(())
+        })
+    }
+
+    fn claim_part<'a>(&'a self, server: &'a str, lease: Duration) -> StoreFuture<'a, Option<PartClaim>> {
+        Box::pin(async move {
+            let (queued, running) = (State::Queued as i32, State::Running as i32);
+            let mut tx = self.pool.begin().await?;
+            let sql = sqlx::AssertSqlSafe(format!(
+                "SELECT p.study_id, p.part, p.needs_nominal, s.spec FROM parts p JOIN studies s ON s.id = p.study_id \
+                 WHERE s.state IN ({queued}, {running}) AND NOT p.done \
+                   AND (p.holder IS NULL OR p.lease_until < clock_timestamp()) \
+                   AND (NOT p.needs_nominal OR EXISTS \
+                     (SELECT 1 FROM parts n WHERE n.study_id = p.study_id AND n.part = 0 AND n.done)) \
+                 ORDER BY s.priority DESC, s.id ASC, p.part ASC \
+                 LIMIT 1 FOR UPDATE OF p SKIP LOCKED"
+            ));
+            let Some(next) = sqlx::query(sql).fetch_optional(&mut *tx).await? else {
+                tx.rollback().await?;
+                return Ok(None);
+            };
+            let (study, part): (StudyId, i32) = (next.try_get("study_id")?, next.try_get("part")?);
+            let attempts: i64 = sqlx::query_scalar(
+                "UPDATE parts SET holder = $3, attempts = attempts + 1, \
+                 lease_until = clock_timestamp() + make_interval(secs => $4) \
+                 WHERE study_id = $1 AND part = $2 RETURNING attempts",
+            )
+            .bind(study)
+            .bind(part)
+            .bind(server)
+            .bind(lease.as_secs_f64())
+            .fetch_one(&mut *tx)
+            .await?;
+            let sigmas = if next.try_get::<bool, _>("needs_nominal")? {
+                sqlx::query_scalar("SELECT sigmas FROM parts WHERE study_id = $1 AND part = 0")
+                    .bind(study)
+                    .fetch_one(&mut *tx)
+                    .await?
+            } else {
+                None
+            };
+            let spec: Vec<u8> = next.try_get("spec")?;
+            tx.commit().await?;
+            Ok(Some(PartClaim { study, part: part as u32, attempt: attempts as u32, spec, sigmas }))
+        })
+    }
+
+    fn renew_part(&self, id: StudyId, part: u32, attempt: u32, lease: Duration) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let done = sqlx::query(
+                "UPDATE parts SET lease_until = clock_timestamp() + make_interval(secs => $4) \
+                 WHERE study_id = $1 AND part = $2 AND attempts = $3 AND NOT done",
+            )
+            .bind(id)
+            .bind(part as i32)
+            .bind(i64::from(attempt))
+            .bind(lease.as_secs_f64())
+            .execute(&self.pool)
+            .await?;
+            fenced(id, done.rows_affected())
+        })
+    }
+
+    fn put_part_window(&self, id: StudyId, part: u32, attempt: u32, index: u32, body: Vec<u8>) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let mut tx = self.pool.begin().await?;
+            // The fenced update first: it locks the part's row, so a claim
+            // that takes the part over, or the study's end, waits for this
+            // window or fences it.
+            let held = sqlx::query(
+                "UPDATE parts SET attempts = attempts WHERE study_id = $1 AND part = $2 AND attempts = $3 AND NOT done",
+            )
+            .bind(id)
+            .bind(part as i32)
+            .bind(i64::from(attempt))
+            .execute(&mut *tx)
+            .await?;
+            fenced(id, held.rows_affected())?;
+            sqlx::query(
+                "INSERT INTO part_windows (study_id, part, window_index, body) VALUES ($1, $2, $3, $4) \
+                 ON CONFLICT DO NOTHING",
+            )
+            .bind(id)
+            .bind(part as i32)
+            .bind(index as i32)
+            .bind(&body)
+            .execute(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            Ok(())
+        })
+    }
+
+    fn finish_part(&self, id: StudyId, part: u32, attempt: u32, sigmas: Option<Vec<u8>>) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let done = sqlx::query(
+                "UPDATE parts SET done = TRUE, sigmas = $4, lease_until = NULL \
+                 WHERE study_id = $1 AND part = $2 AND attempts = $3 AND NOT done",
+            )
+            .bind(id)
+            .bind(part as i32)
+            .bind(i64::from(attempt))
+            .bind(sigmas)
+            .execute(&self.pool)
+            .await?;
+            fenced(id, done.rows_affected())
+        })
+    }
+
+    fn release_part(&self, id: StudyId, part: u32, attempt: u32) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let done = sqlx::query(
+                "UPDATE parts SET holder = NULL, lease_until = NULL \
+                 WHERE study_id = $1 AND part = $2 AND attempts = $3 AND NOT done",
+            )
+            .bind(id)
+            .bind(part as i32)
+            .bind(i64::from(attempt))
+            .execute(&self.pool)
+            .await?;
+            fenced(id, done.rows_affected())
+        })
+    }
+
+    fn part_windows_stored(&self, id: StudyId, index: u32) -> StoreFuture<'_, u32> {
+        Box::pin(async move {
+            let n: i64 =
+                sqlx::query_scalar("SELECT count(*) FROM part_windows WHERE study_id = $1 AND window_index = $2")
+                    .bind(id)
+                    .bind(index as i32)
+                    .fetch_one(&self.pool)
+                    .await?;
+            Ok(n as u32)
+        })
+    }
+
+    fn part_windows(&self, id: StudyId, index: u32) -> StoreFuture<'_, Vec<(u32, Vec<u8>)>> {
+        Box::pin(async move {
+            let rows = sqlx::query(
+                "SELECT part, body FROM part_windows WHERE study_id = $1 AND window_index = $2 ORDER BY part",
+            )
+            .bind(id)
+            .bind(index as i32)
+            .fetch_all(&self.pool)
+            .await?;
+            rows.iter().map(|r| Ok((r.try_get::<i32, _>("part")? as u32, r.try_get("body")?))).collect()
         })
     }
 }

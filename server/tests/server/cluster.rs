@@ -427,3 +427,133 @@ async fn a_named_server_restarted_after_a_kill_takes_its_study_back_without_wait
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0));
     assert_eq!(get(&mut client, &name).await.attempts, 2);
 }
+
+#[tokio::test]
+async fn a_part_s_lease_that_runs_out_hands_it_over_and_the_study_s_end_fences_every_part() {
+    let cluster = Cluster::start();
+    let (a, b) = (open(&cluster).await, open(&cluster).await);
+    let id = queue(&a, "ann", 0).await;
+    assert_eq!(claim(&a, &request("a", Duration::from_secs(60), 0)).await, Some((id, 1)));
+    let (sa, sb) = (a.shards().unwrap(), b.shards().unwrap());
+    // The nominal part, a parametric part and a random-matrix part.
+    sa.split(id, &[false, false, true]).await.unwrap();
+    sb.split(id, &[false, false, true]).await.unwrap(); // a second split (a new holder) changes nothing
+    let lease = Duration::from_millis(400);
+    let first = sa.claim_part("a", lease).await.unwrap().unwrap();
+    assert_eq!((first.study, first.part, first.attempt, first.sigmas.as_deref()), (id, 0, 1, None));
+    let second = sb.claim_part("b", lease).await.unwrap().unwrap();
+    assert_eq!((second.part, second.attempt), (1, 1));
+    assert!(sb.claim_part("b", lease).await.unwrap().is_none(), "the random-matrix part waits for part 0");
+    sa.put_part_window(id, 0, 1, 0, vec![7]).await.unwrap();
+    // a stops renewing: b takes part 0 over as attempt 2, and a is fenced.
+    tokio::time::sleep(lease + Duration::from_millis(200)).await;
+    sb.renew_part(id, 1, 1, Duration::from_secs(60)).await.unwrap();
+    let again = sb.claim_part("b", lease).await.unwrap().unwrap();
+    assert_eq!((again.part, again.attempt), (0, 2));
+    let fenced = |r: Result<(), StoreError>| matches!(r, Err(StoreError::Fenced(f)) if f == id);
+    assert!(fenced(sa.renew_part(id, 0, 1, lease).await));
+    assert!(fenced(sa.put_part_window(id, 0, 1, 1, vec![8]).await), "a's late window is refused");
+    assert!(fenced(sa.finish_part(id, 0, 1, Some(vec![1])).await), "so is its end");
+    // The rerun's window 0 is the one already stored; its end hands part 2 its dispersions.
+    sb.put_part_window(id, 0, 2, 0, vec![7]).await.unwrap();
+    assert_eq!(sb.part_windows(id, 0).await.unwrap(), vec![(0, vec![7])]);
+    sb.finish_part(id, 0, 2, Some(vec![9, 9])).await.unwrap();
+    let third = sb.claim_part("b", lease).await.unwrap().unwrap();
+    assert_eq!((third.part, third.sigmas), (2, Some(vec![9, 9])));
+    sb.put_part_window(id, 2, 1, 0, vec![5]).await.unwrap();
+    assert_eq!(sa.part_windows_stored(id, 0).await.unwrap(), 2);
+    // The study's end removes its parts: every part still running is fenced.
+    a.finish(id, Fence::Attempt(1), Outcome::Cancelled(vec![]), 9).await.unwrap();
+    assert!(fenced(sb.put_part_window(id, 1, 1, 0, vec![6]).await));
+    assert!(fenced(sb.renew_part(id, 2, 1, lease).await));
+    assert_eq!(sa.part_windows_stored(id, 0).await.unwrap(), 0);
+    assert!(sa.claim_part("a", lease).await.unwrap().is_none());
+    a.close().await.unwrap();
+    b.close().await.unwrap();
+}
+
+/// A study that servers sharing a database split: 240 samples in shards of
+/// 20, so 25 parts (the nominal one and 12 per uncertain series).
+fn split_study(seed: u64) -> String {
+    format!(
+        "name = \"split\"\nsamples = 240\nshard_samples = 20\nseed = {seed}\nwindow_steps = 40\n[task]\nt_end = 4.0\n\
+         [uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 40\n"
+    )
+}
+
+/// The parts of study `id` that a server holds under a live lease: (part, holder, attempts).
+async fn held_parts(cluster: &Cluster, id: i64) -> Vec<(i32, String, i64)> {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let sql = "SELECT part, holder, attempts FROM parts WHERE study_id = $1 AND NOT done \
+               AND holder IS NOT NULL AND lease_until > clock_timestamp() ORDER BY part";
+    let rows = sqlx::query_as(sql).bind(id).fetch_all(&pool).await.unwrap();
+    pool.close().await;
+    rows
+}
+
+async fn part_attempts(cluster: &Cluster, id: i64, part: i32) -> Option<i64> {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let sql = "SELECT attempts FROM parts WHERE study_id = $1 AND part = $2";
+    let row = sqlx::query_scalar(sql).bind(id).bind(part).fetch_optional(&pool).await.unwrap();
+    pool.close().await;
+    row
+}
+
+#[tokio::test]
+async fn three_servers_run_one_split_study_and_a_kill_mid_study_leaves_a_single_run_s_bytes() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let mut three = Three::start(&cluster).await;
+    let study = split_study(5);
+    let mut first = three.client(0).await;
+    let name = create(&mut first, "ann", &study).await.name;
+    let id = id_of(&name);
+    // Kill the study's holder (it merges the parts) while it runs a part of its own.
+    let (victim, part, attempts) = 'found: {
+        for _ in 0..600 {
+            let holder = holding(&cluster, &name).await.0;
+            if let Some(holder) = holder {
+                let held = held_parts(&cluster, id).await;
+                if let Some((part, _, attempts)) = held.iter().find(|(p, h, _)| *h == holder && *p > 2) {
+                    break 'found (holder, *part, *attempts);
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        panic!("the study's holder never ran a part of it");
+    };
+    let victim_index: usize = victim.trim_start_matches('s').parse().unwrap();
+    let watcher = (victim_index + 1) % 3;
+    let mut client = three.client(watcher).await;
+    let request = v1::WatchStudyRequest { name: name.clone(), from_step: 0 };
+    let mut stream = client.watch_study(from("ann", request)).await.unwrap().into_inner();
+    three.servers[victim_index] = None; // SIGKILL, mid-part and mid-merge
+    // Another server reruns the killed server's part once its lease runs out.
+    let mut rerun = false;
+    for _ in 0..600 {
+        match part_attempts(&cluster, id, part).await {
+            Some(n) if n > attempts => {
+                rerun = true;
+                break;
+            }
+            Some(_) => tokio::time::sleep(Duration::from_millis(20)).await,
+            None => break,
+        }
+    }
+    assert!(rerun, "part {part} of {victim} was taken over");
+    let mut watched = Watched::default();
+    let read = async {
+        while let Some(message) = stream.message().await.unwrap() {
+            record(&mut watched, message.event.unwrap());
+        }
+    };
+    tokio::time::timeout(Duration::from_secs(180), read).await.expect("the other servers finish the study");
+    assert!(watched.summary.is_some(), "{:?} {:?}", watched.status, watched.error);
+    let engine = direct(&study);
+    assert_eq!(steps(&watched.windows), steps(&engine.0), "one watch, every step once, in order, unchanged");
+    assert_eq!(csv(&watched.windows), csv(&engine.0), "byte for byte one server on one thread");
+    let done = get(&mut client, &name).await;
+    assert_eq!((done.state, done.attempts), (State::Succeeded as i32, 2), "merged again by another holder");
+    assert_ne!(holding(&cluster, &name).await.0.unwrap(), victim);
+    assert_eq!(part_attempts(&cluster, id, 0).await, None, "the study's end removed its parts");
+}
