@@ -8,7 +8,9 @@
 //!   cost of the shared store;
 //! - a batch of 200 small studies (the paper's task and model, 100 samples)
 //!   created at once through one server, run by one server with both cores
-//!   and by three servers of one engine thread each on one database.
+//!   and by three servers of one engine thread each on one database;
+//! - one random-matrix study of 10⁵ samples (201 steps), whole on one
+//!   server, and split in shards of 1,000 samples over 1, 2 and 3 servers.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -158,6 +160,43 @@ fn main() {
                 handle.shutdown().await;
             }
         }
+
+        let (samples, shard) = if quick { (2_000, 500) } else { (100_000, 1_000) };
+        println!("\n| one random-matrix study of {samples} samples, 201 steps | wall (s) | sample-steps/s |");
+        println!("|---|---|---|");
+        let shapes: [(&str, u64, &[Shape]); 4] = [
+            ("whole, one server, 2 threads", samples, &[(2, 1)]),
+            ("split in shards of {shard}, one server, 2 threads", shard, &[(2, 1)]),
+            ("split, two servers, 1 thread each", shard, &[(1, 1), (1, 1)]),
+            ("split, three servers, 1 thread each", shard, &[(1, 1), (1, 1), (1, 1)]),
+        ];
+        for (label, shard_samples, servers) in shapes {
+            let mut handles = Vec::new();
+            for (k, &(threads, max_running)) in servers.iter().enumerate() {
+                handles.push(server(dir.path(), &format!("r{k}"), pg.clone(), threads, max_running).await);
+            }
+            let mut client = client(handles[0].socket().unwrap()).await;
+            let study = random_matrix(samples, shard_samples);
+            let started = Instant::now();
+            let name = create(&mut client, &study).await;
+            let sample_steps = finish(&mut client, name).await;
+            let wall = started.elapsed().as_secs_f64();
+            let label = label.replace("{shard}", &shard.to_string());
+            println!("| {label} | {wall:.2} | {:.3e} |", sample_steps as f64 / wall);
+            for handle in handles {
+                handle.shutdown().await;
+            }
+        }
     });
     drop(cluster);
+}
+
+/// The paper's task under the random-matrix model with constant
+/// dispersions, 1 s (201 steps), in shards of `shard_samples`.
+fn random_matrix(samples: u64, shard_samples: u64) -> rmuq::Study {
+    let text = format!(
+        "samples = {samples}\nshard_samples = {shard_samples}\nseed = 9\nwindow_steps = 20\n[task]\nt_end = 1.0\n\
+         [uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nsigma_m = 0.1\nsigma_c = 0.2\nsigma_e = 0.05\n"
+    );
+    rmuq::Study::from_toml(&text).expect("the benchmark's study parses")
 }
