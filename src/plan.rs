@@ -297,6 +297,9 @@ pub mod bounds {
     /// Largest window of statistics, in encoded bytes (see [`super::window_bytes`]):
     /// the server stores a window as one row and replays 16 at once.
     pub const MAX_WINDOW_BYTES: u64 = 4 << 20;
+    /// Largest `shard_samples` (any value above the study's samples means
+    /// one shard).
+    pub const MAX_SHARD_SAMPLES: u64 = 1_000_000_000;
     /// Refusals listed for one study; the rest are counted.
     pub const MAX_REFUSALS: usize = 50;
     /// Largest URDF document (`mechanism.urdf_text`), in bytes: a study
@@ -382,9 +385,11 @@ impl Checker {
     }
 
     /// Samples per shard: at least 1, and few enough shards of `samples`
-    /// for `limits.max_shards`.
+    /// for `limits.max_shards`. Not bounded by `max_samples`: a shard
+    /// larger than the study is the whole study, and the default must hold
+    /// under a server that allows fewer samples.
     fn shard_samples(&mut self, x: u64, samples: u64, limits: &Limits) -> u64 {
-        let x = self.count("shard_samples", x, 1, limits.max_samples);
+        let x = self.count("shard_samples", x, 1, bounds::MAX_SHARD_SAMPLES);
         let shards = samples.div_ceil(x);
         if shards > limits.max_shards {
             let least = samples.div_ceil(limits.max_shards);
@@ -393,7 +398,8 @@ impl Checker {
                 format!(
                     "splits the {samples} samples into {shards} shards, above this server's {} (max_shards); \
                      must be between {least} and {}",
-                    limits.max_shards, limits.max_samples
+                    limits.max_shards,
+                    bounds::MAX_SHARD_SAMPLES
                 ),
             );
         }

@@ -124,7 +124,10 @@ fn samples_must_be_within_the_limits() {
 
 #[test]
 fn shards_hold_at_least_one_sample_and_stay_within_the_server_s_count() {
-    refused("shard_samples = 0", "shard_samples", &["between 1 and 1000000", "got 0"]);
+    refused("shard_samples = 0", "shard_samples", &["between 1 and 1000000000", "got 0"]);
+    // The default holds under a server that allows fewer samples.
+    let few = Limits { max_samples: 600, ..Limits::default() };
+    assert_eq!(validate(&parse("samples = 10"), &few).unwrap().shard_samples, 1000);
     assert_eq!(accepted("samples = 10").shard_samples, 1000, "the default");
     assert_eq!(accepted("samples = 10\nshard_samples = 3").shard_samples, 3);
     let limits = Limits { max_shards: 4, ..Limits::default() };
@@ -132,7 +135,7 @@ fn shards_hold_at_least_one_sample_and_stay_within_the_server_s_count() {
     assert_refused(
         &refusals,
         &["shard_samples"],
-        &["100 samples into 5 shards", "max_shards", "between 25 and 1000000"],
+        &["100 samples into 5 shards", "max_shards", "between 25 and 1000000000"],
     );
     assert_eq!(validate(&parse("samples = 100\nshard_samples = 25"), &limits).unwrap().shard_samples, 25);
 }

@@ -1,4 +1,5 @@
-//! The shared-database benchmark: `cargo bench -p rmuq-server --bench cluster [-- quick]`.
+//! The shared-database benchmark: `cargo bench -p rmuq-server --bench cluster [-- quick] [split]`
+//! (`split`: only the split study).
 //!
 //! Figures for BENCHMARKS.md ("Several servers on one PostgreSQL"), with a
 //! throwaway PostgreSQL cluster started from the system's binaries as the
@@ -110,85 +111,98 @@ async fn batch(client: &mut StudiesClient<Channel>, study: &rmuq::Study, count: 
 
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
+    let only_split = std::env::args().any(|a| a == "split");
     let (runs, paper_samples, studies, small_samples) = if quick { (1, 10, 6, 10) } else { (5, 500, 200, 100) };
     let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().expect("runtime");
     let dir = tempfile::tempdir().expect("a temporary directory");
     let cluster = postgres::Cluster::start();
     let pg = PathBuf::from(&cluster.url);
     runtime.block_on(async {
-        println!("medians of {runs} runs after a warm-up; one server with 2 engine threads\n");
-        println!("| paper study ({paper_samples} samples) | SQLite (s) | PostgreSQL (s) | PostgreSQL against SQLite |");
-        println!("|---|---|---|---|");
-        let study = paper(paper_samples);
-        let mut seconds = Vec::new();
-        for (name, db) in [("sqlite", dir.path().join("bench.db")), ("postgres", pg.clone())] {
-            let handle = server(dir.path(), name, db, 2, 1).await;
-            let mut client = client(handle.socket().unwrap()).await;
-            one(&mut client, &study).await;
-            let mut times = Vec::new();
-            for _ in 0..runs {
-                times.push(one(&mut client, &study).await);
-            }
-            seconds.push(median(times));
-            handle.shutdown().await;
+        if !only_split {
+            shared_store(dir.path(), &pg, runs, paper_samples, studies, small_samples).await;
         }
-        let (sqlite, postgres) = (seconds[0], seconds[1]);
-        println!(
-            "| created and watched to its summary | {sqlite:.3} | {postgres:.3} | {:+.1} % |\n",
-            (postgres / sqlite - 1.0) * 100.0
-        );
-
-        let small = paper(small_samples);
-        println!(
-            "| {studies} studies of {small_samples} samples, created at once | wall (s) | studies/s | sample-steps/s |"
-        );
-        println!("|---|---|---|---|");
-        let shapes: [(&str, PathBuf, &[Shape]); 3] = [
-            ("one server on SQLite, 2 threads, 2 at once", dir.path().join("batch.db"), &[(2, 2)]),
-            ("one server on PostgreSQL, 2 threads, 2 at once", pg.clone(), &[(2, 2)]),
-            ("three servers on PostgreSQL, 1 thread each", pg.clone(), &[(1, 1), (1, 1), (1, 1)]),
-        ];
-        for (label, db, servers) in shapes {
-            let mut handles = Vec::new();
-            for (k, &(threads, max_running)) in servers.iter().enumerate() {
-                handles.push(server(dir.path(), &format!("s{k}"), db.clone(), threads, max_running).await);
-            }
-            let mut client = client(handles[0].socket().unwrap()).await;
-            let (wall, sample_steps) = batch(&mut client, &small, studies).await;
-            println!("| {label} | {wall:.2} | {:.2} | {:.3e} |", studies as f64 / wall, sample_steps as f64 / wall);
-            for handle in handles {
-                handle.shutdown().await;
-            }
-        }
-
-        let (samples, shard) = if quick { (2_000, 500) } else { (100_000, 1_000) };
-        println!("\n| one random-matrix study of {samples} samples, 201 steps | wall (s) | sample-steps/s |");
-        println!("|---|---|---|");
-        let shapes: [(&str, u64, &[Shape]); 4] = [
-            ("whole, one server, 2 threads", samples, &[(2, 1)]),
-            ("split in shards of {shard}, one server, 2 threads", shard, &[(2, 1)]),
-            ("split, two servers, 1 thread each", shard, &[(1, 1), (1, 1)]),
-            ("split, three servers, 1 thread each", shard, &[(1, 1), (1, 1), (1, 1)]),
-        ];
-        for (label, shard_samples, servers) in shapes {
-            let mut handles = Vec::new();
-            for (k, &(threads, max_running)) in servers.iter().enumerate() {
-                handles.push(server(dir.path(), &format!("r{k}"), pg.clone(), threads, max_running).await);
-            }
-            let mut client = client(handles[0].socket().unwrap()).await;
-            let study = random_matrix(samples, shard_samples);
-            let started = Instant::now();
-            let name = create(&mut client, &study).await;
-            let sample_steps = finish(&mut client, name).await;
-            let wall = started.elapsed().as_secs_f64();
-            let label = label.replace("{shard}", &shard.to_string());
-            println!("| {label} | {wall:.2} | {:.3e} |", sample_steps as f64 / wall);
-            for handle in handles {
-                handle.shutdown().await;
-            }
-        }
+        split(dir.path(), &pg, quick).await;
     });
     drop(cluster);
+}
+
+/// The paper study on SQLite and PostgreSQL, and the batch of small studies.
+async fn shared_store(dir: &Path, pg: &Path, runs: usize, paper_samples: u64, studies: usize, small_samples: u64) {
+    let pg = pg.to_path_buf();
+    println!("medians of {runs} runs after a warm-up; one server with 2 engine threads\n");
+    println!("| paper study ({paper_samples} samples) | SQLite (s) | PostgreSQL (s) | PostgreSQL against SQLite |");
+    println!("|---|---|---|---|");
+    let study = paper(paper_samples);
+    let mut seconds = Vec::new();
+    for (name, db) in [("sqlite", dir.join("bench.db")), ("postgres", pg.clone())] {
+        let handle = server(dir, name, db, 2, 1).await;
+        let mut client = client(handle.socket().unwrap()).await;
+        one(&mut client, &study).await;
+        let mut times = Vec::new();
+        for _ in 0..runs {
+            times.push(one(&mut client, &study).await);
+        }
+        seconds.push(median(times));
+        handle.shutdown().await;
+    }
+    let (sqlite, postgres) = (seconds[0], seconds[1]);
+    println!(
+        "| created and watched to its summary | {sqlite:.3} | {postgres:.3} | {:+.1} % |\n",
+        (postgres / sqlite - 1.0) * 100.0
+    );
+
+    let small = paper(small_samples);
+    println!(
+        "| {studies} studies of {small_samples} samples, created at once | wall (s) | studies/s | sample-steps/s |"
+    );
+    println!("|---|---|---|---|");
+    let shapes: [(&str, PathBuf, &[Shape]); 3] = [
+        ("one server on SQLite, 2 threads, 2 at once", dir.join("batch.db"), &[(2, 2)]),
+        ("one server on PostgreSQL, 2 threads, 2 at once", pg.clone(), &[(2, 2)]),
+        ("three servers on PostgreSQL, 1 thread each", pg.clone(), &[(1, 1), (1, 1), (1, 1)]),
+    ];
+    for (label, db, servers) in shapes {
+        let mut handles = Vec::new();
+        for (k, &(threads, max_running)) in servers.iter().enumerate() {
+            handles.push(server(dir, &format!("s{k}"), db.clone(), threads, max_running).await);
+        }
+        let mut client = client(handles[0].socket().unwrap()).await;
+        let (wall, sample_steps) = batch(&mut client, &small, studies).await;
+        println!("| {label} | {wall:.2} | {:.2} | {:.3e} |", studies as f64 / wall, sample_steps as f64 / wall);
+        for handle in handles {
+            handle.shutdown().await;
+        }
+    }
+}
+
+/// One random-matrix study, whole and split over 1, 2 and 3 servers.
+async fn split(dir: &Path, pg: &Path, quick: bool) {
+    let (samples, shard) = if quick { (2_000, 500) } else { (100_000, 1_000) };
+    println!("\n| one random-matrix study of {samples} samples, 201 steps | wall (s) | sample-steps/s |");
+    println!("|---|---|---|");
+    let shapes: [(&str, u64, &[Shape]); 4] = [
+        ("whole, one server, 2 threads", samples, &[(2, 1)]),
+        ("split in shards of {shard}, one server, 2 threads", shard, &[(2, 1)]),
+        ("split, two servers, 1 thread each", shard, &[(1, 1), (1, 1)]),
+        ("split, three servers, 1 thread each", shard, &[(1, 1), (1, 1), (1, 1)]),
+    ];
+    for (label, shard_samples, servers) in shapes {
+        let mut handles = Vec::new();
+        for (k, &(threads, max_running)) in servers.iter().enumerate() {
+            handles.push(server(dir, &format!("r{k}"), pg.to_path_buf(), threads, max_running).await);
+        }
+        let mut client = client(handles[0].socket().unwrap()).await;
+        let study = random_matrix(samples, shard_samples);
+        let started = Instant::now();
+        let name = create(&mut client, &study).await;
+        let sample_steps = finish(&mut client, name).await;
+        let wall = started.elapsed().as_secs_f64();
+        let label = label.replace("{shard}", &shard.to_string());
+        println!("| {label} | {wall:.2} | {:.3e} |", sample_steps as f64 / wall);
+        for handle in handles {
+            handle.shutdown().await;
+        }
+    }
 }
 
 /// The paper's task under the random-matrix model with constant

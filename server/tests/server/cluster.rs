@@ -557,3 +557,49 @@ async fn three_servers_run_one_split_study_and_a_kill_mid_study_leaves_a_single_
     assert_ne!(holding(&cluster, &name).await.0.unwrap(), victim);
     assert_eq!(part_attempts(&cluster, id, 0).await, None, "the study's end removed its parts");
 }
+
+async fn parts_done(cluster: &Cluster, id: i64) -> i64 {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let sql = "SELECT count(*) FROM parts WHERE study_id = $1 AND done";
+    let n = sqlx::query_scalar(sql).bind(id).fetch_one(&pool).await.unwrap();
+    pool.close().await;
+    n
+}
+
+#[tokio::test]
+async fn a_split_study_whose_postgresql_goes_away_mid_run_ends_with_a_single_run_s_bytes() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let db = PathBuf::from(&cluster.url);
+    let server = TestServer::start(|c| {
+        c.db = db.clone();
+        c.threads = 1;
+        c.lease = Duration::from_secs(1);
+    })
+    .await;
+    let mut client = server.client().await;
+    let study = split_study(8);
+    let name = create(&mut client, "ann", &study).await.name;
+    while parts_done(&cluster, id_of(&name)).await < 3 {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    // Down for longer than the lease, while a part runs and the merge waits:
+    // both stop, and run again once the database is back.
+    let outage = tokio::task::spawn_blocking(move || {
+        cluster.outage(Duration::from_secs(2));
+        cluster
+    });
+    let _cluster = outage.await.unwrap();
+    let mut done = get_when_answered(&mut client, &name).await;
+    for _ in 0..2400 {
+        if done.state == State::Succeeded as i32 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        done = get_when_answered(&mut client, &name).await;
+    }
+    assert_eq!(done.state, State::Succeeded as i32, "{done:?}");
+    let watched = watch(&mut client, &name, 0).await;
+    assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "one server's bytes on one thread, across the outage");
+    server.handle.shutdown().await;
+}
