@@ -27,3 +27,5 @@ CREATE TABLE part_windows (
     PRIMARY KEY (study_id, window_index, part),
     FOREIGN KEY (study_id, part) REFERENCES parts (study_id, part) ON DELETE CASCADE
 );
+-- Sample values do not compress: store them out of line without trying.
+ALTER TABLE part_windows ALTER COLUMN body SET STORAGE EXTERNAL;

@@ -279,25 +279,32 @@ async fn a_server_whose_postgresql_goes_away_reconnects_and_reruns_to_the_same_b
     }
     // Down for longer than the lease: the run fails on it, and the study
     // goes back to the queue once the database is back.
-    // (Off the runtime: the server runs on it, and meets the outage live.)
-    let outage = tokio::task::spawn_blocking(move || {
-        cluster.outage(Duration::from_secs(2));
-        cluster
-    });
-    let _cluster = outage.await.unwrap();
-    let mut done = get_when_answered(&mut client, &name).await;
-    for _ in 0..1200 {
-        if done.state == State::Succeeded as i32 {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        done = get_when_answered(&mut client, &name).await;
-    }
-    assert_eq!(done.state, State::Succeeded as i32, "{done:?}");
+    let (_cluster, done) = through_an_outage(cluster, &mut client, &name).await;
     assert_eq!(done.attempts, 2, "the run that met the outage was given back and run again, once");
     let watched = watch(&mut client, &name, 0).await;
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the engine's bytes, across the restart");
     server.handle.shutdown().await;
+}
+
+/// Stops the database for 2 s (longer than the tests' 1 s lease) and
+/// returns it with the study `name`, once it has succeeded after that.
+async fn through_an_outage(cluster: Cluster, client: &mut Client, name: &str) -> (Cluster, v1::StudyRecord) {
+    // Off the runtime: the server runs on it, and meets the outage live.
+    let outage = tokio::task::spawn_blocking(move || {
+        cluster.outage(Duration::from_secs(2));
+        cluster
+    });
+    let cluster = outage.await.unwrap();
+    let mut done = get_when_answered(client, name).await;
+    for _ in 0..2400 {
+        if done.state == State::Succeeded as i32 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        done = get_when_answered(client, name).await;
+    }
+    assert_eq!(done.state, State::Succeeded as i32, "{done:?}");
+    (cluster, done)
 }
 
 /// A relay between a server and PostgreSQL's Unix socket that can be cut:
@@ -585,20 +592,7 @@ async fn a_split_study_whose_postgresql_goes_away_mid_run_ends_with_a_single_run
     }
     // Down for longer than the lease, while a part runs and the merge waits:
     // both stop, and run again once the database is back.
-    let outage = tokio::task::spawn_blocking(move || {
-        cluster.outage(Duration::from_secs(2));
-        cluster
-    });
-    let _cluster = outage.await.unwrap();
-    let mut done = get_when_answered(&mut client, &name).await;
-    for _ in 0..2400 {
-        if done.state == State::Succeeded as i32 {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-        done = get_when_answered(&mut client, &name).await;
-    }
-    assert_eq!(done.state, State::Succeeded as i32, "{done:?}");
+    let (_cluster, _) = through_an_outage(cluster, &mut client, &name).await;
     let watched = watch(&mut client, &name, 0).await;
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "one server's bytes on one thread, across the outage");
     server.handle.shutdown().await;
