@@ -104,6 +104,14 @@ impl Model {
     pub fn runs_random_matrix(self) -> bool {
         matches!(self, Model::RandomMatrix | Model::Compare)
     }
+
+    /// The uncertain series it runs, in the order they are reported.
+    pub fn uncertain_series(self) -> impl Iterator<Item = crate::stats::Series> {
+        use crate::stats::Series;
+        [(Series::Parametric, self.runs_parametric()), (Series::RandomMatrix, self.runs_random_matrix())]
+            .into_iter()
+            .filter_map(|(series, runs)| runs.then_some(series))
+    }
 }
 
 /// The reference the controller tracks.
@@ -888,6 +896,11 @@ fn check_calibration(
 }
 
 impl Plan {
+    /// Steps reported, K + 1 (step 0 and each of the K integration steps).
+    pub fn total_steps(&self) -> u64 {
+        self.task.steps as u64 + 1
+    }
+
     /// The study with every default filled in (what `summary.json` records).
     pub fn study(&self) -> Study {
         let sigma = |s: &Schedule| match s {

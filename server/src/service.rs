@@ -82,7 +82,7 @@ impl StudiesService {
         if spec.len() > most {
             return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
         }
-        let total_steps = plan.task.steps as u64 + 1;
+        let total_steps = plan.total_steps();
         let sample_steps = (plan.samples as u64).max(1).saturating_mul(total_steps);
         Ok(NewStudy { owner, priority, request_id, spec, total_steps, sample_steps, create_time: now() })
     }

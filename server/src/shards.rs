@@ -101,7 +101,7 @@ async fn merge_windows(
         return Ok(Err(RunError::Cancelled(0)));
     }
     info!(parts = parts.len(), shard_samples = plan.shard_samples, "split over the servers");
-    let total = plan.task.steps as u64 + 1;
+    let total = plan.total_steps();
     let windows = total.div_ceil(plan.window_steps as u64) as u32;
     let mut tally = Tally::new(plan);
     for index in 0..windows {

@@ -227,13 +227,8 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         sink: &mut dyn FnMut(Window),
     ) -> Result<(), RunError> {
         let mut runs = vec![self.series_run(Series::Nominal, 0..1)];
-        if self.plan.model.runs_parametric() {
-            runs.push(self.series_run(Series::Parametric, 0..self.plan.samples));
-        }
-        if self.plan.model.runs_random_matrix() {
-            runs.push(self.series_run(Series::RandomMatrix, 0..self.plan.samples));
-        }
-        let total = self.total_steps();
+        runs.extend(self.plan.model.uncertain_series().map(|series| self.series_run(series, 0..self.plan.samples)));
+        let total = self.plan.total_steps();
         let mut window = Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
         self.windows(pool, cancel, &mut runs, None, &mut |event| match event {
             Event::Chunk { runs, steps, sigmas } => self.reduce_chunk(pool, runs, steps, sigmas, options, &mut window),
@@ -242,11 +237,6 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 Window { total_steps: total, steps: Vec::new(), traces: Vec::new() },
             )),
         })
-    }
-
-    /// Steps in the study (K + 1).
-    fn total_steps(&self) -> u64 {
-        self.plan.task.steps as u64 + 1
     }
 
     /// Advances `runs` window by window, in chunks that bound the buffer,
@@ -262,7 +252,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         given: Option<&[SigmaStep]>,
         event: &mut dyn FnMut(Event<'_, M::Prepared, N>),
     ) -> Result<(), RunError> {
-        let total = self.total_steps();
+        let total = self.plan.total_steps();
         let per_step_bytes: usize = runs.iter().map(|r| r.states.len() * (self.values * 8 + 4)).sum();
         let chunk = (BUFFER_BYTES / per_step_bytes.max(1)).clamp(1, self.plan.window_steps) as u64;
         self.draw_once_per_sample(pool, runs);

@@ -45,16 +45,12 @@ pub enum Part {
 pub fn parts(plan: &Plan, shard_samples: usize) -> Vec<Part> {
     assert!(shard_samples > 0, "validation keeps shard_samples positive");
     let mut parts = vec![Part::Nominal];
-    let series =
-        [(Series::Parametric, plan.model.runs_parametric()), (Series::RandomMatrix, plan.model.runs_random_matrix())];
-    for (series, runs) in series {
-        if runs {
-            parts.extend(
-                (0..plan.samples)
-                    .step_by(shard_samples)
-                    .map(|a| Part::Samples { series, samples: a..(a + shard_samples).min(plan.samples) }),
-            );
-        }
+    for series in plan.model.uncertain_series() {
+        parts.extend(
+            (0..plan.samples)
+                .step_by(shard_samples)
+                .map(|a| Part::Samples { series, samples: a..(a + shard_samples).min(plan.samples) }),
+        );
     }
     parts
 }
@@ -116,7 +112,7 @@ pub fn run_part(
     options: &RunOptions,
     sink: &mut dyn FnMut(PartWindow),
 ) -> Result<(), PartError> {
-    let steps = plan.task.steps as u64 + 1;
+    let steps = plan.total_steps();
     let given = match part {
         Part::Samples { series: Series::RandomMatrix, .. } if sigmas.len() as u64 != steps => {
             return Err(PartError::Dispersions { given: sigmas.len() as u64, steps });
@@ -213,7 +209,7 @@ pub fn merge(plan: &Plan, windows: &[PartWindow]) -> Result<Window, MergeError> 
     let mut traces: Vec<TracePoint> = windows.iter().flat_map(|w| w.traces.iter().cloned()).collect();
     // A whole run lists a step's traces by series, then sample.
     traces.sort_by_key(|t| (t.step, t.series, t.sample));
-    Ok(Window { total_steps: plan.task.steps as u64 + 1, steps, traces })
+    Ok(Window { total_steps: plan.total_steps(), steps, traces })
 }
 
 /// The series of `plan`, once `windows` are checked to be one window of

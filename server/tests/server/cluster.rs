@@ -264,13 +264,7 @@ async fn get_when_answered(client: &mut Client, name: &str) -> v1::StudyRecord {
 async fn a_server_whose_postgresql_goes_away_reconnects_and_reruns_to_the_same_bytes() {
     let _turn = heavy().await;
     let cluster = Cluster::start();
-    let db = PathBuf::from(&cluster.url);
-    let server = TestServer::start(|c| {
-        c.db = db.clone();
-        c.threads = 1;
-        c.lease = Duration::from_secs(1);
-    })
-    .await;
+    let server = one_thread_server_on(&cluster).await;
     let mut client = server.client().await;
     let study = long(5);
     let name = create(&mut client, "ann", &study).await.name;
@@ -284,6 +278,17 @@ async fn a_server_whose_postgresql_goes_away_reconnects_and_reruns_to_the_same_b
     let watched = watch(&mut client, &name, 0).await;
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "the engine's bytes, across the restart");
     server.handle.shutdown().await;
+}
+
+/// One in-process server of one engine thread on `cluster`, with a 1 s lease.
+async fn one_thread_server_on(cluster: &Cluster) -> TestServer {
+    let db = PathBuf::from(&cluster.url);
+    TestServer::start(|c| {
+        c.db = db.clone();
+        c.threads = 1;
+        c.lease = Duration::from_secs(1);
+    })
+    .await
 }
 
 /// Stops the database for 2 s (longer than the tests' 1 s lease) and
@@ -577,13 +582,7 @@ async fn parts_done(cluster: &Cluster, id: i64) -> i64 {
 async fn a_split_study_whose_postgresql_goes_away_mid_run_ends_with_a_single_run_s_bytes() {
     let _turn = heavy().await;
     let cluster = Cluster::start();
-    let db = PathBuf::from(&cluster.url);
-    let server = TestServer::start(|c| {
-        c.db = db.clone();
-        c.threads = 1;
-        c.lease = Duration::from_secs(1);
-    })
-    .await;
+    let server = one_thread_server_on(&cluster).await;
     let mut client = server.client().await;
     let study = split_study(8);
     let name = create(&mut client, "ann", &study).await.name;
