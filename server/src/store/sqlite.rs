@@ -70,7 +70,7 @@ impl SqliteStore {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| StoreError::Db(sqlx::Error::Io(e)))?;
         }
-        let lock = if locked { Some(lock(path)?) } else { None };
+        let lock = if locked { Some(lock(path).await?) } else { None };
         let page_limit = Arc::new(AtomicU64::new(0));
         let limit = page_limit.clone();
         let options = SqliteConnectOptions::from_str("sqlite:")?
@@ -128,15 +128,30 @@ pub fn lock_path(db: &Path) -> PathBuf {
     PathBuf::from(name)
 }
 
+/// How long a held lock is tried again before the file is called locked.
+///
+/// A lock just released may still be held for a moment: a child that this
+/// process forks holds a copy of every open descriptor, the lock's too, until
+/// it executes its program. A store closed and reopened in one process that
+/// also starts programs (a test suite, an embedding application) would
+/// otherwise be refused its own file now and then.
+const LOCK_PATIENCE: Duration = Duration::from_secs(2);
+
 /// Takes the advisory lock beside `db`, or says who holds it.
-fn lock(db: &Path) -> Result<File, StoreError> {
+async fn lock(db: &Path) -> Result<File, StoreError> {
     let path = lock_path(db);
     let io = |e| StoreError::Db(sqlx::Error::Io(e));
     let file = File::options().create(true).truncate(false).write(true).open(&path).map_err(io)?;
-    match file.try_lock() {
-        Ok(()) => Ok(file),
-        Err(TryLockError::WouldBlock) => Err(StoreError::Locked { db: db.to_owned(), lock: path }),
-        Err(TryLockError::Error(e)) => Err(io(e)),
+    let deadline = std::time::Instant::now() + LOCK_PATIENCE;
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(file),
+            Err(TryLockError::WouldBlock) if std::time::Instant::now() < deadline => {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            Err(TryLockError::WouldBlock) => return Err(StoreError::Locked { db: db.to_owned(), lock: path }),
+            Err(TryLockError::Error(e)) => return Err(io(e)),
+        }
     }
 }
 
@@ -437,6 +452,21 @@ mod tests {
         assert!(refused.to_string().contains(&path.display().to_string()), "{refused}");
         store.close().await.unwrap();
         SqliteStore::open(&path).await.unwrap().close().await.unwrap();
+    }
+
+    #[tokio::test]
+    async fn a_lock_released_a_moment_later_is_waited_for() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rmuq.db");
+        // Another holder of the lock, as a forked child not yet executed is.
+        let holder = File::options().create(true).truncate(false).write(true).open(lock_path(&path)).unwrap();
+        holder.lock().unwrap();
+        let release = tokio::spawn(async move {
+            tokio::time::sleep(LOCK_PATIENCE / 4).await;
+            drop(holder);
+        });
+        SqliteStore::open(&path).await.unwrap().close().await.unwrap();
+        release.await.unwrap();
     }
 
     #[tokio::test]
