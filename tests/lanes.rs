@@ -321,3 +321,66 @@ fn lane_operations_are_the_scalar_operations() {
         assert_eq!((bits(s.0[l]), bits(c.0[l])), (bits(x.sin_cos().0), bits(x.sin_cos().1)));
     }
 }
+
+/// The Panda of examples/robots/ as the engine's 7-joint mechanism.
+fn panda() -> Box<rmuq::mechanism::Serial<7>> {
+    let spec = rmuq::mechanism::urdf::UrdfSpec {
+        text: include_str!("../examples/robots/panda.urdf").into(),
+        path: None,
+        base_link: None,
+        tip_link: None,
+        gravity: nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        gear: None,
+        dispersions: Default::default(),
+    };
+    match rmuq::mechanism::Urdf::new(spec).expect("the example robot is valid") {
+        rmuq::mechanism::Urdf::J7(panda) => panda,
+        _ => panic!("the Panda has seven joints"),
+    }
+}
+
+#[test]
+fn a_urdf_robots_batch_gives_each_lane_its_own_bits() {
+    let panda = panda();
+    let nominal = panda.params(&panda.nominal_values());
+    let base = panda.prepare(&nominal, None);
+    let mut rng = rng::stream(&rng::key(17, Purpose::Parametric), 0, 0);
+    for round in 0..100 {
+        // Drawn robots, written into their lanes as the parametric series
+        // does; one lane in eight gets a negative mass (not physical).
+        let mut written = panda.batch([&base; LANES]);
+        let robots: [_; LANES] = std::array::from_fn(|l| {
+            let mut p = nominal.clone();
+            for (i, std) in panda.std_values().into_iter().enumerate() {
+                p[i] += std * normal(&mut rng);
+                panda.set_lane_param(&mut written, l, i, p[i]);
+            }
+            if (round + l) % 8 == 0 {
+                p[0] = -1.0;
+                panda.set_lane_param(&mut written, l, 0, p[0]);
+            }
+            panda.prepare_lane(&mut written, l, &base);
+            panda.prepare(&p, None)
+        });
+        let states: [([f64; 7], [f64; 7]); LANES] = std::array::from_fn(|_| {
+            (std::array::from_fn(|_| normal(&mut rng)), std::array::from_fn(|_| normal(&mut rng)))
+        });
+        let (z, zd) = (lanes(&states.map(|s| s.0)), lanes(&states.map(|s| s.1)));
+        let batched = panda.batch(robots.each_ref());
+        for batch in [panda.reduced_batch(&batched, &z, &zd), panda.reduced_batch(&written, &z, &zd)] {
+            for l in 0..LANES {
+                let one = panda.reduced_with(&robots[l], &states[l].0.into(), &states[l].1.into());
+                assert_eq!(batch.closes[l], one.is_some(), "round {round}, lane {l}");
+                assert_eq!(one.is_none(), (round + l) % 8 == 0, "round {round}, lane {l}");
+                if let Some(one) = one {
+                    assert_lane(&batch.m, l, &rows(&one.m), "M~");
+                    assert_lane(&batch.c, l, &rows(&one.c), "C~ + D");
+                    assert_lane(&batch.e, l, &rows(&one.e), "E~");
+                    for i in 0..7 {
+                        assert_eq!(bits(batch.g[i].0[l]), bits(one.g[i]), "g, round {round}, lane {l}, {i}");
+                    }
+                }
+            }
+        }
+    }
+}

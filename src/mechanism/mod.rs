@@ -14,8 +14,8 @@
 //!   state, and the metrics it reports there.
 //! - [`Batched<N>`]: the same for [`LANES`] robots at once, for speed.
 //!   [`Lanewise`] implements it for any [`Dynamics<N>`] by looping over the
-//!   lanes, so a new robot needs only the scalar methods; the 3-(P)RRR has
-//!   its own lane code.
+//!   lanes, so a new robot needs only the scalar methods; the 3-(P)RRR and
+//!   the URDF robots have lane code of their own.
 //!
 //! A plan carries an [`AnyMechanism`]: the one enum of instances, and the one
 //! place where a runtime coordinate count meets fixed-size code
@@ -470,7 +470,7 @@ impl AnyMechanism {
         match self {
             AnyMechanism::Prrr3(m) => v.visit::<Prrr3, 4>(m),
             AnyMechanism::Arm2r(m) => v.visit::<Lanewise<Arm2r>, 2>(m),
-            AnyMechanism::Urdf(u) => urdf::with_serial!(u, m, N => v.visit::<Lanewise<Serial<N>>, N>(m.as_ref())),
+            AnyMechanism::Urdf(u) => urdf::with_serial!(u, m, N => v.visit::<Serial<N>, N>(m.as_ref())),
         }
     }
 }

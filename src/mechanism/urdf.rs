@@ -19,7 +19,10 @@ use std::sync::Arc;
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::{Domain, Dynamics, Lanewise, Mechanism, ParamDef, Reduced};
+use super::{Batched, Domain, Dynamics, Mechanism, ParamDef, Reduced, ReducedBatch};
+use crate::factor::Square;
+use crate::lanes::{LANES, Lanes, Real};
+use crate::serial::kernel::{self, Bodies};
 use crate::serial::params::VALUES_PER_JOINT;
 use crate::serial::{Chain, Dispersions, JointKind, ParamKind, SerialError, SerialRobot};
 
@@ -77,13 +80,13 @@ pub struct Target<const N: usize> {
 /// A URDF robot of any supported joint count.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Urdf {
-    J1(Box<Lanewise<Serial<1>>>),
-    J2(Box<Lanewise<Serial<2>>>),
-    J3(Box<Lanewise<Serial<3>>>),
-    J4(Box<Lanewise<Serial<4>>>),
-    J5(Box<Lanewise<Serial<5>>>),
-    J6(Box<Lanewise<Serial<6>>>),
-    J7(Box<Lanewise<Serial<7>>>),
+    J1(Box<Serial<1>>),
+    J2(Box<Serial<2>>),
+    J3(Box<Serial<3>>),
+    J4(Box<Serial<4>>),
+    J5(Box<Serial<5>>),
+    J6(Box<Serial<6>>),
+    J7(Box<Serial<7>>),
 }
 
 /// Runs `$body` with `$m` bound to the fixed-size mechanism and `$n` its joint count.
@@ -163,7 +166,7 @@ impl Urdf {
         let robot = crate::serial::Robot::new(chain, gravity)?;
         macro_rules! wrap {
             ($variant:ident, $r:expr) => {
-                Urdf::$variant(Box::new(Lanewise(Serial { description: description.clone(), robot: *$r })))
+                Urdf::$variant(Box::new(Serial { description: description.clone(), robot: *$r }))
             };
         }
         use crate::serial::Robot;
@@ -185,7 +188,7 @@ impl Urdf {
 
     /// What the study said of the robot.
     pub fn description(&self) -> &Description {
-        with_serial!(self, m, _N => &m.0.description)
+        with_serial!(self, m, _N => &m.description)
     }
 
     /// Why the nominal parameters `values` are not a physical robot, naming
@@ -247,11 +250,34 @@ impl<const N: usize> Mechanism for Serial<N> {
     }
 }
 
+/// A draw of a URDF robot as the engine keeps it: its parameter values (so
+/// that a batch lane can be perturbed in place) and the robot they make,
+/// `None` when that is not physical (the engine redraws it and counts the
+/// redraw).
+#[derive(Clone, Debug)]
+pub struct Drawn<const N: usize> {
+    values: Vec<f64>,
+    robot: Option<SerialRobot<N>>,
+}
+
+/// [`LANES`] draws side by side: each lane's draw, and their bodies in
+/// lanes for the dynamics kernel (a lane that is not physical holds the
+/// nominal robot's bodies, so that its garbage stays finite).
+#[derive(Clone, Debug)]
+pub struct DrawnBatch<const N: usize> {
+    lanes: [Drawn<N>; LANES],
+    bodies: Bodies<Lanes, N>,
+}
+
+impl<const N: usize> Serial<N> {
+    fn bodies_of(&self, drawn: &Drawn<N>) -> Bodies<f64, N> {
+        drawn.robot.as_ref().unwrap_or(&self.robot).bodies()
+    }
+}
+
 impl<const N: usize> Dynamics<N> for Serial<N> {
     type Params = Vec<f64>;
-    /// The drawn robot, or `None` when the draw is not physical (the
-    /// engine redraws it and counts the redraw).
-    type Prepared = Option<SerialRobot<N>>;
+    type Prepared = Drawn<N>;
     type Target = Target<N>;
 
     fn params(&self, values: &[f64]) -> Vec<f64> {
@@ -265,18 +291,22 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
         z.iter().all(|x| x.is_finite()) && self.robot.with_values(p).is_some()
     }
 
-    fn prepare(&self, p: &Vec<f64>, _base: Option<&Self::Prepared>) -> Self::Prepared {
-        self.robot.with_values(p)
+    fn prepare(&self, p: &Vec<f64>, _base: Option<&Drawn<N>>) -> Drawn<N> {
+        Drawn { values: p.clone(), robot: self.robot.with_values(p) }
     }
 
-    fn reduced_with(&self, p: &Self::Prepared, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
-        let robot = p.as_ref()?;
+    fn reduced_with(&self, p: &Drawn<N>, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
+        let robot = p.robot.as_ref()?;
         let d = robot.dynamics(z, zd);
-        Some(Reduced { m: d.m, c: d.c + robot.damping(), e: robot.input_matrix(), g: d.g })
+        let mut c = d.c;
+        for (i, damping) in self.robot.damping().diagonal().iter().enumerate() {
+            c[(i, i)] += damping;
+        }
+        Some(Reduced { m: d.m, c, e: robot.input_matrix(), g: d.g })
     }
 
-    fn input_matrix_with(&self, p: &Self::Prepared, _z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
-        p.as_ref().map(|r| r.input_matrix())
+    fn input_matrix_with(&self, p: &Drawn<N>, _z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
+        p.robot.as_ref().map(|r| r.input_matrix())
     }
 
     fn target(&self, p: &Vec<f64>, z_end: &SVector<f64, N>) -> Target<N> {
@@ -289,6 +319,50 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
         out[0] = (z - target.q_end).norm();
         out[1] = (target.robot.tip_position(z) - target.tip).norm();
         out[2..2 + N].copy_from_slice(z.as_slice());
+    }
+}
+
+/// The four lanes' dynamics side by side in one run of the kernel: the
+/// bits of [`Dynamics::reduced_with`] in every lane, at a quarter of the
+/// calls. The chain's structure (joint types, axes, rotations), its damping
+/// and its gears are the same in every lane; the random-variable model draws
+/// only what [`Bodies`] holds.
+impl<const N: usize> Batched<N> for Serial<N> {
+    type Batch = DrawnBatch<N>;
+
+    fn batch(&self, sets: [&Drawn<N>; LANES]) -> DrawnBatch<N> {
+        let bodies = sets.map(|d| self.bodies_of(d));
+        DrawnBatch { lanes: sets.map(|d| d.clone()), bodies: Bodies::gather(std::array::from_fn(|j| &bodies[j])) }
+    }
+
+    fn set_lane_param(&self, batch: &mut DrawnBatch<N>, lane: usize, index: usize, value: f64) {
+        batch.lanes[lane].values[index] = value;
+    }
+
+    fn prepare_lane(&self, batch: &mut DrawnBatch<N>, lane: usize, _base: &Drawn<N>) {
+        let drawn = &mut batch.lanes[lane];
+        drawn.robot = self.robot.with_values(&drawn.values);
+        let bodies = self.bodies_of(drawn);
+        batch.bodies.set_lane(lane, &bodies);
+    }
+
+    #[inline(always)]
+    fn reduced_batch(&self, p: &DrawnBatch<N>, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N> {
+        let d = kernel::dynamics(self.robot.structure(), &p.bodies, z, zd);
+        let mut c = d.c;
+        let damping = self.robot.damping();
+        for (i, row) in c.iter_mut().enumerate() {
+            row[i] += Lanes::splat(damping[(i, i)]);
+        }
+        let (e, closes) = self.input_matrix_batch(p, z);
+        ReducedBatch { m: d.m, c, e, g: d.g, closes }
+    }
+
+    #[inline(always)]
+    fn input_matrix_batch(&self, p: &DrawnBatch<N>, _z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]) {
+        let gear = self.robot.input_matrix();
+        let e = std::array::from_fn(|r| std::array::from_fn(|c| Lanes::splat(gear[(r, c)])));
+        (e, p.lanes.each_ref().map(|d| d.robot.is_some()))
     }
 }
 

@@ -11,6 +11,7 @@
 //! for callers that hold a robot of unknown size (the command line, tests).
 
 mod chain;
+pub(crate) mod kernel;
 pub mod params;
 mod robot;
 pub mod spatial;

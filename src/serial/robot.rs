@@ -15,6 +15,10 @@
 //!   Newton–Euler at rest (every body then has the base's fictitious
 //!   upward acceleration).
 //!
+//! The pass is written once, over any number type, in `kernel.rs`: on
+//! `f64` here, on four lanes at once for the engine's batches, with the
+//! same bits in each lane.
+//!
 //! The full recursive Newton–Euler algorithm [`SerialRobot::inverse_dynamics`]
 //! is written separately in body frames with Plücker transforms, so that
 //! `τ = M q̈ + C q̇ + g` checks one algorithm against another.
@@ -22,8 +26,9 @@
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use super::chain::{Chain, Placement};
+use super::kernel::{self, Bodies, Frame, M3, Structure, V3};
 use super::params::{BODY_VALUES, VALUES_PER_JOINT};
-use super::spatial::{Force, Motion, Plucker, RigidInertia, axis_rotation, cross_force, cross_motion, spatial_inertia};
+use super::spatial::{Force, Motion, Plucker, axis_rotation, cross_force, cross_motion, spatial_inertia};
 
 /// Default gravity (m/s²) in the base frame: −9.81 along z.
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -57,6 +62,8 @@ pub struct SerialRobot<const N: usize> {
     limits: [(f64, f64); N],
     tip: Placement,
     gravity: Vector3<f64>,
+    /// What `dynamics` needs of the joints, derived from the fields above.
+    structure: Structure<N>,
 }
 
 impl<const N: usize> SerialRobot<N> {
@@ -82,7 +89,28 @@ impl<const N: usize> SerialRobot<N> {
             limits: std::array::from_fn(|i| j[i].limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY))),
             tip: chain.tip,
             gravity,
+            structure: Structure::new(
+                std::array::from_fn(|i| m3(&j[i].origin.rotation)),
+                std::array::from_fn(|i| v3(&j[i].axis)),
+                std::array::from_fn(|i| j[i].kind.is_prismatic()),
+                v3(&gravity),
+            ),
         })
+    }
+
+    /// What the random-variable model draws of this robot, as the dynamics kernel takes it.
+    pub(crate) fn bodies(&self) -> Bodies<f64, N> {
+        Bodies {
+            origin: self.origin_position.map(|p| v3(&p)),
+            mass: self.mass,
+            com: self.com.map(|c| v3(&c)),
+            inertia: self.inertia.map(|i| [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]]),
+        }
+    }
+
+    /// The joints' shared structure, as the dynamics kernel takes it.
+    pub(crate) fn structure(&self) -> &Structure<N> {
+        &self.structure
     }
 
     pub fn gravity(&self) -> Vector3<f64> {
@@ -129,74 +157,10 @@ impl<const N: usize> SerialRobot<N> {
         Some(robot)
     }
 
-    /// The frame of body `i` in the base frame after joint `i` moved by `q`.
-    fn body_placement(&self, parent: &Placement, i: usize, q: f64) -> (Placement, Vector3<f64>) {
-        let joint = parent.then(&Placement { position: self.origin_position[i], rotation: self.origin_rotation[i] });
-        let axis = joint.rotation * self.axis[i];
-        let body = if self.prismatic[i] {
-            Placement { position: joint.position + axis * q, rotation: joint.rotation }
-        } else {
-            Placement { position: joint.position, rotation: joint.rotation * axis_rotation(&self.axis[i], q) }
-        };
-        (body, axis)
-    }
-
-    /// Motion subspaces, base-frame spatial inertias and body velocities.
-    fn kinematics(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> ([Motion; N], [RigidInertia; N], [Motion; N]) {
-        let mut s = [Motion::zeros(); N];
-        let mut inertia = [RigidInertia::zero(); N];
-        let mut v = [Motion::zeros(); N];
-        let mut frame = Placement::identity();
-        let mut velocity = Motion::zeros();
-        for i in 0..N {
-            let (body, axis) = self.body_placement(&frame, i, q[i]);
-            // Rotation about an axis through the joint origin moves the
-            // base origin's point at `origin × axis`.
-            let joint_origin = frame.position + frame.rotation * self.origin_position[i];
-            s[i] = if self.prismatic[i] {
-                Motion::new(0.0, 0.0, 0.0, axis.x, axis.y, axis.z)
-            } else {
-                let u = joint_origin.cross(&axis);
-                Motion::new(axis.x, axis.y, axis.z, u.x, u.y, u.z)
-            };
-            let com = body.position + body.rotation * self.com[i];
-            let rotated = body.rotation * self.inertia[i] * body.rotation.transpose();
-            inertia[i] = RigidInertia::new(self.mass[i], &com, &rotated);
-            velocity += s[i] * qd[i];
-            v[i] = velocity;
-            frame = body;
-        }
-        (s, inertia, v)
-    }
-
-    /// M(q), C(q, q̇) and g(q) in one pass.
+    /// M(q), C(q, q̇) and g(q) in one pass (the kernel in `serial/kernel.rs`).
     pub fn dynamics(&self, q: &SVector<f64, N>, qd: &SVector<f64, N>) -> Dynamics<N> {
-        let (s, inertia, v) = self.kinematics(q, qd);
-        let a_g = Motion::new(0.0, 0.0, 0.0, -self.gravity.x, -self.gravity.y, -self.gravity.z);
-        let mut m = SMatrix::<f64, N, N>::zeros();
-        let mut c = SMatrix::<f64, N, N>::zeros();
-        let mut g = SVector::<f64, N>::zeros();
-        let sd: [Motion; N] = std::array::from_fn(|j| cross_motion(&v[j], &s[j]));
-        let mut composite = RigidInertia::zero();
-        let mut composite_b = Matrix6::zeros();
-        for i in (0..N).rev() {
-            composite += inertia[i];
-            composite_b += inertia[i].coriolis_factor(&v[i]);
-            let f = composite.apply(&s[i]);
-            let bt = composite_b.tr_mul(&s[i]);
-            let upper = composite.apply(&sd[i]) + composite_b * s[i];
-            for j in 0..=i {
-                let mij = f.dot(&s[j]);
-                m[(i, j)] = mij;
-                m[(j, i)] = mij;
-                c[(i, j)] = f.dot(&sd[j]) + bt.dot(&s[j]);
-            }
-            for k in 0..i {
-                c[(k, i)] = s[k].dot(&upper);
-            }
-            g[i] = f.dot(&a_g);
-        }
-        Dynamics { m, c, g }
+        let d = kernel::dynamics(&self.structure, &self.bodies(), &(*q).into(), &(*qd).into());
+        Dynamics { m: SMatrix::from_fn(|r, c| d.m[r][c]), c: SMatrix::from_fn(|r, c| d.c[r][c]), g: SVector::from(d.g) }
     }
 
     pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
@@ -268,11 +232,8 @@ impl<const N: usize> SerialRobot<N> {
 
     /// The tip link's origin in the base frame (m).
     pub fn tip_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        let mut frame = Placement::identity();
-        for i in 0..N {
-            frame = self.body_placement(&frame, i, q[i]).0;
-        }
-        frame.then(&self.tip).position
+        let frame = self.frames(q).last().copied().unwrap_or_else(Frame::base);
+        Vector3::from(frame.point(&v3(&self.tip.position)))
     }
 
     /// Mass of the moving bodies (kg).
@@ -283,13 +244,21 @@ impl<const N: usize> SerialRobot<N> {
     /// Centre of mass of the moving bodies in the base frame (m): with
     /// [`Self::total_mass`], the potential energy `−m gravity · com`.
     pub fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        let mut frame = Placement::identity();
-        let mut moment = Vector3::zeros();
-        for i in 0..N {
-            frame = self.body_placement(&frame, i, q[i]).0;
-            moment += (frame.position + frame.rotation * self.com[i]) * self.mass[i];
-        }
+        let frames = self.frames(q);
+        let moment: Vector3<f64> =
+            (0..N).map(|i| Vector3::from(frames[i].point(&v3(&self.com[i]))) * self.mass[i]).sum();
         moment / self.total_mass()
+    }
+
+    /// Every body's frame in the base frame at `q`.
+    fn frames(&self, q: &SVector<f64, N>) -> [Frame<f64>; N] {
+        let mut frames = [Frame::base(); N];
+        let mut parent = Frame::base();
+        for (i, frame) in frames.iter_mut().enumerate() {
+            parent = kernel::joint_step(&self.structure, i, &parent, &v3(&self.origin_position[i]), q[i]).2;
+            *frame = parent;
+        }
+        frames
     }
 
     /// Position limits per joint (lower, upper); infinite where unlimited.
@@ -302,4 +271,12 @@ impl<const N: usize> SerialRobot<N> {
     pub fn feasible(&self, q: &SVector<f64, N>) -> bool {
         q.iter().zip(&self.limits).all(|(&x, &(lo, hi))| x.is_finite() && x >= lo && x <= hi)
     }
+}
+
+fn v3(v: &Vector3<f64>) -> V3<f64> {
+    [v.x, v.y, v.z]
+}
+
+fn m3(m: &Matrix3<f64>) -> M3<f64> {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
