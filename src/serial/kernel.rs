@@ -15,6 +15,8 @@
 //! block that is a symmetric matrix minus a cross-product matrix. Twelve
 //! numbers per body instead of thirty-six, and no 6 × 6 product.
 
+use std::ops::Mul;
+
 use crate::lanes::{LANES, Lanes, Real};
 
 /// A 3-vector.
@@ -78,7 +80,7 @@ pub struct Bodies<R, const N: usize> {
 impl<const N: usize> Bodies<Lanes, N> {
     /// The bodies of `LANES` robots side by side, lane `j` robot `j`.
     pub fn gather(robots: [&Bodies<f64, N>; LANES]) -> Bodies<Lanes, N> {
-        let lanes = |f: &dyn Fn(&Bodies<f64, N>) -> f64| Lanes(robots.map(|b| f(b)));
+        let lanes = |f: &dyn Fn(&Bodies<f64, N>) -> f64| Lanes(robots.map(f));
         Bodies {
             origin: std::array::from_fn(|i| std::array::from_fn(|k| lanes(&|b| b.origin[i][k]))),
             mass: std::array::from_fn(|i| lanes(&|b| b.mass[i])),
@@ -222,9 +224,9 @@ pub fn joint_step<R: Real, const N: usize>(
     q: R,
 ) -> (V3<R>, V3<R>, Frame<R>) {
     let joint = parent.point(origin);
-    let axis = mul_vec_f(&parent.rotation, &structure.axis[i]);
+    let axis = mul_vec(&parent.rotation, &structure.axis[i]);
     let body = if structure.prismatic[i] {
-        Frame { position: add(&joint, &scale(&axis, q)), rotation: mul_f(&parent.rotation, &structure.rotation[i]) }
+        Frame { position: add(&joint, &scale(&axis, q)), rotation: mul(&parent.rotation, &structure.rotation[i]) }
     } else {
         let (sin, cos) = q.sin_cos();
         let versine = R::splat(1.0) - cos;
@@ -305,7 +307,7 @@ pub fn dynamics<R: Real, const N: usize>(
         for k in 0..i {
             c[k][i] = dot(&sw[k], &upper_w) + dot(&sv[k], &upper_v);
         }
-        g[i] = dot_f(&fv, &structure.lift);
+        g[i] = dot(&fv, &structure.lift);
     }
     Matrices { m, c, g }
 }
@@ -374,13 +376,10 @@ fn scale<R: Real>(a: &V3<R>, s: R) -> V3<R> {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 
+/// `a · b`; here and below, the right-hand side is either numbers of the
+/// batch or shared `f64`s (the structure's).
 #[inline(always)]
-fn dot<R: Real>(a: &V3<R>, b: &V3<R>) -> R {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline(always)]
-fn dot_f<R: Real>(a: &V3<R>, b: &V3<f64>) -> R {
+fn dot<R: Real + Mul<B, Output = R>, B: Copy>(a: &V3<R>, b: &V3<B>) -> R {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
@@ -393,28 +392,12 @@ fn cross<R: Real>(a: &V3<R>, b: &V3<R>) -> V3<R> {
 // does not always inline: a call out of the kernel would leave its wide build.
 
 #[inline(always)]
-fn mul_vec<R: Real>(m: &M3<R>, v: &V3<R>) -> V3<R> {
+fn mul_vec<R: Real + Mul<B, Output = R>, B: Copy>(m: &M3<R>, v: &V3<B>) -> V3<R> {
     [dot(&m[0], v), dot(&m[1], v), dot(&m[2], v)]
 }
 
 #[inline(always)]
-fn mul_vec_f<R: Real>(m: &M3<R>, v: &V3<f64>) -> V3<R> {
-    [dot_f(&m[0], v), dot_f(&m[1], v), dot_f(&m[2], v)]
-}
-
-#[inline(always)]
-fn mul<R: Real>(a: &M3<R>, b: &M3<R>) -> M3<R> {
-    let mut out = [[R::zero(); 3]; 3];
-    for r in 0..3 {
-        for c in 0..3 {
-            out[r][c] = a[r][0] * b[0][c] + a[r][1] * b[1][c] + a[r][2] * b[2][c];
-        }
-    }
-    out
-}
-
-#[inline(always)]
-fn mul_f<R: Real>(a: &M3<R>, b: &M3<f64>) -> M3<R> {
+fn mul<R: Real + Mul<B, Output = R>, B: Copy>(a: &M3<R>, b: &M3<B>) -> M3<R> {
     let mut out = [[R::zero(); 3]; 3];
     for r in 0..3 {
         for c in 0..3 {
