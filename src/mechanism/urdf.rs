@@ -22,7 +22,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use super::{Batched, Domain, Dynamics, Mechanism, ParamDef, Reduced, ReducedBatch};
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
-use crate::serial::kernel::{self, Bodies};
+use crate::serial::kernel::{self, Bodies, Matrices};
 use crate::serial::params::VALUES_PER_JOINT;
 use crate::serial::{Chain, Dispersions, JointKind, ParamKind, SerialError, SerialRobot};
 
@@ -273,6 +273,18 @@ impl<const N: usize> Serial<N> {
     fn bodies_of(&self, drawn: &Drawn<N>) -> Bodies<f64, N> {
         drawn.robot.as_ref().unwrap_or(&self.robot).bodies()
     }
+
+    /// M, C + D and g of `bodies` at `(z, zd)`: the one computation behind
+    /// [`Dynamics::reduced_with`] and [`Batched::reduced_batch`], so that a
+    /// lane holds the scalar call's bits by construction.
+    #[inline(always)]
+    fn damped<R: Real>(&self, bodies: &Bodies<R, N>, z: &[R; N], zd: &[R; N]) -> Matrices<R, N> {
+        let mut d = kernel::dynamics(self.robot.structure(), bodies, z, zd);
+        for (i, damping) in self.robot.damping_values().iter().enumerate() {
+            d.c[i][i] += R::splat(*damping);
+        }
+        d
+    }
 }
 
 impl<const N: usize> Dynamics<N> for Serial<N> {
@@ -297,12 +309,13 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
 
     fn reduced_with(&self, p: &Drawn<N>, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
         let robot = p.robot.as_ref()?;
-        let d = robot.dynamics(z, zd);
-        let mut c = d.c;
-        for (i, damping) in self.robot.damping().diagonal().iter().enumerate() {
-            c[(i, i)] += damping;
-        }
-        Some(Reduced { m: d.m, c, e: robot.input_matrix(), g: d.g })
+        let d = self.damped(&robot.bodies(), &(*z).into(), &(*zd).into());
+        Some(Reduced {
+            m: SMatrix::from_fn(|r, c| d.m[r][c]),
+            c: SMatrix::from_fn(|r, c| d.c[r][c]),
+            e: robot.input_matrix(),
+            g: SVector::from(d.g),
+        })
     }
 
     fn input_matrix_with(&self, p: &Drawn<N>, _z: &SVector<f64, N>) -> Option<SMatrix<f64, N, N>> {
@@ -348,14 +361,9 @@ impl<const N: usize> Batched<N> for Serial<N> {
 
     #[inline(always)]
     fn reduced_batch(&self, p: &DrawnBatch<N>, z: &[Lanes; N], zd: &[Lanes; N]) -> ReducedBatch<N> {
-        let d = kernel::dynamics(self.robot.structure(), &p.bodies, z, zd);
-        let mut c = d.c;
-        let damping = self.robot.damping();
-        for (i, row) in c.iter_mut().enumerate() {
-            row[i] += Lanes::splat(damping[(i, i)]);
-        }
+        let d = self.damped(&p.bodies, z, zd);
         let (e, closes) = self.input_matrix_batch(p, z);
-        ReducedBatch { m: d.m, c, e, g: d.g, closes }
+        ReducedBatch { m: d.m, c: d.c, e, g: d.g, closes }
     }
 
     #[inline(always)]

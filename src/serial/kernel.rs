@@ -409,41 +409,84 @@ fn mul<R: Real + Mul<B, Output = R>, B: Copy>(a: &M3<R>, b: &M3<B>) -> M3<R> {
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::{Matrix3, Vector3, Vector6};
+    use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
     use super::*;
-    use crate::serial::spatial::{RigidInertia, coriolis_factor};
+    use crate::serial::spatial::{
+        Motion, coriolis_factor, cross_force, cross_force_matrix, cross_motion_matrix, spatial_inertia,
+    };
 
-    /// The blocks of [`Factor`] are the 6 × 6 formula's, the two zero blocks included.
+    const MASS: f64 = 2.0;
+    const COM: [f64; 3] = [0.3, -0.1, 0.2];
+    /// xx, yy, zz, xy, xz, yz, about the centre of mass.
+    const INERTIA: Sym3<f64> = [0.03, 0.025, 0.01, 0.001, -0.002, 0.003];
+
+    fn body() -> Inertia<f64> {
+        about_origin(MASS, &COM, &INERTIA)
+    }
+
+    fn matrix3(m: &M3<f64>) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| m[r][c])
+    }
+
+    fn blocks(
+        top_left: Matrix3<f64>,
+        top_right: Matrix3<f64>,
+        bottom_left: Matrix3<f64>,
+        bottom_right: Matrix3<f64>,
+    ) -> Matrix6<f64> {
+        let mut x = Matrix6::zeros();
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&top_left);
+        x.fixed_view_mut::<3, 3>(0, 3).copy_from(&top_right);
+        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&bottom_left);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&bottom_right);
+        x
+    }
+
+    /// `[[ibar, h×], [h×ᵀ, m 1]]`.
+    fn inertia_matrix(i: &Inertia<f64>) -> Matrix6<f64> {
+        let h = matrix3(&skew(&i.h));
+        blocks(matrix3(&full(&i.ibar)), h, h.transpose(), Matrix3::identity() * i.mass)
+    }
+
+    /// `[[sym − n×, 0], [−f×, 0]]`.
+    fn factor_matrix(b: &Factor<f64>) -> Matrix6<f64> {
+        let top_left = matrix3(&full(&b.sym)) - matrix3(&skew(&b.n));
+        blocks(top_left, Matrix3::zeros(), -matrix3(&skew(&b.f)), Matrix3::zeros())
+    }
+
+    fn angular(x: &Motion) -> V3<f64> {
+        [x[0], x[1], x[2]]
+    }
+
+    fn linear(x: &Motion) -> V3<f64> {
+        [x[3], x[4], x[5]]
+    }
+
+    /// The ten-number inertia about the origin (parallel axes) is the 6 × 6 one.
     #[test]
-    fn the_factor_blocks_are_the_six_by_six_coriolis_factor() {
-        let com = Vector3::new(0.1, -0.3, 0.7);
-        let inertia = Matrix3::new(0.9, 0.1, -0.2, 0.1, 0.7, 0.05, -0.2, 0.05, 0.5);
-        let body = RigidInertia::new(2.5, &com, &inertia);
-        let v = Vector6::new(0.3, -1.1, 0.4, 0.8, 0.2, -0.6);
-        let reference = coriolis_factor(&body.matrix(), &v);
-        let ibar = body.ibar;
-        let ours = Factor::of(
-            &Inertia {
-                mass: body.mass,
-                h: [body.h.x, body.h.y, body.h.z],
-                ibar: [ibar[(0, 0)], ibar[(1, 1)], ibar[(2, 2)], ibar[(0, 1)], ibar[(0, 2)], ibar[(1, 2)]],
-            },
-            &[v[0], v[1], v[2]],
-            &[v[3], v[4], v[5]],
-        );
-        let sym = full(&ours.sym);
-        let n = skew(&ours.n);
-        let f = skew(&ours.f);
-        for r in 0..3 {
-            for c in 0..3 {
-                let close =
-                    |a: f64, b: f64, block: &str| assert!((a - b).abs() < 1e-12, "{block} ({r}, {c}): {a} vs {b}");
-                close(reference[(r, c)], sym[r][c] - n[r][c], "top-left");
-                close(reference[(r, c + 3)], 0.0, "top-right");
-                close(reference[(r + 3, c)], -f[r][c], "bottom-left");
-                close(reference[(r + 3, c + 3)], 0.0, "bottom-right");
-            }
-        }
+    fn the_ten_number_inertia_is_the_six_by_six_one() {
+        let i = body();
+        let full_matrix = spatial_inertia(MASS, &Vector3::from(COM), &matrix3(&full(&INERTIA)));
+        assert!((inertia_matrix(&i) - full_matrix).amax() < 1e-15);
+        let x = Motion::new(0.3, -1.0, 0.7, 0.2, 0.5, -0.4);
+        let (n, f) = i.apply(&angular(&x), &linear(&x));
+        assert!((Vector6::new(n[0], n[1], n[2], f[0], f[1], f[2]) - full_matrix * x).amax() < 1e-15);
+    }
+
+    /// The blocks of [`Factor`] are the 6 × 6 formula's, the two zero
+    /// blocks included, with the properties the Christoffel matrix needs.
+    #[test]
+    fn the_block_coriolis_factor_is_the_six_by_six_formula() {
+        let i = body();
+        let v = Motion::new(0.3, -1.0, 0.7, 0.2, 0.5, -0.4);
+        let b = factor_matrix(&Factor::of(&i, &angular(&v), &linear(&v)));
+        let inertia = inertia_matrix(&i);
+        assert!((b - coriolis_factor(&inertia, &v)).amax() < 1e-14);
+        // B v is the bias force v ×* I v.
+        assert!((b * v - cross_force(&v, &(inertia * v))).amax() < 1e-14);
+        // B + Bᵀ = v ×* I − I v ×.
+        let rate = cross_force_matrix(&v) * inertia - inertia * cross_motion_matrix(&v);
+        assert!((b + b.transpose() - rate).amax() < 1e-14);
     }
 }

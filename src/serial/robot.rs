@@ -230,6 +230,11 @@ impl<const N: usize> SerialRobot<N> {
         SMatrix::from_diagonal(&SVector::from(self.damping))
     }
 
+    /// The diagonal of [`Self::damping`] (N m s/rad, N s/m).
+    pub(crate) fn damping_values(&self) -> &[f64; N] {
+        &self.damping
+    }
+
     /// The tip link's origin in the base frame (m).
     pub fn tip_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
         let frame = self.frames(q).last().copied().unwrap_or_else(Frame::base);

@@ -92,84 +92,12 @@ pub fn spatial_inertia(mass: f64, com: &Vector3<f64>, inertia: &Matrix3<f64>) ->
 
 /// The body's share of the Christoffel-consistent Coriolis factorization,
 /// written with 6 x 6 products: `B(I, v) = ½ (v ×* I − I v × + (I v) ×̄)`
-/// (Echeandia and Wensing, 2021). [`RigidInertia::coriolis_factor`] is the
-/// same matrix from its 3 x 3 blocks; this form is the reference it is
-/// tested against.
+/// (Echeandia and Wensing, 2021). The dynamics kernel (`kernel.rs`) keeps
+/// the same matrix by its nonzero 3 x 3 blocks; this form is the reference
+/// they are tested against.
 pub fn coriolis_factor(inertia: &Matrix6<f64>, v: &Motion) -> Matrix6<f64> {
     let iv = inertia * v;
     (cross_force_matrix(v) * inertia - inertia * cross_motion_matrix(v) + cross_bar_matrix(&iv)) * 0.5
-}
-
-/// A rigid body's spatial inertia about a frame's origin, by its ten
-/// numbers: mass `m` (kg), first moment `h = m c` (kg m, c the centre of
-/// mass) and rotational inertia about the origin `ibar` (kg m²). As a
-/// matrix it is `[[ibar, h×], [h×ᵀ, m 1]]`; composites are sums.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RigidInertia {
-    pub mass: f64,
-    pub h: Vector3<f64>,
-    pub ibar: Matrix3<f64>,
-}
-
-impl RigidInertia {
-    pub fn zero() -> RigidInertia {
-        RigidInertia { mass: 0.0, h: Vector3::zeros(), ibar: Matrix3::zeros() }
-    }
-
-    /// A body of `mass` (kg) with centre of mass `com` (m) and rotational
-    /// inertia `inertia` about it (kg m²), all in the frame.
-    pub fn new(mass: f64, com: &Vector3<f64>, inertia: &Matrix3<f64>) -> RigidInertia {
-        let c = skew(com);
-        // Parallel-axis theorem: I_O = I_c + m c× c×ᵀ.
-        RigidInertia { mass, h: com * mass, ibar: inertia - c * c * mass }
-    }
-
-    /// `I x`: the momentum of motion `x`.
-    pub fn apply(&self, x: &Motion) -> Force {
-        let (w, u) = (angular(x), linear(x));
-        join(&(self.ibar * w + self.h.cross(&u)), &(u * self.mass - self.h.cross(&w)))
-    }
-
-    pub fn matrix(&self) -> Matrix6<f64> {
-        let h = skew(&self.h);
-        let mut x = Matrix6::zeros();
-        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.ibar);
-        x.fixed_view_mut::<3, 3>(0, 3).copy_from(&h);
-        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&h.transpose());
-        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * self.mass));
-        x
-    }
-
-    /// `B(I, v) = ½ (v ×* I − I v × + (I v) ×̄)`, the body's share of the
-    /// Christoffel Coriolis matrix. `B v = v ×* I v` gives the Newton–Euler
-    /// bias force and `B + Bᵀ = v ×* I − I v ×` is the rate of change of a
-    /// fixed-frame inertia, which is what makes `Ṁ − 2C` skew. Written from
-    /// the 3 x 3 blocks, where the products of cross-product matrices
-    /// collapse (`[a×, b×] = (a × b)×`), at about a fifth of the 6 x 6 cost.
-    pub fn coriolis_factor(&self, v: &Motion) -> Matrix6<f64> {
-        let (w, u) = (angular(v), linear(v));
-        let f = self.apply(v);
-        let (n, fl) = (angular(&f), linear(&f));
-        let wa = skew(&w) * self.ibar;
-        let uh = u * self.h.transpose();
-        let top_left =
-            wa + wa.transpose() - uh - uh.transpose() + Matrix3::identity() * (2.0 * u.dot(&self.h)) - skew(&n);
-        let commutator = skew(&w.cross(&self.h)) + skew(&u) * self.mass;
-        let fx = skew(&fl);
-        let mut x = Matrix6::zeros();
-        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&(top_left * 0.5));
-        x.fixed_view_mut::<3, 3>(0, 3).copy_from(&((commutator - fx) * 0.5));
-        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&((-commutator - fx) * 0.5));
-        x
-    }
-}
-
-impl std::ops::AddAssign for RigidInertia {
-    fn add_assign(&mut self, other: RigidInertia) {
-        self.mass += other.mass;
-        self.h += other.h;
-        self.ibar += other.ibar;
-    }
 }
 
 /// A Plücker transform `ᴮX_A` from frame A to frame B: `rotation` takes A
@@ -230,34 +158,6 @@ pub fn rpy_rotation(rpy: &Vector3<f64>) -> Matrix3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn body() -> RigidInertia {
-        let inertia = Matrix3::new(0.03, 0.001, -0.002, 0.001, 0.025, 0.003, -0.002, 0.003, 0.01);
-        RigidInertia::new(2.0, &Vector3::new(0.3, -0.1, 0.2), &inertia)
-    }
-
-    #[test]
-    fn the_ten_number_inertia_is_the_six_by_six_one() {
-        let i = body();
-        let inertia = Matrix3::new(0.03, 0.001, -0.002, 0.001, 0.025, 0.003, -0.002, 0.003, 0.01);
-        let full = spatial_inertia(2.0, &Vector3::new(0.3, -0.1, 0.2), &inertia);
-        assert!((i.matrix() - full).amax() < 1e-15);
-        let x = Motion::new(0.3, -1.0, 0.7, 0.2, 0.5, -0.4);
-        assert!((i.apply(&x) - full * x).amax() < 1e-15);
-    }
-
-    #[test]
-    fn the_block_coriolis_factor_is_the_six_by_six_formula() {
-        let i = body();
-        let v = Motion::new(0.3, -1.0, 0.7, 0.2, 0.5, -0.4);
-        let b = i.coriolis_factor(&v);
-        assert!((b - coriolis_factor(&i.matrix(), &v)).amax() < 1e-14);
-        // B v is the bias force v ×* I v.
-        assert!((b * v - cross_force(&v, &i.apply(&v))).amax() < 1e-14);
-        // B + Bᵀ = v ×* I − I v ×.
-        let rate = cross_force_matrix(&v) * i.matrix() - i.matrix() * cross_motion_matrix(&v);
-        assert!((b + b.transpose() - rate).amax() < 1e-14);
-    }
 
     #[test]
     fn cross_products_match_their_matrices_and_are_dual() {
