@@ -5,16 +5,22 @@
 //! two-link arm and the 7-joint Panda of examples/robots/; the random-matrix
 //! series' sample-steps per second per core for both (on 1 and 2 threads,
 //! with the parallel efficiency at 10³ samples); and the wall time of the
-//! Panda's compare study of 500 samples × 1,201 steps on 2 threads. Every
+//! Panda's compare study of 500 samples × 1,201 steps on 2 threads; and the
+//! time of the germ draws alone in one Panda random-matrix sample-step. Every
 //! figure is the median of several runs; `quick` shrinks every size so that
-//! CI can run it as a smoke test.
+//! CI can run it as a smoke test, and `series` runs the random-matrix
+//! series' table alone (what a profile of the hot loop wants).
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use nalgebra::{SVector, Vector3};
+use rmuq::Simd;
+use rmuq::lanes::LANES;
+use rmuq::rng;
 use rmuq::serial::{Chain, SerialRobot};
 use rmuq::study::Sigma;
+use rmuq::wishart::{Ensemble, Germ, GermFactor, GravityGerm};
 use rmuq::{Plan, Study};
 
 mod timing;
@@ -59,6 +65,38 @@ fn dynamics_ns<const N: usize>(robot: &SerialRobot<N>, sizes: &Sizes) -> f64 {
     median(runs)
 }
 
+/// Median nanoseconds per sample of the germs one random-matrix step of the
+/// Panda draws (Wishart germs of M, C and E, 7 × 7, and the gravity germ's
+/// diagonal), drawn four samples at a time as the engine draws them: the
+/// part of a random-matrix sample-step that no change of the robot's code
+/// can remove.
+fn germ_draws_ns(sizes: &Sizes) -> f64 {
+    let key = rng::key(7, rng::Purpose::RandomMatrix);
+    let germs = [0.1, 0.2, 0.05].map(|sigma| Germ::<7>::new(Ensemble::Optimal, sigma));
+    let gravity = GravityGerm::new(0.05);
+    let mut batch = GermFactor::<7>::unit_lanes();
+    let runs = (0..sizes.runs)
+        .map(|_| {
+            let started = Instant::now();
+            for k in 0..sizes.calls {
+                let mut streams = rng::streams(&key, [0, 1, 2, 3], k as u64);
+                Simd::Auto.run(
+                    #[inline(always)]
+                    || {
+                        for germ in &germs {
+                            germ.draw_lanes(&mut streams, &mut batch);
+                            black_box(&batch);
+                        }
+                        black_box(gravity.draw_lanes::<7>(&mut streams));
+                    },
+                );
+            }
+            started.elapsed().as_secs_f64() * 1e9 / (sizes.calls * LANES) as f64
+        })
+        .collect();
+    median(runs)
+}
+
 /// An example study with its robot's text inline (as the CLI sends it), of
 /// `model` with `samples` samples; `constant` replaces the calibrated
 /// dispersions by the constants a random-matrix rate is measured with.
@@ -82,6 +120,7 @@ fn example(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool) ->
 
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
+    let series_only = std::env::args().any(|a| a == "series");
     let sizes = if quick {
         Sizes { runs: 1, calls: 1_000, samples: 10, compare_samples: 5 }
     } else {
@@ -89,10 +128,16 @@ fn main() {
     };
     println!("load at the start: {}\n", timing::load());
 
-    println!("| robot | joints | ns per (M, C, g) |");
+    if !series_only {
+        println!("| robot | joints | ns per (M, C, g) |");
+        println!("|---|---|---|");
+        println!("| planar2r | 2 | {:.0} |", dynamics_ns(&robot::<2>(PLANAR2R_URDF), &sizes));
+        println!("| panda | 7 | {:.0} |\n", dynamics_ns(&robot::<7>(PANDA_URDF), &sizes));
+    }
+    let germs = germ_draws_ns(&sizes);
+    println!("| panda germs of one random-matrix sample-step | ns | the rate they alone allow (sample-steps/s) |");
     println!("|---|---|---|");
-    println!("| planar2r | 2 | {:.0} |", dynamics_ns(&robot::<2>(PLANAR2R_URDF), &sizes));
-    println!("| panda | 7 | {:.0} |\n", dynamics_ns(&robot::<7>(PANDA_URDF), &sizes));
+    println!("| M, C, E (7 x 7 Wishart) and g (diagonal) | {germs:.0} | {:.3e} |\n", 1e9 / germs);
 
     println!(
         "| random_matrix series | samples x steps | 1 thread (sample-steps/s) | 2 threads (sample-steps/s) | parallel efficiency |"
@@ -114,6 +159,9 @@ fn main() {
         );
     }
     println!();
+    if series_only {
+        return;
+    }
 
     let plan = example(PANDA, PANDA_URDF, "compare", sizes.compare_samples, false);
     println!("| panda compare study | 1 thread (s) | 2 threads (s) |");

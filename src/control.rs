@@ -55,17 +55,43 @@ pub fn pd_demand<T: Real, const N: usize>(kp: &[f64; N], kd: &[f64; N], error: &
     std::array::from_fn(|i| error_rate[i] * kd[i] + error[i] * kp[i])
 }
 
-/// The torques `E~^-1 demand` on the nominal model and the 1-norm condition
-/// number of the nominal `E~` (a by-product of its inverse), with whether
-/// the nominal `E~` is regular: every control law ends here.
+/// What every control law needs of the nominal input matrix `E~`: its
+/// factors, its inverse, its 1-norm condition number (a by-product of the
+/// inverse) and whether it is regular. Worked out at every step, or once
+/// per run where `E~` does not depend on the state (a serial robot's `B`).
+#[derive(Clone, Copy, Debug)]
+pub struct NominalInput<const N: usize, T: Real = f64> {
+    pub lu: Lu<N, T>,
+    inverse: Square<T, N>,
+    pub cond: T,
+    pub regular: T::Mask,
+}
+
+impl<const N: usize, T: Real> NominalInput<N, T> {
+    /// The input matrix `e`, with its factors `e_lu`.
+    #[inline(always)]
+    pub fn of(e_lu: Lu<N, T>, e: &Square<T, N>) -> NominalInput<N, T> {
+        let (inverse, regular) = e_lu.inverse_rows();
+        NominalInput { lu: e_lu, inverse, cond: norm1_rows(e) * norm1_rows(&inverse), regular }
+    }
+
+    /// The torques `E~^-1 demand` on the nominal model: every control law ends here.
+    #[inline(always)]
+    pub fn torques(&self, demand: &[T; N]) -> [T; N] {
+        mul_rows(&self.inverse, demand)
+    }
+}
+
+/// The torques `E~^-1 demand` on the nominal model and cond(E~), with
+/// whether the nominal `E~` is regular (see [`NominalInput`]).
 #[inline(always)]
 pub fn through_input<T: Real, const N: usize>(
     e_lu: &Lu<N, T>,
     e: &Square<T, N>,
     demand: &[T; N],
 ) -> ([T; N], T, T::Mask) {
-    let (inverse, regular) = e_lu.inverse_rows();
-    (mul_rows(&inverse, demand), norm1_rows(e) * norm1_rows(&inverse), regular)
+    let input = NominalInput::of(*e_lu, e);
+    (input.torques(demand), input.cond, input.regular)
 }
 
 /// The PD law on the nominal model, `tau = E~^-1 (Kd edot + Kp e)`, with

@@ -104,6 +104,8 @@ pub trait Real:
     /// Whether `self != 0`.
     fn nonzero(self) -> Self::Mask;
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// Whether `mask` holds in every lane.
+    fn every(mask: Self::Mask) -> bool;
     fn all() -> Self::Mask;
     fn none() -> Self::Mask;
     fn abs(self) -> Self;
@@ -147,6 +149,10 @@ impl Real for f64 {
     #[inline(always)]
     fn and(a: bool, b: bool) -> bool {
         a & b
+    }
+    #[inline(always)]
+    fn every(mask: bool) -> bool {
+        mask
     }
     #[inline(always)]
     fn all() -> bool {
@@ -262,6 +268,10 @@ impl Real for Lanes {
     #[inline(always)]
     fn and(a: [bool; LANES], b: [bool; LANES]) -> [bool; LANES] {
         std::array::from_fn(|i| a[i] & b[i])
+    }
+    #[inline(always)]
+    fn every(mask: [bool; LANES]) -> bool {
+        mask.iter().all(|&m| m)
     }
     #[inline(always)]
     fn all() -> [bool; LANES] {

@@ -384,3 +384,39 @@ fn a_urdf_robots_batch_gives_each_lane_its_own_bits() {
         }
     }
 }
+
+/// A URDF robot's metrics of four states at once (one forward pass over the
+/// lanes) are each state's own bits, and its input matrix, which the engine
+/// works out once per run because `input_is_constant`, is the same at
+/// every state and for every drawn robot.
+#[test]
+fn a_urdf_robots_batched_metrics_and_constant_input_hold_lane_by_lane() {
+    let panda = panda();
+    let nominal = panda.params(&panda.nominal_values());
+    let base = panda.prepare(&nominal, None);
+    let target = panda.target(&nominal, &[0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4].into());
+    assert!(panda.input_is_constant());
+    let (e_at_rest, _) = panda.input_matrix_batch(&panda.batch([&base; LANES]), &[Lanes::splat(0.0); 7]);
+    let mut rng = rng::stream(&rng::key(19, Purpose::Parametric), 0, 0);
+    for round in 0..100 {
+        // Angles over several turns, so that the sines and cosines leave the first quadrant.
+        let states: [[f64; 7]; LANES] = std::array::from_fn(|_| std::array::from_fn(|_| 4.0 * normal(&mut rng)));
+        let z = lanes(&states);
+        let mut values = [[f64::NAN; 9]; LANES];
+        panda.metrics_batch(&nominal, &target, &z, values.each_mut().map(|v| &mut v[..]));
+        for l in 0..LANES {
+            let mut one = [0.0; 9];
+            panda.metrics(&nominal, &target, &states[l].into(), &mut one);
+            assert_eq!(values[l].map(bits), one.map(bits), "metrics, round {round}, lane {l}");
+        }
+        let mut p = nominal.clone();
+        for (i, std) in panda.std_values().into_iter().enumerate() {
+            p[i] += std * normal(&mut rng);
+        }
+        let drawn = panda.prepare(&p, None);
+        let (e, _) = panda.input_matrix_batch(&panda.batch([&drawn; LANES]), &z);
+        for l in 0..LANES {
+            assert_lane(&e, l, &std::array::from_fn(|r| std::array::from_fn(|c| e_at_rest[r][c].0[l])), "E~");
+        }
+    }
+}

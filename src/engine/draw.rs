@@ -67,20 +67,14 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
     /// gravity germ from its own stream (so a robot without gravity draws
     /// exactly what it drew before there was one); the lanes draw in
     /// lockstep (a lane without a sample draws a germ that nobody uses).
+    /// Inlined into [`Engine::advance_group`]'s wide region.
+    #[inline(always)]
     pub(super) fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64) -> GermFactors<N> {
         let mut streams = rng::streams(&self.random_matrix_key, std::array::from_fn(|l| (first + l) as u64), k);
         let all = [&germs.m, &germs.c, &germs.e];
         let mut drawn = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
-        self.simd.run(
-            #[inline(always)]
-            || draw_germs(all, &mut streams, &mut drawn),
-        );
-        let gravity = germs.g.filter(|g| !g.is_identity()).map(|g| {
-            self.simd.run(
-                #[inline(always)]
-                || g.draw_lanes(&mut streams),
-            )
-        });
+        draw_germs(all, &mut streams, &mut drawn);
+        let gravity = germs.g.filter(|g| !g.is_identity()).map(|g| g.draw_lanes(&mut streams));
         GermFactors { matrices: drawn, gravity }
     }
 

@@ -31,7 +31,8 @@ use nalgebra::SVector;
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
-use crate::control::{reference, reference_acceleration};
+use crate::control::{NominalInput, reference, reference_acceleration};
+use crate::factor::Lu;
 use crate::lanes::{LANES, Lanes, Real, Simd};
 use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
 use crate::plan::{Controller, Plan};
@@ -165,6 +166,8 @@ struct Engine<'a, M: Batched<N>, const N: usize> {
     prepared: M::Prepared,
     /// The nominal robot in every lane.
     nominal_batch: M::Batch,
+    /// The nominal `E~` and what the law needs of it, where it is the same at every state.
+    constant_input: Option<NominalInput<N, Lanes>>,
     perturbed: Vec<Perturbed>,
     z0: SVector<f64, N>,
     z_end: SVector<f64, N>,
@@ -198,16 +201,23 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         let prepared = mechanism.prepare(&nominal, None);
         let metrics = plan.metrics.len();
         assert!(metrics <= MAX_METRICS, "validation caps the metrics at {MAX_METRICS}");
+        let nominal_batch = mechanism.batch([&prepared; LANES]);
+        let z0 = vector(&plan.task.z0);
+        let constant_input = mechanism.input_is_constant().then(|| {
+            let (e, _) = mechanism.input_matrix_batch(&nominal_batch, &lanes_of(&[z0; LANES]));
+            NominalInput::of(Lu::of(&e), &e)
+        });
         Engine {
             plan,
             mechanism,
             simd,
             target: mechanism.target(&nominal, &z_end),
             nominal,
-            nominal_batch: mechanism.batch([&prepared; LANES]),
+            nominal_batch,
+            constant_input,
             prepared,
             perturbed,
-            z0: vector(&plan.task.z0),
+            z0,
             z_end,
             kp: plan.task.kp.as_slice().try_into().expect("validated gains have N elements"),
             kd: plan.task.kd.as_slice().try_into().expect("validated gains have N elements"),
@@ -439,6 +449,10 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     /// Records up to [`LANES`] samples of `series` at step `k` (sample
     /// `first` in lane 0) and advances them to `k + 1`, all lanes at once.
     /// `once` holds the robots drawn once per sample, from sample `first` on.
+    ///
+    /// The whole step is one wide region: the batches of matrices that pass
+    /// from one stage to the next (kilobytes at seven joints) then stay where
+    /// they are, instead of being copied out of and into each stage's call.
     fn advance_group(
         &self,
         series: Series,
@@ -448,51 +462,68 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         once: &[(M::Prepared, u32)],
         germs: Option<&Germs<N>>,
     ) -> Records {
-        let live: [bool; LANES] = std::array::from_fn(|l| group.get_mut(l).is_some_and(ready));
-        // Lanes without a running sample compute at the start, and are thrown away.
-        let z_each: [SVector<f64, N>; LANES] = std::array::from_fn(|l| if live[l] { group[l].z } else { self.z0 });
-        let zd_each: [SVector<f64, N>; LANES] =
-            std::array::from_fn(|l| if live[l] { group[l].zd } else { SVector::zeros() });
-        let (z, zd) = (lanes_of(&z_each), lanes_of(&zd_each));
-        let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
-        let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
-        let dt = self.plan.task.dt;
-        let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
-        let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
-        let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
-        let zdd_ref = match self.plan.task.controller {
-            Controller::ComputedTorque => {
-                reference_acceleration(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt).into()
-            }
-            _ => [0.0; N],
-        };
-        let law = Law { controller: self.plan.task.controller, kp: &self.kp, kd: &self.kd, zdd_ref };
-        let (z_next, zd_next, cond, regular) = self.simd.run(
+        // The kernels below are `#[inline(always)]` into this region, except
+        // the parametric draws, which dispatch on their own.
+        self.simd.run(
             #[inline(always)]
-            || closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt),
-        );
-        let integrate = k < self.plan.task.steps as u64;
-        let metrics = self.values - 1;
-        std::array::from_fn(|l| {
-            let state = group.get_mut(l).filter(|_| live[l])?;
-            if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l]) {
-                state.alive = false;
-                return None;
-            }
-            let mut values = [0.0; MAX_VALUES];
-            self.mechanism.metrics(&self.nominal, &self.target, &z_each[l], &mut values[..metrics]);
-            values[metrics] = cond.0[l];
-            if integrate {
-                state.z = lane(&z_next, l);
-                state.zd = lane(&zd_next, l);
-            }
-            Some((values, plants.redraws[l]))
-        })
+            || {
+                let live: [bool; LANES] = std::array::from_fn(|l| group.get_mut(l).is_some_and(ready));
+                // Lanes without a running sample compute at the start, and are thrown away.
+                let z_each: [SVector<f64, N>; LANES] =
+                    std::array::from_fn(|l| if live[l] { group[l].z } else { self.z0 });
+                let zd_each: [SVector<f64, N>; LANES] =
+                    std::array::from_fn(|l| if live[l] { group[l].zd } else { SVector::zeros() });
+                let (z, zd) = (lanes_of(&z_each), lanes_of(&zd_each));
+                let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
+                let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
+                let dt = self.plan.task.dt;
+                let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
+                let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
+                let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
+                let zdd_ref = match self.plan.task.controller {
+                    Controller::ComputedTorque => {
+                        reference_acceleration(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt).into()
+                    }
+                    _ => [0.0; N],
+                };
+                let law = Law {
+                    controller: self.plan.task.controller,
+                    kp: &self.kp,
+                    kd: &self.kd,
+                    zdd_ref,
+                    constant_input: self.constant_input.as_ref(),
+                };
+                let (z_next, zd_next, cond, regular) =
+                    closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt);
+                let integrate = k < self.plan.task.steps as u64;
+                let metrics = self.values - 1;
+                // Every lane's metrics at once; those of lanes that end here are dropped.
+                let mut values = [[0.0; MAX_VALUES]; LANES];
+                let out = values.each_mut().map(|v| &mut v[..metrics]);
+                self.mechanism.metrics_batch(&self.nominal, &self.target, &z, out);
+                std::array::from_fn(|l| {
+                    let state = group.get_mut(l).filter(|_| live[l])?;
+                    if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l]) {
+                        state.alive = false;
+                        return None;
+                    }
+                    let mut values = values[l];
+                    values[metrics] = cond.0[l];
+                    if integrate {
+                        state.z = lane(&z_next, l);
+                        state.zd = lane(&zd_next, l);
+                    }
+                    Some((values, plants.redraws[l]))
+                })
+            },
+        )
     }
 
     /// The plants of a batch of `series` at step `k`, at the states given
-    /// both sample by sample and as lanes.
+    /// both sample by sample and as lanes. Inlined into
+    /// [`Engine::advance_group`]'s wide region.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn plants(
         &self,
         series: Series,
@@ -505,24 +536,15 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     ) -> Plants<N> {
         let m = self.mechanism;
         if series != Series::Parametric {
-            let plant = self.simd.run(
-                #[inline(always)]
-                || m.reduced_batch(&self.nominal_batch, z, zd),
-            );
+            let plant = m.reduced_batch(&self.nominal_batch, z, zd);
             return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES], control: None };
         }
         // A law beyond PD needs the whole nominal model at the state, not only `E~`.
         let (e, e_closes, control) = if self.plan.task.controller == Controller::Pd {
-            let (e, e_closes) = self.simd.run(
-                #[inline(always)]
-                || m.input_matrix_batch(&self.nominal_batch, z),
-            );
+            let (e, e_closes) = m.input_matrix_batch(&self.nominal_batch, z);
             (e, e_closes, None)
         } else {
-            let nominal = self.simd.run(
-                #[inline(always)]
-                || m.reduced_batch(&self.nominal_batch, z, zd),
-            );
+            let nominal = m.reduced_batch(&self.nominal_batch, z, zd);
             (nominal.e, nominal.closes, Some(nominal))
         };
         let (plant, redraws) = if once.is_empty() {
@@ -533,13 +555,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             // A robot drawn once reports its redraws at step 0, when it was drawn.
             let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
             let batch = m.batch(sets);
-            (
-                self.simd.run(
-                    #[inline(always)]
-                    || m.reduced_batch(&batch, z, zd),
-                ),
-                redraws,
-            )
+            (m.reduced_batch(&batch, z, zd), redraws)
         };
         Plants { e, e_closes, plant, redraws, control }
     }

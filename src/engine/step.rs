@@ -2,7 +2,7 @@
 //! section 4): the control law on the nominal model, the plant's load
 //! (nominal, drawn, or perturbed by factored germs), and the integrator.
 
-use crate::control::{pd_demand, semi_implicit_euler, through_input};
+use crate::control::{NominalInput, pd_demand, semi_implicit_euler};
 use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
 use crate::lanes::{LANES, Lanes, Real};
 use crate::mechanism::ReducedBatch;
@@ -47,6 +47,8 @@ pub(super) struct Law<'a, const N: usize> {
     pub(super) kp: &'a [f64; N],
     pub(super) kd: &'a [f64; N],
     pub(super) zdd_ref: [f64; N],
+    /// The nominal `E~` worked out once, where it does not depend on the state.
+    pub(super) constant_input: Option<&'a NominalInput<N, Lanes>>,
 }
 
 /// The coordinates and rates of a batch, and their errors from the reference.
@@ -66,7 +68,14 @@ pub(super) fn closed_loop<const N: usize>(
     dt: f64,
 ) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
     // The controller knows only the nominal robot.
-    let e_lu = Lu::of(&plants.e);
+    let at_state;
+    let input = match law.constant_input {
+        Some(input) => input,
+        None => {
+            at_state = NominalInput::of(Lu::of(&plants.e), &plants.e);
+            &at_state
+        }
+    };
     let pd = pd_demand(law.kp, law.kd, &error, &error_rate);
     let demand = match law.controller {
         Controller::Pd => pd,
@@ -81,9 +90,10 @@ pub(super) fn closed_loop<const N: usize>(
             std::array::from_fn(|i| inertial[i] + rates[i] + nominal.g[i])
         }
     };
-    let (tau, cond, regular) = through_input(&e_lu, &plants.e, &demand);
+    let tau = input.torques(&demand);
+    let (cond, regular) = (input.cond, input.regular);
     let (mass, force, positive) = match factors {
-        Some(factors) => random_load(&plants.plant, &e_lu, factors, &tau, &zd),
+        Some(factors) => random_load(&plants.plant, &input.lu, factors, &tau, &zd),
         None => plant_load(&plants.plant, &tau, &zd),
     };
     let zdd = cholesky_solve_rows(&mass, &force);

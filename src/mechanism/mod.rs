@@ -260,6 +260,13 @@ pub trait Dynamics<const N: usize>: Mechanism + Clone + 'static {
         self.reduced_with(p, z, &SVector::zeros()).map(|r| r.e)
     }
 
+    /// Whether `E~` is the same at every state and for every drawn robot
+    /// (a serial robot's gears): the engine then works out what the law
+    /// needs of it once per run instead of at every step, with the same bits.
+    fn input_is_constant(&self) -> bool {
+        false
+    }
+
     /// The target of the metrics for the (nominal) parameters `p` and the
     /// task's final coordinates `z_end`, worked out once per run.
     fn target(&self, p: &Self::Params, z_end: &SVector<f64, N>) -> Self::Target;
@@ -304,6 +311,15 @@ pub trait Batched<const N: usize>: Dynamics<N> {
 
     /// [`Dynamics::input_matrix_with`] for every lane, with whether each lane's loops close.
     fn input_matrix_batch(&self, p: &Self::Batch, z: &[Lanes; N]) -> (Square<Lanes, N>, [bool; LANES]);
+
+    /// [`Dynamics::metrics`] at every lane's state, lane `j` (at `z[j]`)
+    /// into `out[j]`, with the bits of the one-state call. This default
+    /// calls it lane after lane.
+    fn metrics_batch(&self, p: &Self::Params, target: &Self::Target, z: &[Lanes; N], out: [&mut [f64]; LANES]) {
+        for (l, out) in out.into_iter().enumerate() {
+            self.metrics(p, target, &SVector::from_fn(|i, _| z[i].0[l]), out);
+        }
+    }
 }
 
 /// Any [`Dynamics`] as a [`Batched`] one, lane after lane: the batched
@@ -372,6 +388,9 @@ impl<M: Dynamics<N>, const N: usize> Dynamics<N> for Lanewise<M> {
     }
     fn target(&self, p: &M::Params, z_end: &SVector<f64, N>) -> M::Target {
         self.0.target(p, z_end)
+    }
+    fn input_is_constant(&self) -> bool {
+        self.0.input_is_constant()
     }
     fn metrics(&self, p: &M::Params, target: &M::Target, z: &SVector<f64, N>, out: &mut [f64]) {
         self.0.metrics(p, target, z, out)

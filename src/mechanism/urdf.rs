@@ -77,6 +77,29 @@ pub struct Target<const N: usize> {
     tip: Vector3<f64>,
 }
 
+impl<const N: usize> Target<N> {
+    /// `e_q` and `e_x` at `q` (see [`Dynamics::metrics`]), of one state or
+    /// of a batch side by side: one formula for both, so that a lane's
+    /// metrics are the one-state call's bits.
+    #[inline(always)]
+    fn errors<R: Real>(&self, q: &[R; N]) -> (R, R) {
+        let tip = self.robot.tip_at(q);
+        let e_q = norm(q.iter().zip(self.q_end.iter()).map(|(&q, &end)| q - R::splat(end)));
+        let e_x = norm(tip.iter().zip(self.tip.iter()).map(|(&x, &target)| x - R::splat(target)));
+        (e_q, e_x)
+    }
+}
+
+/// The Euclidean norm, summed in order.
+#[inline(always)]
+fn norm<R: Real>(v: impl Iterator<Item = R>) -> R {
+    let mut sum = R::zero();
+    for x in v {
+        sum += x * x;
+    }
+    sum.sqrt()
+}
+
 /// A URDF robot of any supported joint count.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Urdf {
@@ -327,10 +350,17 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
         Target { robot, q_end: *z_end, tip: robot.tip_position(z_end) }
     }
 
+    /// `E~ = B`, the gears' diagonal: it depends on neither the state nor
+    /// the drawn parameters.
+    fn input_is_constant(&self) -> bool {
+        true
+    }
+
     /// `e_q = |q − q_end|` (rad and m mixed, as the joints are), `e_x = |tip − tip(q_end)|` (m), then `q`.
     fn metrics(&self, _p: &Vec<f64>, target: &Target<N>, z: &SVector<f64, N>, out: &mut [f64]) {
-        out[0] = (z - target.q_end).norm();
-        out[1] = (target.robot.tip_position(z) - target.tip).norm();
+        let (e_q, e_x) = target.errors(&std::array::from_fn(|i| z[i]));
+        out[0] = e_q;
+        out[1] = e_x;
         out[2..2 + N].copy_from_slice(z.as_slice());
     }
 }
@@ -346,6 +376,20 @@ impl<const N: usize> Batched<N> for Serial<N> {
     fn batch(&self, sets: [&Drawn<N>; LANES]) -> DrawnBatch<N> {
         let bodies = sets.map(|d| self.bodies_of(d));
         DrawnBatch { lanes: sets.map(|d| d.clone()), bodies: Bodies::gather(std::array::from_fn(|j| &bodies[j])) }
+    }
+
+    /// [`Dynamics::metrics`] of four states in one forward pass (the tip's
+    /// sines and cosines are most of a metric's cost).
+    #[inline(always)]
+    fn metrics_batch(&self, _p: &Vec<f64>, target: &Target<N>, z: &[Lanes; N], out: [&mut [f64]; LANES]) {
+        let (e_q, e_x) = target.errors(z);
+        for (l, out) in out.into_iter().enumerate() {
+            out[0] = e_q.0[l];
+            out[1] = e_x.0[l];
+            for (value, q) in out[2..2 + N].iter_mut().zip(z) {
+                *value = q.0[l];
+            }
+        }
     }
 
     fn set_lane_param(&self, batch: &mut DrawnBatch<N>, lane: usize, index: usize, value: f64) {

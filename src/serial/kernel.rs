@@ -17,6 +17,7 @@
 
 use std::ops::Mul;
 
+use super::angle;
 use crate::lanes::{LANES, Lanes, Real};
 
 /// A 3-vector.
@@ -228,7 +229,7 @@ pub fn joint_step<R: Real, const N: usize>(
     let body = if structure.prismatic[i] {
         Frame { position: add(&joint, &scale(&axis, q)), rotation: mul(&parent.rotation, &structure.rotation[i]) }
     } else {
-        let (sin, cos) = q.sin_cos();
+        let (sin, cos) = angle::sin_cos(q);
         let versine = R::splat(1.0) - cos;
         let (a, k, k2) = (&structure.rotation[i], &structure.rotation_skew[i], &structure.rotation_skew2[i]);
         let mut turn = [[R::zero(); 3]; 3];

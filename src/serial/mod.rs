@@ -10,6 +10,7 @@
 //! dispatches a runtime joint count 1..=7 to the matching `SerialRobot<N>`
 //! for callers that hold a robot of unknown size (the command line, tests).
 
+mod angle;
 mod chain;
 pub(crate) mod kernel;
 pub mod params;

@@ -28,6 +28,8 @@ use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 use super::chain::{Chain, Placement};
 use super::kernel::{self, Bodies, Frame, M3, Structure, V3};
 use super::params::{BODY_VALUES, VALUES_PER_JOINT};
+use crate::lanes::Real;
+
 use super::spatial::{Force, Motion, Plucker, axis_rotation, cross_force, cross_motion, spatial_inertia};
 
 /// Default gravity (m/s²) in the base frame: −9.81 along z.
@@ -237,8 +239,20 @@ impl<const N: usize> SerialRobot<N> {
 
     /// The tip link's origin in the base frame (m).
     pub fn tip_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        let frame = self.frames(q).last().copied().unwrap_or_else(Frame::base);
-        Vector3::from(frame.point(&v3(&self.tip.position)))
+        Vector3::from(self.tip_at(&std::array::from_fn(|i| q[i])))
+    }
+
+    /// [`Self::tip_position`] of one state (`R = f64`) or of a batch of
+    /// states side by side (`R = Lanes`, each lane with the bits of the
+    /// one-state call): the metric `e_x` of a whole batch in one pass.
+    #[inline(always)]
+    pub(crate) fn tip_at<R: Real>(&self, q: &[R; N]) -> V3<R> {
+        let mut frame = Frame::base();
+        for (i, &q) in q.iter().enumerate() {
+            let origin = v3(&self.origin_position[i]).map(R::splat);
+            frame = kernel::joint_step(&self.structure, i, &frame, &origin, q).2;
+        }
+        frame.point(&v3(&self.tip.position).map(R::splat))
     }
 
     /// Mass of the moving bodies (kg).
