@@ -28,9 +28,8 @@ use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 use super::chain::{Chain, Placement};
 use super::kernel::{self, Bodies, Frame, M3, Structure, V3};
 use super::params::{BODY_VALUES, VALUES_PER_JOINT};
-use crate::lanes::Real;
-
 use super::spatial::{Force, Motion, Plucker, axis_rotation, cross_force, cross_motion, spatial_inertia};
+use crate::lanes::Real;
 
 /// Default gravity (m/s²) in the base frame: −9.81 along z.
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -247,11 +246,7 @@ impl<const N: usize> SerialRobot<N> {
     /// one-state call): the metric `e_x` of a whole batch in one pass.
     #[inline(always)]
     pub(crate) fn tip_at<R: Real>(&self, q: &[R; N]) -> V3<R> {
-        let mut frame = Frame::base();
-        for (i, &q) in q.iter().enumerate() {
-            let origin = v3(&self.origin_position[i]).map(R::splat);
-            frame = kernel::joint_step(&self.structure, i, &frame, &origin, q).2;
-        }
+        let frame = self.frames(q).last().copied().unwrap_or_else(Frame::base);
         frame.point(&v3(&self.tip.position).map(R::splat))
     }
 
@@ -263,18 +258,20 @@ impl<const N: usize> SerialRobot<N> {
     /// Centre of mass of the moving bodies in the base frame (m): with
     /// [`Self::total_mass`], the potential energy `−m gravity · com`.
     pub fn center_of_mass(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        let frames = self.frames(q);
+        let frames = self.frames(&std::array::from_fn(|i| q[i]));
         let moment: Vector3<f64> =
             (0..N).map(|i| Vector3::from(frames[i].point(&v3(&self.com[i]))) * self.mass[i]).sum();
         moment / self.total_mass()
     }
 
     /// Every body's frame in the base frame at `q`.
-    fn frames(&self, q: &SVector<f64, N>) -> [Frame<f64>; N] {
+    #[inline(always)]
+    fn frames<R: Real>(&self, q: &[R; N]) -> [Frame<R>; N] {
         let mut frames = [Frame::base(); N];
         let mut parent = Frame::base();
         for (i, frame) in frames.iter_mut().enumerate() {
-            parent = kernel::joint_step(&self.structure, i, &parent, &v3(&self.origin_position[i]), q[i]).2;
+            let origin = v3(&self.origin_position[i]).map(R::splat);
+            parent = kernel::joint_step(&self.structure, i, &parent, &origin, q[i]).2;
             *frame = parent;
         }
         frames
