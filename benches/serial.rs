@@ -24,7 +24,7 @@ use rmuq::wishart::{Ensemble, Germ, GermFactor, GravityGerm};
 use rmuq::{Plan, Study};
 
 mod timing;
-use timing::{median, median_wall};
+use timing::{median, median_wall, wall};
 
 const PLANAR2R_URDF: &str = include_str!("../examples/robots/planar2r.urdf");
 const PANDA_URDF: &str = include_str!("../examples/robots/panda.urdf");
@@ -101,7 +101,15 @@ fn germ_draws_ns(sizes: &Sizes) -> f64 {
 /// `model` with `samples` samples; `constant` replaces the calibrated
 /// dispersions by the constants a random-matrix rate is measured with.
 fn example(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool) -> Plan {
+    example_with(toml, urdf, model, samples, constant, None)
+}
+
+/// [`example`] with the integrator `integrator` (`None`: the study's own).
+fn example_with(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool, integrator: Option<&str>) -> Plan {
     let mut study = Study::from_toml(toml).expect("example study parses");
+    if let Some(integrator) = integrator {
+        study.task.integrator = Some(integrator.to_string());
+    }
     study.mechanism.urdf_text = Some(urdf.to_string());
     study.samples = Some(samples);
     study.uncertainty.model = Some(model.to_string());
@@ -116,6 +124,34 @@ fn example(toml: &str, urdf: &str, model: &str, samples: u64, constant: bool) ->
         );
     }
     rmuq::validate(&study, &Default::default()).expect("benchmark study is valid")
+}
+
+/// The Panda's random-matrix series on one thread under each integrator,
+/// their runs alternated so that a drift of the machine's speed reaches both.
+fn integrators(sizes: &Sizes) {
+    let names = ["semi_implicit_euler", "linear_implicit_euler"];
+    let plans = names.map(|name| example_with(PANDA, PANDA_URDF, "random_matrix", sizes.samples, true, Some(name)));
+    for plan in &plans {
+        wall(plan, 1); // warm-up
+    }
+    let mut walls = [Vec::new(), Vec::new()];
+    for _ in 0..sizes.runs {
+        for (plan, walls) in plans.iter().zip(&mut walls) {
+            walls.push(wall(plan, 1));
+        }
+    }
+    let work = (plans[0].samples * (plans[0].task.steps + 1)) as f64;
+    let [explicit, implicit] = walls.map(median);
+    println!("| panda random_matrix series, 1 thread | {} (sample-steps/s) | {} (sample-steps/s) | implicit / explicit time |", names[0], names[1]);
+    println!("|---|---|---|---|");
+    println!(
+        "| {} x {} | {:.3e} | {:.3e} | {:.2} |\n",
+        plans[0].samples,
+        plans[0].task.steps + 1,
+        work / explicit,
+        work / implicit,
+        implicit / explicit
+    );
 }
 
 fn main() {
@@ -159,6 +195,7 @@ fn main() {
         );
     }
     println!();
+    integrators(&sizes);
     if series_only {
         return;
     }

@@ -149,7 +149,33 @@ impl Controller {
     }
 }
 
-/// When the parametric model draws its parameters.
+/// The time integrator (docs/model.md section 4 and "The linear implicit step").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// The paper's step: rates from the accelerations, then coordinates
+    /// from the new rates, the matrices of step k held over the step.
+    SemiImplicitEuler,
+    /// The same step with the rate terms (`C~` with any damping, and the PD
+    /// law's `Kd`) taken at the new rates and the law's `Kp` at the new
+    /// coordinates, linearized: one linear solve per step, stable for
+    /// stiff, light, damped joints at any step.
+    LinearImplicitEuler,
+}
+
+impl Integrator {
+    pub const ALL: [Integrator; 2] = [Integrator::SemiImplicitEuler, Integrator::LinearImplicitEuler];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::SemiImplicitEuler => "semi_implicit_euler",
+            Integrator::LinearImplicitEuler => "linear_implicit_euler",
+        }
+    }
+}
+
+/// When a model draws its randomness: the parametric model its parameters,
+/// the random-matrix model its germs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Resample {
@@ -165,6 +191,11 @@ impl Resample {
             Resample::EveryStep => "every_step",
             Resample::OncePerSample => "once_per_sample",
         }
+    }
+
+    /// A study's word for it, with `per_step` read as `every_step`.
+    fn spelled(given: Option<&str>) -> Option<&str> {
+        given.map(|r| if r == "per_step" { Resample::EveryStep.name() } else { r })
     }
 }
 
@@ -216,6 +247,9 @@ pub struct Task {
     pub kp: Vec<f64>,
     pub kd: Vec<f64>,
     pub controller: Controller,
+    pub integrator: Integrator,
+    /// Rate bound of a running sample (rad/s or m/s): beyond it the sample is lost.
+    pub max_rate: f64,
 }
 
 /// Settings of the parametric model, resolved.
@@ -231,6 +265,8 @@ pub struct Parametric {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RandomMatrix {
     pub ensemble: Ensemble,
+    /// Fresh germs at every step, or one set per sample held for the run.
+    pub resample: Resample,
     pub sigma_m: Schedule,
     pub sigma_c: Schedule,
     pub sigma_e: Schedule,
@@ -292,6 +328,7 @@ pub mod defaults {
     pub const MAX_REDRAWS: u64 = 1000;
     pub const CALIBRATION_SAMPLES: u64 = 500;
     pub const SIGMA_MAX: f64 = 0.9;
+    pub const MAX_RATE: f64 = 100.0;
 }
 
 /// Bounds on how much a study may spell out, so that no study, and no
@@ -325,7 +362,7 @@ pub mod bounds {
 /// 65 per metric (7 doubles at 9 bytes with framing; 2 condition numbers,
 /// 3 counters of at most 10 bytes, framing); 35 for the dispersions when the
 /// random-matrix series runs, 9 more for `sigma_g`. Checked against real
-/// windows in tests/validation.rs.
+/// windows in tests/it/validation.rs.
 pub fn window_bytes(model: Model, metrics: usize, gravity: bool, steps: u64) -> u64 {
     let sigma = if model.runs_random_matrix() { 35 + if gravity { 9 } else { 0 } } else { 0 };
     steps * (24 + (59 + 65 * metrics as u64) * model.series() + sigma)
@@ -495,7 +532,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     if !ck.errors.is_empty() || ck.more > 0 {
         return Err(InvalidStudy(ck.into_refusals()));
     }
-    Ok(Plan {
+    let plan = Plan {
         name: study.name.clone().unwrap_or_default(),
         samples: samples as usize,
         seed: study.seed.unwrap_or(defaults::SEED),
@@ -509,7 +546,14 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         parametric,
         random_matrix,
         calibration,
-    })
+    };
+    // Last, on an otherwise valid study: it runs the nominal closed loop.
+    if plan.task.integrator == Integrator::SemiImplicitEuler
+        && let Some(reason) = crate::engine::explicit_step_refusal(&plan)
+    {
+        return Err(InvalidStudy(vec![FieldError { field: "task.dt".into(), message: reason }]));
+    }
+    Ok(plan)
 }
 
 /// Each parameter group of `mechanism` with its range in the flat value array.
@@ -775,16 +819,36 @@ fn check_task(
         );
         ck.refuse("task.controller", message);
     }
+    // Serial robots' light, damped joints are stiff: the implicit step holds them at the default dt.
+    let default = if serial { Integrator::LinearImplicitEuler } else { Integrator::SemiImplicitEuler };
+    let integrator =
+        ck.choice("task.integrator", spec.integrator.as_deref(), default, &Integrator::ALL, Integrator::name);
+    let max_rate = spec.max_rate.unwrap_or(defaults::MAX_RATE);
+    if ck.finite("task.max_rate", max_rate) && !(max_rate > 0.0) {
+        ck.refuse("task.max_rate", format!("must be > 0 (rad/s or m/s; got {max_rate})"));
+    }
     if ck.refusals() > errors_before {
         return None;
     }
-    Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd?, controller })
+    Some(Task {
+        z0: z0?,
+        z_end: z_end?,
+        t_end,
+        dt,
+        steps,
+        trajectory,
+        kp: kp?,
+        kd: kd?,
+        controller,
+        integrator,
+        max_rate,
+    })
 }
 
 fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism) -> Parametric {
     let resample = ck.choice(
         "uncertainty.parametric.resample",
-        spec.resample.as_deref(),
+        Resample::spelled(spec.resample.as_deref()),
         Resample::EveryStep,
         &Resample::ALL,
         Resample::name,
@@ -814,6 +878,13 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMech
         Ensemble::Optimal,
         &Ensemble::ALL,
         Ensemble::name,
+    );
+    let resample = ck.choice(
+        "uncertainty.random_matrix.resample",
+        Resample::spelled(spec.resample.as_deref()),
+        Resample::EveryStep,
+        &Resample::ALL,
+        Resample::name,
     );
     let limit = ensemble.sigma_limit(n);
     let mut schedule = |name: &str, given: &Option<Sigma>| {
@@ -865,7 +936,24 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMech
         }
         None
     };
-    RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e, sigma_g }
+    if resample == Resample::OncePerSample {
+        let held = [("sigma_m", &sigma_m), ("sigma_c", &sigma_c), ("sigma_e", &sigma_e)];
+        let held = held.into_iter().chain(sigma_g.as_ref().map(|g| ("sigma_g", g)));
+        for (name, schedule) in held.filter(|(_, s)| !matches!(s, Schedule::Constant(_))) {
+            ck.refuse(
+                format!("uncertainty.random_matrix.{name}"),
+                format!(
+                    "must be a constant with resample = \"once_per_sample\": a germ held for the whole run has one \
+                     dispersion (got {})",
+                    match schedule {
+                        Schedule::Table(_) => "a table",
+                        _ => "\"calibrated\"",
+                    }
+                ),
+            );
+        }
+    }
+    RandomMatrix { ensemble, resample, sigma_m, sigma_c, sigma_e, sigma_g }
 }
 
 fn check_calibration(
@@ -937,6 +1025,8 @@ impl Plan {
                 kp: Some(Numbers::List(self.task.kp.clone())),
                 kd: Some(Numbers::List(self.task.kd.clone())),
                 controller: Some(self.task.controller.name().into()),
+                integrator: Some(self.task.integrator.name().into()),
+                max_rate: Some(self.task.max_rate),
             },
             uncertainty: UncertaintySpec {
                 model: Some(self.model.name().into()),
@@ -951,6 +1041,7 @@ impl Plan {
                 },
                 random_matrix: RandomMatrixSpec {
                     ensemble: Some(self.random_matrix.ensemble.name().into()),
+                    resample: Some(self.random_matrix.resample.name().into()),
                     sigma_m: Some(sigma(&self.random_matrix.sigma_m)),
                     sigma_c: Some(sigma(&self.random_matrix.sigma_c)),
                     sigma_e: Some(sigma(&self.random_matrix.sigma_e)),

@@ -114,6 +114,16 @@ pub struct TaskSpec {
     /// or `"computed_torque"` (nominal M, C, g).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<String>,
+    /// The time integrator: `"semi_implicit_euler"` (the paper's step; the
+    /// default for the built-ins) or `"linear_implicit_euler"` (damping and
+    /// the PD gains implicit, one linear solve per step; the default for URDF
+    /// robots, whose light joints and file damping are stiff).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<String>,
+    /// A sample whose rate of any coordinate exceeds this in magnitude
+    /// (rad/s or m/s) has diverged and is lost. Default 100.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_rate: Option<f64>,
 }
 
 /// Which uncertainty model(s) to run, and their settings.
@@ -161,6 +171,12 @@ pub struct RandomMatrixSpec {
     /// `"optimal"` (default, Adhikari) or `"mean_matched"` (Soize).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ensemble: Option<String>,
+    /// `"every_step"` (default, the paper's scheme; `"per_step"` says the
+    /// same) draws fresh germs at every step; `"once_per_sample"` holds each
+    /// sample's germs for the whole run (a fixed but unknown robot), which
+    /// needs constant dispersions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resample: Option<String>,
     /// Dispersion of the mass matrix germ. Default `"calibrated"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_m: Option<Sigma>,
@@ -199,9 +215,9 @@ macro_rules! all_none {
     };
 }
 all_none!(MechanismSpec { kind, urdf, urdf_text, base_link, tip_link, gravity, gear ; parameters });
-all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller ; });
+all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller, integrator, max_rate ; });
 all_none!(ParametricSpec { resample, max_redraws ; std, dispersion });
-all_none!(RandomMatrixSpec { ensemble, sigma_m, sigma_c, sigma_e, sigma_g ; });
+all_none!(RandomMatrixSpec { ensemble, resample, sigma_m, sigma_c, sigma_e, sigma_g ; });
 all_none!(CalibrationSpec { samples, sigma_max ; });
 
 impl UncertaintySpec {

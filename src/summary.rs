@@ -43,13 +43,19 @@ pub struct SeriesSummary {
     pub final_e_q_mean: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_e_q_std: Option<f64>,
-    /// Trapezoidal integral over t of the mean e_x, m s.
-    pub e_x_mean_integral: f64,
+    /// Trapezoidal integral over t of the mean e_x, m s. `None` (null)
+    /// where the series lost a sample: an integral over the samples that
+    /// remain would reward a design for losing the ones that went wrong.
+    pub e_x_mean_integral: Option<f64>,
     /// Trapezoidal integral over t of the std of e_x, m s: with the integral
-    /// of the mean, the two halves of a robust tracking objective.
-    pub e_x_std_integral: f64,
+    /// of the mean, the two halves of a robust tracking objective. `None`
+    /// where the series lost a sample.
+    pub e_x_std_integral: Option<f64>,
     /// Samples lost by the final step.
     pub lost: u64,
+    /// The first step at which the series had lost a sample (`None`: none lost).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_lost_step: Option<u64>,
     /// Parameter redraws over the whole run.
     pub redraws: u64,
 }
@@ -122,6 +128,9 @@ impl Tally {
             self.clamped += step.sigma.map_or(0, |s| u64::from(s.clamped));
             for ((sum, [mean, std]), s) in self.series.iter_mut().zip(&mut self.e_x).zip(&step.series) {
                 sum.lost = s.lost;
+                if s.lost > 0 && sum.first_lost_step.is_none() {
+                    sum.first_lost_step = Some(step.step);
+                }
                 sum.redraws += s.redraws;
                 let metrics = s.stats.as_ref().map(|st| st.metrics.as_slice());
                 let metric = |i: Option<usize>| metrics.and_then(|m| m.get(i?));
@@ -131,9 +140,14 @@ impl Tally {
                 sum.final_e_phi_std = metric(self.e_phi_at).map(|m| m.std);
                 sum.final_e_q_mean = metric(self.e_q_at).map(|m| m.mean);
                 sum.final_e_q_std = metric(self.e_q_at).map(|m| m.std);
-                if let Some(e_x) = metric(self.e_x_at) {
-                    sum.e_x_mean_integral = mean.add(step.t, e_x.mean);
-                    sum.e_x_std_integral = std.add(step.t, e_x.std);
+                if let Some(e_x) = metric(self.e_x_at)
+                    && s.lost == 0
+                {
+                    sum.e_x_mean_integral = Some(mean.add(step.t, e_x.mean));
+                    sum.e_x_std_integral = Some(std.add(step.t, e_x.std));
+                } else {
+                    sum.e_x_mean_integral = None;
+                    sum.e_x_std_integral = None;
                 }
             }
         }
@@ -149,9 +163,10 @@ impl Tally {
             final_e_phi_std: None,
             final_e_q_mean: None,
             final_e_q_std: None,
-            e_x_mean_integral: 0.0,
-            e_x_std_integral: 0.0,
+            e_x_mean_integral: None,
+            e_x_std_integral: None,
             lost: 0,
+            first_lost_step: None,
             redraws: 0,
         }
     }

@@ -122,6 +122,8 @@ fn task_to_pb(t: &TaskSpec) -> v1::Task {
         kp: t.kp.as_ref().map(numbers_to_pb),
         kd: t.kd.as_ref().map(numbers_to_pb),
         controller: t.controller.clone(),
+        integrator: t.integrator.clone(),
+        max_rate: t.max_rate,
     }
 }
 
@@ -136,6 +138,8 @@ fn task_from_pb(t: v1::Task) -> TaskSpec {
         kp: t.kp.and_then(numbers_from_pb),
         kd: t.kd.and_then(numbers_from_pb),
         controller: t.controller,
+        integrator: t.integrator,
+        max_rate: t.max_rate,
     }
 }
 
@@ -150,6 +154,7 @@ fn uncertainty_to_pb(u: &UncertaintySpec) -> v1::Uncertainty {
         }),
         random_matrix: section(&u.random_matrix, RandomMatrixSpec::is_empty, |r| v1::RandomMatrix {
             ensemble: r.ensemble.clone(),
+            resample: r.resample.clone(),
             sigma_m: r.sigma_m.as_ref().map(sigma_to_pb),
             sigma_c: r.sigma_c.as_ref().map(sigma_to_pb),
             sigma_e: r.sigma_e.as_ref().map(sigma_to_pb),
@@ -178,6 +183,7 @@ fn uncertainty_from_pb(u: v1::Uncertainty) -> UncertaintySpec {
             .random_matrix
             .map(|r| RandomMatrixSpec {
                 ensemble: r.ensemble,
+                resample: r.resample,
                 sigma_m: r.sigma_m.and_then(sigma_from_pb),
                 sigma_c: r.sigma_c.and_then(sigma_from_pb),
                 sigma_e: r.sigma_e.and_then(sigma_from_pb),
@@ -474,6 +480,7 @@ fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
         e_x_std_integral: s.e_x_std_integral,
         lost: s.lost,
         redraws: s.redraws,
+        first_lost_step: s.first_lost_step,
     }
 }
 
@@ -491,6 +498,7 @@ fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSum
         e_x_std_integral: s.e_x_std_integral,
         lost: s.lost,
         redraws: s.redraws,
+        first_lost_step: s.first_lost_step,
     })
 }
 

@@ -139,8 +139,12 @@ fn task() -> impl Strategy<Value = v1::Task> {
         proptest::option::of(float()),
         proptest::option::of(numbers()),
         (proptest::option::of(numbers()), proptest::option::of(word(&["pd", "pd_gravity", "computed_torque", "x"]))),
+        (
+            proptest::option::of(word(&["semi_implicit_euler", "linear_implicit_euler", "x"])),
+            proptest::option::of(float()),
+        ),
     )
-        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller))| v1::Task {
+        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller), (integrator, max_rate))| v1::Task {
             z0,
             z_end,
             t_end,
@@ -150,6 +154,8 @@ fn task() -> impl Strategy<Value = v1::Task> {
             kp,
             kd,
             controller,
+            integrator,
+            max_rate,
         })
 }
 
@@ -168,13 +174,15 @@ fn uncertainty() -> impl Strategy<Value = v1::Uncertainty> {
         });
     let random_matrix = (
         proptest::option::of(word(&["optimal", "mean_matched"])),
+        proptest::option::of(word(&["every_step", "per_step", "once_per_sample", "x"])),
         proptest::option::of(sigma()),
         proptest::option::of(sigma()),
         proptest::option::of(sigma()),
         proptest::option::of(sigma()),
     )
-        .prop_map(|(ensemble, sigma_m, sigma_c, sigma_e, sigma_g)| v1::RandomMatrix {
+        .prop_map(|(ensemble, resample, sigma_m, sigma_c, sigma_e, sigma_g)| v1::RandomMatrix {
             ensemble,
+            resample,
             sigma_m,
             sigma_c,
             sigma_e,

@@ -1,8 +1,12 @@
 """In-process runs: numpy results, the same bits as a server and as `rmuq run --local`, errors that name the field."""
 
+import json
 import math
 import os
 import pwd
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -96,7 +100,7 @@ def test_a_result_is_numpy_arrays_over_steps():
 
 def test_no_running_sample_reads_nan():
     # The slider origin drawn with a 0.5 m STD and no redraws: every one of 40
-    # samples fails to close sooner or later (tests/engine.rs has the odds).
+    # samples fails to close sooner or later (tests/it/engine.rs has the odds).
     study = {
         "samples": 40,
         "seed": 1,
@@ -224,3 +228,74 @@ def test_to_pandas_has_the_columns_of_stats_csv():
     frame = result.to_pandas()
     assert list(frame.columns[:6]) == ["series", "step", "t", "metric", "n", "lost"]
     assert len(frame) == 3 * len(result.metrics)
+
+
+# The 3-(P)RRR at a step just inside the explicit step's stability limit for
+# the nominal robot, with a large constant dispersion of M~: samples drawn
+# with a lighter platform go unstable and are lost, the others track.
+LOSSY = {
+    "samples": 24,
+    "seed": 3,
+    "window_steps": 20,
+    "task": {"t_end": 0.5, "dt": 0.0055},
+    "uncertainty": {"model": "random_matrix", "random_matrix": {"sigma_m": 0.7, "sigma_c": 0.1, "sigma_e": 0.05}},
+}
+
+
+def test_a_diverging_study_loses_samples_completes_and_integrates_nothing_over_the_rest():
+    result = rmuq.run(LOSSY, threads=2)
+    rm = result.series["random_matrix"]
+    assert 0 < rm.lost[-1] < 24, "some, not all, samples are lost"
+    first = rm.first_lost_step
+    assert first is not None and rm.lost[first] > 0 and rm.lost[first - 1] == 0
+    assert (rm.n + rm.lost == 24).all()
+    assert not np.isnan(rm.mean()).any(), "statistics over the samples still running, never NaN while some run"
+    assert np.isfinite(rm.stats["e_x"]["max"]).all(), "a lost sample is never a number in the statistics"
+    assert result.integral("random_matrix") is None
+    summary = [s for s in result.summary["series"] if s["series"] == "random_matrix"][0]
+    assert summary["e_x_mean_integral"] is None and summary["e_x_std_integral"] is None
+    assert summary["lost"] == rm.lost[-1] and summary["first_lost_step"] == first
+    nominal = result.series["nominal"]
+    assert nominal.first_lost_step is None and isinstance(result.integral("nominal"), float)
+
+
+# A child that runs a small study with the engine's panic injected at step 3
+# and says what came of it: a regression hangs the child, not the suite.
+PANICKING_RUN = r"""
+import json, rmuq
+try:
+    rmuq.run({"samples": 8, "task": {"t_end": 0.2}, "uncertainty": {"model": "compare"}}, threads=2)
+    print(json.dumps({"raised": None}))
+except Exception as e:
+    print(json.dumps({"raised": type(e).__name__, "message": str(e), "is": [
+        isinstance(e, rmuq.EngineError), isinstance(e, rmuq.StudyError), isinstance(e, RuntimeError)]}))
+"""
+
+
+def with_injected_panic(script, timeout=60):
+    """Runs ``script`` in a child Python whose engine panics at step 3; returns its
+    last line, parsed, and how long it took."""
+    env = {**os.environ, "RMUQ_INJECT_PANIC_AT_STEP": "3"}
+    started = time.monotonic()
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=timeout)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1]), time.monotonic() - started
+
+
+def test_an_engine_panic_raises_engine_error_promptly():
+    outcome, took = with_injected_panic(PANICKING_RUN)
+    assert outcome["raised"] == "EngineError", outcome
+    assert "the engine failed: injected panic at step 3" in outcome["message"], outcome
+    assert outcome["is"] == [True, True, True]
+    assert took < 30, took
+
+
+def test_a_study_that_fails_in_the_server_s_engine_raises_engine_error(start_server):
+    server = start_server(env={"RMUQ_INJECT_PANIC_AT_STEP": "3"})
+    with rmuq.Client(server.address) as client:
+        started = time.monotonic()
+        with pytest.raises(rmuq.EngineError) as e:
+            client.run({"samples": 8, "task": {"t_end": 0.2}, "uncertainty": {"model": "compare"}}, timeout=60)
+        assert time.monotonic() - started < 30
+    assert e.value.code == "INTERNAL"
+    assert "the engine failed: injected panic at step 3" in e.value.message

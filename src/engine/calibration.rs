@@ -29,7 +29,10 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                     Some(sigma) => sigma,
                     None => {
                         let raw = calibrated.as_ref().expect("calibrated schedules are calibrated")[s][which];
-                        if raw > self.plan.calibration.sigma_max {
+                        // A nominal sample that was lost, or draws that
+                        // diverged, leave no dispersion to estimate (NaN):
+                        // clamped and counted like one too large.
+                        if !(raw <= self.plan.calibration.sigma_max) {
                             clamped += 1;
                             self.plan.calibration.sigma_max
                         } else {
@@ -70,6 +73,9 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                         let index = std::array::from_fn(|l| (g * LANES + l) as u64);
                         self.draw_plants(key, index, first + s as u64, (&each.0, &each.1), (&lanes.0, &lanes.1), live).0
                     }));
+                    if !state.alive {
+                        return [f64::NAN; 4];
+                    }
                     let [m, c, e] = dispersions(plants);
                     [m, c, e, if gravity { gravity_dispersion(plants) } else { 0.0 }]
                 })

@@ -68,9 +68,14 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
     /// exactly what it drew before there was one); the lanes draw in
     /// lockstep (a lane without a sample draws a germ that nobody uses).
     /// Inlined into [`Engine::advance_group`]'s wide region.
+    ///
+    /// Germs held once per sample are drawn from the sample's stream of
+    /// step 0 at every step: with the constant dispersions validation
+    /// demands of them, the same germ, bit for bit, and nothing to store.
     #[inline(always)]
     pub(super) fn germ_factors(&self, germs: &Germs<N>, first: usize, k: u64) -> GermFactors<N> {
-        let mut streams = rng::streams(&self.random_matrix_key, std::array::from_fn(|l| (first + l) as u64), k);
+        let step = if self.plan.random_matrix.resample == Resample::OncePerSample { 0 } else { k };
+        let mut streams = rng::streams(&self.random_matrix_key, std::array::from_fn(|l| (first + l) as u64), step);
         let all = [&germs.m, &germs.c, &germs.e];
         let mut drawn = all.map(|germ| (!germ.is_identity()).then(GermFactor::unit_lanes));
         draw_germs(all, &mut streams, &mut drawn);
@@ -198,5 +203,98 @@ fn draw_germs<const N: usize>(
         if let Some(batch) = batch {
             germ.draw_lanes(streams, batch);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::RunOptions;
+    use crate::lanes::{Real, Simd};
+    use crate::mechanism::{AnyMechanism, Visit};
+    use crate::plan::{Limits, Plan, validate};
+    use crate::study::Study;
+
+    const SIGMA: f64 = 0.3;
+    const SAMPLES: usize = 20_000;
+
+    /// Each random-matrix sample's `A_M` at steps 0 and 7, of a study that
+    /// holds germs once per sample (`A = s T Tᵀ`, as the plant uses it).
+    struct HeldGerms<'a>(&'a Plan);
+
+    impl Visit for HeldGerms<'_> {
+        type Output = Vec<(Vec<f64>, Vec<f64>)>;
+
+        fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Self::Output {
+            let options = RunOptions { trace: 0, simd: Simd::Scalar, fault: None };
+            let engine = super::super::Engine::new(self.0, mechanism, &options);
+            let sigma = SigmaStep { sigma_m: SIGMA, sigma_c: 0.0, sigma_e: 0.0, sigma_g: None, clamped: 0 };
+            let germs = engine.germs(&sigma);
+            // A's columns, `A e_j`, as the plant applies it.
+            let matrix = |f: &GermFactor<N, Lanes>, l: usize| -> Vec<f64> {
+                let mut a = vec![0.0; N * N];
+                for j in 0..N {
+                    let unit = std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }));
+                    for (i, x) in f.apply(&unit).iter().enumerate() {
+                        a[i * N + j] = x.0[l];
+                    }
+                }
+                a
+            };
+            (0..SAMPLES)
+                .step_by(LANES)
+                .flat_map(|first| {
+                    let at = |k| engine.germ_factors(&germs, first, k).matrices[0].expect("sigma_m > 0");
+                    let (start, later) = (at(0), at(7));
+                    (0..LANES).map(move |l| (matrix(&start, l), matrix(&later, l)))
+                })
+                .collect()
+        }
+    }
+
+    /// Held germs are the same germ at every step, and across samples they
+    /// follow the optimal Wishart law: E[A] = I / sqrt(1 - sigma²) and
+    /// normalized dispersion sigma², each within 5 standard errors of the
+    /// sample mean (a false alarm has probability 6e-7 per check, by the
+    /// central limit theorem; the standard errors come from the same draws).
+    #[test]
+    fn a_germ_held_once_per_sample_is_one_wishart_draw_for_the_whole_run() {
+        let text = format!(
+            "[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nresample = \"once_per_sample\"\n\
+             sigma_m = {SIGMA}\nsigma_c = 0.0\nsigma_e = 0.0\n"
+        );
+        let plan = validate(&Study::from_toml(&text).unwrap(), &Limits::default()).unwrap();
+        assert!(matches!(plan.mechanism, AnyMechanism::Prrr3(_)));
+        let germs = plan.mechanism.visit(HeldGerms(&plan));
+        let n = (germs[0].0.len() as f64).sqrt() as usize;
+        for (start, later) in &germs {
+            assert_eq!(start, later, "held for the whole run");
+        }
+        let check = |xs: Vec<f64>, want: f64, what: &str| {
+            let count = xs.len() as f64;
+            let mean = xs.iter().sum::<f64>() / count;
+            let se = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (count - 1.0) / count).sqrt();
+            assert!((mean - want).abs() <= 5.0 * se, "{what}: {mean} vs {want} (se {se:e})");
+        };
+        // The optimal ensemble balances A and its inverse: E[A] = I / sqrt(1 - sigma²).
+        let diagonal = 1.0 / (1.0 - SIGMA * SIGMA).sqrt();
+        let mean = |e: usize| if e % (n + 1) == 0 { diagonal } else { 0.0 };
+        for e in 0..n * n {
+            check(germs.iter().map(|(a, _)| a[e]).collect(), mean(e), &format!("E[A]_{}{}", e / n, e % n));
+        }
+        // E ||A - E A||² / ||E A||² = sigma².
+        let scale = n as f64 * diagonal * diagonal;
+        let spread = germs.iter().map(|(a, _)| (0..n * n).map(|e| (a[e] - mean(e)).powi(2)).sum::<f64>() / scale).collect();
+        check(spread, SIGMA * SIGMA, "dispersion");
+    }
+
+    #[test]
+    fn held_germs_need_constant_dispersions() {
+        let text = "[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\nresample = \"once_per_sample\"\n\
+                    sigma_m = 0.2\nsigma_c = [[0.0, 0.1], [1.0, 0.2]]\n";
+        let refused = validate(&Study::from_toml(text).unwrap(), &Limits::default()).unwrap_err().0;
+        let fields: Vec<&str> = refused.iter().map(|e| e.field.as_str()).collect();
+        assert_eq!(fields, ["uncertainty.random_matrix.sigma_c", "uncertainty.random_matrix.sigma_e"]);
+        assert!(refused[0].message.contains("a table") && refused[1].message.contains("calibrated"), "{refused:?}");
     }
 }

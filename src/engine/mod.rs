@@ -21,6 +21,7 @@ mod calibration;
 mod draw;
 mod part;
 mod reduce;
+mod stability;
 mod step;
 
 use std::ops::Range;
@@ -35,7 +36,7 @@ use crate::control::{NominalInput, reference, reference_acceleration};
 use crate::factor::Lu;
 use crate::lanes::{LANES, Lanes, Real, Simd};
 use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
-use crate::plan::{Controller, Plan};
+use crate::plan::{Controller, Integrator, Plan};
 use crate::rng::{self, Purpose};
 use crate::stats::{Series, SigmaStep, StepStats, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
@@ -45,6 +46,7 @@ use reduce::{Column, series_step};
 use step::{Germs, Law, Plants, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
+pub use stability::explicit_step_refusal;
 pub use part::{MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, run_part};
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
@@ -66,11 +68,37 @@ pub struct RunOptions {
     /// Which build of the batched code runs; the default is the
     /// environment's choice ([`Simd::from_env`], `RMUQ_SIMD=scalar`).
     pub simd: Simd,
+    /// A fault to inject, for the tests of every front end's failure path
+    /// (see [`Fault`]); the default is the environment's choice.
+    pub fault: Option<Fault>,
 }
 
 impl Default for RunOptions {
     fn default() -> RunOptions {
-        RunOptions { trace: 0, simd: Simd::from_env() }
+        RunOptions { trace: 0, simd: Simd::from_env(), fault: Fault::from_env() }
+    }
+}
+
+/// A panic injected inside the engine: the one way to prove, end to end,
+/// that a failure deep in a worker thread reaches the CLI, the server and
+/// Python as an error with its cause, since no input that validation
+/// accepts is meant to make the engine panic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fault {
+    /// The step at which every uncertain series' first block panics.
+    pub panic_at_step: u64,
+}
+
+impl Fault {
+    /// The variable that asks for a fault: `RMUQ_INJECT_PANIC_AT_STEP=K`.
+    pub const VARIABLE: &'static str = "RMUQ_INJECT_PANIC_AT_STEP";
+    /// The panic's message, so that tests can look for it.
+    pub const MESSAGE: &'static str = "injected panic";
+
+    /// The fault named by [`Fault::VARIABLE`], if it holds a step number.
+    pub fn from_env() -> Option<Fault> {
+        let step = std::env::var(Fault::VARIABLE).ok()?.trim().parse().ok()?;
+        Some(Fault { panic_at_step: step })
     }
 }
 
@@ -79,6 +107,26 @@ impl Default for RunOptions {
 pub enum RunError {
     #[error("cancelled before step {0}")]
     Cancelled(u64),
+    /// The engine itself failed (a panic in it or in one of its workers),
+    /// with the panic's message: a bug, reported instead of unwinding
+    /// through the caller.
+    #[error("the engine failed: {0}")]
+    Failed(String),
+}
+
+/// Runs `work`, turning a panic inside it (on this thread or, through
+/// rayon, on any worker it waited for) into [`RunError::Failed`].
+pub(crate) fn guarded<T>(work: impl FnOnce() -> Result<T, RunError>) -> Result<T, RunError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)).unwrap_or_else(|panic| Err(RunError::Failed(panic_message(&*panic))))
+}
+
+/// The message a panic was raised with.
+pub fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".into())
 }
 
 /// Runs `plan` on `pool`, handing each window of statistics to `sink` as soon
@@ -96,7 +144,7 @@ pub fn run(
         tally.add(&w);
         sink(w);
     };
-    plan.mechanism.visit(Runner { plan, pool, cancel, options, sink: &mut forward })?;
+    guarded(|| plan.mechanism.visit(Runner { plan, pool, cancel, options, sink: &mut forward }))?;
     Ok(tally.finish(started.elapsed().as_secs_f64()))
 }
 
@@ -113,7 +161,7 @@ impl Visit for Runner<'_> {
     type Output = Result<(), RunError>;
 
     fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Result<(), RunError> {
-        Engine::new(self.plan, mechanism, self.options.simd).run(self.pool, self.cancel, self.options, self.sink)
+        Engine::new(self.plan, mechanism, self.options).run(self.pool, self.cancel, self.options, self.sink)
     }
 }
 
@@ -133,10 +181,28 @@ struct State<const N: usize> {
     alive: bool,
 }
 
-/// Whether a sample still runs; a non-finite state loses it.
-fn ready<const N: usize>(state: &mut State<N>) -> bool {
-    state.alive &= state.z.iter().chain(state.zd.iter()).all(|x| x.is_finite());
-    state.alive
+/// Where a running sample may be (docs/model.md, "lost samples"): a
+/// sample that leaves these bounds has diverged and is lost, so that no
+/// statistic is ever taken over an infinite or meaningless state.
+#[derive(Clone, Debug)]
+struct Bounds<const N: usize> {
+    /// `|zd_i| <= max_rate`.
+    max_rate: f64,
+    /// `z_i` within `[lower_i, upper_i]` (infinite where unbounded).
+    lower: [f64; N],
+    upper: [f64; N],
+}
+
+impl<const N: usize> Bounds<N> {
+    /// Whether `state` still runs; a non-finite state, or one out of bounds, loses it.
+    #[inline]
+    fn admit(&self, state: &mut State<N>) -> bool {
+        let rates = state.zd.iter().all(|x| x.abs() <= self.max_rate);
+        let poses = (0..N).all(|i| state.z[i] >= self.lower[i] && state.z[i] <= self.upper[i]);
+        // NaN fails both comparisons; an infinite value fails the rate's or the pose's.
+        state.alive &= rates && poses;
+        state.alive
+    }
 }
 
 /// What a batch records at a step: per lane, the values (the first
@@ -162,6 +228,8 @@ struct Engine<'a, M: Batched<N>, const N: usize> {
     plan: &'a Plan,
     mechanism: &'a M,
     simd: Simd,
+    fault: Option<Fault>,
+    bounds: Bounds<N>,
     nominal: M::Params,
     prepared: M::Prepared,
     /// The nominal robot in every lane.
@@ -182,7 +250,7 @@ struct Engine<'a, M: Batched<N>, const N: usize> {
 }
 
 impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
-    fn new(plan: &'a Plan, mechanism: &'a M, simd: Simd) -> Self {
+    fn new(plan: &'a Plan, mechanism: &'a M, options: &RunOptions) -> Self {
         let nominal = mechanism.params(&plan.nominal);
         let mut perturbed = Vec::new();
         let mut index = 0;
@@ -207,10 +275,18 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             let (e, _) = mechanism.input_matrix_batch(&nominal_batch, &lanes_of(&[z0; LANES]));
             NominalInput::of(Lu::of(&e), &e)
         });
+        let (lower, upper) = mechanism.coordinate_bounds();
+        let bounds = Bounds {
+            max_rate: plan.task.max_rate,
+            lower: lower.try_into().expect("one bound per coordinate"),
+            upper: upper.try_into().expect("one bound per coordinate"),
+        };
         Engine {
             plan,
             mechanism,
-            simd,
+            simd: options.simd,
+            fault: options.fault,
+            bounds,
             target: mechanism.target(&nominal, &z_end),
             nominal,
             nominal_batch,
@@ -432,6 +508,9 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         pool.install(|| {
             states.par_chunks_mut(BLOCK).zip(buffer.blocks()).enumerate().for_each(|(b, (states, mut block))| {
                 for (s, k) in steps.clone().enumerate() {
+                    if b == 0 && self.fault.is_some_and(|f| f.panic_at_step == k) {
+                        panic!("{} at step {k}", Fault::MESSAGE);
+                    }
                     for (g, group) in states.chunks_mut(LANES).enumerate() {
                         let local = b * BLOCK + g * LANES;
                         let first = run_first + local;
@@ -467,7 +546,8 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         self.simd.run(
             #[inline(always)]
             || {
-                let live: [bool; LANES] = std::array::from_fn(|l| group.get_mut(l).is_some_and(ready));
+                let live: [bool; LANES] =
+                    std::array::from_fn(|l| group.get_mut(l).is_some_and(|s| self.bounds.admit(s)));
                 // Lanes without a running sample compute at the start, and are thrown away.
                 let z_each: [SVector<f64, N>; LANES] =
                     std::array::from_fn(|l| if live[l] { group[l].z } else { self.z0 });
@@ -477,12 +557,18 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
                 let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
                 let dt = self.plan.task.dt;
-                let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt);
+                // The implicit step's gains act at the end of the step: it
+                // tracks the reference there, instead of lagging it by a step.
+                let t_law = match self.plan.task.integrator {
+                    Integrator::SemiImplicitEuler => k as f64 * dt,
+                    Integrator::LinearImplicitEuler => (k + 1) as f64 * dt,
+                };
+                let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t_law);
                 let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
                 let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
                 let zdd_ref = match self.plan.task.controller {
                     Controller::ComputedTorque => {
-                        reference_acceleration(&self.plan.task, &self.z0, &self.z_end, k as f64 * dt).into()
+                        reference_acceleration(&self.plan.task, &self.z0, &self.z_end, t_law).into()
                     }
                     _ => [0.0; N],
                 };
@@ -492,6 +578,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                     kd: &self.kd,
                     zdd_ref,
                     constant_input: self.constant_input.as_ref(),
+                    integrator: self.plan.task.integrator,
                 };
                 let (z_next, zd_next, cond, regular) =
                     closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt);
@@ -508,6 +595,11 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                         return None;
                     }
                     let mut values = values[l];
+                    // A state in bounds can still overflow a metric (a squared error).
+                    if !values[..metrics].iter().all(|x| x.is_finite()) {
+                        state.alive = false;
+                        return None;
+                    }
                     values[metrics] = cond.0[l];
                     if integrate {
                         state.z = lane(&z_next, l);

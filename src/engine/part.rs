@@ -120,7 +120,7 @@ pub fn run_part(
         Part::Samples { series: Series::RandomMatrix, .. } => Some(sigmas),
         _ => None,
     };
-    Ok(plan.mechanism.visit(PartRunner { plan, part, given, pool, cancel, options, sink })?)
+    Ok(super::guarded(|| plan.mechanism.visit(PartRunner { plan, part, given, pool, cancel, options, sink }))?)
 }
 
 struct PartRunner<'a> {
@@ -137,7 +137,7 @@ impl Visit for PartRunner<'_> {
     type Output = Result<(), RunError>;
 
     fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Result<(), RunError> {
-        let engine = Engine::new(self.plan, mechanism, self.options.simd);
+        let engine = Engine::new(self.plan, mechanism, self.options);
         let mut runs = vec![match self.part {
             Part::Nominal => engine.series_run(Series::Nominal, 0..1),
             Part::Samples { series, samples } => engine.series_run(*series, samples.clone()),

@@ -6,7 +6,7 @@ use crate::control::{NominalInput, pd_demand, semi_implicit_euler};
 use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
 use crate::lanes::{LANES, Lanes, Real};
 use crate::mechanism::ReducedBatch;
-use crate::plan::Controller;
+use crate::plan::{Controller, Integrator};
 use crate::wishart::{Germ, GermFactor, GravityGerm};
 
 /// The plants of a batch at one step, with what the controller needs.
@@ -49,6 +49,7 @@ pub(super) struct Law<'a, const N: usize> {
     pub(super) zdd_ref: [f64; N],
     /// The nominal `E~` worked out once, where it does not depend on the state.
     pub(super) constant_input: Option<&'a NominalInput<N, Lanes>>,
+    pub(super) integrator: Integrator,
 }
 
 /// The coordinates and rates of a batch, and their errors from the reference.
@@ -57,7 +58,7 @@ pub(super) type Pair<const N: usize> = ([Lanes; N], [Lanes; N]);
 /// One step of the closed loop for a batch: the law on the nominal model,
 /// the plant's load, and the integrator. Returns the next coordinates and
 /// rates, cond(E~), and whether each lane's step exists (regular `E~`,
-/// positive definite `M~`).
+/// positive definite `M~`, and for the implicit step a regular system).
 #[inline(always)]
 pub(super) fn closed_loop<const N: usize>(
     plants: &Plants<N>,
@@ -76,30 +77,84 @@ pub(super) fn closed_loop<const N: usize>(
             &at_state
         }
     };
-    let pd = pd_demand(law.kp, law.kd, &error, &error_rate);
-    let demand = match law.controller {
-        Controller::Pd => pd,
-        Controller::PdGravity => {
-            let g = &plants.nominal().g;
-            std::array::from_fn(|i| pd[i] + g[i])
-        }
-        Controller::ComputedTorque => {
-            let nominal = plants.nominal();
-            let acceleration = std::array::from_fn(|i| pd[i] + Lanes::splat(law.zdd_ref[i]));
-            let (inertial, rates) = (mul_rows(&nominal.m, &acceleration), mul_rows(&nominal.c, &zd));
-            std::array::from_fn(|i| inertial[i] + rates[i] + nominal.g[i])
-        }
-    };
-    let tau = input.torques(&demand);
+    let plant = PlantMaps::of(&plants.plant, &input.lu, factors);
     let (cond, regular) = (input.cond, input.regular);
-    let (mass, force, positive) = match factors {
-        Some(factors) => random_load(&plants.plant, &input.lu, factors, &tau, &zd),
-        None => plant_load(&plants.plant, &tau, &zd),
-    };
-    let zdd = cholesky_solve_rows(&mass, &force);
     let (mut z_next, mut zd_next) = (z, zd);
+    let (zdd, solved) = match law.integrator {
+        Integrator::SemiImplicitEuler => {
+            let tau = input.torques(&law.demand(plants, &error, &error_rate, &zd));
+            (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all())
+        }
+        Integrator::LinearImplicitEuler => {
+            // The law's Kp acts on the coordinates the step reaches (z + dt zd + dt^2 zdd): its
+            // explicit part sees the error after dt zd, its implicit part is in the system matrix.
+            let ahead: [Lanes; N] = std::array::from_fn(|i| error[i] - zd[i] * dt);
+            let tau = input.torques(&law.demand(plants, &ahead, &error_rate, &zd));
+            let system = implicit_system(&plant, input, law.gain_matrix(plants), law, dt);
+            Lu::of(&system).solve_rows(&plant.force(&tau, &zd))
+        }
+    };
     semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
-    (z_next, zd_next, cond, Lanes::and(regular, positive))
+    (z_next, zd_next, cond, Lanes::and(Lanes::and(regular, plant.positive), solved))
+}
+
+impl<const N: usize> Law<'_, N> {
+    /// What the law asks of the nominal input matrix, `E~ tau`, for the
+    /// errors `error` (of the coordinates) and `error_rate`.
+    #[inline(always)]
+    fn demand(&self, plants: &Plants<N>, error: &[Lanes; N], error_rate: &[Lanes; N], zd: &[Lanes; N]) -> [Lanes; N] {
+        let pd = pd_demand(self.kp, self.kd, error, error_rate);
+        match self.controller {
+            Controller::Pd => pd,
+            Controller::PdGravity => {
+                let g = &plants.nominal().g;
+                std::array::from_fn(|i| pd[i] + g[i])
+            }
+            Controller::ComputedTorque => {
+                let nominal = plants.nominal();
+                let acceleration = std::array::from_fn(|i| pd[i] + Lanes::splat(self.zdd_ref[i]));
+                let (inertial, rates) = (mul_rows(&nominal.m, &acceleration), mul_rows(&nominal.c, zd));
+                std::array::from_fn(|i| inertial[i] + rates[i] + nominal.g[i])
+            }
+        }
+    }
+
+    /// The matrix `W` through which the PD gains reach the demand: the
+    /// identity for the PD laws, the nominal `M~` for computed torque.
+    #[inline(always)]
+    fn gain_matrix<'p>(&self, plants: &'p Plants<N>) -> Option<&'p Square<Lanes, N>> {
+        (self.controller == Controller::ComputedTorque).then(|| &plants.nominal().m)
+    }
+}
+
+/// The matrix of the linear implicit step (docs/model.md, "The linear
+/// implicit step"), `S = M + dt C + dt E E_nom^-1 W diag(Kd + dt Kp)`,
+/// built column by column from the plant's linear maps, so that the
+/// random-matrix plant is used in its factored form as the explicit step
+/// uses it.
+#[inline(always)]
+fn implicit_system<const N: usize>(
+    plant: &PlantMaps<N>,
+    input: &NominalInput<N, Lanes>,
+    w: Option<&Square<Lanes, N>>,
+    law: &Law<N>,
+    dt: f64,
+) -> Square<Lanes, N> {
+    let mut system = [[Lanes::zero(); N]; N];
+    for j in 0..N {
+        let unit: [Lanes; N] = std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }));
+        let gain = dt * (law.kd[j] + dt * law.kp[j]);
+        let pushed: [Lanes; N] = match w {
+            None => std::array::from_fn(|i| unit[i] * gain),
+            Some(w) => std::array::from_fn(|i| w[i][j] * gain),
+        };
+        let (inertia, rates, law_column) =
+            (plant.mass_times(&unit), plant.c_times(&unit), plant.e_times(&input.torques(&pushed)));
+        for i in 0..N {
+            system[i][j] = inertia[i] + rates[i] * dt + law_column[i];
+        }
+    }
+    system
 }
 
 /// The germ factors of a batch: `A_M`, `A_C`, `A_E`, then the gravity
@@ -109,57 +164,88 @@ pub(super) struct GermFactors<const N: usize> {
     pub(super) gravity: Option<[Lanes; N]>,
 }
 
-/// What the integrator needs of a batch of plants, `M~ zdd = force`: the
-/// Cholesky factor of `M~`, the force `E~ tau - C~ zd - g`, and whether
-/// `M~` is positive definite.
-type Load<const N: usize> = (Square<Lanes, N>, [Lanes; N], [bool; LANES]);
-
-/// The load of plants used as they are. (A built-in's `g` is an exact
-/// zero: subtracting it changes no bit of its force.)
-#[inline(always)]
-fn plant_load<const N: usize>(plant: &ReducedBatch<N>, tau: &[Lanes; N], zd: &[Lanes; N]) -> Load<N> {
-    let (mass, positive) = cholesky_rows(&plant.m);
-    let (e_tau, c_zd) = (mul_rows(&plant.e, tau), mul_rows(&plant.c, zd));
-    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i] - plant.g[i]), positive)
+/// A batch of plants as the integrators use them, `M~ zdd = E~ tau - C~ zd - g`:
+/// the nominal or drawn plant as it is, or the random-matrix plant
+/// (docs/model.md Eq. 15, 16), `M = L A_M Lᵀ`, `C = (P L) A_C U`,
+/// `E = (P L) A_E U`. The germs stay factored (`A = s T Tᵀ`): `C x` and
+/// `E x` are products of triangular factors with vectors, and the Cholesky
+/// factor of `M` is `sqrt(s) L T`, so no perturbed matrix is ever formed or
+/// factorized again. An identity germ leaves its matrix exactly nominal.
+struct PlantMaps<'a, const N: usize> {
+    plant: &'a ReducedBatch<N>,
+    /// The Cholesky factor of the plant's `M`, and whether `M` is positive definite.
+    mass: Square<Lanes, N>,
+    positive: [bool; LANES],
+    /// `C~`'s factors and its germ, where it has one.
+    c: Option<(Lu<N, Lanes>, &'a GermFactor<N, Lanes>)>,
+    /// The nominal `E~`'s factors and its germ, where it has one.
+    e: Option<(&'a Lu<N, Lanes>, &'a GermFactor<N, Lanes>)>,
+    /// The gravity torques, with their germ where there is one. (A
+    /// built-in's `g` is an exact zero: subtracting it changes no bit of its force.)
+    g: [Lanes; N],
 }
 
-/// The random-matrix plant (docs/model.md Eq. 15, 16), `M = L A_M Lᵀ`,
-/// `C = (P L) A_C U`, `E = (P L) A_E U`, as the integrator uses it. The
-/// germs stay factored (`A = s T Tᵀ`): `C zd` and `E tau` are products of
-/// triangular factors with vectors, and the Cholesky factor of `M` is
-/// `sqrt(s) L T`, so no perturbed matrix is ever formed or factorized again.
-/// An identity germ leaves its matrix exactly nominal.
-#[inline(always)]
-fn random_load<const N: usize>(
-    nominal: &ReducedBatch<N>,
-    e_lu: &Lu<N, Lanes>,
-    factors: &GermFactors<N>,
-    tau: &[Lanes; N],
-    zd: &[Lanes; N],
-) -> Load<N> {
-    let [a_m, a_c, a_e] = &factors.matrices;
-    let (l, positive) = cholesky_rows(&nominal.m);
-    let (mass, positive) = match a_m {
-        None => (l, positive),
-        Some(a) => {
-            let (factor, diagonal) = a.congruence_cholesky(&l);
-            (factor, Lanes::and(positive, diagonal))
+impl<'a, const N: usize> PlantMaps<'a, N> {
+    #[inline(always)]
+    fn of(plant: &'a ReducedBatch<N>, e_lu: &'a Lu<N, Lanes>, factors: Option<&'a GermFactors<N>>) -> Self {
+        let (l, positive) = cholesky_rows(&plant.m);
+        let [a_m, a_c, a_e] = factors.map_or([None, None, None], |f| f.matrices.each_ref().map(Option::as_ref));
+        let (mass, positive) = match a_m {
+            None => (l, positive),
+            Some(a) => {
+                let (factor, diagonal) = a.congruence_cholesky(&l);
+                (factor, Lanes::and(positive, diagonal))
+            }
+        };
+        let g = match factors.and_then(|f| f.gravity.as_ref()) {
+            None => plant.g,
+            Some(a) => std::array::from_fn(|i| a[i] * plant.g[i]),
+        };
+        PlantMaps { plant, mass, positive, c: a_c.map(|a| (Lu::of(&plant.c), a)), e: a_e.map(|a| (e_lu, a)), g }
+    }
+
+    /// `C v`.
+    #[inline(always)]
+    fn c_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+        match &self.c {
+            None => mul_rows(&self.plant.c, v),
+            Some((lu, a)) => lu.pl_times(&a.apply(&lu.u_times(v))),
         }
-    };
-    let c_zd = match a_c {
-        None => mul_rows(&nominal.c, zd),
-        Some(a) => {
-            let lu = Lu::of(&nominal.c);
-            lu.pl_times(&a.apply(&lu.u_times(zd)))
+    }
+
+    /// `E v`.
+    #[inline(always)]
+    fn e_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+        match &self.e {
+            None => mul_rows(&self.plant.e, v),
+            Some((lu, a)) => lu.pl_times(&a.apply(&lu.u_times(v))),
         }
-    };
-    let e_tau = match a_e {
-        None => mul_rows(&nominal.e, tau),
-        Some(a) => e_lu.pl_times(&a.apply(&e_lu.u_times(tau))),
-    };
-    let g: [Lanes; N] = match &factors.gravity {
-        None => nominal.g,
-        Some(a) => std::array::from_fn(|i| a[i] * nominal.g[i]),
-    };
-    (mass, std::array::from_fn(|i| e_tau[i] - c_zd[i] - g[i]), positive)
+    }
+
+    /// `M v`, from the Cholesky factor: `L (Lᵀ v)`.
+    #[inline(always)]
+    fn mass_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+        let l = &self.mass;
+        let lt_v: [Lanes; N] = std::array::from_fn(|k| {
+            let mut x = Lanes::zero();
+            for i in k..N {
+                x += l[i][k] * v[i];
+            }
+            x
+        });
+        std::array::from_fn(|i| {
+            let mut x = Lanes::zero();
+            for k in 0..=i {
+                x += l[i][k] * lt_v[k];
+            }
+            x
+        })
+    }
+
+    /// The force `E tau - C zd - g` that accelerates the plant.
+    #[inline(always)]
+    fn force(&self, tau: &[Lanes; N], zd: &[Lanes; N]) -> [Lanes; N] {
+        let (e_tau, c_zd) = (self.e_times(tau), self.c_times(zd));
+        std::array::from_fn(|i| e_tau[i] - c_zd[i] - self.g[i])
+    }
 }

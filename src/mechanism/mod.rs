@@ -205,6 +205,14 @@ pub trait Mechanism: Send + Sync + fmt::Debug {
             .then(|| format!("the {} cannot reach this pose: a limb cannot close (or is at a fold)", self.name()))
     }
 
+    /// Where a running sample's coordinates may be before the sample counts
+    /// as diverged and is lost (lower and upper bound per coordinate). The
+    /// default is unbounded: the rate bound `task.max_rate` and finiteness
+    /// catch a diverging built-in.
+    fn coordinate_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![f64::NEG_INFINITY; self.dof()], vec![f64::INFINITY; self.dof()])
+    }
+
     /// Number of independent coordinates (and of actuators).
     fn dof(&self) -> usize {
         self.coordinates().len()

@@ -271,6 +271,15 @@ impl<const N: usize> Mechanism for Serial<N> {
     fn has_gravity(&self) -> bool {
         true
     }
+
+    /// A limited joint may overshoot its limits (nothing in the model
+    /// enforces them), but a joint more than its range (at least 1 rad or
+    /// 1 m) beyond either limit has diverged.
+    fn coordinate_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let margin = |(lo, hi): (f64, f64)| if lo.is_finite() && hi.is_finite() { (hi - lo).max(1.0) } else { 0.0 };
+        let limits = self.joint_limits();
+        (limits.iter().map(|&l| l.0 - margin(l)).collect(), limits.iter().map(|&l| l.1 + margin(l)).collect())
+    }
 }
 
 /// A draw of a URDF robot as the engine keeps it: its parameter values (so

@@ -196,9 +196,12 @@ fn install_package() -> Result<Python, String> {
     step(pip().args(["--only-binary=:all:", "-r"]).arg(requirements()), "installing python/requirements.txt")?;
     // The build tools come from the pins just installed (no isolated build
     // environment to download, maturin found on the venv's PATH), and the
-    // build shares the workspace's target directory, whose compiled
-    // dependencies it reuses (the cargo that runs this test holds no lock
-    // on it while tests run).
+    // build shares the workspace's target directory and profile, whose
+    // compiled dependencies it reuses (the cargo that runs this test holds
+    // no lock on it while tests run; python/workspace-hack gives the
+    // package alone the workspace's features). Incremental compilation is
+    // left as the caller's cargo has it: a different setting would compile
+    // the core again.
     let mut path = vec![venv.join("bin")];
     path.extend(std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default());
     step(
@@ -207,9 +210,6 @@ fn install_package() -> Result<Python, String> {
             .arg(workspace_root().join("python"))
             .env("PATH", std::env::join_paths(path).map_err(|e| e.to_string())?)
             .env("MATURIN_PEP517_ARGS", "--profile dev")
-            // A one-off build: incremental state would only grow target/ (and
-            // an interrupted incremental build has left unlinkable objects).
-            .env("CARGO_INCREMENTAL", "0")
             .env("CARGO_TARGET_DIR", workspace_root().join("target")),
         "building and installing the rmuq package (pip install ./python)",
     )?;

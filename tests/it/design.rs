@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use rmuq::design::{self, Design};
 use rmuq::stats::{E_PHI, E_X};
-use rmuq::{Limits, RunError, Series, Study, Window};
+use rmuq::{Evaluation, Limits, RunError, Series, Study, Window};
 use serde_json::json;
 
 const BASE: &str = r#"
@@ -44,13 +44,18 @@ fn numbers(mut summary: rmuq::RunSummary) -> rmuq::RunSummary {
     summary
 }
 
+/// A batch's evaluations, every design having run.
+fn evaluations(batch: Result<Vec<design::Outcome>, RunError>) -> Vec<Evaluation> {
+    batch.expect("not cancelled").into_iter().map(|o| o.expect("every design runs")).collect()
+}
+
 #[test]
 fn each_design_equals_its_own_run_bit_for_bit_on_any_threads() {
     let base = Study::from_toml(BASE).unwrap();
     let designs = designs();
     let plans = design::prepare(&base, &designs, &Limits::default()).unwrap();
     for threads in [1, 2, 3] {
-        let batch = rmuq::evaluate(&plans, &rmuq::thread_pool(threads), &AtomicBool::new(false), true).unwrap();
+        let batch = evaluations(rmuq::evaluate(&plans, &rmuq::thread_pool(threads), &AtomicBool::new(false), true));
         assert_eq!(batch.len(), designs.len());
         for (k, (evaluation, design)) in batch.into_iter().zip(&designs).enumerate() {
             let (windows, summary) = single(&design.apply(&base).unwrap(), 1);
@@ -65,7 +70,7 @@ fn each_design_equals_its_own_run_bit_for_bit_on_any_threads() {
 fn designs_change_the_numbers_they_override_and_share_the_random_streams() {
     let base = Study::from_toml(BASE).unwrap();
     let plans = design::prepare(&base, &designs(), &Limits::default()).unwrap();
-    let batch = rmuq::evaluate(&plans, &rmuq::thread_pool(2), &AtomicBool::new(false), false).unwrap();
+    let batch = evaluations(rmuq::evaluate(&plans, &rmuq::thread_pool(2), &AtomicBool::new(false), false));
     assert!(batch.iter().all(|e| e.windows.is_none()), "windows only when asked for");
     let rm = |k: usize| batch[k].summary.series.iter().find(|s| s.series == Series::RandomMatrix).unwrap().clone();
     assert_ne!(rm(0).e_x_mean_integral, rm(1).e_x_mean_integral, "other gains, other errors");
@@ -79,7 +84,7 @@ fn designs_change_the_numbers_they_override_and_share_the_random_streams() {
 fn the_figures_are_the_trapezoids_and_finals_of_the_statistics() {
     let base = Study::from_toml(BASE).unwrap();
     let plans = design::prepare(&base, &designs()[..1], &Limits::default()).unwrap();
-    let batch = rmuq::evaluate(&plans, &rmuq::thread_pool(2), &AtomicBool::new(false), true).unwrap();
+    let batch = evaluations(rmuq::evaluate(&plans, &rmuq::thread_pool(2), &AtomicBool::new(false), true));
     let steps: Vec<_> = batch[0].windows.as_ref().unwrap().iter().flat_map(|w| w.steps.clone()).collect();
     let e_x = plans[0].metrics.iter().position(|m| m == E_X).expect("the mechanism reports e_x");
     let e_phi = plans[0].metrics.iter().position(|m| m == E_PHI).expect("the mechanism reports e_phi");
@@ -91,14 +96,14 @@ fn the_figures_are_the_trapezoids_and_finals_of_the_statistics() {
         let trapezoid = |j: usize| -> f64 {
             points.windows(2).fold(0.0, |acc, w| acc + 0.5 * (w[1].0 - w[0].0) * (w[0].1[j] + w[1].1[j]))
         };
-        assert_eq!(fig.e_x_mean_integral, trapezoid(0), "{:?}", fig.series);
-        assert_eq!(fig.e_x_std_integral, trapezoid(1), "{:?}", fig.series);
+        assert_eq!(fig.e_x_mean_integral, Some(trapezoid(0)), "{:?}", fig.series);
+        assert_eq!(fig.e_x_std_integral, Some(trapezoid(1)), "{:?}", fig.series);
         let last = &steps.last().unwrap().series[i].stats.as_ref().unwrap().metrics;
         assert_eq!(fig.final_e_x_mean, Some(last[e_x].mean));
         assert_eq!(fig.final_e_phi_std, Some(last[e_phi].std));
         assert_eq!(fig.lost, 0);
     }
-    assert!(batch[0].summary.series[2].e_x_std_integral > 0.0, "the random-matrix samples spread");
+    assert!(batch[0].summary.series[2].e_x_std_integral > Some(0.0), "the random-matrix samples spread");
 }
 
 #[test]

@@ -54,7 +54,7 @@ fn every_example_parses_and_validates() {
 
 #[test]
 fn the_paper_example_is_the_papers_experiment() {
-    let plan = plan_of("paper.toml", include_str!("../examples/paper.toml"));
+    let plan = plan_of("paper.toml", include_str!("../../examples/paper.toml"));
     assert_eq!(plan.samples, 500);
     assert_eq!(plan.model, rmuq::plan::Model::Compare);
     assert_eq!(plan.task.z0, [0.3, 0.3, 0.0, 0.05]);

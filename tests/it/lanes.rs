@@ -325,7 +325,7 @@ fn lane_operations_are_the_scalar_operations() {
 /// The Panda of examples/robots/ as the engine's 7-joint mechanism.
 fn panda() -> Box<rmuq::mechanism::Serial<7>> {
     let spec = rmuq::mechanism::urdf::UrdfSpec {
-        text: include_str!("../examples/robots/panda.urdf").into(),
+        text: include_str!("../../examples/robots/panda.urdf").into(),
         path: None,
         base_link: None,
         tip_link: None,

@@ -11,8 +11,8 @@ use rmuq::serial::{Chain, Dispersions, Robot};
 use rmuq::stats::{SigmaStep, StepStats, TracePoint};
 use rmuq::{Limits, Plan, RunOptions, Series, Simd, Study, Window};
 
-const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
-const PANDA: &str = include_str!("../examples/robots/panda.urdf");
+const PLANAR2R: &str = include_str!("../../examples/robots/planar2r.urdf");
+const PANDA: &str = include_str!("../../examples/robots/panda.urdf");
 const PANDA_TASK: &str = "q0 = [0, -0.3, 0, -2.2, 0, 2.0, 0.8]\nq_end = [0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4]\n";
 /// Gains for the Panda's very different joints: its wrist is light (the
 /// smallest eigenvalue of M is about 0.005 kg m²), and the integrator's
@@ -40,7 +40,7 @@ struct Run {
 fn run(plan: Plan, threads: usize, trace: usize) -> Run {
     let pool = rmuq::thread_pool(threads);
     let mut windows = Vec::new();
-    let options = RunOptions { trace, simd: Simd::from_env() };
+    let options = RunOptions { trace, simd: Simd::from_env(), fault: None };
     rmuq::run(&plan, &pool, &Default::default(), &options, &mut |w| windows.push(w)).expect("not cancelled");
     Run { windows, plan }
 }
@@ -84,7 +84,8 @@ fn the_urdf_arm_runs_as_the_built_in_arm() {
     let common = "samples = 24\nseed = 5\n";
     let rest = "[uncertainty]\nmodel = \"random_matrix\"\n[uncertainty.random_matrix]\n\
                 sigma_m = 0.3\nsigma_c = 0.4\nsigma_e = 0.2\n";
-    let task = "[task]\nq0 = [0.0, 1.2]\nq_end = [0.6, 0.8]\nt_end = 4\n";
+    // The same integrator as the built-in (a URDF robot's default is the implicit step).
+    let task = "[task]\nq0 = [0.0, 1.2]\nq_end = [0.6, 0.8]\nt_end = 4\nintegrator = \"semi_implicit_euler\"\n";
     let arm = run(plan(&format!("{common}[mechanism]\nkind = \"arm2r\"\n{task}{rest}")), 2, 24);
     let gravity_off = "gravity = [0, 0, 0]";
     let urdf = run(
@@ -141,7 +142,9 @@ fn computed_torque_tracks_the_quintic_far_closer_than_pd_with_gravity() {
     // With the nominal model, computed torque makes the error obey
     // edd + Kd ed + Kp e = 0 from e = 0: what is left is the integrator's
     // O(dt) lag behind the reference, far below what PD with gravity leaves.
-    let task = format!("[task]\n{PANDA_TASK}{PANDA_GAINS}t_end = 3\n");
+    // (The paper's semi-implicit step: the implicit one damps the error
+    // dynamics by O(dt) too, which would measure the step, not the law.)
+    let task = format!("[task]\n{PANDA_TASK}{PANDA_GAINS}t_end = 3\nintegrator = \"semi_implicit_euler\"\n");
     let (q0, q_end) = ([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4]);
     let worst = |controller: &str| {
         let r = run(plan(&urdf_study(PANDA, "", &format!("{task}controller = \"{controller}\"\n"))), 1, 1);

@@ -1,8 +1,7 @@
 //! `rmuq model`: the real binary on the example robots and on broken files.
 
-mod common;
 
-use common::*;
+use crate::common::*;
 
 const ROBOTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/robots");
 

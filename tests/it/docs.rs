@@ -4,7 +4,7 @@ use rmuq::mechanism::{AnyMechanism, Mechanism};
 
 #[test]
 fn study_reference_lists_every_parameter_of_every_mechanism() {
-    let doc = include_str!("../docs/study.md");
+    let doc = include_str!("../../docs/study.md");
     for kind in AnyMechanism::builtins() {
         assert!(doc.contains(&format!("### `{}` parameters", kind.name())), "no section for {}", kind.name());
         for def in kind.table() {
@@ -21,9 +21,9 @@ fn study_reference_lists_every_parameter_of_every_mechanism() {
 fn study_reference_lists_every_kind_of_urdf_parameter_and_field() {
     use rmuq::mechanism::urdf::DISPERSIONS;
     use rmuq::serial::{Chain, Dispersions};
-    let doc = include_str!("../docs/study.md");
+    let doc = include_str!("../../docs/study.md");
     assert!(doc.contains("### `urdf` parameters"));
-    for urdf in [include_str!("../examples/robots/planar2r.urdf"), include_str!("../examples/robots/panda.urdf")] {
+    for urdf in [include_str!("../../examples/robots/planar2r.urdf"), include_str!("../../examples/robots/panda.urdf")] {
         let chain = Chain::from_urdf(urdf, None, None).unwrap();
         for p in chain.parameters(&Dispersions::default()).unwrap() {
             // `mass.link1` is documented as `mass.<link>`, `com.link1.x` as `com.<link>.x`.

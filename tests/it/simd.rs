@@ -15,7 +15,7 @@ fn plan(text: &str) -> Plan {
 fn files(plan: &Plan, simd: Simd) -> (Vec<u8>, Vec<u8>, Vec<u8>, Vec<Window>) {
     let pool = rmuq::thread_pool(2);
     let mut windows = Vec::new();
-    let options = RunOptions { trace: 3, simd };
+    let options = RunOptions { trace: 3, simd, fault: None };
     rmuq::run(plan, &pool, &AtomicBool::new(false), &options, &mut |w| windows.push(w)).expect("not cancelled");
     let (mut stats, mut schedule, mut paths) = (Vec::new(), Vec::new(), Vec::new());
     for w in &windows {
@@ -65,7 +65,7 @@ fn the_arm_gives_the_same_bytes_wide_and_scalar() {
 fn a_urdf_robot_gives_the_same_bytes_wide_and_scalar() {
     // Gravity, the gravity germ and its calibration, and both laws that
     // need the nominal model beside a drawn plant.
-    let urdf = include_str!("../examples/robots/panda.urdf");
+    let urdf = include_str!("../../examples/robots/panda.urdf");
     for controller in ["pd_gravity", "computed_torque"] {
         assert_same_both_ways(&format!(
             "samples = 7\nseed = 2\n[mechanism]\nkind = \"urdf\"\nurdf_text = '''{urdf}'''\n[task]\nt_end = 0.1\n\

@@ -2,7 +2,6 @@
 //! with a CA file and a token, and the refusals that keep a token off the
 //! network in plaintext.
 
-mod common;
 
 use std::time::Duration;
 
@@ -47,7 +46,7 @@ fn https_with_a_test_ca_and_a_token_works_end_to_end() {
     runtime.block_on(async {
         let trusted = Options { token: Some(token.clone()), tls_ca: Some(cert_path.clone()), ..Options::default() };
         let client = Client::connect(&url, trusted).await.unwrap();
-        let study = rmuq::Study::from_toml(common::TINY_COMPARE).unwrap();
+        let study = rmuq::Study::from_toml(crate::common::TINY_COMPARE).unwrap();
         let created = client.create(&study, &Default::default()).await.unwrap();
         assert_eq!(created.owner, "remote");
 

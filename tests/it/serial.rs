@@ -6,8 +6,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use rmuq::mechanism::{Arm2r, Dynamics, Mechanism};
 use rmuq::serial::{Chain, Dispersions, Robot, SerialError, SerialRobot, unphysical_inertia};
 
-const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
-const PANDA: &str = include_str!("../examples/robots/panda.urdf");
+const PLANAR2R: &str = include_str!("../../examples/robots/planar2r.urdf");
+const PANDA: &str = include_str!("../../examples/robots/panda.urdf");
 const G: f64 = 9.81;
 
 fn chain(text: &str) -> Chain {

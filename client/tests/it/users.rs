@@ -5,14 +5,13 @@
 //! when missing; its commands run through `runuser`. Both need root (CI
 //! runs as root); without it the test fails and says why, it never skips.
 
-mod common;
 
 use std::os::unix::fs::PermissionsExt;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use rmuq_server::os_user;
 
 const PEER: &str = "rmuq-test-peer";

@@ -8,7 +8,7 @@ use rmuq::engine::{MergeError, Part, PartError, PartWindow, merge, parts, run_pa
 use rmuq::stats::SigmaStep;
 use rmuq::{Limits, Plan, RunOptions, Series, Simd, Study, Window};
 
-const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
+const PLANAR2R: &str = include_str!("../../examples/robots/planar2r.urdf");
 
 fn plan(text: &str) -> Plan {
     let study = Study::from_toml(text).unwrap_or_else(|e| panic!("parses: {e}\n{text}"));
@@ -29,7 +29,7 @@ const CALIBRATED: &str = "[uncertainty]\nmodel = \"compare\"\n[uncertainty.rando
     [uncertainty.calibration]\nsamples = 23\nsigma_max = 0.9\n";
 
 fn options(trace: usize) -> RunOptions {
-    RunOptions { trace, simd: Simd::from_env() }
+    RunOptions { trace, simd: Simd::from_env(), fault: None }
 }
 
 fn whole(plan: &Plan, threads: usize, trace: usize) -> Vec<Window> {

@@ -3,12 +3,11 @@
 //! locally with every output file, and through a real server, which gets
 //! the robot's text and must give the same bytes as the local run.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::server::TestServer;
-use common::*;
+use crate::common::server::TestServer;
+use crate::common::*;
 
 /// `examples/planar2r.toml` shrunk to seconds, in `dir`, with its robot in `dir/robots/`.
 fn small_planar2r(dir: &Path) -> PathBuf {

@@ -220,7 +220,7 @@ fn a_series_does_not_depend_on_the_series_beside_it() {
 
 #[test]
 fn the_papers_nominal_response() {
-    let out = run(&plan(include_str!("../examples/nominal.toml")));
+    let out = run(&plan(include_str!("../../examples/nominal.toml")));
     let nominal = out.series(Series::Nominal);
     let steps: Vec<&StepStats> = out.steps().collect();
     assert_eq!(steps.len(), 1201, "k = 0 ..= 1200");
@@ -250,8 +250,9 @@ fn the_papers_nominal_response() {
     assert_eq!(summary.final_e_x_mean, Some(e_x[1200]));
     assert_eq!(summary.final_e_x_std, Some(0.0));
     let integral: f64 = e_x.windows(2).map(|w| 0.5 * 0.005 * (w[0] + w[1])).sum();
-    assert!((summary.e_x_mean_integral - integral).abs() < 1e-12, "{} vs {integral}", summary.e_x_mean_integral);
-    assert_eq!(summary.e_x_std_integral, 0.0, "one sample: no spread to integrate");
+    let mean_integral = summary.e_x_mean_integral.expect("no sample lost");
+    assert!((mean_integral - integral).abs() < 1e-12, "{mean_integral} vs {integral}");
+    assert_eq!(summary.e_x_std_integral, Some(0.0), "one sample: no spread to integrate");
     assert_eq!(out.summary.steps, 1200);
     assert_eq!(out.summary.sample_steps, 1201);
 }

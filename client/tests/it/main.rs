@@ -1,0 +1,18 @@
+//! The command line's and the client library's integration tests, one
+//! module per concept, in one test binary: one link of the client, the
+//! server and their dependencies instead of one per file.
+
+mod common;
+#[path = "../../../tests/support/python.rs"]
+mod python;
+
+mod addresses;
+mod docs;
+mod evaluate;
+mod library;
+mod local;
+mod model;
+mod python_package;
+mod server;
+mod urdf;
+mod users;

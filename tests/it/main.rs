@@ -1,0 +1,24 @@
+//! The core's integration tests, one module per concept, in one test binary:
+//! one link of the library and its dependencies instead of one per file.
+
+mod conditioning;
+mod control;
+mod design;
+mod docs;
+mod engine;
+mod factor;
+mod gravity_germ;
+mod integrator;
+mod lanes;
+mod model;
+mod normal;
+mod parts;
+mod rng;
+mod robust;
+mod serial;
+mod simd;
+mod stats;
+mod study;
+mod urdf;
+mod validation;
+mod wishart;
