@@ -24,7 +24,7 @@ use serde_json::Value;
 
 use crate::engine::{RunError, RunOptions, run};
 use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
-use crate::stats::Window;
+use crate::stats::{Series, Window};
 use crate::study::Study;
 use crate::summary::RunSummary;
 
@@ -152,6 +152,29 @@ pub struct Evaluation {
     pub windows: Option<Vec<Window>>,
 }
 
+/// One design of a batch: its evaluation, or why its run failed
+/// ([`RunError::Failed`]). A failure is the design's own, so that one bad
+/// design never costs the batch the others' results.
+pub type Outcome = Result<Evaluation, RunError>;
+
+/// The robust tracking objective of `series` in one design's summary
+/// (`None`: the design's run failed): `integral of mean e_x + weight *
+/// integral of std e_x`, and `inf` for a failed design, a series that lost
+/// a sample (docs/model.md, "Lost samples": an integral over the samples
+/// that remain would reward a design for losing the ones that went wrong)
+/// or one the design does not run. The one statement of the rule for every
+/// Rust front end.
+pub fn objective(summary: Option<&RunSummary>, series: Series, weight: f64) -> f64 {
+    let figures = summary.and_then(|s| s.series.iter().find(|s| s.series == series));
+    match figures {
+        Some(s) if s.lost == 0 => match (s.e_x_mean_integral, s.e_x_std_integral) {
+            (Some(mean), Some(std)) => mean + weight * std,
+            _ => f64::INFINITY,
+        },
+        _ => f64::INFINITY,
+    }
+}
+
 /// Designs written as `(dotted field, JSON text)` pairs, as the wire and the
 /// Python package carry them; a value that is not JSON is refused as
 /// `designs[k].field`, every refusal at once.
@@ -175,18 +198,22 @@ pub fn parse(designs: impl IntoIterator<Item = Vec<(String, String)>>) -> Result
 }
 
 /// Runs every plan of a batch on `pool`, the designs side by side (each
-/// design's samples also spread over the pool), and returns their results
-/// in order. `full` keeps every design's windows. `cancel` stops them all.
-pub fn evaluate(
-    plans: &[Plan],
-    pool: &ThreadPool,
-    cancel: &AtomicBool,
-    full: bool,
-) -> Result<Vec<Evaluation>, RunError> {
-    pool.install(|| plans.par_iter().map(|plan| evaluate_one(plan, pool, cancel, full)).collect())
+/// design's samples also spread over the pool), and returns their outcomes
+/// in order. `full` keeps every design's windows.
+///
+/// A design whose run fails is reported as its own [`Outcome`] and the
+/// others run to their end. Only `cancel` stops the batch as a whole: then
+/// the error is the first cancelled design's, as no outcome is complete.
+pub fn evaluate(plans: &[Plan], pool: &ThreadPool, cancel: &AtomicBool, full: bool) -> Result<Vec<Outcome>, RunError> {
+    let outcomes: Vec<Outcome> =
+        pool.install(|| plans.par_iter().map(|plan| evaluate_one(plan, pool, cancel, full)).collect());
+    if let Some(&Err(RunError::Cancelled(step))) = outcomes.iter().find(|o| matches!(o, Err(RunError::Cancelled(_)))) {
+        return Err(RunError::Cancelled(step));
+    }
+    Ok(outcomes)
 }
 
-fn evaluate_one(plan: &Plan, pool: &ThreadPool, cancel: &AtomicBool, full: bool) -> Result<Evaluation, RunError> {
+fn evaluate_one(plan: &Plan, pool: &ThreadPool, cancel: &AtomicBool, full: bool) -> Outcome {
     let mut windows = full.then(Vec::new);
     let summary = run(plan, pool, cancel, &RunOptions::default(), &mut |w| {
         if let Some(kept) = windows.as_mut() {
@@ -277,6 +304,35 @@ mod tests {
         assert_eq!(refused[0].field, "designs[1].task.kd");
         let ok = parse(vec![vec![("task.kp".to_string(), "[20, 21]".to_string())]]).unwrap();
         assert_eq!(ok[0], Design::new([("task.kp", json!([20, 21]))]));
+    }
+
+    #[test]
+    fn a_design_that_loses_samples_or_fails_scores_inf_and_the_others_complete() {
+        // Design 1 runs the explicit step at the edge of its stability with a
+        // large dispersion of M~: its random-matrix samples diverge.
+        let diverging =
+            [("task.dt", json!(0.0055)), ("task.t_end", json!(1.0)), ("uncertainty.random_matrix.sigma_m", json!(0.9))];
+        let designs = [Design::default(), Design::new(diverging), Design::default()];
+        let plans = prepare(&base(), &designs, &Limits::default()).unwrap();
+        let outcomes = evaluate(&plans, &crate::thread_pool(2), &AtomicBool::new(false), false).unwrap();
+        let summaries: Vec<&RunSummary> = outcomes.iter().map(|o| &o.as_ref().unwrap().summary).collect();
+        let kept = summaries[0].series.iter().find(|s| s.series == Series::RandomMatrix).unwrap();
+        let (mean, std) = (kept.e_x_mean_integral.unwrap(), kept.e_x_std_integral.unwrap());
+        assert_eq!(objective(Some(summaries[0]), Series::RandomMatrix, 2.0), mean + 2.0 * std);
+        assert_eq!(summaries[0].series, summaries[2].series, "the lost design changed nothing of the others");
+        let lost = summaries[1].series.iter().find(|s| s.series == Series::RandomMatrix).unwrap();
+        assert_eq!((lost.lost, lost.e_x_mean_integral, lost.e_x_std_integral), (3, None, None));
+        assert!(lost.first_lost_step.is_some());
+        assert_eq!(objective(Some(summaries[1]), Series::RandomMatrix, 0.0), f64::INFINITY);
+        assert_eq!(objective(Some(summaries[0]), Series::Parametric, 0.0), f64::INFINITY, "a series not run");
+        assert_eq!(objective(None, Series::RandomMatrix, 0.0), f64::INFINITY, "a failed design");
+    }
+
+    #[test]
+    fn a_cancelled_batch_is_one_error() {
+        let plans = prepare(&base(), &[Design::default(), Design::default()], &Limits::default()).unwrap();
+        let cancelled = evaluate(&plans, &crate::thread_pool(1), &AtomicBool::new(true), false);
+        assert!(matches!(cancelled, Err(RunError::Cancelled(_))), "{cancelled:?}");
     }
 
     #[test]

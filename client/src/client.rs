@@ -379,14 +379,27 @@ impl Client {
 
     /// [`Client::create_evaluation`], then every design's result in order
     /// (with its windows when `windows`): the numbers of the core's
-    /// `rmuq::evaluate`, bit for bit.
-    pub async fn evaluate(&self, study: &Study, designs: &[Design], windows: bool) -> Result<Vec<StudyResult>> {
+    /// `rmuq::evaluate`, bit for bit. As there, a design whose study failed
+    /// is its own error and the others are followed to their end; anything
+    /// else (the server gone, a study cancelled) ends the call.
+    pub async fn evaluate(&self, study: &Study, designs: &[Design], windows: bool) -> Result<Vec<Result<StudyResult>>> {
         let records = self.create_evaluation(study, designs, &CreateOptions::default()).await?;
         let mut results = Vec::with_capacity(records.len());
         for record in records {
-            results.push(self.result(&record.id, windows).await?);
+            results.push(self.design_result(&record.id, windows).await?);
         }
         Ok(results)
+    }
+
+    /// One design's result; the inner error is its study's own failure.
+    async fn design_result(&self, id: &str, windows: bool) -> Result<Result<StudyResult>> {
+        match self.result(id, windows).await {
+            Ok(result) => Ok(Ok(result)),
+            // The watch ends with the study's error as it ends with a lost
+            // connection: the record tells the two apart.
+            Err(e) if self.get(id).await.is_ok_and(|info| info.state == State::Failed) => Ok(Err(e)),
+            Err(e) => Err(e),
+        }
     }
 }
 
@@ -547,6 +560,11 @@ pub fn from_status(status: tonic::Status) -> Error {
         let fields: Vec<String> = fields.iter().map(|f| f.to_string()).collect();
         format!("invalid study: {}", fields.join("; "))
     };
+    // The engine's own failure reads as it does in a local run (`the engine
+    // failed: ...`), with where it happened.
+    if reason.as_deref() == Some(rmuq_proto::error::reason::ENGINE_FAILED) {
+        return Error::Failure(format!("{message} (on the server: ENGINE_FAILED)"));
+    }
     let tagged = match &reason {
         Some(r) if fields.is_empty() => format!("{message} ({r})"),
         _ => message,

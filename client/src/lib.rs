@@ -11,6 +11,7 @@
 //!   compared against byte for byte;
 //! - [`output`] writes the files of a run window by window, [`results`] reads
 //!   them back and [`figures`] draws the paper's figures from them;
+//! - [`losses`]: how lost samples are reported, and when they fail a run;
 //! - [`embedded`]: the server started in-process when `rmuq run` finds none;
 //! - [`cli`]: argument parsing and the thin commands over all of the above.
 
@@ -21,6 +22,7 @@ pub mod embedded;
 pub mod error;
 pub mod figures;
 pub mod local;
+pub mod losses;
 pub mod output;
 pub mod progress;
 pub mod record;

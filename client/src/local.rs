@@ -43,7 +43,16 @@ pub fn run(
         (outcome, writer.join().expect("the window writer does not panic"))
     });
     written?;
-    outcome.map_err(|RunError::Cancelled(step)| Error::Cancelled(format!("the run stopped before step {step}")))
+    outcome.map_err(run_error)
+}
+
+/// The command line's error for a run that stopped: a cancel, or the
+/// engine's failure with its cause (`the engine failed: ...`).
+pub fn run_error(e: RunError) -> Error {
+    match e {
+        RunError::Cancelled(step) => Error::Cancelled(format!("the run stopped before step {step}")),
+        failed @ RunError::Failed(_) => Error::Failure(failed.to_string()),
+    }
 }
 
 /// Windows computed but not yet written: enough to ride out a slow write,

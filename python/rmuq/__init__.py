@@ -17,7 +17,7 @@ See docs/python.md.
 
 from . import _native
 from .client import DEFAULT_SERVER, Client
-from .errors import InvalidStudy, StudyError
+from .errors import EngineError, InvalidStudy, StudyError
 from .local import Evaluation, SeriesFigures, evaluate, run, validate
 from .result import STATISTICS, Result, Schedule, SeriesResult
 from .study import load
@@ -28,6 +28,7 @@ __all__ = [
     "DEFAULT_SERVER",
     "STATISTICS",
     "Client",
+    "EngineError",
     "Evaluation",
     "InvalidStudy",
     "Result",

@@ -27,8 +27,8 @@ import grpc
 
 from . import _native
 from ._proto import StudiesStub, enum_value, message
-from .errors import InvalidStudy, StudyError
-from .local import Evaluation, encode_designs, evaluation
+from .errors import EngineError, InvalidStudy, StudyError
+from .local import Evaluation, encode_designs, evaluation, failed
 from .result import Result, from_columns
 from .study import StudyLike, to_json
 
@@ -86,6 +86,14 @@ def _error(e: grpc.RpcError) -> StudyError:
         if fields:
             return InvalidStudy(fields)
     return StudyError(code.name, e.details() or "")
+
+
+def _study_error(status) -> StudyError:
+    """The exception for a study that ended without a summary (its
+    ``google.rpc.Status``): EngineError when the engine failed."""
+    if _native.error_reason(status.SerializeToString()) == "ENGINE_FAILED":
+        return EngineError(status.message)
+    return StudyError(_code_name(status.code), status.message)
 
 
 def _code_name(value: int) -> str:
@@ -214,7 +222,8 @@ class Client:
 
     def watch(self, study_id: str, from_step: int = 0, timeout: Optional[float] = None, retries: int = 8) -> Iterator:
         """Yields ``rmuq.v1.WatchStudyResponse`` events until the summary (or raises
-        StudyError on the study's error). A dropped connection is reopened from the next step."""
+        StudyError on the study's error, EngineError when the engine failed).
+        A dropped connection is reopened from the next step."""
         deadline = None if timeout is None else time.monotonic() + timeout
         next_step, failures, snapshot_seen = from_step, 0, False
         Request = message("rmuq.v1.WatchStudyRequest")
@@ -239,7 +248,7 @@ class Client:
                         event.window.steps.extend(steps)
                         next_step = steps[-1].step + 1
                     elif kind == "error":
-                        raise StudyError(_code_name(event.error.code), event.error.message)
+                        raise _study_error(event.error)
                     yield event
                     if kind == "summary":
                         return
@@ -286,7 +295,10 @@ class Client:
         queued, as :class:`rmuq.InvalidStudy` naming ``designs[k].field``.
         ``timeout`` bounds the whole batch, seconds; ``request_id`` makes a
         repeat return the same studies. Each Evaluation's ``result.id`` (with
-        ``full``) names its study."""
+        ``full``) names its study. A design whose study failed (in the
+        engine: ``"the engine failed: ..."``) carries the error
+        (``Evaluation.error``, objective ``inf``) as in-process; anything
+        else (a cancelled study, the server gone) raises."""
         deadline = None if timeout is None else time.monotonic() + timeout
         designs, encoded = encode_designs(designs)
         Study, Design, Override = (message(f"rmuq.v1.{n}") for n in ("Study", "Design", "Override"))
@@ -299,7 +311,15 @@ class Client:
         records = self._call(self._stub.CreateEvaluation, request).studies
         out = []
         for design, record in zip(designs, records):
-            columns, summary = self._follow(record, full, deadline)
+            try:
+                columns, summary = self._follow(record, full, deadline)
+            except StudyError as e:
+                # The watch ends with the study's error as it ends with a lost
+                # connection: the record tells the two apart.
+                if self.get(record.name).state != enum_value("rmuq.v1.State", "FAILED"):
+                    raise
+                out.append(failed(design, e.message))
+                continue
             result = from_columns(columns, summary, record.name.removeprefix("studies/")) if full else None
             out.append(evaluation(design, summary, result))
         return out

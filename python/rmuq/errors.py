@@ -2,9 +2,12 @@
 
 A study that cannot run is refused before any work starts, with every
 refused field named by its dotted path in the study file (``task.dt``,
-``designs[3].task.kp``), so that a loop can report or repair it; anything
-else that stops a run (a server's refusal or failure, a cancelled study) is
-a :class:`StudyError` with the gRPC code's name.
+``designs[3].task.kp``), so that a loop can report or repair it. A failure
+of the engine itself, in this process or on a server, is an
+:class:`EngineError` with its cause, raised as soon as it happens rather than
+left to hang or crash the interpreter. Anything else that stops a run (a
+server's refusal, a cancelled study) is a :class:`StudyError` with the gRPC
+code's name.
 """
 
 from __future__ import annotations
@@ -34,3 +37,16 @@ class InvalidStudy(StudyError, ValueError):
     def __init__(self, fields: list[tuple[str, str]]) -> None:
         self.fields = [(str(f), str(m)) for f, m in fields]
         super().__init__("INVALID_ARGUMENT", "; ".join(f"{f}: {m}" for f, m in self.fields) or "invalid study")
+
+
+class EngineError(StudyError, RuntimeError):
+    """The engine failed while it ran a study: a bug, reported with its cause.
+
+    ``message`` is the engine's, e.g. ``"the engine failed: index out of
+    bounds"``; ``code`` is ``"INTERNAL"``, as a server reports the failure.
+    Raised by :func:`rmuq.run` and by a server run whose study failed so;
+    :func:`rmuq.evaluate` reports it per design instead (``Evaluation.error``).
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__("INTERNAL", message)

@@ -10,6 +10,7 @@ Ctrl-C arrives, raising ``KeyboardInterrupt``. The numbers are those of
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Optional
@@ -24,7 +25,8 @@ def run(study: StudyLike, threads: Optional[int] = None) -> Result:
     on ``threads`` worker threads (None: one per core) and returns its Result.
 
     Raises :class:`rmuq.InvalidStudy` (with ``.fields``) before any work when
-    the study breaks a rule.
+    the study breaks a rule, and :class:`rmuq.EngineError` with its cause as
+    soon as the engine fails (a panic on any of its threads).
     """
     columns, summary = _native.run(to_json(study), _threads(threads))
     return from_columns(columns, summary)
@@ -40,37 +42,52 @@ def validate(study: StudyLike) -> str:
 class SeriesFigures:
     """One series' figures of merit over a whole run of one design.
 
-    Integrals are trapezoidal over t (m s), skipping steps with no sample
-    running; finals are at the last step (None if every sample was lost).
+    Integrals are trapezoidal over t (m s), and None where the series lost a
+    sample: an integral over the samples that remain would reward a design
+    for losing the ones that went wrong. Finals are at the last step (None
+    if every sample was lost); ``first_lost_step`` is the step at which the
+    first sample was lost (None: none was).
     """
 
     series: str
-    e_x_mean_integral: float
-    e_x_std_integral: float
+    e_x_mean_integral: Optional[float]
+    e_x_std_integral: Optional[float]
     final_e_x_mean: Optional[float]
     final_e_x_std: Optional[float]
     final_e_phi_mean: Optional[float]
     final_e_phi_std: Optional[float]
     lost: int
+    first_lost_step: Optional[int] = None
 
 
 @dataclass
 class Evaluation:
     """One design's outcome: ``design`` as given, ``series`` its figures by
     series name, ``summary`` its summary.json dict, and ``result`` its full
-    statistics (only when the batch was run with ``full=True``)."""
+    statistics (only when the batch was run with ``full=True``).
+
+    ``error`` is None, or why the design's run failed (the engine's message,
+    ``"the engine failed: ..."``); a failed design has no figures
+    (``series`` is empty, ``summary`` and ``result`` are None) and the other
+    designs of its batch are complete.
+    """
 
     design: dict[str, Any]
     series: dict[str, SeriesFigures]
-    summary: dict[str, Any]
+    summary: Optional[dict[str, Any]]
     result: Optional[Result]
+    error: Optional[str] = None
 
     def objective(self, weight: float = 0.0, series: str = "random_matrix") -> float:
-        """``integral of mean e_x + weight * integral of std e_x`` of ``series``,
-        infinite when the series lost a sample."""
+        """``integral of mean e_x + weight * integral of std e_x`` of ``series``;
+        infinite for a design whose run failed or whose series lost a sample
+        (docs/model.md, "Lost samples"), so that a minimiser never prefers it.
+        A series the design does not run is a KeyError."""
+        if self.error is not None:
+            return math.inf
         figures = self.series[series]
-        if figures.lost > 0:
-            return float("inf")
+        if figures.lost > 0 or figures.e_x_mean_integral is None or figures.e_x_std_integral is None:
+            return math.inf
         return figures.e_x_mean_integral + weight * figures.e_x_std_integral
 
 
@@ -89,14 +106,18 @@ def evaluate(
     Returns one :class:`Evaluation` per design, in order; design ``k`` equals
     :func:`run` of its overridden study bit for bit. ``full=True`` also keeps
     each design's per-step statistics. A bad override is refused before any
-    work with :class:`rmuq.InvalidStudy` naming ``designs[k].field``.
+    work with :class:`rmuq.InvalidStudy` naming ``designs[k].field``. A
+    design whose run fails carries the engine's error (``Evaluation.error``,
+    objective ``inf``) and the others run to their end.
     """
     designs, encoded = encode_designs(designs)
     answers = _native.evaluate(to_json(study), encoded, _threads(threads), full)
     out = []
-    for design, (text, columns) in zip(designs, answers):
-        summary = json.dumps(json.loads(text)["summary"])
-        out.append(evaluation(design, summary, None if columns is None else from_columns(columns, summary)))
+    for design, (summary, columns, error) in zip(designs, answers):
+        if error is not None:
+            out.append(failed(design, error))
+        else:
+            out.append(evaluation(design, summary, None if columns is None else from_columns(columns, summary)))
     return out
 
 
@@ -117,10 +138,17 @@ def evaluation(design: dict[str, Any], summary_text: str, result: Optional[Resul
     return Evaluation(design=design, series=figures_of(summary), summary=summary, result=result)
 
 
+def failed(design: dict[str, Any], error: str) -> Evaluation:
+    """The Evaluation of a design whose run failed with ``error``."""
+    return Evaluation(design=design, series={}, summary=None, result=None, error=error)
+
+
 def figures_of(summary: Mapping[str, Any]) -> dict[str, SeriesFigures]:
-    """The figures of merit of each series of a summary (summary.json's dict), by series name."""
+    """The figures of merit of each series of a summary (summary.json's dict), by series name.
+
+    summary.json leaves out ``first_lost_step`` where no sample was lost."""
     names = [f.name for f in fields(SeriesFigures)]
-    return {s["series"]: SeriesFigures(**{k: s[k] for k in names}) for s in summary["series"]}
+    return {s["series"]: SeriesFigures(**{k: s[k] for k in names if k in s}) for s in summary["series"]}
 
 
 def _threads(threads: Optional[int]) -> Optional[int]:

@@ -9,6 +9,11 @@ on where the study ran: the same study and seed give the same bits.
 error at every step (NaN where no sample was running); ``result.t`` the
 times; ``result.schedule`` the dispersions the random-matrix series used;
 ``result.summary`` the end-of-study summary, as ``summary.json`` holds it.
+
+A series that lost samples has statistics over the samples still running at
+each step, but no integral: :meth:`Result.integral` is None for it, as the
+summary's integrals are, since an integral over the samples that remain
+would reward a design for losing the ones that went wrong.
 """
 
 from __future__ import annotations
@@ -34,10 +39,8 @@ def _u64(buffer: bytes) -> np.ndarray:
 
 
 def integral(t: np.ndarray, y: np.ndarray) -> float:
-    """Trapezoidal integral of ``y`` over ``t``, skipping steps where ``y`` is NaN
-    (no sample running), as the core integrates its summary figures."""
-    keep = ~np.isnan(y)
-    t, y = t[keep], y[keep]
+    """Trapezoidal integral of ``y`` over ``t``, summed in step order as the core
+    sums its summary figures."""
     total = 0.0
     for k in range(1, len(t)):
         total += 0.5 * (t[k] - t[k - 1]) * (y[k - 1] + y[k])
@@ -51,7 +54,9 @@ class SeriesResult:
     ``stats[metric][statistic]`` is an array over steps (NaN where no sample
     ran); ``n`` samples running, ``lost`` samples lost so far and
     ``redraws`` parameter redraws, per step; ``cond_mean`` and ``cond_max``
-    the condition number of the nominal input matrix over the samples.
+    the condition number of the nominal input matrix over the samples;
+    ``first_lost_step`` the step at which the first sample was lost (None:
+    none was).
     """
 
     name: str
@@ -61,6 +66,7 @@ class SeriesResult:
     stats: dict[str, dict[str, np.ndarray]]
     cond_mean: np.ndarray
     cond_max: np.ndarray
+    first_lost_step: Optional[int] = None
 
     def mean(self, metric: str = "e_x") -> np.ndarray:
         """The mean of ``metric`` at every step."""
@@ -104,8 +110,11 @@ class Result:
     id: Optional[str] = None
     metrics: tuple[str, ...] = field(default=())
 
-    def integral(self, series: str, metric: str = "e_x", statistic: str = "mean") -> float:
-        """Trapezoidal integral over t of one statistic (steps with no sample running are skipped)."""
+    def integral(self, series: str, metric: str = "e_x", statistic: str = "mean") -> Optional[float]:
+        """Trapezoidal integral over t of one statistic; None where the series lost a
+        sample (see the module's doc)."""
+        if self.series[series].first_lost_step is not None:
+            return None
         return integral(self.t, self.series[series].stats[metric][statistic])
 
     def to_pandas(self):
@@ -142,13 +151,17 @@ def from_columns(columns: dict[str, Any], summary_json: str, study_id: Optional[
     metrics = tuple(columns["metrics"])
     steps = len(columns["t"]) // 8
     series = {}
+    step = _u64(columns["step"])
     for name, c in columns["series"].items():
         table = _f64(c["stats"]).reshape(steps, len(metrics), len(STATISTICS))
         stats = {m: {s: table[:, i, j] for j, s in enumerate(STATISTICS)} for i, m in enumerate(metrics)}
+        lost = _u64(c["lost"])
+        losing = np.flatnonzero(lost > 0)
         series[name] = SeriesResult(
             name=name,
             n=_u64(c["n"]),
-            lost=_u64(c["lost"]),
+            lost=lost,
+            first_lost_step=int(step[losing[0]]) if len(losing) else None,
             redraws=_u64(c["redraws"]),
             stats=stats,
             cond_mean=_f64(c["cond_mean"]),
@@ -164,7 +177,7 @@ def from_columns(columns: dict[str, Any], summary_json: str, study_id: Optional[
             clamped=_u64(sigma["clamped"]),
         )
     return Result(
-        step=_u64(columns["step"]),
+        step=step,
         t=_f64(columns["t"]),
         series=series,
         schedule=schedule,

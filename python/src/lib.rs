@@ -15,21 +15,24 @@
 //!
 //! Every call that runs the engine releases the GIL and polls for signals
 //! while it waits, so Ctrl-C sets the engine's cancel flag and the call
-//! raises `KeyboardInterrupt` within a window's time.
+//! raises `KeyboardInterrupt` within a window's time; the engine's failure
+//! (a panic on any of its threads) wakes the waiting call as well and is
+//! raised as `rmuq.EngineError` with its cause, so a call never waits on an
+//! engine that has stopped.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Condvar, Mutex, OnceLock};
+use std::sync::{Arc, Condvar, Mutex, OnceLock, PoisonError};
 use std::time::Duration;
 
 use prost::Message;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use rayon::ThreadPool;
 use rmuq::design;
 use rmuq::stats::Window;
-use rmuq::{InvalidStudy, Limits, Plan, Study};
+use rmuq::{InvalidStudy, Limits, Plan, RunError, Study};
 use rmuq_proto::v1;
 
 /// The statistics of every metric, in the order of the flat buffers.
@@ -50,10 +53,7 @@ fn pool(threads: Option<usize>) -> Arc<ThreadPool> {
 /// Raises `rmuq.InvalidStudy` with `(field, message)` pairs.
 fn invalid(py: Python<'_>, invalid: &InvalidStudy) -> PyErr {
     let fields: Vec<(String, String)> = invalid.0.iter().map(|e| (e.field.clone(), e.message.clone())).collect();
-    match py.import("rmuq.errors").and_then(|m| m.getattr("InvalidStudy")).and_then(|c| c.call1((fields,))) {
-        Ok(err) => PyErr::from_value(err),
-        Err(e) => e,
-    }
+    python_error(py, "InvalidStudy", (fields,))
 }
 
 /// A study from its JSON text (the study dict as `json.dumps` writes it).
@@ -65,23 +65,25 @@ fn study(py: Python<'_>, json: &str) -> PyResult<Study> {
 
 /// Runs `work` off the GIL, polling for signals; a pending signal (Ctrl-C)
 /// sets `cancel`, waits for the engine to stop, and raises the signal's
-/// exception.
+/// exception. A panic in `work` raises `rmuq.EngineError` with its message.
 fn detached<T: Send>(py: Python<'_>, cancel: &AtomicBool, work: impl FnOnce() -> T + Send) -> PyResult<T> {
     let done = (Mutex::new(false), Condvar::new());
     std::thread::scope(|scope| {
         let worker = scope.spawn(|| {
-            let out = work();
-            *done.0.lock().expect("the flag is a plain bool") = true;
-            done.1.notify_one();
-            out
+            // Dropped on the way out, unwinding too: the waiting loop below
+            // must hear of a panic, or it would wait for ever.
+            let _finished = Finished(&done);
+            work()
         });
         loop {
             let ended = py.detach(|| {
-                let finished = done.0.lock().expect("the flag is a plain bool");
-                *done.1.wait_timeout_while(finished, SIGNAL_POLL, |f| !*f).expect("the flag is a plain bool").0
+                let finished = done.0.lock().unwrap_or_else(PoisonError::into_inner);
+                *done.1.wait_timeout_while(finished, SIGNAL_POLL, |f| !*f).unwrap_or_else(PoisonError::into_inner).0
             });
             if ended {
-                return worker.join().map_err(|_| PyRuntimeError::new_err("the engine panicked"));
+                return worker
+                    .join()
+                    .map_err(|panic| run_error(py, &RunError::Failed(rmuq::engine::panic_message(&*panic))));
             }
             if let Err(signal) = py.check_signals() {
                 cancel.store(true, Ordering::Relaxed);
@@ -90,6 +92,33 @@ fn detached<T: Send>(py: Python<'_>, cancel: &AtomicBool, work: impl FnOnce() ->
             }
         }
     })
+}
+
+/// Raises the done flag of [`detached`] and wakes its waiting loop.
+struct Finished<'a>(&'a (Mutex<bool>, Condvar));
+
+impl Drop for Finished<'_> {
+    fn drop(&mut self) {
+        *self.0.0.lock().unwrap_or_else(PoisonError::into_inner) = true;
+        self.0.1.notify_one();
+    }
+}
+
+/// An exception of `rmuq.errors`, built with `args`.
+fn python_error<'py>(py: Python<'py>, class: &str, args: impl pyo3::call::PyCallArgs<'py>) -> PyErr {
+    match py.import("rmuq.errors").and_then(|m| m.getattr(class)).and_then(|c| c.call1(args)) {
+        Ok(err) => PyErr::from_value(err),
+        Err(e) => e,
+    }
+}
+
+/// The exception of a run that stopped: `rmuq.EngineError` for the
+/// engine's failure (its message is `the engine failed: ...`), or a cancel.
+fn run_error(py: Python<'_>, e: &RunError) -> PyErr {
+    match e {
+        RunError::Failed(_) => python_error(py, "EngineError", (e.to_string(),)),
+        RunError::Cancelled(_) => python_error(py, "StudyError", ("CANCELLED", e.to_string())),
+    }
 }
 
 fn f64_bytes<'py>(py: Python<'py>, values: impl Iterator<Item = f64>) -> Bound<'py, PyBytes> {
@@ -179,7 +208,7 @@ fn run<'py>(py: Python<'py>, study_json: &str, threads: Option<usize>) -> PyResu
         rmuq::run(&plan, &pool, &cancel, &rmuq::RunOptions::default(), &mut |w| windows.push(w))
             .map(|summary| (windows, summary))
     })?;
-    let (windows, summary) = outcome.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let (windows, summary) = outcome.map_err(|e| run_error(py, &e))?;
     Ok((columns(py, &windows, &plan.metrics)?, to_json(&summary)))
 }
 
@@ -192,7 +221,9 @@ fn validate(py: Python<'_>, study_json: &str) -> PyResult<String> {
 }
 
 /// Runs a batch: `designs` is a list of lists of `(field, value JSON)`.
-/// Returns, per design, `(evaluation JSON (its summary), columns or None)`.
+/// Returns, per design, `(summary JSON, columns or None, None)`, or
+/// `(None, None, error)` for a design whose run failed: the others run to
+/// their end.
 #[pyfunction]
 #[pyo3(signature = (study_json, designs, threads=None, full=false))]
 fn evaluate<'py>(
@@ -207,14 +238,28 @@ fn evaluate<'py>(
     let plans = design::prepare(&base, &parsed, &Limits::default()).map_err(|e| invalid(py, &e))?;
     let pool = pool(threads);
     let cancel = AtomicBool::new(false);
-    let evaluations = detached(py, &cancel, || rmuq::evaluate(&plans, &pool, &cancel, full))?
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let outcomes =
+        detached(py, &cancel, || rmuq::evaluate(&plans, &pool, &cancel, full))?.map_err(|e| run_error(py, &e))?;
     let out = PyList::empty(py);
-    for (e, plan) in evaluations.iter().zip(&plans) {
-        let columns = e.windows.as_deref().map(|w| columns(py, w, &plan.metrics)).transpose()?;
-        out.append((to_json(e), columns))?;
+    for (outcome, plan) in outcomes.iter().zip(&plans) {
+        match outcome {
+            Ok(e) => {
+                let columns = e.windows.as_deref().map(|w| columns(py, w, &plan.metrics)).transpose()?;
+                out.append((Some(to_json(&e.summary)), columns, None::<String>))?;
+            }
+            Err(failed) => out.append((None::<String>, None::<Bound<'py, PyDict>>, Some(failed.to_string())))?,
+        }
     }
     Ok(out)
+}
+
+/// The `ErrorInfo.reason` of a `google.rpc.Status` (its bytes, as a
+/// study's record or the last event of its watch carries it), if any.
+#[pyfunction]
+fn error_reason(status: &[u8]) -> Option<String> {
+    // A gRPC status's details are the `google.rpc.Status` it stands for.
+    let status = tonic::Status::with_details(tonic::Code::Unknown, "", status.to_vec().into());
+    rmuq_proto::error::reason_of(&status)
 }
 
 /// The `rmuq.v1.Study` bytes of a study (its JSON text), refusals named.
@@ -273,5 +318,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(windows_from_proto, m)?)?;
     m.add_function(wrap_pyfunction!(summary_from_proto, m)?)?;
     m.add_function(wrap_pyfunction!(field_errors, m)?)?;
+    m.add_function(wrap_pyfunction!(error_reason, m)?)?;
     Ok(())
 }

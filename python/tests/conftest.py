@@ -23,7 +23,7 @@ TOKEN_OWNER = "python-tests"
 class Server:
     """``address``: ``unix:///...``; ``tcp``: ``http://127.0.0.1:PORT``; ``token``: a bearer token for ``tcp``."""
 
-    def __init__(self, binary, directory):
+    def __init__(self, binary, directory, env=None):
         db = str(directory / "server.db")
         made = subprocess.run(
             [binary, "token", "create", "--owner", TOKEN_OWNER, "--db", db], capture_output=True, text=True, timeout=60
@@ -36,6 +36,7 @@ class Server:
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
+            env=None if env is None else {**os.environ, **env},
         )
         lines = [self.process.stdout.readline() for _ in range(2)]
         if not all("listening on" in line for line in lines):
@@ -70,11 +71,12 @@ def server(tmp_path_factory):
 
 @pytest.fixture
 def start_server(tmp_path):
-    """Starts servers on one directory (so one database) and stops them at the end of the test."""
+    """Starts servers on one directory (so one database), with ``env`` added to
+    their environment, and stops them at the end of the test."""
     started = []
 
-    def start():
-        started.append(Server(server_binary(), tmp_path))
+    def start(env=None):
+        started.append(Server(server_binary(), tmp_path, env))
         return started[-1]
 
     yield start

@@ -1,12 +1,13 @@
 """Batches of designs, in-process and on a server: each design is its own single run bit for bit; refusals name the design."""
 
+import math
 import time
 
 import numpy as np
 import pytest
 
 import rmuq
-from test_run import assert_same_result
+from test_run import assert_same_result, with_injected_panic
 
 BASE = {
     "samples": 4,
@@ -158,3 +159,53 @@ def test_a_server_restarted_mid_evaluation_gives_the_same_bytes(start_server):
     for mine, theirs in zip(local, results):
         assert_same_result(mine.result, theirs)
         assert numbers(theirs.summary) == numbers(mine.summary)
+
+
+def test_a_design_that_loses_its_samples_scores_inf_and_the_others_complete():
+    # Design 1 runs the explicit step at the edge of its stability with a large
+    # dispersion of M~: its random-matrix samples diverge.
+    diverging = {"task.dt": 0.0055, "task.t_end": 1.0, "uncertainty.random_matrix.sigma_m": 0.9}
+    designs = [{"task.kp": 20}, diverging, {"task.kd": 3}]
+    batch = rmuq.evaluate(BASE, designs, threads=2)
+    lost = batch[1].series["random_matrix"]
+    assert lost.lost == 4 and lost.first_lost_step > 0
+    assert lost.e_x_mean_integral is None and lost.e_x_std_integral is None and lost.final_e_x_mean is None
+    assert batch[1].objective() == math.inf and math.isfinite(batch[1].objective(series="nominal"))
+    assert batch[1].error is None, "losing samples is the design's result, not a failure"
+    for kept in (batch[0], batch[2]):
+        figures = kept.series["random_matrix"]
+        assert figures.lost == 0 and figures.first_lost_step is None
+        assert kept.objective(weight=2.0) == figures.e_x_mean_integral + 2.0 * figures.e_x_std_integral
+        assert math.isfinite(kept.objective())
+
+
+# A batch whose engine panics at step 3 of every uncertain series: design 0
+# runs the nominal series alone, so it completes.
+PANICKING_BATCH = r"""
+import json, rmuq
+base = {"samples": 4, "task": {"t_end": 0.2}, "uncertainty": {"model": "compare"}}
+batch = rmuq.evaluate(base, [{"uncertainty.model": "nominal"}, {"task.kp": 20}], threads=2)
+print(json.dumps([{"error": e.error, "series": sorted(e.series), "summary": e.summary is not None,
+                   "objective": e.objective(series="nominal")} for e in batch]))
+"""
+
+
+def test_a_design_whose_engine_fails_is_reported_and_the_others_complete():
+    outcome, took = with_injected_panic(PANICKING_BATCH)
+    nominal, failed = outcome
+    assert nominal["error"] is None and nominal["series"] == ["nominal"] and nominal["summary"]
+    assert math.isfinite(nominal["objective"])
+    assert failed["error"] == "the engine failed: injected panic at step 3", failed
+    assert failed["series"] == [] and not failed["summary"]
+    assert failed["objective"] == math.inf
+    assert took < 30, took
+
+
+def test_a_server_batch_reports_a_design_that_fails_in_the_engine(start_server):
+    server = start_server(env={"RMUQ_INJECT_PANIC_AT_STEP": "3"})
+    with rmuq.Client(server.address) as client:
+        batch = client.evaluate(BASE, [{"uncertainty.model": "nominal"}, {"task.kp": 20}], timeout=120)
+    nominal, failed = batch
+    assert nominal.error is None and math.isfinite(nominal.objective(series="nominal"))
+    assert "the engine failed: injected panic at step 3" in failed.error
+    assert failed.objective() == math.inf and failed.series == {} and failed.summary is None

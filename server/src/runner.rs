@@ -145,6 +145,12 @@ async fn drive(
     ended
 }
 
+/// A study's failure inside the engine, with its cause: `the engine
+/// failed: ...`, the words of every front end.
+pub(crate) fn engine_failed(failed: &RunError) -> tonic::Status {
+    error::status(Code::Internal, reason::ENGINE_FAILED, failed.to_string())
+}
+
 /// The refusal of a stored spec that is not an `rmuq.v1.Study`.
 pub fn undecodable(e: &prost::DecodeError) -> tonic::Status {
     let message = format!("the stored study does not decode ({e}): the database is damaged or from another program");
@@ -188,11 +194,9 @@ async fn follow(
                 let status = error::status(Code::Cancelled, reason::CANCELLED, format!("cancelled at step {step}"));
                 return finish(run, fence, Outcome::Cancelled(error::to_rpc(&status).encode_to_vec()), status).await;
             }
-            Err(panic) => {
-                let status =
-                    error::status(Code::Internal, reason::ENGINE_FAILED, format!("the engine stopped: {panic}"));
-                return fail(run, fence, status).await;
-            }
+            // Deterministic, as the engine is: a rerun would fail the same way, so the study fails for good.
+            Ok(Err(failed @ RunError::Failed(_))) => return fail(run, fence, engine_failed(&failed)).await,
+            Err(panic) => return fail(run, fence, engine_failed(&RunError::Failed(panic))).await,
         }
     }
     fail(run, fence, tonic::Status::internal("the engine thread ended without a result")).await
@@ -218,6 +222,8 @@ fn start_engine(
     let span = tracing::Span::current();
     let body = move || {
         let _span = span.enter();
+        // The engine returns its own panics as `RunError::Failed`; one
+        // outside it must still end the thread with a result, never silence.
         let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
             rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
                 if tx.blocking_send(FromEngine::Window(w, now())).is_err() {
@@ -226,19 +232,10 @@ fn start_engine(
                 }
             })
         }));
-        let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(panic_message))));
+        let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(|p| rmuq::engine::panic_message(&*p)))));
     };
     spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;
     Ok(rx)
-}
-
-/// The message of an engine thread's panic.
-pub(crate) fn panic_message(panic: Box<dyn std::any::Any + Send>) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "panic".into())
 }
 
 /// Stores and broadcasts a new window, or checks a recomputed one against

@@ -14,6 +14,7 @@
 //!   part's lease as it goes. A server that dies or loses the network stops
 //!   renewing; once the lease has run out another server reruns the part
 //!   from step 0, and the windows it recomputes are the ones already stored.
+//!   A part whose engine fails fails its study, with the cause.
 //! - **The merge.** The server that claimed the study itself (its runner,
 //!   [`crate::runner`]) does not run the engine: [`merge`] waits for window
 //!   `w` of every part, merges them with [`rmuq::engine::merge`] (the same
@@ -35,7 +36,8 @@ use rmuq::stats::{Series, SigmaStep};
 use rmuq::summary::Tally;
 use rmuq::{Plan, RunError, RunOptions};
 use rmuq_proto::convert::part_window_from_pb;
-use rmuq_proto::v1;
+use rmuq_proto::error;
+use rmuq_proto::v1::{self, State};
 use tokio::sync::{Semaphore, mpsc};
 use tokio::time::Instant;
 use tracing::{Instrument, info, info_span, warn};
@@ -43,9 +45,9 @@ use tracing::{Instrument, info, info_span, warn};
 use crate::Shared;
 use crate::queue::CLAIM_POLL;
 use crate::record::now;
-use crate::runner::{FromEngine, panic_message};
+use crate::runner::{FromEngine, engine_failed};
 use crate::store::shards::PartClaim;
-use crate::store::{StoreError, StudyId};
+use crate::store::{Fence, Outcome, StoreError, StudyId};
 
 /// How often the merge asks whether every part has stored its next window,
 /// and a part's task looks for a shutdown.
@@ -291,9 +293,10 @@ async fn run_part(shared: &Arc<Shared>, claim: PartClaim) {
             }
             Some(FromPart::Done(Ok(Ok(())))) => break Ended::Done,
             Some(FromPart::Done(Ok(Err(engine::PartError::Run(RunError::Cancelled(_)))))) => break Ended::Stopped,
-            Some(FromPart::Done(Ok(Err(e)))) => break Ended::Failed(e.to_string()),
-            Some(FromPart::Done(Err(panic))) => break Ended::Failed(format!("the engine stopped: {panic}")),
-            None => break Ended::Failed("the part's engine thread ended without a result".into()),
+            Some(FromPart::Done(Ok(Err(engine::PartError::Run(failed))))) => break Ended::Failed(failed),
+            Some(FromPart::Done(Ok(Err(e)))) => break Ended::Failed(RunError::Failed(e.to_string())),
+            Some(FromPart::Done(Err(panic))) => break Ended::Failed(RunError::Failed(panic)),
+            None => break Ended::Failed(RunError::Failed("the part's engine thread ended without a result".into())),
         }
     };
     // Whatever ended the part, its engine thread ends before the slot is freed.
@@ -315,9 +318,33 @@ async fn run_part(shared: &Arc<Shared>, claim: PartClaim) {
         },
         Ended::Lost => warn!("part stopped: another run holds it now, or its study has ended"),
         Ended::StoreFailed(e) => warn!(error = %e, "part stopped: the store failed; its lease runs out and it reruns"),
-        // A part of a valid study does not fail: this is a bug, and the
-        // study's holder waits for the part until the study is cancelled.
-        Ended::Failed(message) => tracing::error!(%message, "part failed"),
+        Ended::Failed(failed) => {
+            tracing::error!(error = %failed, "part failed");
+            fail_study(shared, id, &failed).await;
+        }
+    }
+}
+
+/// Fails the study of a part whose engine failed. The failure is the
+/// study's: the engine is deterministic, so every rerun of the part fails
+/// the same way, and the study's holder, which only merges, would wait for
+/// the part's windows forever. The write is the holder's own (its attempt
+/// fences it): the holder's next renewal is refused, so it stops without
+/// another write, and every watcher reads the failure from the store.
+async fn fail_study(shared: &Shared, id: StudyId, failed: &RunError) {
+    let store = &shared.store;
+    let row = match store.get(id).await {
+        Ok(Some(row)) if row.state == State::Running => row,
+        Ok(_) => return,
+        Err(e) => {
+            warn!(error = %e, "cannot fail the study: the store failed; the part's lease runs out and it reruns");
+            return;
+        }
+    };
+    let status = error::to_rpc(&engine_failed(failed)).encode_to_vec();
+    match store.finish(id, Fence::Attempt(row.attempts), Outcome::Failed(status), now()).await {
+        Ok(()) => info!("the study failed with its part"),
+        Err(e) => warn!(error = %e, "the study's failure was not stored; the part's lease runs out and it reruns"),
     }
 }
 
@@ -328,7 +355,7 @@ enum Ended {
     Stopped,
     Lost,
     StoreFailed(StoreError),
-    Failed(String),
+    Failed(RunError),
 }
 
 /// The claimed part's plan, part and dispersions.
@@ -379,7 +406,7 @@ fn start(
                 },
             )
         }));
-        let _ = tx.blocking_send(FromPart::Done(result.map_err(panic_message)));
+        let _ = tx.blocking_send(FromPart::Done(result.map_err(|p| engine::panic_message(&*p))));
     };
     if let Err(e) = std::thread::Builder::new().name("rmuq-part".into()).spawn(body) {
         warn!(error = %e, "cannot start a part's engine thread");

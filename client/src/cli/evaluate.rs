@@ -9,11 +9,18 @@
 //! rather than a column per element, keeps one override per field: the
 //! core's rule (src/design.rs) sets whole fields, so a half-given vector
 //! could not be expressed.
+//!
+//! A design that fails (the engine's error) or whose series lose samples is
+//! a row like the others, with an `inf` objective, and the rest of the batch
+//! runs to its end: an optimiser learns that this design is bad, not that
+//! the batch is lost. Failures, which are bugs, still end the command with
+//! an error once everything is printed; lost samples, a property of the
+//! design, do not.
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use rmuq::{Design, Limits, RunSummary};
+use rmuq::{Design, Limits, Plan, RunSummary, Series};
 
 use super::connect::connect_or_embed;
 use super::{EvaluateArgs, Global};
@@ -21,18 +28,22 @@ use crate::error::{Error, Result};
 use crate::progress::{Mode, Progress};
 use crate::study_file;
 
+/// One design's run: its summary, or why it failed.
+type Outcome = std::result::Result<RunSummary, String>;
+
 pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
     let (study, _) = study_file::load(&args.study)?;
     let designs = read_designs(&args.designs)?;
     let origin = args.designs.display().to_string();
     let progress = Progress::new(Mode::detect(global.quiet));
-    let summaries = if args.local {
-        let plans = rmuq::design::prepare(&study, &designs, &Limits::default())
-            .map_err(|e| Error::invalid_study(&origin, &e))?;
+    // A server applies its own limits; the plans here name each design's
+    // series, for the rows of a design that fails.
+    let limits = if args.local { Limits::default() } else { Limits::UNLIMITED };
+    let plans = rmuq::design::prepare(&study, &designs, &limits).map_err(|e| Error::invalid_study(&origin, &e))?;
+    let outcomes: Vec<Outcome> = if args.local {
         let pool = rmuq::thread_pool(args.threads);
-        let batch = rmuq::evaluate(&plans, &pool, &AtomicBool::new(false), false)
-            .map_err(|e| Error::Cancelled(format!("the batch stopped: {e}")))?;
-        batch.into_iter().map(|e| e.summary).collect()
+        let batch = rmuq::evaluate(&plans, &pool, &AtomicBool::new(false), false).map_err(crate::local::run_error)?;
+        batch.into_iter().map(|o| o.map(|e| e.summary).map_err(|e| e.to_string())).collect()
     } else {
         super::block_on(async {
             let connection = connect_or_embed(global, args.data_dir.clone(), args.threads, &progress).await?;
@@ -40,51 +51,93 @@ pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
             if let Some(embedded) = connection.embedded {
                 embedded.stop().await;
             }
-            Ok::<_, Error>(results?.into_iter().map(|r| r.summary).collect::<Vec<_>>())
+            Ok::<_, Error>(results?.into_iter().map(|r| r.map(|r| r.summary).map_err(|e| e.to_string())).collect())
         })?
     };
-    let table = figures_csv(&summaries);
+    let table = figures_csv(&plans, &outcomes, args.weight);
     print!("{table}");
     if let Some(dir) = &args.out {
-        write_out(dir, &table, &summaries)?;
+        write_out(dir, &table, &outcomes)?;
         progress.note(&format!("wrote {}: evaluation.csv, design-K/summary.json", dir.display()));
     }
-    Ok(())
+    failures(&outcomes)
 }
 
-/// One row per design and series: the figures an objective is made of.
-fn figures_csv(summaries: &[RunSummary]) -> String {
-    let mut out = String::from(
-        "design,series,e_x_mean_integral,e_x_std_integral,final_e_x_mean,final_e_x_std,final_e_phi_mean,final_e_phi_std,lost\n",
-    );
+/// The columns of the table, in order.
+const HEADER: &str = "design,series,e_x_mean_integral,e_x_std_integral,final_e_x_mean,final_e_x_std,\
+                      final_e_phi_mean,final_e_phi_std,lost,first_lost_step,objective,error";
+
+/// One row per design and series: the figures an objective is made of,
+/// the objective, and a failed design's error (its figures empty).
+fn figures_csv(plans: &[Plan], outcomes: &[Outcome], weight: f64) -> String {
+    let mut out = format!("{HEADER}\n");
     let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
-    for (k, summary) in summaries.iter().enumerate() {
-        for s in &summary.series {
-            out.push_str(&format!(
-                "{k},{},{},{},{},{},{},{},{}\n",
-                s.series.name(),
-                s.e_x_mean_integral,
-                s.e_x_std_integral,
-                opt(s.final_e_x_mean),
-                opt(s.final_e_x_std),
-                opt(s.final_e_phi_mean),
-                opt(s.final_e_phi_std),
-                s.lost
-            ));
+    for (k, (plan, outcome)) in plans.iter().zip(outcomes).enumerate() {
+        let objective = |series| rmuq::design::objective(outcome.as_ref().ok(), series, weight);
+        match outcome {
+            Ok(summary) => {
+                for s in &summary.series {
+                    out.push_str(&format!(
+                        "{k},{},{},{},{},{},{},{},{},{},{},\n",
+                        s.series.name(),
+                        opt(s.e_x_mean_integral),
+                        opt(s.e_x_std_integral),
+                        opt(s.final_e_x_mean),
+                        opt(s.final_e_x_std),
+                        opt(s.final_e_phi_mean),
+                        opt(s.final_e_phi_std),
+                        s.lost,
+                        s.first_lost_step.map(|step| step.to_string()).unwrap_or_default(),
+                        objective(s.series),
+                    ));
+                }
+            }
+            Err(error) => {
+                for series in std::iter::once(Series::Nominal).chain(plan.model.uncertain_series()) {
+                    out.push_str(&format!("{k},{},,,,,,,,,{},{}\n", series.name(), objective(series), cell(error)));
+                }
+            }
         }
     }
     out
 }
 
-fn write_out(dir: &Path, table: &str, summaries: &[RunSummary]) -> Result<()> {
+/// `text` as one CSV cell: quoted when it holds a comma, a quote or a line break.
+fn cell(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) { format!("\"{}\"", text.replace('"', "\"\"")) } else { text.to_string() }
+}
+
+/// The command's end: an error naming the designs that failed (their rows
+/// are printed and written like the others').
+fn failures(outcomes: &[Outcome]) -> Result<()> {
+    let failed: Vec<(usize, &String)> =
+        outcomes.iter().enumerate().filter_map(|(k, o)| o.as_ref().err().map(|e| (k, e))).collect();
+    let Some((first, why)) = failed.first() else { return Ok(()) };
+    let which: Vec<String> = failed.iter().map(|(k, _)| k.to_string()).collect();
+    Err(Error::Failure(format!(
+        "{} of {} designs failed ({}; their rows say why); design {first}: {why}",
+        failed.len(),
+        outcomes.len(),
+        which.join(", ")
+    )))
+}
+
+fn write_out(dir: &Path, table: &str, outcomes: &[Outcome]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "create", e))?;
     let file = dir.join("evaluation.csv");
     std::fs::write(&file, table).map_err(|e| Error::io(&file, "write", e))?;
-    for (k, summary) in summaries.iter().enumerate() {
+    for (k, outcome) in outcomes.iter().enumerate() {
         let sub = dir.join(format!("design-{k}"));
-        std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, "create", e))?;
         let file = sub.join("summary.json");
-        std::fs::write(&file, rmuq::report::summary_json(summary)).map_err(|e| Error::io(&file, "write", e))?;
+        match outcome {
+            Ok(summary) => {
+                std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, "create", e))?;
+                std::fs::write(&file, rmuq::report::summary_json(summary)).map_err(|e| Error::io(&file, "write", e))?;
+            }
+            // A summary from an earlier batch in the same directory would be taken for this design's.
+            Err(_) if file.exists() => std::fs::remove_file(&file).map_err(|e| Error::io(&file, "remove", e))?,
+            Err(_) => {}
+        }
     }
     Ok(())
 }

@@ -6,6 +6,7 @@ use super::Global;
 use super::connect::connect;
 use crate::client::{CreateOptions, ListFilter};
 use crate::error::Result;
+use crate::losses;
 use crate::record::{State, StudyInfo, format_time};
 use crate::study_file;
 
@@ -94,7 +95,11 @@ fn describe(s: &StudyInfo) -> String {
             };
             lines.push((
                 series.series.name(),
-                format!("{final_e_x}, integral of mean e_x {:.6e} m s, {} lost", series.e_x_mean_integral, series.lost),
+                format!(
+                    "{final_e_x}, integral of mean e_x {}, {}",
+                    losses::figure(series.e_x_mean_integral, |v| format!("{v:.6e} m s")),
+                    losses::lost(series)
+                ),
             ));
         }
         lines.push(("wall time", format!("{:.3} s", summary.wall_seconds)));

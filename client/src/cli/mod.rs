@@ -154,6 +154,10 @@ pub struct EvaluateArgs {
     /// Engine worker threads of a local run or an embedded server (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Weight W of the objective column: e_x_mean_integral + W * e_x_std_integral
+    /// (inf where the series lost a sample or the design failed).
+    #[arg(long, value_name = "W", default_value_t = 0.0)]
+    pub weight: f64,
     /// Data directory of an embedded server (as for `run`).
     #[arg(long, value_name = "DIR", env = "RMUQ_DATA_DIR")]
     pub data_dir: Option<PathBuf>,
@@ -200,13 +204,28 @@ pub struct ModelArgs {
 
 /// Parses the process arguments, runs the command and returns the exit code.
 pub fn main() -> i32 {
+    quiet_panics();
     let cli = Cli::parse();
-    match execute(cli) {
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(cli))).unwrap_or_else(|panic| {
+        Err(Error::Failure(format!("internal error: {}", rmuq::engine::panic_message(&*panic))))
+    });
+    match outcome {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
             e.exit_code()
         }
+    }
+}
+
+/// Silences the default panic message and backtrace unless `RUST_BACKTRACE`
+/// asks for them. A panic inside the engine comes back as its error
+/// (`the engine failed: ...`) and any other one is caught by [`main`], so
+/// either way the user gets the one `error:` line of every failure; the
+/// default report would only repeat it in a form meant for developers.
+fn quiet_panics() {
+    if std::env::var_os("RUST_BACKTRACE").is_none() {
+        std::panic::set_hook(Box::new(|_| {}));
     }
 }
 

@@ -11,6 +11,7 @@ use crate::client::CreateOptions;
 use crate::error::{Error, Result};
 use crate::figures;
 use crate::local;
+use crate::losses;
 use crate::output::OutputDir;
 use crate::progress::{Mode, Progress};
 use crate::results::Results;
@@ -75,7 +76,9 @@ impl RunSink {
         self.out.write(window)
     }
 
-    /// Writes `summary.json` and the figures, and tells the user what came out.
+    /// Writes `summary.json` and the figures, and tells the user what came
+    /// out, the samples each series lost last; fails when a series lost
+    /// every sample (the files are written first).
     pub fn finish(self, summary: &RunSummary, draw: bool, progress: &Progress) -> Result<()> {
         progress.finish();
         let dir = self.out.dir().to_path_buf();
@@ -96,14 +99,14 @@ impl RunSink {
                 _ => "no sample left".into(),
             };
             progress.note(&format!(
-                "{:>13}: final e_x {final_e_x}, integral of mean e_x {:.4e} m s, {} lost",
+                "{:>13}: final e_x {final_e_x}, integral of mean e_x {}, {}",
                 s.series.name(),
-                s.e_x_mean_integral,
-                s.lost
+                losses::figure(s.e_x_mean_integral, |v| format!("{v:.4e} m s")),
+                losses::lost(s)
             ));
         }
         progress.note(&format!("{} sample-steps in {:.2} s", summary.sample_steps, summary.wall_seconds));
         progress.note(&format!("wrote {}: {}", dir.display(), files.join(", ")));
-        Ok(())
+        losses::report(summary)
     }
 }

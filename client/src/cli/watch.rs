@@ -118,7 +118,7 @@ pub async fn watch(global: &Global, id: &str, out: Option<&Path>) -> Result<()> 
                 "study {id} succeeded: {} sample-steps in {:.2} s",
                 summary.sample_steps, summary.wall_seconds
             ));
-            Ok(())
+            crate::losses::report(&summary)
         }
         Some(dir) => {
             let mut to = ToDir { dir, sink: None };

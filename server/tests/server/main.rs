@@ -12,6 +12,7 @@ mod bounds;
 mod cluster;
 mod create_watch;
 mod deploy;
+mod engine_failures;
 mod identity;
 mod metrics;
 mod python_client;

@@ -309,11 +309,17 @@ impl ServerProcess {
     /// A server on the database `db` (a path or a URL) with its socket at
     /// `socket`, one engine thread, and `args` besides.
     pub async fn start_with(db: &Path, socket: &Path, args: &[&str]) -> ServerProcess {
+        ServerProcess::spawn(&mut ServerProcess::command(db, socket, args).await)
+    }
+
+    /// The command [`ServerProcess::start_with`] spawns (the tokens stored),
+    /// for a test that sets more of its environment first.
+    pub async fn command(db: &Path, socket: &Path, args: &[&str]) -> Command {
         store_tokens(db).await;
         let mut command = Command::new(env!("CARGO_BIN_EXE_rmuq-server"));
         command.args(["--listen", "127.0.0.1:0", "--threads", "1", "--shutdown-grace", "5", "--db"]).arg(db);
-        command.arg("--socket").arg(socket).args(args);
-        ServerProcess::spawn(command.env("RUST_LOG", "warn"))
+        command.arg("--socket").arg(socket).args(args).env("RUST_LOG", "warn");
+        command
     }
 
     /// Starts `command` and reads where it listens: one line per listener,

@@ -1,12 +1,10 @@
 //! The command line against a real server started in the test (on a socket
 //! in the test's directory, and on loopback port 0 with a token).
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::server::{CuttingProxy, TestServer};
-use common::*;
+use crate::common::server::{CuttingProxy, TestServer};
+use crate::common::*;
 
 /// `rmuq --server ADDRESS args...`
 fn at(server: &str, args: &[&str]) -> std::process::Output {
@@ -243,4 +241,56 @@ fn run_with_no_server_starts_an_embedded_one() {
     assert!(std::fs::read(out.join("stats.csv")).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
     assert!(std::fs::read(out.join("schedule.csv")).unwrap() == std::fs::read(local.join("schedule.csv")).unwrap());
     assert_eq!(png_size(&out.join("fig4-errors.png")), (1200, 800));
+}
+
+#[test]
+fn a_diverging_study_run_on_a_server_reports_its_loss_as_a_local_run_does() {
+    let server = TestServer::start();
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "lossy.toml", LOSSY);
+    let (remote, local) = (dir.path().join("remote"), dir.path().join("local"));
+    let o = at(&server.address, &["run", study.to_str().unwrap(), "--out", remote.to_str().unwrap(), "--no-figures"]);
+    ok(&o);
+    let l = run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "--no-figures"]);
+    ok(&l);
+    assert_eq!(summary_without_timing(&remote), summary_without_timing(&local));
+    let summary = summary_without_timing(&remote);
+    let rm = summary["series"].as_array().unwrap().iter().find(|s| s["series"] == "random_matrix").unwrap();
+    let loss = format!("{} of 24 lost from step {}", rm["lost"], rm["first_lost_step"]);
+    assert!(rm["lost"].as_u64().unwrap() > 0 && rm["e_x_mean_integral"].is_null(), "{rm}");
+    for output in [&o, &l] {
+        assert!(stdout(output).contains(&loss), "{}", stdout(output));
+        assert!(stderr(output).contains(&format!("warning: random_matrix: {loss}")), "{}", stderr(output));
+    }
+    // The record shows it too.
+    let id = stdout(&o).lines().find_map(|l| l.split("study ").nth(1)?.split(' ').next().map(str::to_string)).unwrap();
+    let status = stdout(&at(&server.address, &["status", &id]));
+    assert!(status.contains(&format!("integral of mean e_x n/a, {loss}")), "{status}");
+}
+
+#[test]
+fn an_engine_panic_on_a_server_fails_the_study_with_one_error_line() {
+    // An embedded server, so that the fault is in the server's environment
+    // (the command's own process) and in no other test's.
+    let dir = tempfile::tempdir().unwrap();
+    let runtime = dir.path().join("runtime");
+    std::fs::create_dir(&runtime).unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let out = dir.path().join("out");
+    let started = Instant::now();
+    let o = rmuq()
+        .env(INJECTED_PANIC.0, INJECTED_PANIC.1)
+        .env_remove("RUST_BACKTRACE")
+        .env("RMUQ_DATA_DIR", dir.path().join("data"))
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .args(["run", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"])
+        .output()
+        .unwrap();
+    assert!(started.elapsed() < Duration::from_secs(30), "{:?}", started.elapsed());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o),
+        "error: the engine failed: injected panic at step 3 (on the server: ENGINE_FAILED)\n",
+        "one line, no panic report"
+    );
 }

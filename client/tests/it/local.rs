@@ -1,9 +1,7 @@
 //! `rmuq run --local`, `rmuq plot DIR` and the command line's refusals:
 //! everything that needs no server.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 #[test]
 fn a_local_run_writes_statistics_schedule_summary_and_figures() {
@@ -199,4 +197,74 @@ fn an_unreachable_server_is_one_line_and_exit_code_3() {
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(err.contains(&format!("no rmuq server answers at {address}")), "{err}");
     }
+}
+
+/// summary.json of an output directory.
+fn summary_of(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The summary.json entry of `series`.
+fn series<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    summary["series"].as_array().unwrap().iter().find(|s| s["series"] == name).unwrap()
+}
+
+#[test]
+fn a_diverging_study_loses_samples_completes_and_says_how_many_from_which_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "lossy.toml", LOSSY);
+    let out = dir.path().join("out");
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-figures"]);
+    ok(&o);
+    let summary = summary_of(&out);
+    let rm = series(&summary, "random_matrix");
+    let (lost, first) = (rm["lost"].as_u64().unwrap(), rm["first_lost_step"].as_u64().unwrap());
+    assert!(lost > 0 && lost < 24, "some, not all, samples are lost: {rm}");
+    assert!(rm["e_x_mean_integral"].is_null() && rm["e_x_std_integral"].is_null(), "{rm}");
+    let nominal = series(&summary, "nominal");
+    assert!(nominal["e_x_mean_integral"].is_f64() && nominal.get("first_lost_step").is_none(), "{nominal}");
+    // The last lines say it: the series' line, and a warning on stderr.
+    let loss = format!("{lost} of 24 lost from step {first}");
+    let text = stdout(&o);
+    let line = text.lines().find(|l| l.trim_start().starts_with("random_matrix:")).unwrap();
+    assert!(line.contains(&loss) && line.contains("integral of mean e_x n/a"), "{line}");
+    assert!(stderr(&o).contains(&format!("warning: random_matrix: {loss}")), "{}", stderr(&o));
+    // A lost sample is never written as a number: the statistics are over those still running.
+    let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    assert!(!stats.to_lowercase().contains("inf") && !stats.to_lowercase().contains("nan"));
+    let last = stats.lines().filter(|l| l.starts_with("random_matrix,") && l.contains(",e_x,")).last().unwrap();
+    assert!(last.ends_with(&format!(",{}", 24 - lost)), "n counts the samples still running: {last}");
+}
+
+#[test]
+fn a_series_that_lost_every_sample_fails_the_run_after_writing_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "gone.toml", &all_lost());
+    let out = dir.path().join("out");
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    let last = err.lines().last().unwrap();
+    assert!(last.starts_with("error: every sample of ") && last.contains("random_matrix (24 of 24 lost"), "{err}");
+    assert!(out.join("stats.csv").exists() && out.join("fig4-errors.png").exists(), "the files are written first");
+    assert_eq!(series(&summary_of(&out), "random_matrix")["lost"], 24);
+}
+
+#[test]
+fn an_engine_panic_is_one_error_line_and_no_backtrace_unless_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = study(dir.path(), "tiny.toml", TINY_COMPARE);
+    let out = dir.path().join("out");
+    let args = ["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-figures"];
+    let started = std::time::Instant::now();
+    let o = rmuq().env(INJECTED_PANIC.0, INJECTED_PANIC.1).env_remove("RUST_BACKTRACE").args(args).output().unwrap();
+    assert!(started.elapsed() < std::time::Duration::from_secs(30), "{:?}", started.elapsed());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "error: the engine failed: injected panic at step 3\n");
+    // Asked for, the panic's own report comes first, then the same line.
+    let o = rmuq().env(INJECTED_PANIC.0, INJECTED_PANIC.1).env("RUST_BACKTRACE", "1").args(args).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("panicked at") && err.contains("stack backtrace"), "{err}");
+    assert_eq!(err.lines().last(), Some("error: the engine failed: injected panic at step 3"), "{err}");
 }

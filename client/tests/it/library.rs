@@ -1,12 +1,11 @@
 //! The client library against a test server: the blocking `run`, a watch
 //! that loses its connection, deadlines, refusals and paging.
 
-mod common;
 
 use std::time::{Duration, Instant};
 
-use common::TINY_COMPARE;
-use common::server::{CuttingProxy, TestServer};
+use crate::common::TINY_COMPARE;
+use crate::common::server::{CuttingProxy, TestServer};
 use rmuq::{Limits, Study, Window};
 use rmuq_client::Error;
 use rmuq_client::blocking;
