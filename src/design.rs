@@ -74,11 +74,11 @@ pub fn study_from_tree(tree: &Value) -> Result<Study, InvalidStudy> {
         }]));
     };
     let mut leaves = Vec::new();
-    collect_leaves(tree, String::new(), &mut leaves);
+    collect_leaves(tree, Vec::new(), &mut leaves);
     let mut study = Study::default();
     let mut errors = Vec::new();
     for (path, value) in leaves {
-        match set(&study, &path, value) {
+        match set_keys(&study, &path, value) {
             Ok(next) => study = next,
             Err(e) => errors.push(e),
         }
@@ -86,12 +86,13 @@ pub fn study_from_tree(tree: &Value) -> Result<Study, InvalidStudy> {
     if errors.is_empty() { Ok(study) } else { Err(InvalidStudy(errors)) }
 }
 
-fn collect_leaves<'v>(node: &'v Value, path: String, leaves: &mut Vec<(String, &'v Value)>) {
+/// The leaves of a tree under their keys, each key as the tree has it: a
+/// key may itself hold dots (`"mass.link1"` of a dispersion map).
+fn collect_leaves<'v>(node: &'v Value, path: Vec<&'v str>, leaves: &mut Vec<(Vec<&'v str>, &'v Value)>) {
     match node {
         Value::Object(map) if !map.is_empty() => {
             for (key, child) in map {
-                let child_path = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
-                collect_leaves(child, child_path, leaves);
+                collect_leaves(child, [path.as_slice(), &[key.as_str()]].concat(), leaves);
             }
         }
         // An empty table sets nothing, as in a study file.
@@ -102,11 +103,17 @@ fn collect_leaves<'v>(node: &'v Value, path: String, leaves: &mut Vec<(String, &
 
 /// `study` with the field at the dotted `path` set to `value`.
 fn set(study: &Study, path: &str, value: &Value) -> Result<Study, FieldError> {
-    let refuse = |message: String| FieldError { field: path.to_string(), message };
     let keys: Vec<&str> = path.split('.').collect();
     if keys.iter().any(|k| k.is_empty()) {
-        return Err(refuse("expected a dotted field name such as `task.kp`".into()));
+        let message = "expected a dotted field name such as `task.kp`".into();
+        return Err(FieldError { field: path.to_string(), message });
     }
+    set_keys(study, &keys, value)
+}
+
+/// `study` with the field under `keys` set to `value`.
+fn set_keys(study: &Study, keys: &[&str], value: &Value) -> Result<Study, FieldError> {
+    let refuse = |message: String| FieldError { field: keys.join("."), message };
     let mut tree = serde_json::to_value(study).expect("a study always serializes");
     let mut node = &mut tree;
     for (depth, key) in keys.iter().enumerate() {
@@ -267,6 +274,21 @@ mod tests {
         let fields: Vec<&str> = refused.iter().map(|e| e.field.as_str()).collect();
         assert_eq!(fields, ["samples", "task.dtt", "task.kp"]);
         assert!(study_from_tree(&json!([1])).is_err());
+    }
+
+    #[test]
+    fn a_tree_reads_dotted_names_nested_or_whole() {
+        let text = "[uncertainty.parametric.dispersion]\nmass = 0.1\n\"mass.link1\" = 0.2\n\"com.link2\" = 0.01\n\
+                    \"origin.elbow\" = 0.002\n";
+        // A whole dotted key is one key of the map, even beside `mass` itself.
+        let whole = json!({"uncertainty": {"parametric": {"dispersion":
+            {"mass": 0.1, "mass.link1": 0.2, "com.link2": 0.01, "origin.elbow": 0.002}}}});
+        let nested = json!({"uncertainty": {"parametric": {"dispersion":
+            {"mass": 0.1, "com": {"link2": 0.01}, "origin": {"elbow": 0.002}}}}});
+        let mut want = Study::from_toml(text).unwrap();
+        assert_eq!(study_from_tree(&whole).unwrap(), want);
+        want.uncertainty.parametric.dispersion.remove("mass.link1");
+        assert_eq!(study_from_tree(&nested).unwrap(), want);
     }
 
     #[test]

@@ -76,7 +76,7 @@ pub struct MechanismSpec {
     pub gear: Option<Numbers>,
     /// Nominal parameter overrides by name: a number (applied to every
     /// element of the group) or an array of the group's length.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    #[serde(default, deserialize_with = "dotted::deserialize", skip_serializing_if = "BTreeMap::is_empty")]
     pub parameters: BTreeMap<String, Numbers>,
 }
 
@@ -143,14 +143,14 @@ pub struct ParametricSpec {
     pub max_redraws: Option<u64>,
     /// Standard-deviation overrides by parameter name (same form as the
     /// nominal overrides).
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    #[serde(default, deserialize_with = "dotted::deserialize", skip_serializing_if = "BTreeMap::is_empty")]
     pub std: BTreeMap<String, Numbers>,
     /// URDF robots: the dispersions the table's deviations are built from.
     /// `mass` and `inertia` are relative (1), `com` and `origin` absolute
     /// (m); `mass.<link>`, `inertia.<link>`, `com.<link>` and
     /// `origin.<joint>` override them for one body or joint. Defaults 0.05,
     /// 0.05, 0.005 m, 0.001 m.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    #[serde(default, deserialize_with = "dotted::deserialize", skip_serializing_if = "BTreeMap::is_empty")]
     pub dispersion: BTreeMap<String, f64>,
 }
 
@@ -377,5 +377,165 @@ impl<'de> Deserialize<'de> for Sigma {
             }
         }
         d.deserialize_any(V)
+    }
+}
+
+/// Maps keyed by dotted names: parameters and dispersions of a URDF robot
+/// (`mass.upper_arm`, `com.upper_arm.x`).
+///
+/// TOML reads an unquoted dotted key as nested tables, so
+/// `mass.upper_arm = 0.1` arrives as `mass = { upper_arm = 0.1 }`, and a
+/// dict from Python may nest the same way. Both mean the quoted key
+/// `"mass.upper_arm" = 0.1`: nested tables are joined back into dotted names
+/// here, in the reading of the map, so that every format a study comes in
+/// gets the same map. Writing is unchanged (one quoted key per entry).
+pub mod dotted {
+    use std::collections::BTreeMap;
+    use std::fmt;
+
+    use serde::de::value::{
+        BoolDeserializer, BorrowedStrDeserializer, F64Deserializer, I64Deserializer, SeqAccessDeserializer,
+        StringDeserializer, U64Deserializer,
+    };
+    use serde::de::{self, DeserializeSeed, MapAccess, SeqAccess, Visitor};
+    use serde::{Deserialize, Deserializer};
+
+    /// A map whose values are `V`, nested tables flattened into dotted keys.
+    pub fn deserialize<'de, D, V>(d: D) -> Result<BTreeMap<String, V>, D::Error>
+    where
+        D: Deserializer<'de>,
+        V: Deserialize<'de>,
+    {
+        let mut entries = BTreeMap::new();
+        d.deserialize_map(Table { prefix: None, entries: &mut entries })?;
+        Ok(entries)
+    }
+
+    /// The entries of one table, under the dotted `prefix` of its key.
+    struct Table<'a, V> {
+        prefix: Option<String>,
+        entries: &'a mut BTreeMap<String, V>,
+    }
+
+    impl<'de, V: Deserialize<'de>> Visitor<'de> for Table<'_, V> {
+        type Value = ();
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a table of names")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+            while let Some(key) = map.next_key::<String>()? {
+                let key = match &self.prefix {
+                    Some(prefix) => format!("{prefix}.{key}"),
+                    None => key,
+                };
+                map.next_value_seed(Entry { key, entries: &mut *self.entries })?;
+            }
+            Ok(())
+        }
+    }
+
+    /// The value under one dotted key: a `V`, or a table of more names.
+    struct Entry<'a, V> {
+        key: String,
+        entries: &'a mut BTreeMap<String, V>,
+    }
+
+    impl<V> Entry<'_, V> {
+        fn insert<E: de::Error>(self, value: V) -> Result<(), E> {
+            if self.entries.contains_key(&self.key) {
+                // Quoted and unquoted, the same name twice.
+                return Err(E::custom(format!("`{}` is given twice", self.key)));
+            }
+            self.entries.insert(self.key, value);
+            Ok(())
+        }
+    }
+
+    impl<'de, V: Deserialize<'de>> DeserializeSeed<'de> for Entry<'_, V> {
+        type Value = ();
+
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+            d.deserialize_any(self)
+        }
+    }
+
+    /// Anything but a table is the value's own to judge, so that its type
+    /// errors read as they would without the flattening.
+    impl<'de, V: Deserialize<'de>> Visitor<'de> for Entry<'_, V> {
+        type Value = ();
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a value, or a table of dotted names")
+        }
+
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<(), A::Error> {
+            Table { prefix: Some(self.key), entries: self.entries }.visit_map(map)
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<(), A::Error> {
+            let value = V::deserialize(SeqAccessDeserializer::new(seq))?;
+            self.insert(value)
+        }
+
+        fn visit_f64<E: de::Error>(self, x: f64) -> Result<(), E> {
+            self.insert(V::deserialize(F64Deserializer::new(x))?)
+        }
+
+        fn visit_i64<E: de::Error>(self, x: i64) -> Result<(), E> {
+            self.insert(V::deserialize(I64Deserializer::new(x))?)
+        }
+
+        fn visit_u64<E: de::Error>(self, x: u64) -> Result<(), E> {
+            self.insert(V::deserialize(U64Deserializer::new(x))?)
+        }
+
+        fn visit_bool<E: de::Error>(self, x: bool) -> Result<(), E> {
+            self.insert(V::deserialize(BoolDeserializer::new(x))?)
+        }
+
+        fn visit_borrowed_str<E: de::Error>(self, s: &'de str) -> Result<(), E> {
+            self.insert(V::deserialize(BorrowedStrDeserializer::new(s))?)
+        }
+
+        fn visit_str<E: de::Error>(self, s: &str) -> Result<(), E> {
+            self.insert(V::deserialize(StringDeserializer::new(s.to_owned()))?)
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use super::*;
+
+        #[derive(Debug, Deserialize)]
+        struct Holder {
+            #[serde(deserialize_with = "deserialize")]
+            map: BTreeMap<String, f64>,
+        }
+
+        fn read(json: &str) -> Result<BTreeMap<String, f64>, String> {
+            serde_json::from_str::<Holder>(json).map(|h| h.map).map_err(|e| e.to_string())
+        }
+
+        #[test]
+        fn nested_tables_are_dotted_names() {
+            let nested = read(r#"{"map": {"mass": 0.1, "com": {"arm": {"x": 2}}, "origin.j1": 3}}"#).unwrap();
+            let keys: Vec<&str> = nested.keys().map(String::as_str).collect();
+            assert_eq!(keys, ["com.arm.x", "mass", "origin.j1"]);
+            assert_eq!(nested["com.arm.x"], 2.0);
+        }
+
+        #[test]
+        fn the_same_name_nested_and_quoted_is_refused() {
+            let e = read(r#"{"map": {"mass.arm": 0.1, "mass": {"arm": 0.2}}}"#).unwrap_err();
+            assert!(e.contains("`mass.arm` is given twice"), "{e}");
+        }
+
+        #[test]
+        fn a_wrong_value_reads_as_the_value_type_says() {
+            let e = read(r#"{"map": {"mass": {"arm": "heavy"}}}"#).unwrap_err();
+            assert!(e.contains("invalid type: string \"heavy\", expected f64"), "{e}");
+        }
     }
 }

@@ -398,3 +398,41 @@ fn refusals_are_listed_up_to_50_then_counted_and_quote_at_most_64_characters() {
     let errors = refusals(&format!("[mechanism]\nkind = \"{long}\"\n[mechanism.parameters]\n{long} = 1\n"));
     assert!(errors.iter().all(|e| e.field.chars().count() <= 100 && e.message.chars().count() <= 200), "{errors:#?}");
 }
+
+const PLANAR2R: &str = include_str!("../examples/robots/planar2r.urdf");
+
+/// A study of the URDF form of the arm, with `rest` after its mechanism section.
+fn planar2r(rest: &str) -> String {
+    format!("[mechanism]\nkind = \"urdf\"\nurdf_text = '''{PLANAR2R}'''\n{rest}")
+}
+
+#[test]
+fn dotted_names_read_as_the_quoted_ones_in_every_map() {
+    let task = "[task]\nq0 = [0, 1.2]\nq_end = [0.6, 0.8]\n";
+    let dotted = planar2r(&format!(
+        "[mechanism.parameters]\nmass.link1 = 1.1\ncom.link2.x = 0.26\n{task}\
+         [uncertainty.parametric.std]\ninertia.link1 = 0.01\n[uncertainty.parametric.dispersion]\n\
+         mass = 0.1\norigin.elbow = 0.002\n"
+    ));
+    let quoted = planar2r(&format!(
+        "[mechanism.parameters]\n\"mass.link1\" = 1.1\n\"com.link2.x\" = 0.26\n{task}\
+         [uncertainty.parametric.std]\n\"inertia.link1\" = 0.01\n[uncertainty.parametric.dispersion]\n\
+         mass = 0.1\n\"origin.elbow\" = 0.002\n"
+    ));
+    assert_eq!(parse(&dotted), parse(&quoted));
+    assert_eq!(parse(&dotted).to_toml(), parse(&quoted).to_toml());
+    let plan = accepted(&dotted);
+    assert_eq!(plan, accepted(&quoted));
+    let study = plan.study();
+    assert_eq!(study.uncertainty.parametric.dispersion["origin.elbow"], 0.002);
+    // The study a plan gives back writes quoted keys, and reads back to itself.
+    assert!(study.to_toml().contains("\"origin.elbow\" = 0.002"), "{}", study.to_toml());
+    assert_eq!(parse(&study.to_toml()), study);
+}
+
+#[test]
+fn a_name_given_both_dotted_and_quoted_is_refused() {
+    let err = Study::from_toml("[uncertainty.parametric.dispersion]\n\"mass.link1\" = 0.1\nmass.link1 = 0.2\n")
+        .expect_err("the same name twice");
+    assert!(err.to_string().contains("`mass.link1` is given twice"), "{err}");
+}
