@@ -124,8 +124,8 @@ fn set_keys(study: &Study, keys: &[&str], value: &Value) -> Result<Study, FieldE
     }
     *node = value.clone();
     // The study's own reader is the type check: unknown names and wrong types
-    // are refused exactly as in a study file.
-    serde_json::from_value(tree).map_err(|e| refuse(e.to_string()))
+    // are refused exactly as in a study file, a near name suggested alike.
+    serde_json::from_value(tree).map_err(|e| refuse(crate::parse::explain(&e.to_string())))
 }
 
 /// The plans of a batch: each design applied to `base` and validated.
@@ -273,6 +273,7 @@ mod tests {
         let refused = study_from_tree(&tree).unwrap_err().0;
         let fields: Vec<&str> = refused.iter().map(|e| e.field.as_str()).collect();
         assert_eq!(fields, ["samples", "task.dtt", "task.kp"]);
+        assert!(refused[1].message.ends_with("; did you mean `dt`?"), "{}", refused[1].message);
         assert!(study_from_tree(&json!([1])).is_err());
     }
 

@@ -5,7 +5,8 @@
 //! This crate is the numeric core: no network, no files, no global thread
 //! pool. A study goes through three stages, each in its own module:
 //!
-//! 1. [`study`]: the study file as written (TOML, or the server's protobuf).
+//! 1. [`study`]: the study file as written (TOML, or the server's protobuf);
+//!    [`parse`] reads its text with every bad key named at once.
 //! 2. [`plan`]: validation, the single place where study rules live; it
 //!    yields a [`Plan`] with every default filled in.
 //! 3. [`engine`]: the lockstep Monte Carlo run on a rayon pool the caller
@@ -29,6 +30,7 @@ pub mod factor;
 pub mod lanes;
 pub mod mechanism;
 pub mod normal;
+pub mod parse;
 pub mod plan;
 pub mod report;
 pub mod rng;

@@ -215,7 +215,8 @@ impl UncertaintySpec {
 }
 
 impl Study {
-    /// Parses a study from TOML text; unknown fields are errors.
+    /// Parses a study from TOML text; unknown fields are errors, and the
+    /// first one is reported ([`crate::parse::toml_study`] reports them all).
     pub fn from_toml(text: &str) -> Result<Study, toml::de::Error> {
         toml::from_str(text)
     }

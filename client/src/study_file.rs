@@ -1,9 +1,9 @@
 //! Reading a study file, with errors that point at the field.
 //!
-//! The TOML parser reports a byte span; a user needs the dotted field name
-//! (`uncertainty.random_matrix.sigma_x`) and the line, so the span is mapped
-//! back to the table header above it. Validation itself stays in
-//! [`rmuq::validate`]: this module only reads.
+//! A user needs the dotted field name (`uncertainty.random_matrix.sigma_x`)
+//! and the line of every bad entry at once; [`rmuq::parse`] finds them, and
+//! a syntax error's span is mapped back to the table header above it here.
+//! Validation itself stays in [`rmuq::validate`]: this module only reads.
 //!
 //! A URDF study names its robot file relative to the study file; this is
 //! where that file is read, so that the study carries the robot's text
@@ -13,6 +13,7 @@
 use std::ops::Range;
 use std::path::Path;
 
+use rmuq::parse::TextError;
 use rmuq::{Limits, Plan, Study};
 
 use crate::error::{Error, Result};
@@ -55,18 +56,25 @@ pub fn load(path: &Path) -> Result<(Study, Plan)> {
     Ok((study, plan))
 }
 
-/// Parses study text; `origin` names it in errors.
+/// Parses study text; `origin` names it in errors. Every error found is
+/// reported, one a line.
 pub fn parse(origin: &str, text: &str) -> Result<Study> {
-    Study::from_toml(text).map_err(|e| {
-        let reason = e.message().trim().replace('\n', " ");
-        Error::Invalid(match e.span() {
-            Some(span) => {
-                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-                format!("{origin}:{line}: {}: {reason}", field_at(text, span))
-            }
-            None => format!("{origin}: {reason}"),
-        })
+    rmuq::parse::toml_study(text).map_err(|errors| {
+        let lines: Vec<String> = errors.iter().map(|e| located(origin, text, e)).collect();
+        Error::Invalid(lines.join("\n"))
     })
+}
+
+/// `origin:LINE: field: message`, as much of it as is known.
+fn located(origin: &str, text: &str, e: &TextError) -> String {
+    // A syntax error has no entry: its field is read off the text around it.
+    let field = e.field.clone().or_else(|| e.span.clone().map(|span| field_at(text, span))).filter(|f| !f.is_empty());
+    match (e.line, field) {
+        (Some(line), Some(field)) => format!("{origin}:{line}: {field}: {}", e.message),
+        (None, Some(field)) => format!("{origin}: {field}: {}", e.message),
+        (Some(line), None) => format!("{origin}:{line}: {}", e.message),
+        (None, None) => format!("{origin}: {}", e.message),
+    }
 }
 
 /// The dotted name of the key (or of the key owning the value) at `span`.
@@ -114,6 +122,42 @@ mod tests {
     fn a_top_level_key_is_named_alone() {
         let m = message("sampels = 3\n");
         assert!(m.starts_with("s.toml:1: sampels: unknown field"), "{m}");
+    }
+
+    #[test]
+    fn every_misspelt_key_is_named_with_its_line_and_the_nearest_name() {
+        let m = message("sampels = 3\n\n[task]\nkp = 15\ndtt = 0.1\n");
+        let lines: Vec<&str> = m.lines().collect();
+        assert_eq!(lines.len(), 2, "{m}");
+        assert!(lines[0].starts_with("s.toml:1: sampels: unknown field `sampels`, expected one of"), "{m}");
+        assert!(lines[0].ends_with("; did you mean `samples`?"), "{m}");
+        assert!(lines[1].starts_with("s.toml:5: task.dtt: unknown field `dtt`, expected one of"), "{m}");
+        assert!(lines[1].ends_with("; did you mean `dt`?"), "{m}");
+    }
+
+    #[test]
+    fn a_wrong_type_is_named_beside_the_unknown_keys() {
+        let m = message("[task]\nkp = [1, \"x\"]\n[uncertainty]\nmodle = \"compare\"\n");
+        let lines: Vec<&str> = m.lines().collect();
+        assert_eq!(lines.len(), 2, "{m}");
+        assert!(lines[0].starts_with("s.toml:2: task.kp[1]: invalid type: string \"x\""), "{m}");
+        assert!(lines[1].starts_with("s.toml:4: uncertainty.modle: unknown field"), "{m}");
+    }
+
+    #[test]
+    fn a_syntax_error_is_named_by_its_line() {
+        let m = message("samples = 3\n[task]\ndt = \n");
+        assert!(m.starts_with("s.toml:3: task.dt: "), "{m}");
+    }
+
+    #[test]
+    fn dotted_dispersion_keys_read_as_the_quoted_ones() {
+        let table = "[mechanism]\nkind = \"urdf\"\n[uncertainty.parametric.dispersion]\nmass = 0.1\n";
+        let dotted = parse("s.toml", &format!("{table}com.upper_arm = 0.01\norigin.elbow = 0.002\n")).unwrap();
+        let quoted = parse("s.toml", &format!("{table}\"com.upper_arm\" = 0.01\n\"origin.elbow\" = 0.002\n")).unwrap();
+        assert_eq!(dotted, quoted);
+        assert_eq!(dotted.uncertainty.parametric.dispersion["com.upper_arm"], 0.01);
+        assert_eq!(dotted.to_toml(), quoted.to_toml());
     }
 
     #[test]

@@ -200,3 +200,23 @@ fn an_unreachable_server_is_one_line_and_exit_code_3() {
         assert!(err.contains(&format!("no rmuq server answers at {address}")), "{err}");
     }
 }
+
+#[test]
+fn every_misspelt_key_of_a_file_is_named_with_its_line_and_the_nearest_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "sampels = 3\n\n[task]\nt_end = 0.1\ndtt = 0.01\n\n[uncertainty]\nmodel = \"compare\"\n";
+    let study = study(dir.path(), "typos.toml", text);
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 2, "{err}");
+    let origin = study.display();
+    let first = format!("error: {origin}:1: sampels: unknown field `sampels`, expected one of");
+    assert!(lines[0].starts_with(&first), "{err}");
+    assert!(lines[0].ends_with("; did you mean `samples`?"), "{err}");
+    let second = format!("error: {origin}:5: task.dtt: unknown field `dtt`, expected one of");
+    assert!(lines[1].starts_with(&second), "{err}");
+    assert!(lines[1].ends_with("; did you mean `dt`?"), "{err}");
+    assert!(!dir.path().join("o").exists());
+}

@@ -204,7 +204,10 @@ pub fn main() -> i32 {
     match execute(cli) {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e}");
+            // Some errors are several (every bad key of a study file): one a line.
+            for line in e.to_string().lines() {
+                eprintln!("error: {line}");
+            }
             e.exit_code()
         }
     }
