@@ -462,39 +462,28 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
             format!("must be at most {} characters (got {})", bounds::MAX_NAME_CHARS, name.chars().count()),
         );
     }
-    let (mechanism, nominal) = check_mechanism(&mut ck, &study.mechanism, &study.uncertainty.parametric);
-    let metrics = mechanism.metric_names();
+    let checked = check_mechanism(&mut ck, &study.mechanism, &study.uncertainty.parametric);
+    // Every rule about sizes (vector lengths, parameter names, sigma bounds,
+    // metrics) is judged on the mechanism asked for, or not at all.
+    let kind = checked.as_ref().map(|(kind, _)| kind);
     // Reachability means nothing with a refused robot: judge the poses only on a valid one.
-    let robot_ok = ck.errors.is_empty() || ck.errors.iter().all(|e| !e.field.starts_with("mechanism."));
+    let robot_ok = !ck.errors.iter().any(|e| e.field.starts_with("mechanism."));
+    let nominal = checked.as_ref().filter(|_| robot_ok).map(|(_, nominal)| nominal.as_slice());
     let model =
         ck.choice("uncertainty.model", study.uncertainty.model.as_deref(), Model::Nominal, &Model::ALL, Model::name);
-    let task = check_task(
-        &mut ck,
-        &study.task,
-        study.mechanism.kind.as_deref(),
-        &mechanism,
-        robot_ok.then_some(nominal.as_slice()),
-        limits,
-    );
-    let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, &mechanism);
-    let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, &mechanism);
+    let task = check_task(&mut ck, &study.task, study.mechanism.kind.as_deref(), kind, nominal, limits);
+    let parametric = check_parametric(&mut ck, &study.uncertainty.parametric, kind);
+    let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, kind);
     let calibration =
-        check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, mechanism.dof(), limits);
-    let gravity = mechanism.has_gravity();
-    let bytes = window_bytes(model, metrics.len(), gravity, window_steps);
-    // One refusal per field: a count already out of its range says enough.
-    if bytes > bounds::MAX_WINDOW_BYTES && !ck.errors.iter().any(|e| e.field == "window_steps") {
-        let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, metrics.len(), gravity, 1);
-        let message = format!(
-            "makes windows of up to {bytes} bytes, more than {} (at most {most} steps for the {} model)",
-            bounds::MAX_WINDOW_BYTES,
-            model.name()
-        );
-        ck.refuse("window_steps", message);
+        check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, kind.map(|k| k.dof()), limits);
+    if let Some(kind) = kind {
+        check_window_bytes(&mut ck, model, kind, window_steps);
     }
     if !ck.errors.is_empty() || ck.more > 0 {
         return Err(InvalidStudy(ck.into_refusals()));
     }
+    let (mechanism, nominal) = checked.expect("a study without refusals has its mechanism");
+    let metrics = mechanism.metric_names();
     Ok(Plan {
         name: study.name.clone().unwrap_or_default(),
         samples: samples as usize,
@@ -510,6 +499,22 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         random_matrix,
         calibration,
     })
+}
+
+/// Windows of `window_steps` steps of `kind` small enough to store and send.
+fn check_window_bytes(ck: &mut Checker, model: Model, kind: &AnyMechanism, window_steps: u64) {
+    let (metrics, gravity) = (kind.metric_names().len(), kind.has_gravity());
+    let bytes = window_bytes(model, metrics, gravity, window_steps);
+    // One refusal per field: a count already out of its range says enough.
+    if bytes > bounds::MAX_WINDOW_BYTES && !ck.errors.iter().any(|e| e.field == "window_steps") {
+        let most = bounds::MAX_WINDOW_BYTES / window_bytes(model, metrics, gravity, 1);
+        let message = format!(
+            "makes windows of up to {bytes} bytes, more than {} (at most {most} steps for the {} model)",
+            bounds::MAX_WINDOW_BYTES,
+            model.name()
+        );
+        ck.refuse("window_steps", message);
+    }
 }
 
 /// Each parameter group of `mechanism` with its range in the flat value array.
@@ -542,7 +547,13 @@ fn apply_overrides(
     }
 }
 
-fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec, parametric: &ParametricSpec) -> (AnyMechanism, Vec<f64>) {
+/// The mechanism asked for with its nominal parameters, or `None` with its
+/// refusals (a refused mechanism has no sizes to judge the rest by).
+fn check_mechanism(
+    ck: &mut Checker,
+    spec: &MechanismSpec,
+    parametric: &ParametricSpec,
+) -> Option<(AnyMechanism, Vec<f64>)> {
     let name = spec.kind.as_deref().unwrap_or("prrr3");
     let serial = name == URDF;
     if !serial {
@@ -558,16 +569,18 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec, parametric: &Parametr
             ck.refuse(*field, format!("applies only to mechanism.kind = \"{URDF}\" (got {})", quoted(name)));
         }
     }
-    let built = if serial { check_urdf(ck, spec, &parametric.dispersion).map(AnyMechanism::Urdf) } else { None };
-    let kind = built.or_else(|| AnyMechanism::builtin(name)).unwrap_or_else(|| {
-        if !serial {
+    let kind = if serial {
+        check_urdf(ck, spec, &parametric.dispersion).map(AnyMechanism::Urdf)?
+    } else {
+        let Some(kind) = AnyMechanism::builtin(name) else {
             ck.refuse(
                 "mechanism.kind",
                 format!("unknown value {}; allowed: {}, {URDF}", quoted(name), AnyMechanism::BUILTIN.join(", ")),
             );
-        }
-        AnyMechanism::builtin("prrr3").expect("a built-in")
-    });
+            return None;
+        };
+        kind
+    };
     let metrics = kind.metric_names().len();
     if metrics > MAX_METRICS {
         ck.refuse("mechanism.kind", format!("reports {metrics} metrics; at most {MAX_METRICS} are allowed"));
@@ -596,7 +609,7 @@ fn check_mechanism(ck: &mut Checker, spec: &MechanismSpec, parametric: &Parametr
     {
         ck.refuse("mechanism.parameters", format!("the nominal robot is not physical: {reason}"));
     }
-    (kind, nominal)
+    Some((kind, nominal))
 }
 
 /// The URDF robot of `spec`, or `None` with its refusals.
@@ -683,29 +696,29 @@ fn refuse_serial(ck: &mut Checker, e: &SerialError) {
     ck.refuse(field, message);
 }
 
+/// The task on `kind` (`None`: the mechanism was refused, and only what
+/// holds for every mechanism is judged), with `robot`'s nominal parameters
+/// when its poses can be judged.
 fn check_task(
     ck: &mut Checker,
     spec: &TaskSpec,
     spec_kind: Option<&str>,
-    kind: &AnyMechanism,
+    kind: Option<&AnyMechanism>,
     robot: Option<&[f64]>,
     limits: &Limits,
 ) -> Option<Task> {
-    let n = kind.dof();
     let errors_before = ck.refusals();
-    // The study's own word: a refused URDF robot stands in as a built-in here.
+    // The study's own word, whether or not its robot was accepted.
     let serial = spec_kind == Some(URDF);
-    let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: Vec<f64>| {
-        // A URDF robot's lengths mean nothing when the robot was refused.
-        if serial && robot.is_none() {
-            return None;
-        }
+    let pose = |ck: &mut Checker, field: &str, given: &Option<Vec<f64>>, default: fn(&AnyMechanism) -> Vec<f64>| {
+        let kind = kind?;
+        let n = kind.dof();
         if serial && given.is_none() {
             let joints = kind.coordinates().join(", ");
             ck.refuse(field, format!("required for a URDF robot: {n} joint positions, in order {joints}"));
             return None;
         }
-        let v = given.clone().unwrap_or(default);
+        let v = given.clone().unwrap_or_else(|| default(kind));
         let v = ck.vector(field, &Numbers::List(v), n)?;
         if let Some(reason) = robot.and_then(|nominal| kind.pose_refusal(nominal, &v)) {
             ck.refuse(field, reason);
@@ -714,8 +727,8 @@ fn check_task(
     };
     // A URDF robot's coordinates are its joints: the study calls them q.
     let (z0_field, z_end_field) = if serial { ("task.q0", "task.q_end") } else { ("task.z0", "task.z_end") };
-    let z0 = pose(ck, z0_field, &spec.z0, kind.default_z0());
-    let z_end = pose(ck, z_end_field, &spec.z_end, kind.default_z_end());
+    let z0 = pose(ck, z0_field, &spec.z0, |k| k.default_z0());
+    let z_end = pose(ck, z_end_field, &spec.z_end, |k| k.default_z_end());
     let dt = spec.dt.unwrap_or(defaults::DT);
     let t_end = spec.t_end.unwrap_or(defaults::T_END);
     let mut steps = 0;
@@ -751,6 +764,7 @@ fn check_task(
         }
     };
     let gains = |ck: &mut Checker, field: &str, given: &Option<Numbers>, default: f64| {
+        let n = kind?.dof();
         let v = ck.vector(field, given.as_ref().unwrap_or(&Numbers::Scalar(default)), n)?;
         for (i, g) in v.iter().enumerate() {
             if *g < 0.0 {
@@ -759,15 +773,14 @@ fn check_task(
         }
         Some(v)
     };
-    let (kp, kd) = if serial && robot.is_none() {
-        (None, None)
-    } else {
-        (gains(ck, "task.kp", &spec.kp, defaults::KP), gains(ck, "task.kd", &spec.kd, defaults::KD))
-    };
+    let kp = gains(ck, "task.kp", &spec.kp, defaults::KP);
+    let kd = gains(ck, "task.kd", &spec.kd, defaults::KD);
     let default = if serial { Controller::PdGravity } else { Controller::Pd };
     let controller =
         ck.choice("task.controller", spec.controller.as_deref(), default, &Controller::ALL, Controller::name);
-    if !serial && controller != Controller::Pd {
+    if let Some(kind) = kind.filter(|_| !serial)
+        && controller != Controller::Pd
+    {
         let message = format!(
             "the {} is a horizontal built-in mechanism and runs the paper's law only; allowed: {}",
             kind.name(),
@@ -781,7 +794,7 @@ fn check_task(
     Some(Task { z0: z0?, z_end: z_end?, t_end, dt, steps, trajectory, kp: kp?, kd: kd?, controller })
 }
 
-fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism) -> Parametric {
+fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: Option<&AnyMechanism>) -> Parametric {
     let resample = ck.choice(
         "uncertainty.parametric.resample",
         spec.resample.as_deref(),
@@ -791,6 +804,8 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism
     );
     let max_redraws =
         ck.count("uncertainty.parametric.max_redraws", spec.max_redraws.unwrap_or(defaults::MAX_REDRAWS), 0, 1_000_000);
+    // Parameter names belong to one mechanism: none to judge them by without it.
+    let Some(kind) = kind else { return Parametric { resample, max_redraws, std: Vec::new() } };
     let mut std = kind.std_values();
     apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
     for (def, range) in groups(kind) {
@@ -806,8 +821,7 @@ fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: &AnyMechanism
     Parametric { resample, max_redraws, std }
 }
 
-fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMechanism) -> RandomMatrix {
-    let n = kind.dof();
+fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: Option<&AnyMechanism>) -> RandomMatrix {
     let ensemble = ck.choice(
         "uncertainty.random_matrix.ensemble",
         spec.ensemble.as_deref(),
@@ -815,15 +829,21 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMech
         &Ensemble::ALL,
         Ensemble::name,
     );
-    let limit = ensemble.sigma_limit(n);
+    // The bound depends on the size n of the matrices.
+    let limit = kind.map(|k| ensemble.sigma_limit(k.dof()));
     let mut schedule = |name: &str, given: &Option<Sigma>| {
         let field = format!("uncertainty.random_matrix.{name}");
         let in_range = |ck: &mut Checker, field: &str, s: f64| {
-            if ck.finite(field, s) && !(0.0..limit).contains(&s) {
-                ck.refuse(
+            if !ck.finite(field, s) {
+                return;
+            }
+            match limit {
+                Some(limit) if !(0.0..limit).contains(&s) => ck.refuse(
                     field,
                     format!("must satisfy 0 <= sigma < {limit:.4} for the {} ensemble (got {s})", ensemble.name()),
-                );
+                ),
+                None if !(s >= 0.0) => ck.refuse(field, format!("must be >= 0 (got {s})")),
+                _ => {}
             }
         };
         match given.clone().unwrap_or(Sigma::Calibrated) {
@@ -855,24 +875,28 @@ fn check_random_matrix(ck: &mut Checker, spec: &RandomMatrixSpec, kind: &AnyMech
     let sigma_m = schedule("sigma_m", &spec.sigma_m);
     let sigma_c = schedule("sigma_c", &spec.sigma_c);
     let sigma_e = schedule("sigma_e", &spec.sigma_e);
-    let sigma_g = if kind.has_gravity() {
-        Some(schedule("sigma_g", &spec.sigma_g))
-    } else {
-        // Without gravity a zero dispersion is the only one that means anything.
-        if spec.sigma_g.as_ref().is_some_and(|s| *s != Sigma::Constant(0.0)) {
-            let message = format!("the {} has no gravity term; only 0 is allowed", kind.name());
-            ck.refuse("uncertainty.random_matrix.sigma_g", message);
+    let sigma_g = match kind {
+        Some(kind) if !kind.has_gravity() => {
+            // Without gravity a zero dispersion is the only one that means anything.
+            if spec.sigma_g.as_ref().is_some_and(|s| *s != Sigma::Constant(0.0)) {
+                let message = format!("the {} has no gravity term; only 0 is allowed", kind.name());
+                ck.refuse("uncertainty.random_matrix.sigma_g", message);
+            }
+            None
         }
-        None
+        // A refused mechanism may well have gravity: the schedule is judged alone.
+        _ => Some(schedule("sigma_g", &spec.sigma_g)),
     };
     RandomMatrix { ensemble, sigma_m, sigma_c, sigma_e, sigma_g }
 }
 
+/// The calibration pass; `n` is the mechanism's coordinate count (`None`
+/// for a refused mechanism, whose sigma bound is unknown).
 fn check_calibration(
     ck: &mut Checker,
     spec: &CalibrationSpec,
     rm: &RandomMatrix,
-    n: usize,
+    n: Option<usize>,
     limits: &Limits,
 ) -> Calibration {
     let samples = ck.count(
@@ -881,16 +905,22 @@ fn check_calibration(
         2,
         limits.max_samples,
     );
-    let limit = rm.ensemble.sigma_limit(n);
-    let sigma_max = spec.sigma_max.unwrap_or(defaults::SIGMA_MAX.min(limit));
-    if ck.finite("uncertainty.calibration.sigma_max", sigma_max) && !(sigma_max > 0.0 && sigma_max < limit) {
-        ck.refuse(
-            "uncertainty.calibration.sigma_max",
-            format!(
-                "must satisfy 0 < sigma_max < {limit:.4} for the {} ensemble (got {sigma_max})",
-                rm.ensemble.name()
+    let limit = n.map(|n| rm.ensemble.sigma_limit(n));
+    let sigma_max = spec.sigma_max.unwrap_or(limit.map_or(defaults::SIGMA_MAX, |l| defaults::SIGMA_MAX.min(l)));
+    if ck.finite("uncertainty.calibration.sigma_max", sigma_max) {
+        match limit {
+            Some(limit) if !(sigma_max > 0.0 && sigma_max < limit) => ck.refuse(
+                "uncertainty.calibration.sigma_max",
+                format!(
+                    "must satisfy 0 < sigma_max < {limit:.4} for the {} ensemble (got {sigma_max})",
+                    rm.ensemble.name()
+                ),
             ),
-        );
+            None if !(sigma_max > 0.0) => {
+                ck.refuse("uncertainty.calibration.sigma_max", format!("must be > 0 (got {sigma_max})"))
+            }
+            _ => {}
+        }
     }
     Calibration { samples: samples as usize, sigma_max }
 }

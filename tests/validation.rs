@@ -407,6 +407,51 @@ fn planar2r(rest: &str) -> String {
 }
 
 #[test]
+fn a_refused_robot_is_not_judged_by_the_sizes_of_a_stand_in() {
+    // Every value below is right for the two-joint arm and wrong for the
+    // four-coordinate prrr3 (names, lengths, gravity, the mean-matched bound).
+    let study = planar2r(
+        "[task]\nq0 = [0, 1.2]\nq_end = [0.6, 0.8]\nkp = [20, 10]\ncontroller = \"computed_torque\"\n\
+         [uncertainty.parametric.std]\n\"mass.link1\" = 0.1\n[uncertainty.parametric.dispersion]\nmasss = 0.1\n\
+         [uncertainty.random_matrix]\nensemble = \"mean_matched\"\nsigma_m = 1.5\nsigma_g = 0.2\n\
+         [uncertainty.calibration]\nsigma_max = 1.5\n",
+    );
+    assert_refused(&refusals(&study), &["uncertainty.parametric.dispersion.masss"], &["unknown dispersion"]);
+}
+
+#[test]
+fn an_unknown_mechanism_is_not_judged_by_a_built_in_s_sizes() {
+    let errors = refusals(
+        "[mechanism]\nkind = \"scara\"\n[mechanism.parameters]\nl9 = [1, 2]\n[task]\nz0 = [0, 1]\nkd = [1, 2]\n\
+         controller = \"pd_gravity\"\n[uncertainty.parametric.std]\nl9 = 1\n[uncertainty.random_matrix]\nsigma_g = 0.3\n",
+    );
+    assert_refused(&errors, &["mechanism.kind"], &["unknown value \"scara\""]);
+}
+
+#[test]
+fn a_refused_robot_still_has_the_fields_of_any_robot_judged() {
+    let study = planar2r(
+        "[task]\nq0 = [0]\ndt = -1\ncontroller = \"lqr\"\n[uncertainty.parametric.dispersion]\nmasss = 0.1\n\
+         [uncertainty.random_matrix]\nsigma_m = -0.5\n[uncertainty.calibration]\nsigma_max = 0\n",
+    );
+    let errors = refusals(&study);
+    let fields: Vec<&str> = errors.iter().map(|e| e.field.as_str()).collect();
+    assert_eq!(
+        fields,
+        [
+            "uncertainty.parametric.dispersion.masss",
+            "task.dt",
+            "task.controller",
+            "uncertainty.random_matrix.sigma_m",
+            "uncertainty.calibration.sigma_max"
+        ],
+        "{errors:#?}"
+    );
+    assert!(errors[3].message.contains("must be >= 0 (got -0.5)"), "{}", errors[3].message);
+    assert!(errors[4].message.contains("must be > 0 (got 0)"), "{}", errors[4].message);
+}
+
+#[test]
 fn dotted_names_read_as_the_quoted_ones_in_every_map() {
     let task = "[task]\nq0 = [0, 1.2]\nq_end = [0.6, 0.8]\n";
     let dotted = planar2r(&format!(

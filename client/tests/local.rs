@@ -220,3 +220,84 @@ fn every_misspelt_key_of_a_file_is_named_with_its_line_and_the_nearest_field() {
     assert!(lines[1].ends_with("; did you mean `dt`?"), "{err}");
     assert!(!dir.path().join("o").exists());
 }
+
+/// A six-joint arm laid out as a vendor's description is: `base_link`, six
+/// revolute joints with limits, each moving a link with its inertial, and a
+/// tool flange on a fixed joint.
+fn six_joint_arm() -> String {
+    let joints = [
+        ("shoulder_pan_joint", "shoulder_link", "0 0 0.15", "0 0 1", 3.7),
+        ("shoulder_lift_joint", "upper_arm_link", "0 0.13 0", "0 1 0", 8.4),
+        ("elbow_joint", "forearm_link", "0 -0.12 0.42", "0 1 0", 2.3),
+        ("wrist_1_joint", "wrist_1_link", "0 0 0.39", "0 1 0", 1.2),
+        ("wrist_2_joint", "wrist_2_link", "0 0.09 0", "0 0 1", 1.2),
+        ("wrist_3_joint", "wrist_3_link", "0 0 0.09", "0 1 0", 0.2),
+    ];
+    let mut parts = vec!["<link name=\"base_link\"/>".to_string()];
+    let mut parent = "base_link";
+    for (joint, link, xyz, axis, mass) in joints {
+        parts.push(format!(
+            "<joint name=\"{joint}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"{link}\"/>\
+             <origin xyz=\"{xyz}\" rpy=\"0 0 0\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-6.28\" upper=\"6.28\" effort=\"150\" velocity=\"3.14\"/></joint>"
+        ));
+        parts.push(format!(
+            "<link name=\"{link}\"><inertial><origin xyz=\"0 0 0.05\" rpy=\"0 0 0\"/><mass value=\"{mass}\"/>\
+             <inertia ixx=\"0.02\" ixy=\"0\" ixz=\"0\" iyy=\"0.02\" iyz=\"0\" izz=\"0.01\"/></inertial></link>"
+        ));
+        parent = link;
+    }
+    parts.push(
+        "<joint name=\"flange_joint\" type=\"fixed\"><parent link=\"wrist_3_link\"/><child link=\"tool0\"/>\
+         <origin xyz=\"0 0.08 0\" rpy=\"0 0 0\"/></joint><link name=\"tool0\"/>"
+            .into(),
+    );
+    format!("<?xml version=\"1.0\"?>\n<robot name=\"arm6\">\n{}\n</robot>\n", parts.join("\n"))
+}
+
+/// A nominal study of the six-joint arm (written beside it) with `dispersion` as its dispersion table.
+fn six_joint_study(dir: &std::path::Path, dispersion: &str) -> std::path::PathBuf {
+    std::fs::write(dir.join("arm6.urdf"), six_joint_arm()).unwrap();
+    let text = format!(
+        "samples = 2\n[mechanism]\nkind = \"urdf\"\nurdf = \"arm6.urdf\"\n\
+         [task]\nq0 = [0, -1.2, 1.0, -0.5, 0.3, 0]\nq_end = [0.2, -1.0, 0.8, -0.4, 0.2, 0.1]\n\
+         kp = [40, 40, 20, 5, 5, 1]\nkd = [4, 4, 2, 0.5, 0.5, 0.1]\nt_end = 0.02\ndt = 0.005\n\
+         [uncertainty.parametric.std]\n\"mass.upper_arm_link\" = 0.2\n\
+         [uncertainty.parametric.dispersion]\n{dispersion}\n"
+    );
+    study(dir, "arm6.toml", &text)
+}
+
+#[test]
+fn a_refused_six_joint_arm_is_named_alone_without_the_built_in_s_sizes() {
+    let dir = tempfile::tempdir().unwrap();
+    // The link is `forearm_link`: the robot is refused.
+    let study = six_joint_study(dir.path(), "mass.forearm = 0.1");
+    let o = run(&["run", "--local", study.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("invalid study: uncertainty.parametric.dispersion.mass.forearm: "), "{err}");
+    assert!(err.contains("forearm_link"), "the known names are listed: {err}");
+    // Refusals are joined by "; " and each starts with its field: this one is alone.
+    for section in ["task.", "mechanism.", "uncertainty.", "window_steps"] {
+        assert!(!err.contains(&format!("; {section}")), "{err}");
+    }
+    assert!(!err.contains("task.") && !err.contains("prrr3"), "{err}");
+}
+
+#[test]
+fn a_dotted_dispersion_key_runs_as_its_quoted_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut recorded = Vec::new();
+    for (name, dispersion) in [("dotted", "mass.forearm_link = 0.1"), ("quoted", "\"mass.forearm_link\" = 0.1")] {
+        let study = six_joint_study(dir.path(), dispersion);
+        let out = dir.path().join(name);
+        ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        recorded.push(summary["study"]["uncertainty"]["parametric"].clone());
+    }
+    assert_eq!(recorded[0]["dispersion"]["mass.forearm_link"], 0.1, "{}", recorded[0]);
+    assert_eq!(recorded[0], recorded[1]);
+}
