@@ -679,7 +679,7 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
 
 /// A refused URDF robot, under the field it concerns.
 fn refuse_serial(ck: &mut Checker, e: &SerialError) {
-    let message = e.to_string();
+    let message = e.naming("mechanism.base_link", "mechanism.tip_link");
     let field = match e {
         SerialError::Value { field, reason } => {
             ck.refuse(format!("uncertainty.parametric.dispersion.{}", cut(field)), reason.clone());

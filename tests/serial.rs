@@ -642,6 +642,31 @@ fn several_leaves_need_a_tip_link() {
 }
 
 #[test]
+fn a_front_end_names_the_link_choices_its_own_way() {
+    let flags = |text: &str, tip: Option<&str>| match Chain::from_urdf(text, None, tip) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.naming("--base-link", "--tip-link"),
+    };
+    // A leaf that happens to be called tip_link keeps its name.
+    let branched = planar_with(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/>\n  <joint name=\"cam\" type=\"fixed\"><parent link=\"link1\"/><child link=\"tip_link\"/></joint><link name=\"tip_link\"/>",
+    );
+    assert_eq!(
+        flags(&branched, None),
+        "the tree below 'base' has several leaves (tip_link, tool): choose one with --tip-link"
+    );
+    let two_roots = planar_with("<link name=\"base\"/>", "<link name=\"base\"/><link name=\"stand\"/>");
+    assert_eq!(flags(&two_roots, None), "the file has several root links (base, stand): choose one with --base-link");
+    let moving_branch = planar_with(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/>\n  <joint name=\"flap\" type=\"continuous\"><parent link=\"link1\"/><child link=\"lid\"/><axis xyz=\"0 0 1\"/></joint><link name=\"lid\"/>",
+    );
+    let e = flags(&moving_branch, Some("tool"));
+    assert!(e.contains("(choose --tip-link, or make the joint fixed)"), "{e}");
+}
+
+#[test]
 fn more_than_seven_joints_are_refused_with_the_reason() {
     let mut parts = Vec::new();
     let mut parent = "base".to_string();

@@ -293,6 +293,11 @@ fn each_urdf_field_is_refused_by_name() {
     refused(&urdf_study(&bad_mass, "", task), "mechanism.urdf", &["link1"]);
     refused(&arm("base_link = \"nowhere\"", ""), "mechanism.base_link", &["nowhere"]);
     refused(&arm("tip_link = \"nowhere\"", ""), "mechanism.tip_link", &["nowhere"]);
+    let branched = PLANAR2R.replace(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/><joint name=\"cam\" type=\"fixed\"><parent link=\"link1\"/><child link=\"camera\"/></joint><link name=\"camera\"/>",
+    );
+    refused(&urdf_study(&branched, "", task), "mechanism.tip_link", &["choose one with mechanism.tip_link"]);
     refused(&arm("gravity = [0, 9.81]", ""), "mechanism.gravity", &["must have 3 values"]);
     refused(&arm("gear = [1, 2, 3]", ""), "mechanism.gear", &["must have 2 values"]);
     refused(&arm("gear = [1, 0]", ""), "mechanism.gear[1]", &["> 0"]);

@@ -104,6 +104,17 @@ fn model_refuses_bad_robots_with_one_clear_line() {
     let e = refused(dir.path(), &massless, &[], 2);
     assert!(e.contains("link 'link1': mass is 0 kg; a moving body needs a mass > 0"), "{e}");
 
+    // The tip is chosen with a flag here, not with a study's `tip_link`.
+    let branched = arm.replace(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/><joint name=\"cam\" type=\"fixed\"><parent link=\"link1\"/><child link=\"camera\"/></joint><link name=\"camera\"/>",
+    );
+    let e = refused(dir.path(), &branched, &[], 2);
+    assert!(e.contains("several leaves (camera, tool): choose one with --tip-link"), "{e}");
+    let rooted = arm.replace("<link name=\"tool\"/>", "<link name=\"tool\"/><link name=\"stand\"/>");
+    let e = refused(dir.path(), &rooted, &[], 2);
+    assert!(e.contains("several root links (base, stand): choose one with --base-link"), "{e}");
+
     let e = refused(dir.path(), &arm, &["--q", "0.1,0.2,0.3"], 2);
     assert!(e.contains("--q: has 3 values; the chain from 'base' to 'tool' has 2 joints (shoulder, elbow)"), "{e}");
     let e = refused(dir.path(), &arm, &["--qd", "1"], 2);

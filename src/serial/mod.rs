@@ -49,6 +49,20 @@ pub enum SerialError {
     Value { field: String, reason: String },
 }
 
+impl SerialError {
+    /// The message, with the chain's words for choosing the links
+    /// (`base_link`, `tip_link`: a study's `mechanism` fields) replaced by
+    /// the names a front end gives them (`mechanism.tip_link`, `--tip-link`).
+    /// Only the phrases that ask for a choice are renamed, never a link's
+    /// own name that happens to read the same.
+    pub fn naming(&self, base_link: &str, tip_link: &str) -> String {
+        self.to_string()
+            .replace("with base_link", &format!("with {base_link}"))
+            .replace("with tip_link", &format!("with {tip_link}"))
+            .replace("(choose tip_link,", &format!("(choose {tip_link},"))
+    }
+}
+
 /// A serial robot of any supported joint count (boxed: a 7-joint robot is
 /// a few kilobytes of fixed-size arrays).
 #[derive(Clone, Debug, PartialEq)]

@@ -16,7 +16,9 @@ use rmuq::serial::{Chain, Robot};
 pub fn model(args: &ModelArgs) -> Result<()> {
     let text = std::fs::read_to_string(&args.urdf).map_err(|e| Error::io(&args.urdf, "read", e))?;
     let origin = args.urdf.display();
-    let invalid = |e: rmuq::serial::SerialError| Error::Invalid(format!("{origin}: {e}"));
+    // The core asks for a study's fields; here the links are chosen by flags.
+    let invalid =
+        |e: rmuq::serial::SerialError| Error::Invalid(format!("{origin}: {}", e.naming("--base-link", "--tip-link")));
     let chain = Chain::from_urdf(&text, args.base_link.as_deref(), args.tip_link.as_deref()).map_err(invalid)?;
     let gravity = match args.gravity.as_slice() {
         [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => Vector3::new(*x, *y, *z),
