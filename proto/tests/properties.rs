@@ -294,7 +294,8 @@ fn toml_study() -> impl Strategy<Value = String> {
 /// and its first error is serde's one, with a line wherever serde has a span.
 fn agrees_with_the_first_error(text: &str) -> Result<(), TestCaseError> {
     match (Study::from_toml(text), rmuq::parse::toml_study(text)) {
-        (Ok(one), Ok(every)) => prop_assert_eq!(one, every),
+        // Compared as written: a NaN read is never equal to itself.
+        (Ok(one), Ok(every)) => prop_assert_eq!(one.to_toml(), every.to_toml()),
         (Err(first), Err(every)) => {
             prop_assert!(!every.is_empty() && every.len() <= rmuq::plan::bounds::MAX_REFUSALS + 1);
             let message = first.message().trim().replace('\n', " ");
