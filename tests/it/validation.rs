@@ -398,3 +398,86 @@ fn refusals_are_listed_up_to_50_then_counted_and_quote_at_most_64_characters() {
     let errors = refusals(&format!("[mechanism]\nkind = \"{long}\"\n[mechanism.parameters]\n{long} = 1\n"));
     assert!(errors.iter().all(|e| e.field.chars().count() <= 100 && e.message.chars().count() <= 200), "{errors:#?}");
 }
+
+const PLANAR2R: &str = include_str!("../../examples/robots/planar2r.urdf");
+
+/// A study of the URDF form of the arm, with `rest` after its mechanism section.
+fn planar2r(rest: &str) -> String {
+    format!("[mechanism]\nkind = \"urdf\"\nurdf_text = '''{PLANAR2R}'''\n{rest}")
+}
+
+#[test]
+fn a_refused_robot_is_not_judged_by_the_sizes_of_a_stand_in() {
+    // Every value below is right for the two-joint arm and wrong for the
+    // four-coordinate prrr3 (names, lengths, gravity, the mean-matched bound).
+    let study = planar2r(
+        "[task]\nq0 = [0, 1.2]\nq_end = [0.6, 0.8]\nkp = [20, 10]\ncontroller = \"computed_torque\"\n\
+         [uncertainty.parametric.std]\n\"mass.link1\" = 0.1\n[uncertainty.parametric.dispersion]\nmasss = 0.1\n\
+         [uncertainty.random_matrix]\nensemble = \"mean_matched\"\nsigma_m = 1.5\nsigma_g = 0.2\n\
+         [uncertainty.calibration]\nsigma_max = 1.5\n",
+    );
+    assert_refused(&refusals(&study), &["uncertainty.parametric.dispersion.masss"], &["unknown dispersion"]);
+}
+
+#[test]
+fn an_unknown_mechanism_is_not_judged_by_a_built_in_s_sizes() {
+    let errors = refusals(
+        "[mechanism]\nkind = \"scara\"\n[mechanism.parameters]\nl9 = [1, 2]\n[task]\nz0 = [0, 1]\nkd = [1, 2]\n\
+         controller = \"pd_gravity\"\n[uncertainty.parametric.std]\nl9 = 1\n[uncertainty.random_matrix]\nsigma_g = 0.3\n",
+    );
+    assert_refused(&errors, &["mechanism.kind"], &["unknown value \"scara\""]);
+}
+
+#[test]
+fn a_refused_robot_still_has_the_fields_of_any_robot_judged() {
+    let study = planar2r(
+        "[task]\nq0 = [0]\ndt = -1\ncontroller = \"lqr\"\n[uncertainty.parametric.dispersion]\nmasss = 0.1\n\
+         [uncertainty.random_matrix]\nsigma_m = -0.5\n[uncertainty.calibration]\nsigma_max = 0\n",
+    );
+    let errors = refusals(&study);
+    let fields: Vec<&str> = errors.iter().map(|e| e.field.as_str()).collect();
+    assert_eq!(
+        fields,
+        [
+            "uncertainty.parametric.dispersion.masss",
+            "task.dt",
+            "task.controller",
+            "uncertainty.random_matrix.sigma_m",
+            "uncertainty.calibration.sigma_max"
+        ],
+        "{errors:#?}"
+    );
+    assert!(errors[3].message.contains("must be >= 0 (got -0.5)"), "{}", errors[3].message);
+    assert!(errors[4].message.contains("must be > 0 (got 0)"), "{}", errors[4].message);
+}
+
+#[test]
+fn dotted_names_read_as_the_quoted_ones_in_every_map() {
+    let task = "[task]\nq0 = [0, 1.2]\nq_end = [0.6, 0.8]\n";
+    let dotted = planar2r(&format!(
+        "[mechanism.parameters]\nmass.link1 = 1.1\ncom.link2.x = 0.26\n{task}\
+         [uncertainty.parametric.std]\ninertia.link1 = 0.01\n[uncertainty.parametric.dispersion]\n\
+         mass = 0.1\norigin.elbow = 0.002\n"
+    ));
+    let quoted = planar2r(&format!(
+        "[mechanism.parameters]\n\"mass.link1\" = 1.1\n\"com.link2.x\" = 0.26\n{task}\
+         [uncertainty.parametric.std]\n\"inertia.link1\" = 0.01\n[uncertainty.parametric.dispersion]\n\
+         mass = 0.1\n\"origin.elbow\" = 0.002\n"
+    ));
+    assert_eq!(parse(&dotted), parse(&quoted));
+    assert_eq!(parse(&dotted).to_toml(), parse(&quoted).to_toml());
+    let plan = accepted(&dotted);
+    assert_eq!(plan, accepted(&quoted));
+    let study = plan.study();
+    assert_eq!(study.uncertainty.parametric.dispersion["origin.elbow"], 0.002);
+    // The study a plan gives back writes quoted keys, and reads back to itself.
+    assert!(study.to_toml().contains("\"origin.elbow\" = 0.002"), "{}", study.to_toml());
+    assert_eq!(parse(&study.to_toml()), study);
+}
+
+#[test]
+fn a_name_given_both_dotted_and_quoted_is_refused() {
+    let err = Study::from_toml("[uncertainty.parametric.dispersion]\n\"mass.link1\" = 0.1\nmass.link1 = 0.2\n")
+        .expect_err("the same name twice");
+    assert!(err.to_string().contains("`mass.link1` is given twice"), "{err}");
+}

@@ -5,7 +5,7 @@ use rmuq_client::cli::Cli;
 
 #[test]
 fn the_cli_reference_names_every_command_and_flag() {
-    let doc = include_str!("../../docs/cli.md");
+    let doc = include_str!("../../../docs/cli.md");
     let cli = Cli::command();
     let flags = |cmd: &clap::Command| -> Vec<String> {
         cmd.get_arguments().filter_map(|a| a.get_long()).filter(|l| *l != "help").map(|l| format!("--{l}")).collect()
