@@ -142,7 +142,10 @@ fn integrators(sizes: &Sizes) {
     }
     let work = (plans[0].samples * (plans[0].task.steps + 1)) as f64;
     let [explicit, implicit] = walls.map(median);
-    println!("| panda random_matrix series, 1 thread | {} (sample-steps/s) | {} (sample-steps/s) | implicit / explicit time |", names[0], names[1]);
+    println!(
+        "| panda random_matrix series, 1 thread | {} (sample-steps/s) | {} (sample-steps/s) | implicit / explicit time |",
+        names[0], names[1]
+    );
     println!("|---|---|---|---|");
     println!(
         "| {} x {} | {:.3e} | {:.3e} | {:.2} |\n",

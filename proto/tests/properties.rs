@@ -145,18 +145,8 @@ fn task() -> impl Strategy<Value = v1::Task> {
             proptest::option::of(float()),
         ),
     )
-        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller), (integrator, max_rate))| v1::Task {
-            z0,
-            z_end,
-            t_end,
-            dt,
-            trajectory,
-            duration,
-            kp,
-            kd,
-            controller,
-            integrator,
-            max_rate,
+        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller), (integrator, max_rate))| {
+            v1::Task { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller, integrator, max_rate }
         })
 }
 

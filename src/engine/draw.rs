@@ -284,7 +284,8 @@ mod tests {
         }
         // E ||A - E A||² / ||E A||² = sigma².
         let scale = n as f64 * diagonal * diagonal;
-        let spread = germs.iter().map(|(a, _)| (0..n * n).map(|e| (a[e] - mean(e)).powi(2)).sum::<f64>() / scale).collect();
+        let spread =
+            germs.iter().map(|(a, _)| (0..n * n).map(|e| (a[e] - mean(e)).powi(2)).sum::<f64>() / scale).collect();
         check(spread, SIGMA * SIGMA, "dispersion");
     }
 

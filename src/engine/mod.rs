@@ -46,8 +46,8 @@ use reduce::{Column, series_step};
 use step::{Germs, Law, Plants, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
-pub use stability::explicit_step_refusal;
 pub use part::{MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, run_part};
+pub use stability::explicit_step_refusal;
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
 /// size; small enough that a few hundred samples still split evenly over
@@ -117,7 +117,8 @@ pub enum RunError {
 /// Runs `work`, turning a panic inside it (on this thread or, through
 /// rayon, on any worker it waited for) into [`RunError::Failed`].
 pub(crate) fn guarded<T>(work: impl FnOnce() -> Result<T, RunError>) -> Result<T, RunError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)).unwrap_or_else(|panic| Err(RunError::Failed(panic_message(&*panic))))
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(work))
+        .unwrap_or_else(|panic| Err(RunError::Failed(panic_message(&*panic))))
 }
 
 /// The message a panic was raised with.

@@ -127,9 +127,8 @@ fn amplification<const N: usize>(p: &SMatrix<f64, N, N>, q: &SMatrix<f64, N, N>,
 /// The largest magnitude of the eigenvalues of `a` (infinite where they
 /// cannot be computed, which counts as not stable).
 fn spectral_radius(a: &DMatrix<f64>) -> f64 {
-    nalgebra::linalg::Schur::try_new(a.clone(), 1e-12, 10_000).map_or(f64::INFINITY, |schur| {
-        schur.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max)
-    })
+    nalgebra::linalg::Schur::try_new(a.clone(), 1e-12, 10_000)
+        .map_or(f64::INFINITY, |schur| schur.complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max))
 }
 
 /// The largest `h <= dt` at which the frozen step does not grow errors, by bisection.

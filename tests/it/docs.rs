@@ -23,7 +23,8 @@ fn study_reference_lists_every_kind_of_urdf_parameter_and_field() {
     use rmuq::serial::{Chain, Dispersions};
     let doc = include_str!("../../docs/study.md");
     assert!(doc.contains("### `urdf` parameters"));
-    for urdf in [include_str!("../../examples/robots/planar2r.urdf"), include_str!("../../examples/robots/panda.urdf")] {
+    for urdf in [include_str!("../../examples/robots/planar2r.urdf"), include_str!("../../examples/robots/panda.urdf")]
+    {
         let chain = Chain::from_urdf(urdf, None, None).unwrap();
         for p in chain.parameters(&Dispersions::default()).unwrap() {
             // `mass.link1` is documented as `mass.<link>`, `com.link1.x` as `com.<link>.x`.

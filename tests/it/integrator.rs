@@ -104,8 +104,9 @@ fn study(urdf: &str, top: &str, task: &str) -> Study {
 /// A URDF study: top-level keys, the robot and more of its section, the
 /// task, and the tables after it.
 fn full_study(top: &str, urdf: &str, mechanism: &str, task: &str, tables: &str) -> Study {
-    let text =
-        format!("{top}\n[mechanism]\nkind = \"urdf\"\nurdf_text = '''{urdf}'''\n{mechanism}\n[task]\n{task}\n{tables}\n");
+    let text = format!(
+        "{top}\n[mechanism]\nkind = \"urdf\"\nurdf_text = '''{urdf}'''\n{mechanism}\n[task]\n{task}\n{tables}\n"
+    );
     Study::from_toml(&text).unwrap_or_else(|e| panic!("parses: {e}\n{text}"))
 }
 

@@ -16,8 +16,7 @@ fn plan(text: &str) -> Plan {
 fn run(plan: &Plan, fault: Option<Fault>) -> Result<(Vec<Window>, rmuq::RunSummary), RunError> {
     let mut windows = Vec::new();
     let options = RunOptions { trace: 0, simd: Simd::from_env(), fault };
-    let summary =
-        rmuq::run(plan, &rmuq::thread_pool(2), &Default::default(), &options, &mut |w| windows.push(w))?;
+    let summary = rmuq::run(plan, &rmuq::thread_pool(2), &Default::default(), &options, &mut |w| windows.push(w))?;
     Ok((windows, summary))
 }
 

@@ -2,7 +2,6 @@
 //! with a CA file and a token, and the refusals that keep a token off the
 //! network in plaintext.
 
-
 use std::time::Duration;
 
 use rmuq_client::Error;

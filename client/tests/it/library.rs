@@ -1,7 +1,6 @@
 //! The client library against a test server: the blocking `run`, a watch
 //! that loses its connection, deadlines, refusals and paging.
 
-
 use std::time::{Duration, Instant};
 
 use crate::common::TINY_COMPARE;

@@ -1,6 +1,5 @@
 //! `rmuq model`: the real binary on the example robots and on broken files.
 
-
 use crate::common::*;
 
 const ROBOTS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/robots");

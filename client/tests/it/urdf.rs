@@ -3,7 +3,6 @@
 //! locally with every output file, and through a real server, which gets
 //! the robot's text and must give the same bytes as the local run.
 
-
 use std::path::{Path, PathBuf};
 
 use crate::common::server::TestServer;

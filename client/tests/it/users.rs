@@ -5,7 +5,6 @@
 //! when missing; its commands run through `runuser`. Both need root (CI
 //! runs as root); without it the test fails and says why, it never skips.
 
-
 use std::os::unix::fs::PermissionsExt;
 use std::path::PathBuf;
 use std::process::{Command, Output};
