@@ -75,6 +75,12 @@ impl<const N: usize, T: Real> NominalInput<N, T> {
         NominalInput { lu: e_lu, inverse, cond: norm1_rows(e) * norm1_rows(&inverse), regular }
     }
 
+    /// Column `j` of `E~^-1`: the torques of a unit demand on coordinate `j`.
+    #[inline(always)]
+    pub fn inverse_column(&self, j: usize) -> [T; N] {
+        std::array::from_fn(|i| self.inverse[i][j])
+    }
+
     /// The torques `E~^-1 demand` on the nominal model: every control law ends here.
     #[inline(always)]
     pub fn torques(&self, demand: &[T; N]) -> [T; N] {

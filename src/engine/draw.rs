@@ -278,7 +278,7 @@ mod tests {
         };
         // The optimal ensemble balances A and its inverse: E[A] = I / sqrt(1 - sigma²).
         let diagonal = 1.0 / (1.0 - SIGMA * SIGMA).sqrt();
-        let mean = |e: usize| if e % (n + 1) == 0 { diagonal } else { 0.0 };
+        let mean = |e: usize| if e.is_multiple_of(n + 1) { diagonal } else { 0.0 };
         for e in 0..n * n {
             check(germs.iter().map(|(a, _)| a[e]).collect(), mean(e), &format!("E[A]_{}{}", e / n, e % n));
         }

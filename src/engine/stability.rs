@@ -65,7 +65,7 @@ impl Visit for Check<'_> {
             if !state.alive {
                 break;
             }
-            if k as usize % every == 0
+            if (k as usize).is_multiple_of(every)
                 && let Some((stiffness, damping)) = engine.linearized(&state.z, &state.zd)
             {
                 let radius = spectral_radius(&amplification(&stiffness, &damping, plan.task.dt));

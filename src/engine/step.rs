@@ -142,14 +142,14 @@ fn implicit_system<const N: usize>(
 ) -> Square<Lanes, N> {
     let mut system = [[Lanes::zero(); N]; N];
     for j in 0..N {
-        let unit: [Lanes; N] = std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }));
         let gain = dt * (law.kd[j] + dt * law.kp[j]);
-        let pushed: [Lanes; N] = match w {
-            None => std::array::from_fn(|i| unit[i] * gain),
-            Some(w) => std::array::from_fn(|i| w[i][j] * gain),
+        // E~^-1 W e_j: for the PD laws (W = I) a column of the inverse the law already has.
+        let through = match w {
+            None => input.inverse_column(j),
+            Some(w) => input.torques(&std::array::from_fn(|i| w[i][j])),
         };
-        let (inertia, rates, law_column) =
-            (plant.mass_times(&unit), plant.c_times(&unit), plant.e_times(&input.torques(&pushed)));
+        let law_column = plant.e_times(&through.map(|x| x * gain));
+        let (inertia, rates) = (plant.mass_column(j), plant.c_column(j));
         for i in 0..N {
             system[i][j] = inertia[i] + rates[i] * dt + law_column[i];
         }
@@ -222,24 +222,29 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
         }
     }
 
-    /// `M v`, from the Cholesky factor: `L (Lᵀ v)`.
+    /// Column `j` of `M`, from its Cholesky factor: `(L Lᵀ)_ij`.
     #[inline(always)]
-    fn mass_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+    fn mass_column(&self, j: usize) -> [Lanes; N] {
         let l = &self.mass;
-        let lt_v: [Lanes; N] = std::array::from_fn(|k| {
-            let mut x = Lanes::zero();
-            for i in k..N {
-                x += l[i][k] * v[i];
-            }
-            x
-        });
         std::array::from_fn(|i| {
             let mut x = Lanes::zero();
-            for k in 0..=i {
-                x += l[i][k] * lt_v[k];
+            for (&a, &b) in l[i].iter().zip(&l[j]).take(i.min(j) + 1) {
+                x += a * b;
             }
             x
         })
+    }
+
+    /// Column `j` of `C`: read off the plant, or `(P L) A_C (U e_j)` for a perturbed one.
+    #[inline(always)]
+    fn c_column(&self, j: usize) -> [Lanes; N] {
+        match &self.c {
+            None => std::array::from_fn(|i| self.plant.c[i][j]),
+            Some((lu, a)) => {
+                let unit = std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }));
+                lu.pl_times(&a.apply(&lu.u_times(&unit)))
+            }
+        }
     }
 
     /// The force `E tau - C zd - g` that accelerates the plant.

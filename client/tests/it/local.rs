@@ -232,7 +232,7 @@ fn a_diverging_study_loses_samples_completes_and_says_how_many_from_which_step()
     // A lost sample is never written as a number: the statistics are over those still running.
     let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
     assert!(!stats.to_lowercase().contains("inf") && !stats.to_lowercase().contains("nan"));
-    let last = stats.lines().filter(|l| l.starts_with("random_matrix,") && l.contains(",e_x,")).last().unwrap();
+    let last = stats.lines().rfind(|l| l.starts_with("random_matrix,") && l.contains(",e_x,")).unwrap();
     assert!(last.ends_with(&format!(",{}", 24 - lost)), "n counts the samples still running: {last}");
 }
 
