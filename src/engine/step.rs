@@ -209,7 +209,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
     fn c_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
         match &self.c {
             None => mul_rows(&self.plant.c, v),
-            Some((lu, a)) => lu.pl_times(&a.apply(&lu.u_times(v))),
+            Some((lu, a)) => perturbed(lu, a, v),
         }
     }
 
@@ -218,7 +218,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
     fn e_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
         match &self.e {
             None => mul_rows(&self.plant.e, v),
-            Some((lu, a)) => lu.pl_times(&a.apply(&lu.u_times(v))),
+            Some((lu, a)) => perturbed(lu, a, v),
         }
     }
 
@@ -240,10 +240,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
     fn c_column(&self, j: usize) -> [Lanes; N] {
         match &self.c {
             None => std::array::from_fn(|i| self.plant.c[i][j]),
-            Some((lu, a)) => {
-                let unit = std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }));
-                lu.pl_times(&a.apply(&lu.u_times(&unit)))
-            }
+            Some(_) => self.c_times(&std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }))),
         }
     }
 
@@ -253,4 +250,10 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
         let (e_tau, c_zd) = (self.e_times(tau), self.c_times(zd));
         std::array::from_fn(|i| e_tau[i] - c_zd[i] - self.g[i])
     }
+}
+
+/// `(P L) A (U v)`: a matrix perturbed by its germ between its LU factors (Eq. 16).
+#[inline(always)]
+fn perturbed<const N: usize>(lu: &Lu<N, Lanes>, a: &GermFactor<N, Lanes>, v: &[Lanes; N]) -> [Lanes; N] {
+    lu.pl_times(&a.apply(&lu.u_times(v)))
 }
