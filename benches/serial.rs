@@ -8,8 +8,9 @@
 //! Panda's compare study of 500 samples × 1,201 steps on 2 threads; and the
 //! time of the germ draws alone in one Panda random-matrix sample-step. Every
 //! figure is the median of several runs; `quick` shrinks every size so that
-//! CI can run it as a smoke test, and `series` runs the random-matrix
-//! series' table alone (what a profile of the hot loop wants).
+//! CI can run it as a smoke test, `series` runs the random-matrix series'
+//! tables alone (what a profile of the hot loop wants), and `chains` the
+//! random-matrix rate of chains of 7, 9 and 12 joints alone.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -30,6 +31,9 @@ const PLANAR2R_URDF: &str = include_str!("../examples/robots/planar2r.urdf");
 const PANDA_URDF: &str = include_str!("../examples/robots/panda.urdf");
 const PLANAR2R: &str = include_str!("../examples/planar2r.toml");
 const PANDA: &str = include_str!("../examples/panda.toml");
+/// A humanoid (written for rmuq's tests): its left arm from the torso is a
+/// 9-joint chain, from the pelvis a 12-joint one.
+const HUMANOID_URDF: &str = include_str!("../tests/it/robots/humanoid_arm12.urdf");
 
 /// How much of everything to run.
 struct Sizes {
@@ -126,6 +130,61 @@ fn example_with(toml: &str, urdf: &str, model: &str, samples: u64, constant: boo
     rmuq::validate(&study, &Default::default()).expect("benchmark study is valid")
 }
 
+/// A study of the humanoid's left arm from `base` (its other limbs locked),
+/// the task and gains of the arm's last nine joints after `waist` ones.
+fn humanoid(base: &str, waist: usize) -> String {
+    let list = |head: &[f64], arm: [f64; 9]| {
+        let values: Vec<String> = head.iter().chain(&arm).map(|x| x.to_string()).collect();
+        format!("[{}]", values.join(", "))
+    };
+    let waist_zeros = vec![0.0; waist];
+    format!(
+        "[mechanism]\nkind = \"urdf\"\nbase_link = \"{base}\"\ntip_link = \"left_palm\"\n\
+         [task]\nq0 = {}\nq_end = {}\nkp = {}\nkd = {}\n",
+        list(&waist_zeros, [0.0, 0.0, -0.2, 0.3, 0.0, -0.8, 0.0, 0.0, 0.0]),
+        list(&vec![0.1; waist], [0.1, 0.1, -0.6, 0.5, 0.2, -1.2, 0.3, -0.2, 0.1]),
+        list(&vec![80.0; waist], [60.0, 60.0, 40.0, 40.0, 20.0, 20.0, 5.0, 5.0, 5.0]),
+        list(&vec![8.0; waist], [6.0, 6.0, 4.0, 4.0, 2.0, 2.0, 0.5, 0.5, 0.5]),
+    )
+}
+
+/// The random-matrix rate of chains of 7, 9 and 12 joints on one thread,
+/// with the default (implicit) integrator, runs alternated.
+fn long_chains(sizes: &Sizes) {
+    let chains = [
+        ("panda", 7, PANDA.to_string(), PANDA_URDF),
+        ("humanoid arm from the torso", 9, humanoid("torso", 0), HUMANOID_URDF),
+        ("humanoid arm from the pelvis", 12, humanoid("pelvis", 3), HUMANOID_URDF),
+    ];
+    let plans = chains.each_ref().map(|(_, _, toml, urdf)| example(toml, urdf, "random_matrix", sizes.samples, true));
+    for plan in &plans {
+        wall(plan, 1); // warm-up
+    }
+    let mut walls = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..sizes.runs {
+        for (plan, walls) in plans.iter().zip(&mut walls) {
+            walls.push(wall(plan, 1));
+        }
+    }
+    println!(
+        "| random_matrix series, 1 thread | joints | samples x steps | sample-steps/s | time per sample-step / the 7-joint one |"
+    );
+    println!("|---|---|---|---|---|");
+    let per_step = |plan: &Plan, walls: &[f64]| median(walls.to_vec()) / (plan.samples * (plan.task.steps + 1)) as f64;
+    let seven = per_step(&plans[0], &walls[0]);
+    for ((name, joints, _, _), (plan, walls)) in chains.iter().zip(plans.iter().zip(&walls)) {
+        let cost = per_step(plan, walls);
+        println!(
+            "| {name} | {joints} | {} x {} | {:.3e} | {:.2} |",
+            plan.samples,
+            plan.task.steps + 1,
+            1.0 / cost,
+            cost / seven
+        );
+    }
+    println!();
+}
+
 /// The Panda's random-matrix series on one thread under each integrator,
 /// their runs alternated so that a drift of the machine's speed reaches both.
 fn integrators(sizes: &Sizes) {
@@ -160,12 +219,17 @@ fn integrators(sizes: &Sizes) {
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let series_only = std::env::args().any(|a| a == "series");
+    let chains_only = std::env::args().any(|a| a == "chains");
     let sizes = if quick {
         Sizes { runs: 1, calls: 1_000, samples: 10, compare_samples: 5 }
     } else {
         Sizes { runs: 5, calls: 200_000, samples: 1_000, compare_samples: 500 }
     };
     println!("load at the start: {}\n", timing::load());
+    if chains_only {
+        long_chains(&sizes);
+        return;
+    }
 
     if !series_only {
         println!("| robot | joints | ns per (M, C, g) |");
@@ -202,6 +266,7 @@ fn main() {
     if series_only {
         return;
     }
+    long_chains(&sizes);
 
     let plan = example(PANDA, PANDA_URDF, "compare", sizes.compare_samples, false);
     println!("| panda compare study | 1 thread (s) | 2 threads (s) |");

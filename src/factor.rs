@@ -32,6 +32,18 @@ pub struct Lu<const N: usize, T: Real = f64> {
     swaps: [[T::Mask; N]; N],
 }
 
+impl<const N: usize> Lu<N, crate::lanes::Lanes> {
+    /// Whether these are the factors of a diagonal matrix in every lane: no
+    /// exchange, `L = I` and `U` diagonal, all exactly. Then `P L` is the
+    /// identity and `U` scales each coordinate, which the implicit step's
+    /// columns use to skip products with zeros.
+    pub fn is_diagonal(&self) -> bool {
+        let exchanged = self.swaps.iter().flatten().any(|lanes| lanes.iter().any(|&swap| swap));
+        let off_diagonal = (0..N).flat_map(|r| (0..N).filter(move |&c| c != r).map(move |c| (r, c)));
+        !exchanged && off_diagonal.into_iter().all(|(r, c)| self.w[r][c].0.iter().all(|&x| x == 0.0))
+    }
+}
+
 /// Exchanges `v[i]` and `v[k]` where `mask` holds.
 #[inline(always)]
 fn swap_where<T: Real>(mask: T::Mask, v: &mut [T], k: usize, i: usize) {
@@ -118,6 +130,20 @@ impl<const N: usize, T: Real> Lu<N, T> {
             }
             x
         })
+    }
+
+    /// `U e_j`, read off the factors: the entries of `u_times` of a unit
+    /// vector (its other terms are products with zeros), without the products.
+    #[inline(always)]
+    pub fn u_column(&self, j: usize) -> [T; N] {
+        std::array::from_fn(|r| if r <= j { self.w[r][j] } else { T::zero() })
+    }
+
+    /// `U v` for a `v` that is zero but at `j`, when `U` is diagonal: the
+    /// one product the full sum of [`Self::u_times`] adds to zeros.
+    #[inline(always)]
+    pub fn diagonal_u_times(&self, v: &[T; N], j: usize) -> [T; N] {
+        std::array::from_fn(|r| if r == j { self.w[j][j] * v[j] } else { T::zero() })
     }
 
     /// Solves `A x = b`, with whether `A` is regular (where it is not, `x` is garbage).

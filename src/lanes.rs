@@ -59,6 +59,16 @@ impl Simd {
         self == Simd::Auto && has_avx2()
     }
 
+    /// [`Self::run`] for a kernel of `N` coordinates: chains longer than
+    /// [`WIDE_COORDINATES`] run the default-target build only (the same
+    /// bits, at the scalar build's speed), so that each of their engines is
+    /// compiled once instead of twice (the `if const` leaves the wide build
+    /// out of their code altogether).
+    #[inline(always)]
+    pub fn run_for<const N: usize, R>(self, f: impl FnOnce() -> R) -> R {
+        if const { N <= WIDE_COORDINATES } { self.run(f) } else { f() }
+    }
+
     /// Runs `f`, compiled with AVX2 enabled when [`Simd::wide`]: the one
     /// place that holds the run-time dispatch and its `unsafe`, instead of a
     /// hand-copied twin per hot function. `f` should call `#[inline(always)]`
@@ -73,6 +83,11 @@ impl Simd {
         }
     }
 }
+
+/// The most coordinates a kernel compiled for 256-bit registers has: up to
+/// a 7-joint arm, the robots of the field keep their fast path; longer
+/// chains (a torso under an arm, a humanoid's arm) trade it for build time.
+pub const WIDE_COORDINATES: usize = 7;
 
 /// `f` compiled for 256-bit registers (the same operations, the same bits).
 #[cfg_attr(target_arch = "x86_64", target_feature(enable = "avx2"))]

@@ -16,7 +16,8 @@ use crate::mechanism::urdf::{self, DISPERSIONS, URDF, Urdf, UrdfSpec};
 use crate::mechanism::{AnyMechanism, Domain, MAX_METRICS, Mechanism, ParamDef};
 use crate::serial::{DEFAULT_GRAVITY, SerialError};
 use crate::study::{
-    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, UncertaintySpec,
+    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, TorqueLimit,
+    UncertaintySpec,
 };
 use crate::wishart::Ensemble;
 
@@ -250,6 +251,10 @@ pub struct Task {
     pub integrator: Integrator,
     /// Rate bound of a running sample (rad/s or m/s): beyond it the sample is lost.
     pub max_rate: f64,
+    /// The largest |τ_i| the law may command, per coordinate (N m or N);
+    /// `None`: unsaturated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<Vec<f64>>,
 }
 
 /// Settings of the parametric model, resolved.
@@ -607,6 +612,8 @@ fn check_mechanism(
             ("mechanism.tip_link", spec.tip_link.is_some()),
             ("mechanism.gravity", spec.gravity.is_some()),
             ("mechanism.gear", spec.gear.is_some()),
+            ("mechanism.damping", spec.damping.is_some()),
+            ("mechanism.locked", !spec.locked.is_empty()),
             ("uncertainty.parametric.dispersion", !parametric.dispersion.is_empty()),
         ];
         for (field, _) in given.iter().filter(|(_, given)| *given) {
@@ -686,7 +693,8 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
             ck.refuse(field, format!("must be a finite number >= 0 (got {value})"));
         }
     }
-    let chain = match crate::serial::Chain::from_urdf(text, spec.base_link.as_deref(), spec.tip_link.as_deref()) {
+    let (base, tip) = (spec.base_link.as_deref(), spec.tip_link.as_deref());
+    let chain = match crate::serial::Chain::from_urdf_locking(text, base, tip, &spec.locked) {
         Ok(chain) => chain,
         Err(e) => {
             refuse_serial(ck, &e);
@@ -705,6 +713,21 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
             gear
         }
     };
+    let damping = match &spec.damping {
+        None => None,
+        Some(given) => {
+            let damping = ck.vector("mechanism.damping", given, chain.dof());
+            for (i, d) in damping.iter().flatten().enumerate() {
+                if !(*d >= 0.0) || !d.is_finite() {
+                    ck.refuse(
+                        format!("mechanism.damping[{i}]"),
+                        format!("must be a finite number >= 0 (N m s/rad or N s/m; got {d})"),
+                    );
+                }
+            }
+            damping
+        }
+    };
     if ck.refusals() > errors_before {
         return None;
     }
@@ -716,6 +739,10 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
         tip_link: Some(chain.tip_link.clone()),
         gravity: nalgebra::Vector3::from_column_slice(&gravity?),
         gear: Some(gear.unwrap_or_else(|| chain.joints.iter().map(|j| j.gear).collect())),
+        damping: Some(damping.unwrap_or_else(|| chain.joints.iter().map(|j| j.damping).collect())),
+        // Every locked joint's position, chosen or not, so that the plan's study says them all
+        // (a mimic joint's follows from its leader's).
+        locked: chain.locked.iter().filter(|j| j.mimics.is_none()).map(|j| (j.name.clone(), j.position)).collect(),
         dispersions: urdf::dispersions(dispersion),
     };
     Urdf::new(spec).map_err(|e| refuse_serial(ck, &e)).ok()
@@ -727,6 +754,10 @@ fn refuse_serial(ck: &mut Checker, e: &SerialError) {
     let field = match e {
         SerialError::Value { field, reason } => {
             ck.refuse(format!("uncertainty.parametric.dispersion.{}", cut(field)), reason.clone());
+            return;
+        }
+        SerialError::Locked { joint, reason } => {
+            ck.refuse(format!("mechanism.locked.{}", cut(joint)), reason.clone());
             return;
         }
         SerialError::Structure(m)
@@ -840,6 +871,7 @@ fn check_task(
     if ck.finite("task.max_rate", max_rate) && !(max_rate > 0.0) {
         ck.refuse("task.max_rate", format!("must be > 0 (rad/s or m/s; got {max_rate})"));
     }
+    let torque_limit = spec.torque_limit.as_ref().zip(kind).map(|(given, kind)| check_torque_limit(ck, given, kind));
     if ck.refusals() > errors_before {
         return None;
     }
@@ -855,7 +887,50 @@ fn check_task(
         controller,
         integrator,
         max_rate,
+        torque_limit: torque_limit.flatten(),
     })
+}
+
+/// The per-coordinate torque limits `given` names, or `None` with its refusals.
+fn check_torque_limit(ck: &mut Checker, given: &TorqueLimit, kind: &AnyMechanism) -> Option<Vec<f64>> {
+    const FIELD: &str = "task.torque_limit";
+    let values = match given {
+        TorqueLimit::Named(name) if name == URDF => {
+            let AnyMechanism::Urdf(robot) = kind else {
+                let message =
+                    format!("\"{URDF}\" applies only to mechanism.kind = \"{URDF}\"; give the limits as numbers");
+                ck.refuse(FIELD, message);
+                return None;
+            };
+            let joints = &robot.description().chain.joints;
+            let missing: Vec<&str> = joints.iter().filter(|j| j.effort.is_none()).map(|j| j.name.as_str()).collect();
+            if !missing.is_empty() {
+                let message = format!(
+                    "\"{URDF}\": the file gives no effort limit for joint(s) {}; give the limits as numbers",
+                    missing.join(", ")
+                );
+                ck.refuse(FIELD, message);
+                return None;
+            }
+            // The file limits the joint's torque B τ; the law commands τ.
+            joints.iter().map(|j| j.effort.unwrap_or(f64::INFINITY) / j.gear).collect()
+        }
+        TorqueLimit::Named(other) => {
+            let message =
+                format!("unknown value {}; allowed: \"{URDF}\", a number or one per coordinate", quoted(other));
+            ck.refuse(FIELD, message);
+            return None;
+        }
+        TorqueLimit::Values(numbers) => ck.vector(FIELD, numbers, kind.dof())?,
+    };
+    let mut ok = true;
+    for (i, limit) in values.iter().enumerate() {
+        if !(*limit > 0.0) {
+            ck.refuse(format!("{FIELD}[{i}]"), format!("must be > 0 (N m or N; got {limit})"));
+            ok = false;
+        }
+    }
+    ok.then_some(values)
 }
 
 fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: Option<&AnyMechanism>) -> Parametric {
@@ -1057,6 +1132,7 @@ impl Plan {
                 controller: Some(self.task.controller.name().into()),
                 integrator: Some(self.task.integrator.name().into()),
                 max_rate: Some(self.task.max_rate),
+                torque_limit: self.task.torque_limit.clone().map(|v| TorqueLimit::Values(Numbers::List(v))),
             },
             uncertainty: UncertaintySpec {
                 model: Some(self.model.name().into()),
@@ -1103,6 +1179,8 @@ impl Plan {
             tip_link: Some(chain.tip_link.clone()),
             gravity: Some(spec.gravity.as_slice().to_vec()),
             gear: Some(Numbers::List(chain.joints.iter().map(|j| j.gear).collect())),
+            damping: Some(Numbers::List(chain.joints.iter().map(|j| j.damping).collect())),
+            locked: spec.locked.clone(),
             parameters,
         }
     }

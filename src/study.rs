@@ -74,6 +74,17 @@ pub struct MechanismSpec {
     /// torque constant; a number is broadcast), > 0. Default 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gear: Option<Numbers>,
+    /// URDF robots: per-joint viscous damping (N m s/rad or N s/m; a number
+    /// is broadcast), >= 0, in place of the file's `<dynamics damping>`.
+    /// Default: the file's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<Numbers>,
+    /// URDF robots: the positions (rad or m) at which moving joints off the
+    /// chain (fingers, a head, joints below the tip) are held, by joint
+    /// name. Default: 0 clamped into each joint's limits; a mimic joint
+    /// follows its leader.
+    #[serde(default, deserialize_with = "dotted::deserialize", skip_serializing_if = "BTreeMap::is_empty")]
+    pub locked: BTreeMap<String, f64>,
     /// Nominal parameter overrides by name: a number (applied to every
     /// element of the group) or an array of the group's length.
     #[serde(default, deserialize_with = "dotted::deserialize", skip_serializing_if = "BTreeMap::is_empty")]
@@ -124,6 +135,60 @@ pub struct TaskSpec {
     /// (rad/s or m/s) has diverged and is lost. Default 100.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_rate: Option<f64>,
+    /// Saturation of the commanded torques: `"urdf"` (a URDF robot's
+    /// `<limit effort>`, divided by the joint's gear), or the largest |τ|
+    /// per coordinate (N m or N; a number is broadcast), > 0. Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_limit: Option<TorqueLimit>,
+}
+
+/// A torque limit as a study gives it: a name (`"urdf"`) or numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TorqueLimit {
+    /// A source of limits, by name; validation knows `"urdf"`.
+    Named(String),
+    Values(Numbers),
+}
+
+impl Serialize for TorqueLimit {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            TorqueLimit::Named(name) => s.serialize_str(name),
+            TorqueLimit::Values(numbers) => numbers.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TorqueLimit {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = TorqueLimit;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("\"urdf\", a number or an array of numbers")
+            }
+            fn visit_str<E: de::Error>(self, name: &str) -> Result<TorqueLimit, E> {
+                Ok(TorqueLimit::Named(name.into()))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<TorqueLimit, E> {
+                Ok(TorqueLimit::Values(Numbers::Scalar(x)))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<TorqueLimit, E> {
+                Ok(TorqueLimit::Values(Numbers::Scalar(x as f64)))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<TorqueLimit, E> {
+                Ok(TorqueLimit::Values(Numbers::Scalar(x as f64)))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<TorqueLimit, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<Number>()? {
+                    v.push(x.0);
+                }
+                Ok(TorqueLimit::Values(Numbers::List(v)))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Which uncertainty model(s) to run, and their settings.
@@ -214,8 +279,10 @@ macro_rules! all_none {
         }
     };
 }
-all_none!(MechanismSpec { kind, urdf, urdf_text, base_link, tip_link, gravity, gear ; parameters });
-all_none!(TaskSpec { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller, integrator, max_rate ; });
+all_none!(MechanismSpec { kind, urdf, urdf_text, base_link, tip_link, gravity, gear, damping ; locked, parameters });
+all_none!(TaskSpec {
+    z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller, integrator, max_rate, torque_limit ;
+});
 all_none!(ParametricSpec { resample, max_redraws ; std, dispersion });
 all_none!(RandomMatrixSpec { ensemble, resample, sigma_m, sigma_c, sigma_e, sigma_g ; });
 all_none!(CalibrationSpec { samples, sigma_max ; });

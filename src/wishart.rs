@@ -266,6 +266,27 @@ impl<const N: usize, T: Real> GermFactor<N, T> {
         })
     }
 
+    /// [`Self::apply`] of a `v` that is zero below row `j` (a column of an
+    /// upper triangular matrix): the same sums in the same order, without
+    /// their terms that are products with those zeros.
+    #[inline(always)]
+    pub fn apply_to_upper(&self, v: &[T; N], j: usize) -> [T; N] {
+        let t = &self.t;
+        let mut w = [T::zero(); N];
+        for k in 0..=j {
+            for i in k..=j {
+                w[k] += t[i][k] * v[i];
+            }
+        }
+        std::array::from_fn(|i| {
+            let mut x = T::zero();
+            for k in 0..=i.min(j) {
+                x += t[i][k] * w[k];
+            }
+            x * self.scale
+        })
+    }
+
     /// The Cholesky factor of `L A Lᵀ` for lower triangular `l`: `sqrt(s) L T`,
     /// since `L A Lᵀ = (sqrt(s) L T)(sqrt(s) L T)ᵀ` and the product of lower
     /// triangular factors is lower triangular; with whether its diagonal is

@@ -19,7 +19,8 @@ use std::collections::BTreeMap;
 use rmuq::engine::{Part, PartStep, PartWindow, SeriesRecord};
 use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::study::{
-    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, UncertaintySpec,
+    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, TorqueLimit,
+    UncertaintySpec,
 };
 use rmuq::summary::SeriesSummary;
 use rmuq::{Design, FieldError, InvalidStudy, RunSummary, Series, Study, Window};
@@ -95,6 +96,8 @@ fn mechanism_to_pb(m: &MechanismSpec) -> v1::Mechanism {
         tip_link: m.tip_link.clone(),
         gravity: m.gravity.clone().map(list_to_pb),
         gear: m.gear.as_ref().map(numbers_to_pb),
+        damping: m.damping.as_ref().map(numbers_to_pb),
+        locked: m.locked.clone().into_iter().collect(),
     }
 }
 
@@ -108,6 +111,8 @@ fn mechanism_from_pb(m: v1::Mechanism) -> MechanismSpec {
         tip_link: m.tip_link,
         gravity: m.gravity.map(|l| l.values),
         gear: m.gear.and_then(numbers_from_pb),
+        damping: m.damping.and_then(numbers_from_pb),
+        locked: m.locked.into_iter().collect(),
     }
 }
 
@@ -124,6 +129,26 @@ fn task_to_pb(t: &TaskSpec) -> v1::Task {
         controller: t.controller.clone(),
         integrator: t.integrator.clone(),
         max_rate: t.max_rate,
+        torque_limit: t.torque_limit.as_ref().map(torque_limit_to_pb),
+    }
+}
+
+fn torque_limit_to_pb(limit: &TorqueLimit) -> v1::TorqueLimit {
+    use v1::torque_limit::Limit;
+    v1::TorqueLimit {
+        limit: Some(match limit {
+            TorqueLimit::Named(name) => Limit::Named(name.clone()),
+            TorqueLimit::Values(numbers) => Limit::Values(numbers_to_pb(numbers)),
+        }),
+    }
+}
+
+/// `None` for a message with nothing set, as for [`numbers_from_pb`].
+fn torque_limit_from_pb(limit: v1::TorqueLimit) -> Option<TorqueLimit> {
+    use v1::torque_limit::Limit;
+    match limit.limit? {
+        Limit::Named(name) => Some(TorqueLimit::Named(name)),
+        Limit::Values(numbers) => numbers_from_pb(numbers).map(TorqueLimit::Values),
     }
 }
 
@@ -140,6 +165,7 @@ fn task_from_pb(t: v1::Task) -> TaskSpec {
         controller: t.controller,
         integrator: t.integrator,
         max_rate: t.max_rate,
+        torque_limit: t.torque_limit.and_then(torque_limit_from_pb),
     }
 }
 
@@ -652,6 +678,26 @@ mod tests {
         assert_eq!(back.task.kp, Some(Numbers::List(vec![15.0])));
         assert_eq!(back.task.kd, Some(Numbers::Scalar(5.0)));
         assert_eq!(back.task.z0, Some(vec![]));
+    }
+
+    #[test]
+    fn the_serial_robots_fields_round_trip() {
+        let toml = r#"
+            [mechanism]
+            kind = "urdf"
+            urdf_text = "<robot/>"
+            gear = [2, 3]
+            damping = 0.5
+            locked = { finger = 0.01, "head pan" = -1.5e-300 }
+            [task]
+            torque_limit = "urdf"
+        "#;
+        let s = Study::from_toml(toml).unwrap();
+        assert_eq!(wire_study(&s), s);
+        for limit in ["12.5", "[1, 2.5]"] {
+            let s = Study::from_toml(&format!("[task]\ntorque_limit = {limit}")).unwrap();
+            assert_eq!(wire_study(&s), s, "{limit}");
+        }
     }
 
     #[test]

@@ -116,8 +116,14 @@ fn mechanism() -> impl Strategy<Value = v1::Mechanism> {
                  <axis xyz=\"0 0 1\"/></joint></robot>";
     let text = proptest::option::of(word(&[ROBOT, "<robot", "", "\u{0}"]));
     let link = || proptest::option::of(word(&["a", "b", "c"]));
-    (kind, parameters, text, link(), link(), proptest::option::of(list()), proptest::option::of(numbers())).prop_map(
-        |(kind, parameters, urdf_text, base_link, tip_link, gravity, gear)| v1::Mechanism {
+    let serial = (
+        proptest::option::of(list()),
+        proptest::option::of(numbers()),
+        proptest::option::of(numbers()),
+        btree_map(word(&["j", "x"]), float(), 0..3),
+    );
+    (kind, parameters, text, link(), link(), serial).prop_map(
+        |(kind, parameters, urdf_text, base_link, tip_link, (gravity, gear, damping, locked))| v1::Mechanism {
             kind,
             parameters,
             urdf: None,
@@ -126,8 +132,16 @@ fn mechanism() -> impl Strategy<Value = v1::Mechanism> {
             tip_link,
             gravity,
             gear,
+            damping,
+            locked,
         },
     )
+}
+
+fn torque_limit() -> impl Strategy<Value = v1::TorqueLimit> {
+    use v1::torque_limit::Limit;
+    let limit = prop_oneof![word(&["urdf"]).prop_map(Limit::Named), numbers().prop_map(Limit::Values)];
+    proptest::option::of(limit).prop_map(|limit| v1::TorqueLimit { limit })
 }
 
 fn task() -> impl Strategy<Value = v1::Task> {
@@ -143,11 +157,37 @@ fn task() -> impl Strategy<Value = v1::Task> {
         (
             proptest::option::of(word(&["semi_implicit_euler", "linear_implicit_euler", "x"])),
             proptest::option::of(float()),
+            proptest::option::of(torque_limit()),
         ),
     )
-        .prop_map(|(z0, z_end, t_end, dt, trajectory, duration, kp, (kd, controller), (integrator, max_rate))| {
-            v1::Task { z0, z_end, t_end, dt, trajectory, duration, kp, kd, controller, integrator, max_rate }
-        })
+        .prop_map(
+            |(
+                z0,
+                z_end,
+                t_end,
+                dt,
+                trajectory,
+                duration,
+                kp,
+                (kd, controller),
+                (integrator, max_rate, torque_limit),
+            )| {
+                v1::Task {
+                    z0,
+                    z_end,
+                    t_end,
+                    dt,
+                    trajectory,
+                    duration,
+                    kp,
+                    kd,
+                    controller,
+                    integrator,
+                    max_rate,
+                    torque_limit,
+                }
+            },
+        )
 }
 
 fn uncertainty() -> impl Strategy<Value = v1::Uncertainty> {
@@ -226,7 +266,7 @@ fn toml_value() -> impl Strategy<Value = String> {
         number(),
         count().prop_map(|n| n.to_string()),
         vec(number(), 0..5).prop_map(|v| format!("[{}]", v.join(", "))),
-        word(&["prrr3", "compare", "optimal", "step", "calibrated"]).prop_map(|w| format!("{w:?}")),
+        word(&["prrr3", "compare", "optimal", "step", "calibrated", "urdf"]).prop_map(|w| format!("{w:?}")),
         Just("[[0.0, 0.1], [1.0, 0.2]]".to_string()),
         Just("true".to_string()),
     ]
@@ -268,6 +308,9 @@ fn toml_study() -> impl Strategy<Value = String> {
                 "sigma_max",
                 "l1",
                 "m_p",
+                "damping",
+                "locked",
+                "torque_limit",
             ]),
             toml_value(),
             0..4,

@@ -156,14 +156,14 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
         // that is not admissible holds garbage until it is redrawn below.
         let mut batch = self.nominal_batch.clone();
         let m = self.mechanism;
-        let admissible = self.simd.run(
+        let admissible = self.simd.run_for::<N, _>(
             #[inline(always)]
             || self.perturb_lanes(&mut streams, live, &mut batch),
         );
         for l in (0..LANES).filter(|&l| live[l]) {
             m.prepare_lane(&mut batch, l, &self.prepared);
         }
-        let mut plants = self.simd.run(
+        let mut plants = self.simd.run_for::<N, _>(
             #[inline(always)]
             || m.reduced_batch(&batch, z, zd),
         );

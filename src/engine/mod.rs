@@ -237,11 +237,15 @@ struct Engine<'a, M: Batched<N>, const N: usize> {
     nominal_batch: M::Batch,
     /// The nominal `E~` and what the law needs of it, where it is the same at every state.
     constant_input: Option<NominalInput<N, Lanes>>,
+    /// Whether that constant `E~` is diagonal (see `step::Law::diagonal_input`).
+    diagonal_input: bool,
     perturbed: Vec<Perturbed>,
     z0: SVector<f64, N>,
     z_end: SVector<f64, N>,
     kp: [f64; N],
     kd: [f64; N],
+    /// The commanded torques' saturation, where the task sets one.
+    torque_limit: Option<[f64; N]>,
     target: M::Target,
     /// Values recorded per sample and step: the mechanism's metrics, then cond(E~).
     values: usize,
@@ -291,6 +295,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             target: mechanism.target(&nominal, &z_end),
             nominal,
             nominal_batch,
+            diagonal_input: constant_input.as_ref().is_some_and(|input| input.lu.is_diagonal()),
             constant_input,
             prepared,
             perturbed,
@@ -298,6 +303,11 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             z_end,
             kp: plan.task.kp.as_slice().try_into().expect("validated gains have N elements"),
             kd: plan.task.kd.as_slice().try_into().expect("validated gains have N elements"),
+            torque_limit: plan
+                .task
+                .torque_limit
+                .as_ref()
+                .map(|limit| limit.as_slice().try_into().expect("validated torque limits have N elements")),
             values: metrics + 1,
             parametric_key: rng::key(plan.seed, Purpose::Parametric),
             random_matrix_key: rng::key(plan.seed, Purpose::RandomMatrix),
@@ -544,7 +554,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     ) -> Records {
         // The kernels below are `#[inline(always)]` into this region, except
         // the parametric draws, which dispatch on their own.
-        self.simd.run(
+        self.simd.run_for::<N, _>(
             #[inline(always)]
             || {
                 let live: [bool; LANES] =
@@ -577,8 +587,10 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                     controller: self.plan.task.controller,
                     kp: &self.kp,
                     kd: &self.kd,
+                    torque_limit: self.torque_limit.as_ref(),
                     zdd_ref,
                     constant_input: self.constant_input.as_ref(),
+                    diagonal_input: self.diagonal_input,
                     integrator: self.plan.task.integrator,
                 };
                 let (z_next, zd_next, cond, regular) =

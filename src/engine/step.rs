@@ -46,9 +46,16 @@ pub(super) struct Law<'a, const N: usize> {
     pub(super) controller: Controller,
     pub(super) kp: &'a [f64; N],
     pub(super) kd: &'a [f64; N],
+    /// The largest |τ_i| the actuators give, where the task limits them.
+    pub(super) torque_limit: Option<&'a [f64; N]>,
     pub(super) zdd_ref: [f64; N],
     /// The nominal `E~` worked out once, where it does not depend on the state.
     pub(super) constant_input: Option<&'a NominalInput<N, Lanes>>,
+    /// Whether that constant `E~` is diagonal (a URDF robot's gears): the
+    /// plant's `E` then maps a coordinate's torque to that coordinate
+    /// through its germ alone, and the implicit step's columns skip the
+    /// products with zeros.
+    pub(super) diagonal_input: bool,
     pub(super) integrator: Integrator,
 }
 
@@ -83,6 +90,7 @@ pub(super) fn closed_loop<const N: usize>(
     let (zdd, solved) = match law.integrator {
         Integrator::SemiImplicitEuler => {
             let tau = input.torques(&law.demand(plants, &error, &error_rate, &zd));
+            let tau = law.saturated(tau).0;
             (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all())
         }
         Integrator::LinearImplicitEuler => {
@@ -90,7 +98,9 @@ pub(super) fn closed_loop<const N: usize>(
             // explicit part sees the error after dt zd, its implicit part is in the system matrix.
             let ahead: [Lanes; N] = std::array::from_fn(|i| error[i] - zd[i] * dt);
             let tau = input.torques(&law.demand(plants, &ahead, &error_rate, &zd));
-            let system = implicit_system(&plant, input, law.gain_matrix(plants), law, dt);
+            // A saturated torque no longer depends on the step's end: its gains leave the system.
+            let (tau, active) = law.saturated(tau);
+            let system = implicit_system(&plant, input, law.gain_matrix(plants), active.as_ref(), law, dt);
             Lu::of(&system).solve_rows(&plant.force(&tau, &zd))
         }
     };
@@ -119,6 +129,17 @@ impl<const N: usize> Law<'_, N> {
         }
     }
 
+    /// The torques `tau` within the task's limits, with a lane's 1 where a
+    /// torque is below its limit and 0 where it is held at it (`None`:
+    /// no limits, every torque as the law asks).
+    #[inline(always)]
+    fn saturated(&self, tau: [Lanes; N]) -> ([Lanes; N], Option<[Lanes; N]>) {
+        let Some(limit) = self.torque_limit else { return (tau, None) };
+        let clamped = std::array::from_fn(|i| Lanes(tau[i].0.map(|x| x.clamp(-limit[i], limit[i]))));
+        let active = std::array::from_fn(|i| Lanes(tau[i].0.map(|x| if x.abs() < limit[i] { 1.0 } else { 0.0 })));
+        (clamped, Some(active))
+    }
+
     /// The matrix `W` through which the PD gains reach the demand: the
     /// identity for the PD laws, the nominal `M~` for computed torque.
     #[inline(always)]
@@ -128,15 +149,17 @@ impl<const N: usize> Law<'_, N> {
 }
 
 /// The matrix of the linear implicit step (docs/model.md, "The linear
-/// implicit step"), `S = M + dt C + dt E E_nom^-1 W diag(Kd + dt Kp)`,
+/// implicit step"), `S = M + dt C + dt E D E_nom^-1 W diag(Kd + dt Kp)`,
 /// built column by column from the plant's linear maps, so that the
 /// random-matrix plant is used in its factored form as the explicit step
-/// uses it.
+/// uses it. `D` is diagonal, `active`: 1 for a torque below its limit, 0
+/// for one held at it (the identity without limits).
 #[inline(always)]
 fn implicit_system<const N: usize>(
     plant: &PlantMaps<N>,
     input: &NominalInput<N, Lanes>,
     w: Option<&Square<Lanes, N>>,
+    active: Option<&[Lanes; N]>,
     law: &Law<N>,
     dt: f64,
 ) -> Square<Lanes, N> {
@@ -148,7 +171,17 @@ fn implicit_system<const N: usize>(
             None => input.inverse_column(j),
             Some(w) => input.torques(&std::array::from_fn(|i| w[i][j])),
         };
-        let law_column = plant.e_times(&through.map(|x| x * gain));
+        let mut torques = through.map(|x| x * gain);
+        if let Some(active) = active {
+            for (x, a) in torques.iter_mut().zip(active) {
+                *x = *x * *a;
+            }
+        }
+        // With a diagonal E~ and W = I, the torques of a unit demand on j act on j alone.
+        let law_column = match (w, law.diagonal_input) {
+            (None, true) => plant.e_times_diagonal(&torques, j),
+            _ => plant.e_times(&torques),
+        };
         let (inertia, rates) = (plant.mass_column(j), plant.c_column(j));
         for i in 0..N {
             system[i][j] = inertia[i] + rates[i] * dt + law_column[i];
@@ -222,6 +255,17 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
         }
     }
 
+    /// `E v` for a `v` that is zero but at `j`, where the nominal `E~` is
+    /// diagonal ([`Law::diagonal_input`]): the bits of [`Self::e_times`],
+    /// whose other terms are products with zeros (`P L` is the identity).
+    #[inline(always)]
+    fn e_times_diagonal(&self, v: &[Lanes; N], j: usize) -> [Lanes; N] {
+        match &self.e {
+            None => std::array::from_fn(|i| if i == j { self.plant.e[j][j] * v[j] } else { Lanes::zero() }),
+            Some((lu, a)) => a.apply_to_upper(&lu.diagonal_u_times(v, j), j),
+        }
+    }
+
     /// Column `j` of `M`, from its Cholesky factor: `(L Lᵀ)_ij`.
     #[inline(always)]
     fn mass_column(&self, j: usize) -> [Lanes; N] {
@@ -235,12 +279,14 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
         })
     }
 
-    /// Column `j` of `C`: read off the plant, or `(P L) A_C (U e_j)` for a perturbed one.
+    /// Column `j` of `C`: read off the plant, or `(P L) A_C (U e_j)` for a perturbed one,
+    /// with the bits of `c_times` of the unit vector.
     #[inline(always)]
     fn c_column(&self, j: usize) -> [Lanes; N] {
         match &self.c {
             None => std::array::from_fn(|i| self.plant.c[i][j]),
-            Some(_) => self.c_times(&std::array::from_fn(|i| Lanes::splat(if i == j { 1.0 } else { 0.0 }))),
+            // U e_j is zero below row j: the germ's products skip those zeros.
+            Some((lu, a)) => lu.pl_times(&a.apply_to_upper(&lu.u_column(j), j)),
         }
     }
 

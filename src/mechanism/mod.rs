@@ -40,12 +40,12 @@ use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
 
 /// The most independent coordinates a mechanism may have: the fixed-size code
-/// is compiled for `N = 1 ..= 7` (a 7-joint arm is the largest serial robot
-/// in common use), and each `N` is a separate build of the engine.
-pub const MAX_COORDINATES: usize = 7;
+/// is compiled for `N = 1 ..= 12` (a torso and a 7-joint arm, a humanoid's
+/// arm from the pelvis), and each `N` is a separate build of the engine.
+pub const MAX_COORDINATES: usize = crate::serial::MAX_JOINTS;
 
-/// The most metrics a mechanism may report per sample and step (a 7-joint
-/// serial robot reports `e_q`, `e_x` and `q_1 ..= q_7`); the engine keeps
+/// The most metrics a mechanism may report per sample and step (a 12-joint
+/// serial robot reports `e_q`, `e_x` and `q_1 ..= q_12`); the engine keeps
 /// one sample's values in a fixed-size record of this many plus one.
 pub const MAX_METRICS: usize = 15;
 

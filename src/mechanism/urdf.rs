@@ -47,6 +47,10 @@ pub struct UrdfSpec {
     pub gravity: Vector3<f64>,
     /// Per-joint scale of B, `None` for the URDF's own (1).
     pub gear: Option<Vec<f64>>,
+    /// Per-joint viscous damping, `None` for the file's.
+    pub damping: Option<Vec<f64>>,
+    /// Positions of joints off the chain, by name; the others at their defaults.
+    pub locked: BTreeMap<String, f64>,
     pub dispersions: Dispersions,
 }
 
@@ -54,7 +58,7 @@ pub struct UrdfSpec {
 #[derive(Debug, PartialEq)]
 pub struct Description {
     pub spec: UrdfSpec,
-    /// The validated chain, gears applied.
+    /// The validated chain, gears and damping applied.
     pub chain: Chain,
     table: Vec<ParamDef>,
     coordinates: Vec<String>,
@@ -110,6 +114,11 @@ pub enum Urdf {
     J5(Box<Serial<5>>),
     J6(Box<Serial<6>>),
     J7(Box<Serial<7>>),
+    J8(Box<Serial<8>>),
+    J9(Box<Serial<9>>),
+    J10(Box<Serial<10>>),
+    J11(Box<Serial<11>>),
+    J12(Box<Serial<12>>),
 }
 
 /// Runs `$body` with `$m` bound to the fixed-size mechanism and `$n` its joint count.
@@ -144,6 +153,26 @@ macro_rules! with_serial {
                 const $n: usize = 7;
                 $body
             }
+            Urdf::J8($m) => {
+                const $n: usize = 8;
+                $body
+            }
+            Urdf::J9($m) => {
+                const $n: usize = 9;
+                $body
+            }
+            Urdf::J10($m) => {
+                const $n: usize = 10;
+                $body
+            }
+            Urdf::J11($m) => {
+                const $n: usize = 11;
+                $body
+            }
+            Urdf::J12($m) => {
+                const $n: usize = 12;
+                $body
+            }
         }
     };
 }
@@ -152,10 +181,16 @@ pub(crate) use with_serial;
 impl Urdf {
     /// The robot `spec` describes, or why not.
     pub fn new(spec: UrdfSpec) -> Result<Urdf, SerialError> {
-        let mut chain = Chain::from_urdf(&spec.text, spec.base_link.as_deref(), spec.tip_link.as_deref())?;
+        let (base, tip) = (spec.base_link.as_deref(), spec.tip_link.as_deref());
+        let mut chain = Chain::from_urdf_locking(&spec.text, base, tip, &spec.locked)?;
         if let Some(gear) = &spec.gear {
             for (joint, &g) in chain.joints.iter_mut().zip(gear) {
                 joint.gear = g;
+            }
+        }
+        if let Some(damping) = &spec.damping {
+            for (joint, &d) in chain.joints.iter_mut().zip(damping) {
+                joint.damping = d;
             }
         }
         let params = chain.parameters(&spec.dispersions)?;
@@ -201,6 +236,11 @@ impl Urdf {
             Robot::J5(r) => wrap!(J5, r),
             Robot::J6(r) => wrap!(J6, r),
             Robot::J7(r) => wrap!(J7, r),
+            Robot::J8(r) => wrap!(J8, r),
+            Robot::J9(r) => wrap!(J9, r),
+            Robot::J10(r) => wrap!(J10, r),
+            Robot::J11(r) => wrap!(J11, r),
+            Robot::J12(r) => wrap!(J12, r),
         })
     }
 

@@ -8,22 +8,26 @@
 //!
 //! Fixed joints are merged: a link attached by a fixed joint (on the path or
 //! hanging off it) becomes part of the moving body above it, its mass, centre
-//! of mass and inertia combined by the parallel-axis theorem. Links above the
-//! base, and the base's own fixed attachments, never move and are ignored.
+//! of mass and inertia combined by the parallel-axis theorem. Moving joints
+//! off the path (a gripper's fingers below the tip, a head on a torso, a
+//! second arm) are *locked*: held at one position, they are fixed joints
+//! too, and their links merge in the same way, as a reduced model of the
+//! whole tree keeps their mass where it hangs. Links above the base, and
+//! the base's own attachments, never move and are ignored.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::SerialError;
-use super::spatial::{rpy_rotation, skew};
+use super::spatial::{axis_rotation, rpy_rotation, skew};
 
 /// The most actuated joints a chain may have. The engine compiles the
-/// dynamics for each joint count 1..=7 as its own fixed-size code (one
+/// dynamics for each joint count 1..=12 as its own fixed-size code (one
 /// monomorphisation per count), and the random-matrix germs are n x n
-/// Wishart matrices drawn per sample and step; 7 covers the redundant arms
-/// of the field (KUKA LBR iiwa, Franka Panda) at a bounded compile size.
-pub const MAX_JOINTS: usize = 7;
+/// Wishart matrices drawn per sample and step; 12 covers a torso lift under
+/// a 7-joint arm and a humanoid's arm counted from the pelvis.
+pub const MAX_JOINTS: usize = 12;
 
 /// How an actuated joint moves its body.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,6 +88,29 @@ pub struct Joint {
     /// Scale of the joint's column of the input matrix B (gear ratio times
     /// torque constant); 1 by default, as URDF has no such field.
     pub gear: f64,
+    /// The file's effort limit `<limit effort>` (N m or N), `None` where it
+    /// gives none (absent or 0).
+    pub effort: Option<f64>,
+    /// The file's `<dynamics friction>` (N m or N): read for reporting only,
+    /// as the model has no Coulomb friction.
+    pub friction: f64,
+}
+
+/// A moving joint off the chain, held at one position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LockedJoint {
+    /// The URDF joint name.
+    pub name: String,
+    /// The position it is held at (rad or m).
+    pub position: f64,
+    /// The joint it follows when it is a mimic joint (`<mimic joint>`): its
+    /// position is then `multiplier * leader + offset`.
+    pub mimics: Option<String>,
+    /// The link it moved (now merged).
+    pub link: String,
+    /// The moving body its links merge into (the link of that body), or
+    /// `None` where it hangs from the base and so never moves.
+    pub body: Option<String>,
 }
 
 /// One moving rigid body: the child link of an actuated joint with every link
@@ -92,7 +119,8 @@ pub struct Joint {
 pub struct Body {
     /// The link moved by the joint; the body's frame is this link's frame.
     pub link: String,
-    /// Links merged into it through fixed joints.
+    /// Links merged into it through fixed and locked joints, in the order
+    /// they were met.
     pub merged: Vec<String>,
     /// Mass (kg), > 0.
     pub mass: f64,
@@ -113,14 +141,33 @@ pub struct Chain {
     pub bodies: Vec<Body>,
     /// The tip link's frame in the last body's frame.
     pub tip: Placement,
+    /// The moving joints off the chain, held at their positions, in file order.
+    pub locked: Vec<LockedJoint>,
 }
 
 impl Chain {
     /// Parses URDF text and extracts the chain from `base_link` (default:
-    /// the root link) to `tip_link` (default: the single leaf).
+    /// the root link) to `tip_link` (default: the single leaf), every moving
+    /// joint off it locked at its default position.
     pub fn from_urdf(text: &str, base_link: Option<&str>, tip_link: Option<&str>) -> Result<Chain, SerialError> {
+        Chain::from_urdf_locking(text, base_link, tip_link, &BTreeMap::new())
+    }
+
+    /// [`Chain::from_urdf`] with chosen positions (rad or m) for joints off
+    /// the chain; the others are held at 0 clamped into their limits.
+    pub fn from_urdf_locking(
+        text: &str,
+        base_link: Option<&str>,
+        tip_link: Option<&str>,
+        locked: &BTreeMap<String, f64>,
+    ) -> Result<Chain, SerialError> {
         let robot = urdf_rs::read_from_string(text).map_err(|e| SerialError::Parse(e.to_string()))?;
-        Tree::new(&robot)?.chain(&robot.name, base_link, tip_link)
+        Tree::new(&robot)?.chain(&robot.name, base_link, tip_link, locked)
+    }
+
+    /// The mass of everything that moves (kg): the sum of the bodies'.
+    pub fn moving_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass).sum()
     }
 
     /// Number of actuated joints.
@@ -268,7 +315,13 @@ impl<'a> Tree<'a> {
         Ok(path)
     }
 
-    fn chain(&self, robot: &str, base: Option<&str>, tip: Option<&str>) -> Result<Chain, SerialError> {
+    fn chain(
+        &self,
+        robot: &str,
+        base: Option<&str>,
+        tip: Option<&str>,
+        chosen: &BTreeMap<String, f64>,
+    ) -> Result<Chain, SerialError> {
         let base = match base {
             Some(b) => {
                 self.known(b, "base link")?;
@@ -292,10 +345,14 @@ impl<'a> Tree<'a> {
         if actuated > MAX_JOINTS {
             return Err(SerialError::TooManyJoints { count: actuated, base: base.into(), tip: tip.into() });
         }
+        let walk = Walk { tree: self, on_path, positions: self.lock_positions(base, &path, chosen)? };
 
         let mut joints = Vec::new();
         let mut bodies: Vec<Body> = Vec::new();
+        let mut locked = Vec::new();
         let mut body: Option<Accumulator> = None;
+        // What hangs from the base never moves; its locked joints are still reported.
+        walk.merge_branches(base, &Placement::identity(), None, &mut locked)?;
         // The frame of the current link in the frame of the current body (or the base).
         let mut frame = Placement::identity();
         for &j in &path {
@@ -321,11 +378,7 @@ impl<'a> Tree<'a> {
                     body = Some(b);
                 }
             }
-            // Fixed attachments off the path move with the current body.
-            let parent = joint.child.link.as_str();
-            if let Some(b) = body.as_mut() {
-                self.merge_fixed_branches(parent, &frame, &on_path, parent == tip, b)?;
-            }
+            walk.merge_branches(&link.name, &frame, body.as_mut(), &mut locked)?;
         }
         let Some(last) = body.take() else {
             return Err(SerialError::Structure(format!(
@@ -333,42 +386,184 @@ impl<'a> Tree<'a> {
             )));
         };
         bodies.push(last.finish()?);
-        Ok(Chain { robot: robot.into(), base_link: base.into(), tip_link: tip.into(), joints, bodies, tip: frame })
+        Ok(Chain {
+            robot: robot.into(),
+            base_link: base.into(),
+            tip_link: tip.into(),
+            joints,
+            bodies,
+            tip: frame,
+            locked,
+        })
     }
 
-    /// Merges into `body` every link hanging from `link` by fixed joints that
-    /// are not on the path. A moving joint there is a branch, refused, except
-    /// below the tip, where the modelled robot ends and it is left out.
-    fn merge_fixed_branches(
+    /// The links below `base`, the base included.
+    fn below(&self, base: &'a str) -> HashSet<&'a str> {
+        let mut links = HashSet::new();
+        let mut stack = vec![base];
+        while let Some(link) = stack.pop() {
+            links.insert(link);
+            stack.extend(self.children(link).iter().map(|&j| self.joints[j].child.link.as_str()));
+        }
+        links
+    }
+
+    /// The position of every moving joint below `base` and off `path`, by
+    /// joint index: the chosen one, else 0 clamped into the joint's limits;
+    /// a mimic joint's from its leader's. Refuses a choice that names no
+    /// such joint or leaves its limits, and a mimic joint tied to the chain.
+    fn lock_positions(
+        &self,
+        base: &'a str,
+        path: &[usize],
+        chosen: &BTreeMap<String, f64>,
+    ) -> Result<HashMap<usize, f64>, SerialError> {
+        let below = self.below(base);
+        let index: HashMap<&str, usize> = self.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
+        for (name, &value) in chosen {
+            let refuse = |reason: String| Err(SerialError::Locked { joint: name.clone(), reason });
+            let Some(&j) = index.get(name.as_str()) else {
+                let mut lockable: Vec<&str> = (0..self.joints.len())
+                    .filter(|j| self.lockable(*j, &below, path))
+                    .map(|j| self.joints[j].name.as_str())
+                    .collect();
+                lockable.sort_unstable();
+                let lockable = if lockable.is_empty() { "none".to_string() } else { lockable.join(", ") };
+                return refuse(format!("the file has no such joint; the joints off the chain are: {lockable}"));
+            };
+            let joint = &self.joints[j];
+            if path.contains(&j) {
+                return refuse("moves on the chain: only joints off the chain are locked".into());
+            }
+            if kind_of(joint)?.is_none() {
+                return refuse("is a fixed joint: it has no position to choose".into());
+            }
+            if let Some(mimic) = &joint.mimic {
+                return refuse(format!(
+                    "mimics '{}' and follows it: choose that joint's position instead",
+                    mimic.joint
+                ));
+            }
+            if !below.contains(joint.parent.link.as_str()) {
+                return refuse(format!("does not hang below base link '{base}': it never moves"));
+            }
+            if !value.is_finite() {
+                return refuse(format!("must be a finite position (got {value})"));
+            }
+            if let Some((lo, hi)) = limits_of(joint)?
+                && !(lo..=hi).contains(&value)
+            {
+                return refuse(format!("must be within the joint's limits [{lo}, {hi}] (got {value})"));
+            }
+        }
+        let mut positions = HashMap::new();
+        let leaders = (0..self.joints.len()).filter(|&j| self.joints[j].mimic.is_none());
+        for j in leaders.filter(|&j| self.lockable(j, &below, path)) {
+            let joint = &self.joints[j];
+            let default = limits_of(joint)?.map_or(0.0, |(lo, hi)| 0.0_f64.clamp(lo, hi));
+            positions.insert(j, chosen.get(&joint.name).copied().unwrap_or(default));
+        }
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some(mimic) = &joint.mimic else { continue };
+            if kind_of(joint)?.is_none() || !below.contains(joint.parent.link.as_str()) {
+                continue;
+            }
+            let err = |reason: String| Err(SerialError::Joint { joint: joint.name.clone(), reason });
+            let leader = mimic.joint.as_str();
+            if path.contains(&j) {
+                return err(format!(
+                    "mimics '{leader}' but moves on the chain: a mimic joint cannot be one of the chain's \
+                     independent joints (end the chain above it with tip_link, or make it fixed)"
+                ));
+            }
+            let (multiplier, offset) = (mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0));
+            if !(multiplier.is_finite() && offset.is_finite()) {
+                return err(format!("mimic multiplier {multiplier} and offset {offset} must be finite"));
+            }
+            let Some(&l) = index.get(leader) else {
+                return err(format!("mimics '{leader}', which the file does not define"));
+            };
+            if path.contains(&l) {
+                return err(format!(
+                    "mimics '{leader}', which moves on the chain: a locked joint cannot follow a moving one"
+                ));
+            }
+            let Some(&at) = positions.get(&l) else {
+                return err(format!(
+                    "mimics '{leader}', which is not a moving joint below the base that could lead it \
+                     (a fixed joint, another mimic joint, or above base link '{base}')"
+                ));
+            };
+            positions.insert(j, multiplier * at + offset);
+        }
+        Ok(positions)
+    }
+
+    /// Whether joint `j` moves, hangs below the base and is off the path.
+    fn lockable(&self, j: usize, below: &HashSet<&str>, path: &[usize]) -> bool {
+        let joint = &self.joints[j];
+        !path.contains(&j)
+            && below.contains(joint.parent.link.as_str())
+            && matches!(kind_of(joint), Ok(Some(_)))
+            && joint.mimic.is_none()
+    }
+}
+
+/// The walk of what hangs off the chain: the path, and where each locked
+/// joint is held.
+struct Walk<'t, 'a> {
+    tree: &'t Tree<'a>,
+    on_path: HashSet<usize>,
+    positions: HashMap<usize, f64>,
+}
+
+impl Walk<'_, '_> {
+    /// Merges into `body` every link hanging from `link` off the path,
+    /// through fixed joints and locked ones, whose frame sits at `frame` in
+    /// the body's frame, and records the locked joints met. With no body
+    /// (what hangs from the base) nothing is merged, as it never moves.
+    fn merge_branches(
         &self,
         link: &str,
         frame: &Placement,
-        on_path: &HashSet<usize>,
-        below_tip: bool,
-        body: &mut Accumulator,
+        mut body: Option<&mut Accumulator>,
+        locked: &mut Vec<LockedJoint>,
     ) -> Result<(), SerialError> {
-        for &j in self.children(link) {
-            if on_path.contains(&j) {
+        for &j in self.tree.children(link) {
+            if self.on_path.contains(&j) {
                 continue;
             }
-            let joint = &self.joints[j];
-            if kind_of(joint)?.is_some() {
-                if below_tip {
-                    continue;
-                }
-                return Err(SerialError::Structure(format!(
-                    "joint '{}' branches off the chain at link '{link}': a serial chain takes no moving branches \
-                     (choose tip_link, or make the joint fixed)",
-                    joint.name
-                )));
+            let joint = &self.tree.joints[j];
+            let child = self.tree.links[joint.child.link.as_str()];
+            let mut here = frame.then(&Placement::of(&joint.origin));
+            if let Some(kind) = kind_of(joint)? {
+                let position = self.positions[&j];
+                here = here.then(&joint_motion(kind, &unit_axis(joint)?, position));
+                locked.push(LockedJoint {
+                    name: joint.name.clone(),
+                    position,
+                    mimics: joint.mimic.as_ref().map(|m| m.joint.clone()),
+                    link: child.name.clone(),
+                    body: body.as_ref().map(|b| b.link.clone()),
+                });
             }
-            let child = self.links[joint.child.link.as_str()];
-            let here = frame.then(&Placement::of(&joint.origin));
-            body.add(child, &here)?;
-            body.merged.push(child.name.clone());
-            self.merge_fixed_branches(&child.name, &here, on_path, below_tip, body)?;
+            if let Some(b) = body.as_deref_mut() {
+                b.add(child, &here)?;
+                b.merged.push(child.name.clone());
+            }
+            self.merge_branches(&child.name, &here, body.as_deref_mut(), locked)?;
         }
         Ok(())
+    }
+}
+
+/// The placement of a joint's child frame in its joint frame at `position`.
+fn joint_motion(kind: JointKind, axis: &Vector3<f64>, position: f64) -> Placement {
+    match kind {
+        JointKind::Prismatic => Placement { position: axis * position, rotation: Matrix3::identity() },
+        JointKind::Revolute | JointKind::Continuous => {
+            Placement { position: Vector3::zeros(), rotation: axis_rotation(axis, position) }
+        }
     }
 }
 
@@ -392,24 +587,45 @@ fn kind_of(joint: &urdf_rs::Joint) -> Result<Option<JointKind>, SerialError> {
 
 fn actuated_joint(joint: &urdf_rs::Joint, kind: JointKind, origin: Placement) -> Result<Joint, SerialError> {
     let err = |reason: String| SerialError::Joint { joint: joint.name.clone(), reason };
-    let axis = Vector3::from(joint.axis.xyz.0);
-    let norm = axis.norm();
-    if !(norm > 1e-9) || !norm.is_finite() {
-        return Err(err(format!("axis ({}, {}, {}) has no direction", axis.x, axis.y, axis.z)));
-    }
-    let (lower, upper) = (joint.limit.lower, joint.limit.upper);
-    let limits = match kind {
-        JointKind::Continuous => None,
-        _ if !(lower.is_finite() && upper.is_finite()) => return Err(err("limits must be finite".into())),
-        _ if lower > upper => return Err(err(format!("lower limit {lower} is above upper limit {upper}"))),
-        _ if lower == upper => None,
-        _ => Some((lower, upper)),
-    };
-    let damping = joint.dynamics.as_ref().map_or(0.0, |d| d.damping);
+    let axis = unit_axis(joint)?;
+    let limits = if kind == JointKind::Continuous { None } else { limits_of(joint)? };
+    let (damping, friction) = joint.dynamics.as_ref().map_or((0.0, 0.0), |d| (d.damping, d.friction));
     if !(damping >= 0.0) || !damping.is_finite() {
         return Err(err(format!("damping {damping} must be finite and >= 0")));
     }
-    Ok(Joint { name: joint.name.clone(), kind, origin, axis: axis / norm, limits, damping, gear: 1.0 })
+    let effort = joint.limit.effort;
+    if !(effort >= 0.0) || !effort.is_finite() {
+        return Err(err(format!("effort limit {effort} must be finite and >= 0 (0: none given)")));
+    }
+    let effort = (effort > 0.0).then_some(effort);
+    Ok(Joint { name: joint.name.clone(), kind, origin, axis, limits, damping, gear: 1.0, effort, friction })
+}
+
+/// A moving joint's unit axis, refused when it has no direction.
+fn unit_axis(joint: &urdf_rs::Joint) -> Result<Vector3<f64>, SerialError> {
+    let axis = Vector3::from(joint.axis.xyz.0);
+    let norm = axis.norm();
+    if !(norm > 1e-9) || !norm.is_finite() {
+        return Err(SerialError::Joint {
+            joint: joint.name.clone(),
+            reason: format!("axis ({}, {}, {}) has no direction", axis.x, axis.y, axis.z),
+        });
+    }
+    Ok(axis / norm)
+}
+
+/// A moving joint's position limits, `None` for a continuous joint or a URDF
+/// limit with `lower = upper` (URDF's "not given").
+fn limits_of(joint: &urdf_rs::Joint) -> Result<Option<(f64, f64)>, SerialError> {
+    let err = |reason: String| Err(SerialError::Joint { joint: joint.name.clone(), reason });
+    let (lower, upper) = (joint.limit.lower, joint.limit.upper);
+    match joint.joint_type {
+        urdf_rs::JointType::Continuous => Ok(None),
+        _ if !(lower.is_finite() && upper.is_finite()) => err("limits must be finite".into()),
+        _ if lower > upper => err(format!("lower limit {lower} is above upper limit {upper}")),
+        _ if lower == upper => Ok(None),
+        _ => Ok(Some((lower, upper))),
+    }
 }
 
 /// A body being assembled: mass, first moment and inertia about the body origin.
@@ -453,7 +669,7 @@ impl Accumulator {
             let with = if self.merged.is_empty() {
                 String::new()
             } else {
-                format!(" (with the links fixed to it: {})", self.merged.join(", "))
+                format!(" (with the links merged into it: {})", self.merged.join(", "))
             };
             return Err(SerialError::Link {
                 link: self.link,
@@ -463,6 +679,15 @@ impl Accumulator {
         let com = self.moment / self.mass;
         let inertia = self.inertia_origin + skew(&com) * skew(&com) * self.mass;
         let inertia = (inertia + inertia.transpose()) * 0.5;
+        // Each link may be a point mass; the body a joint moves may not.
+        if let Some(reason) = unphysical_inertia(&inertia) {
+            let with = if self.merged.is_empty() {
+                String::new()
+            } else {
+                format!(" (with the links merged into it: {})", self.merged.join(", "))
+            };
+            return Err(SerialError::Link { link: self.link, reason: format!("as a moving body{with}: {reason}") });
+        }
         Ok(Body { link: self.link, merged: self.merged, mass: self.mass, com, inertia })
     }
 }
@@ -475,7 +700,7 @@ fn link_inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64
     let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
     let err = |reason: String| SerialError::Link { link: link.name.clone(), reason };
     if !mass.is_finite() || mass < 0.0 {
-        return Err(err(format!("mass {mass} kg must be finite and > 0")));
+        return Err(err(format!("mass {mass} kg must be finite and >= 0")));
     }
     if mass == 0.0 {
         if tensor.iter().any(|&x| x != 0.0) {
@@ -483,7 +708,9 @@ fn link_inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64
         }
         return Ok((0.0, Vector3::zeros(), Matrix3::zeros()));
     }
-    if let Some(reason) = unphysical_inertia(&tensor) {
+    // A link may be a point mass (a sensor, a tool point): its inertia
+    // need only be semi-definite, the moving body it joins is checked whole.
+    if let Some(reason) = inertia_refusal(&tensor, Definite::Semi) {
         return Err(err(reason));
     }
     let frame = Placement::of(&inertial.origin);
@@ -492,9 +719,27 @@ fn link_inertial(link: &urdf_rs::Link) -> Result<(f64, Vector3<f64>, Matrix3<f64
 }
 
 /// Why a rotational inertia about the centre of mass (kg m²) is not that of
-/// a rigid body, or `None`: it must be symmetric positive definite and its
-/// principal moments must satisfy the triangle inequality `I1 + I2 ≥ I3`.
+/// a rigid body that a joint can move, or `None`: it must be symmetric
+/// positive definite and its principal moments must satisfy the triangle
+/// inequality `I1 + I2 ≥ I3`.
 pub fn unphysical_inertia(inertia: &Matrix3<f64>) -> Option<String> {
+    inertia_refusal(inertia, Definite::Positive)
+}
+
+/// Why a link's own rotational inertia is not physical, or `None`: as
+/// [`unphysical_inertia`], but semi-definite, so that a point mass (all
+/// moments 0) or a thin rod (one moment 0) is accepted.
+pub fn unphysical_link_inertia(inertia: &Matrix3<f64>) -> Option<String> {
+    inertia_refusal(inertia, Definite::Semi)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Definite {
+    Positive,
+    Semi,
+}
+
+fn inertia_refusal(inertia: &Matrix3<f64>, definite: Definite) -> Option<String> {
     if inertia.iter().any(|x| !x.is_finite()) {
         return Some("inertia is not finite".into());
     }
@@ -504,14 +749,20 @@ pub fn unphysical_inertia(inertia: &Matrix3<f64>) -> Option<String> {
     }
     let mut moments: Vec<f64> = SymmetricEigen::new(*inertia).eigenvalues.iter().copied().collect();
     moments.sort_by(f64::total_cmp);
-    if !(moments[0] > 0.0) {
-        return Some(format!(
-            "inertia is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
-            moments[0], moments[1], moments[2]
-        ));
+    let moments_text = format!("{:.6e}, {:.6e}, {:.6e} kg m^2", moments[0], moments[1], moments[2]);
+    match definite {
+        Definite::Positive if !(moments[0] > 0.0) => {
+            return Some(format!("inertia is not positive definite (principal moments {moments_text})"));
+        }
+        // Rounding leaves a zero moment a little either side of 0.
+        Definite::Semi if !(moments[0] >= -1e-12 * scale) => {
+            return Some(format!("inertia is not positive semi-definite (principal moments {moments_text})"));
+        }
+        _ => {}
     }
-    // Equality is a physical limit (a flat plate), kept within rounding.
-    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9) {
+    // Equality is a physical limit (a flat plate, a rod), kept within rounding.
+    let slack = if definite == Definite::Semi { 1e-12 * scale } else { 0.0 };
+    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9) - slack {
         return Some(format!(
             "inertia fails the triangle inequality (principal moments {:.6e} + {:.6e} < {:.6e} kg m^2)",
             moments[0], moments[1], moments[2]

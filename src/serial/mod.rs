@@ -7,7 +7,7 @@
 //! validated description (names, joints, merged bodies) with its
 //! random-variable [parameter table](params), and [`SerialRobot<N>`], the
 //! dynamics for exactly N joints on nalgebra's fixed-size types. [`Robot`]
-//! dispatches a runtime joint count 1..=7 to the matching `SerialRobot<N>`
+//! dispatches a runtime joint count 1..=12 to the matching `SerialRobot<N>`
 //! for callers that hold a robot of unknown size (the command line, tests).
 
 mod angle;
@@ -17,7 +17,9 @@ pub mod params;
 mod robot;
 pub mod spatial;
 
-pub use chain::{Body, Chain, Joint, JointKind, MAX_JOINTS, Placement, unphysical_inertia};
+pub use chain::{
+    Body, Chain, Joint, JointKind, LockedJoint, MAX_JOINTS, Placement, unphysical_inertia, unphysical_link_inertia,
+};
 pub use params::{Dispersions, Param, ParamKind, Unphysical};
 pub use robot::{DEFAULT_GRAVITY, Dynamics, SerialRobot};
 
@@ -37,10 +39,13 @@ pub enum SerialError {
     Joint { joint: String, reason: String },
     #[error("link '{link}': {reason}")]
     Link { link: String, reason: String },
+    /// A chosen position of a joint off the chain (`mechanism.locked`).
+    #[error("locked joint '{joint}': {reason}")]
+    Locked { joint: String, reason: String },
     #[error(
         "the chain from '{base}' to '{tip}' has {count} actuated joints; at most {max} are supported \
          (the engine compiles fixed-size dynamics for each joint count 1..={max}, and the random-matrix \
-         germs are n x n Wishart matrices)",
+         germs are n x n Wishart matrices): shorten the chain with base_link or with tip_link",
         max = MAX_JOINTS
     )]
     TooManyJoints { count: usize, base: String, tip: String },
@@ -74,6 +79,11 @@ pub enum Robot {
     J5(Box<SerialRobot<5>>),
     J6(Box<SerialRobot<6>>),
     J7(Box<SerialRobot<7>>),
+    J8(Box<SerialRobot<8>>),
+    J9(Box<SerialRobot<9>>),
+    J10(Box<SerialRobot<10>>),
+    J11(Box<SerialRobot<11>>),
+    J12(Box<SerialRobot<12>>),
 }
 
 /// Runs `$body` with `$r` bound to the fixed-size robot and `N` its joint count.
@@ -108,6 +118,26 @@ macro_rules! with_robot {
                 const $n: usize = 7;
                 $body
             }
+            Robot::J8($r) => {
+                const $n: usize = 8;
+                $body
+            }
+            Robot::J9($r) => {
+                const $n: usize = 9;
+                $body
+            }
+            Robot::J10($r) => {
+                const $n: usize = 10;
+                $body
+            }
+            Robot::J11($r) => {
+                const $n: usize = 11;
+                $body
+            }
+            Robot::J12($r) => {
+                const $n: usize = 12;
+                $body
+            }
         }
     };
 }
@@ -135,6 +165,11 @@ impl Robot {
             5 => SerialRobot::new(chain, gravity).map(|r| Robot::J5(Box::new(r))),
             6 => SerialRobot::new(chain, gravity).map(|r| Robot::J6(Box::new(r))),
             7 => SerialRobot::new(chain, gravity).map(|r| Robot::J7(Box::new(r))),
+            8 => SerialRobot::new(chain, gravity).map(|r| Robot::J8(Box::new(r))),
+            9 => SerialRobot::new(chain, gravity).map(|r| Robot::J9(Box::new(r))),
+            10 => SerialRobot::new(chain, gravity).map(|r| Robot::J10(Box::new(r))),
+            11 => SerialRobot::new(chain, gravity).map(|r| Robot::J11(Box::new(r))),
+            12 => SerialRobot::new(chain, gravity).map(|r| Robot::J12(Box::new(r))),
             _ => None,
         };
         robot.ok_or_else(|| SerialError::TooManyJoints {

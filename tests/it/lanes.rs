@@ -331,6 +331,8 @@ fn panda() -> Box<rmuq::mechanism::Serial<7>> {
         tip_link: None,
         gravity: nalgebra::Vector3::new(0.0, 0.0, -9.81),
         gear: None,
+        damping: None,
+        locked: Default::default(),
         dispersions: Default::default(),
     };
     match rmuq::mechanism::Urdf::new(spec).expect("the example robot is valid") {

@@ -575,7 +575,7 @@ fn non_positive_mass_is_refused_by_name() {
     );
     assert_eq!(refusal(&zero), "link 'link1': mass is 0 kg; a moving body needs a mass > 0");
     let negative = planar_with("<mass value=\"1\"/>", "<mass value=\"-2\"/>");
-    assert_eq!(refusal(&negative), "link 'link1': mass -2 kg must be finite and > 0");
+    assert_eq!(refusal(&negative), "link 'link1': mass -2 kg must be finite and >= 0");
     let inertia_only = planar_with("<mass value=\"1\"/>", "<mass value=\"0\"/>");
     assert_eq!(refusal(&inertia_only), "link 'link1': has an inertia but mass 0 kg");
 }
@@ -590,7 +590,14 @@ fn unphysical_inertia_is_refused_by_name() {
     assert!(e.starts_with("link 'link1': inertia fails the triangle inequality"), "{e}");
     let indefinite = planar_with("ixx=\"1e-4\"", "ixx=\"-1e-4\"");
     let e = refusal(&indefinite);
-    assert!(e.starts_with("link 'link1': inertia is not positive definite"), "{e}");
+    assert!(e.starts_with("link 'link1': inertia is not positive semi-definite"), "{e}");
+    // A link may be a point mass; the body a joint moves may not.
+    let point = planar_with(
+        "ixx=\"1e-4\" ixy=\"0\" ixz=\"0\" iyy=\"0.020833333333333332\" iyz=\"0\" izz=\"0.020833333333333332\"",
+        "ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"",
+    );
+    let e = refusal(&point);
+    assert!(e.starts_with("link 'link1': as a moving body: inertia is not positive definite"), "{e}");
 }
 
 #[test]
@@ -658,29 +665,39 @@ fn a_front_end_names_the_link_choices_its_own_way() {
     );
     let two_roots = planar_with("<link name=\"base\"/>", "<link name=\"base\"/><link name=\"stand\"/>");
     assert_eq!(flags(&two_roots, None), "the file has several root links (base, stand): choose one with --base-link");
-    let moving_branch = planar_with(
-        "<link name=\"tool\"/>",
-        "<link name=\"tool\"/>\n  <joint name=\"flap\" type=\"continuous\"><parent link=\"link1\"/><child link=\"lid\"/><axis xyz=\"0 0 1\"/></joint><link name=\"lid\"/>",
+    // A moving branch is locked; a mimic joint on the chain is refused, naming the flag.
+    let mimic = planar_with(
+        "<joint name=\"elbow\" type=\"continuous\">",
+        "<joint name=\"elbow\" type=\"continuous\"><mimic joint=\"shoulder\"/>",
     );
-    let e = flags(&moving_branch, Some("tool"));
-    assert!(e.contains("(choose --tip-link, or make the joint fixed)"), "{e}");
+    let e = flags(&mimic, Some("tool"));
+    assert!(e.contains("mimics 'shoulder' but moves on the chain") && e.contains("with --tip-link"), "{e}");
+    let e = flags(&robot_text(&long_chain(13)), None);
+    assert!(e.ends_with("shorten the chain with --base-link or with --tip-link"), "{e}");
 }
 
-#[test]
-fn more_than_seven_joints_are_refused_with_the_reason() {
+/// A chain of `joints` revolute joints, one small body on each.
+fn long_chain(joints: usize) -> Vec<String> {
     let mut parts = Vec::new();
     let mut parent = "base".to_string();
-    for i in 0..8 {
+    for i in 0..joints {
         let child = format!("l{i}");
         parts.push(joint(&format!("j{i}"), "revolute", &parent, &child, [0.0, 0.0, 0.1], Z, [0.0, 0.0, 1.0]));
         parts.push(link(&child, 1.0, [0.0, 0.0, 0.05], [0.01, 0.0, 0.0, 0.01, 0.0, 0.01], Z));
         parent = child;
     }
-    let e = refusal(&robot_text(&parts));
+    parts
+}
+
+#[test]
+fn more_than_twelve_joints_are_refused_with_the_reason() {
+    assert_eq!(chain(&robot_text(&long_chain(12))).dof(), 12);
+    let e = refusal(&robot_text(&long_chain(13)));
     assert_eq!(
         e,
-        "the chain from 'base' to 'l7' has 8 actuated joints; at most 7 are supported (the engine compiles fixed-size \
-         dynamics for each joint count 1..=7, and the random-matrix germs are n x n Wishart matrices)"
+        "the chain from 'base' to 'l12' has 13 actuated joints; at most 12 are supported (the engine compiles \
+         fixed-size dynamics for each joint count 1..=12, and the random-matrix germs are n x n Wishart matrices): \
+         shorten the chain with base_link or with tip_link"
     );
 }
 

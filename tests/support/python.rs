@@ -204,8 +204,18 @@ fn install_package() -> Result<Python, String> {
     // the core again.
     let mut path = vec![venv.join("bin")];
     path.extend(std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default());
+    let mut build = pip();
+    // What cargo tells this test process about its own package (its
+    // manifest directory above all) must not reach the build's cargo: build
+    // scripts that track such a variable (ring's does) would run again, and
+    // with them everything above them, here and in the next `cargo test`.
+    for (name, _) in std::env::vars_os() {
+        if name.to_str().is_some_and(is_cargo_test_variable) {
+            build.env_remove(name);
+        }
+    }
     step(
-        pip()
+        build
             .args(["--no-build-isolation", "--no-deps", "--force-reinstall"])
             .arg(workspace_root().join("python"))
             .env("PATH", std::env::join_paths(path).map_err(|e| e.to_string())?)
@@ -214,6 +224,23 @@ fn install_package() -> Result<Python, String> {
         "building and installing the rmuq package (pip install ./python)",
     )?;
     Ok(Python { exe, path: Vec::new() })
+}
+
+/// The variables cargo sets for the test binaries it runs (the cargo
+/// book's "Environment variables Cargo sets for crates"), as opposed to
+/// the caller's own settings (`CARGO_HOME`, `CARGO_INCREMENTAL`, ...).
+fn is_cargo_test_variable(name: &str) -> bool {
+    const SET_FOR_CRATES: [&str; 8] = [
+        "CARGO_MANIFEST_DIR",
+        "CARGO_MANIFEST_PATH",
+        "CARGO_MANIFEST_LINKS",
+        "CARGO_CRATE_NAME",
+        "CARGO_BIN_NAME",
+        "CARGO_PRIMARY_PACKAGE",
+        "CARGO_TARGET_TMPDIR",
+        "CARGO_RUSTC_CURRENT_DIR",
+    ];
+    SET_FOR_CRATES.contains(&name) || name.starts_with("CARGO_PKG_") || name.starts_with("CARGO_BIN_EXE_")
 }
 
 fn step(command: &mut Command, what: &str) -> Result<(), String> {

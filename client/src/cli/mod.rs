@@ -200,6 +200,14 @@ pub struct ModelArgs {
     /// Gravity in the base frame (m/s^2).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_name = "X,Y,Z", default_value = "0,0,-9.81")]
     pub gravity: Vec<f64>,
+    /// Viscous damping per joint (N m s/rad or N s/m), comma-separated, in
+    /// place of the file's (a study's `mechanism.damping`).
+    #[arg(long, value_delimiter = ',', value_name = "D1,D2,...")]
+    pub damping: Option<Vec<f64>>,
+    /// The position (rad or m) of a joint off the chain, as JOINT=VALUE; may
+    /// be repeated (a study's `mechanism.locked`). Default: 0 within its limits.
+    #[arg(long = "locked", value_name = "JOINT=VALUE", allow_hyphen_values = true)]
+    pub locked: Vec<String>,
 }
 
 /// Parses the process arguments, runs the command and returns the exit code.

@@ -120,3 +120,55 @@ fn model_refuses_bad_robots_with_one_clear_line() {
     let e = refused(dir.path(), &arm, &["--gravity", "0,-9.81"], 2);
     assert!(e.contains("--gravity: takes three finite values"), "{e}");
 }
+
+/// A 7-joint arm with a point-mass force sensor, a hand and two prismatic
+/// fingers (one the other's mimic) below its flange, as vendors ship them.
+const GRIPPER_ARM: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/it/robots/gripper_arm7.urdf");
+
+#[test]
+fn model_shows_the_locked_fingers_the_merged_bodies_and_the_files_joint_data() {
+    let flange = json(&run(&["model", GRIPPER_ARM, "--tip-link", "flange"]));
+    let tcp = json(&run(&["model", GRIPPER_ARM, "--tip-link", "tcp"]));
+    // The hand and its fingers count whichever tip is chosen.
+    assert_eq!(flange["M"], tcp["M"]);
+    assert_eq!(flange["g"], tcp["g"]);
+    assert_ne!(flange["tip_position"], tcp["tip_position"]);
+    let locked = tcp["locked"].as_array().unwrap();
+    let names: Vec<&str> = locked.iter().map(|j| j["joint"].as_str().unwrap()).collect();
+    assert_eq!(names, ["finger_joint1", "finger_joint2"]);
+    assert_eq!(locked[1]["mimics"], "finger_joint1");
+    assert!(locked.iter().all(|j| j["position"] == 0.0 && j["merged_into"] == "link7"), "{locked:?}");
+    let last = &tcp["bodies"].as_array().unwrap()[6];
+    assert_eq!(last["link"], "link7");
+    for link in ["ft_sensor", "hand", "finger_left", "finger_right", "tcp"] {
+        assert!(last["merges"].as_array().unwrap().iter().any(|l| l == link), "{link} in {last}");
+    }
+    // The file's masses, added up by hand: the base does not move.
+    let moving = 3.2 + 3.1 + 2.6 + 2.5 + 1.9 + 1.4 + 0.55 + 0.3 + 0.73 + 0.015 + 0.015;
+    assert!((tcp["moving_mass"].as_f64().unwrap() - moving).abs() < 1e-12, "{}", tcp["moving_mass"]);
+    assert_eq!(tcp["damping"], serde_json::json!([0.5, 0.5, 0.4, 0.4, 0.2, 0.2, 0.1]));
+    assert_eq!(tcp["effort_limits"], serde_json::json!([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]));
+    assert!(tcp["friction"].as_str().unwrap().starts_with("ignored"), "{}", tcp["friction"]);
+}
+
+#[test]
+fn model_takes_locked_positions_and_damping_and_refuses_them_by_flag() {
+    let open = json(&run(&["model", GRIPPER_ARM, "--tip-link", "tcp", "--locked", "finger_joint1=0.03"]));
+    let locked = open["locked"].as_array().unwrap();
+    assert_eq!((locked[0]["position"].as_f64(), locked[1]["position"].as_f64()), (Some(0.03), Some(0.03)));
+    let closed = json(&run(&["model", GRIPPER_ARM, "--tip-link", "tcp"]));
+    assert_ne!(open["M"], closed["M"], "the fingers' place moves the hand's inertia");
+    let damped = json(&run(&["model", GRIPPER_ARM, "--tip-link", "tcp", "--damping", "1,1,1,1,1,1,2"]));
+    assert_eq!(damped["damping"], serde_json::json!([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2.0]));
+
+    let dir = tempfile::tempdir().unwrap();
+    let arm = std::fs::read_to_string(GRIPPER_ARM).unwrap();
+    let e = refused(dir.path(), &arm, &["--tip-link", "tcp", "--locked", "finger_joint1=0.05"], 2);
+    assert!(e.contains("--locked finger_joint1: must be within the joint's limits [0, 0.04] (got 0.05)"), "{e}");
+    let e = refused(dir.path(), &arm, &["--tip-link", "tcp", "--locked", "finger_joint2=0.01"], 2);
+    assert!(e.contains("--locked finger_joint2: mimics 'finger_joint1'"), "{e}");
+    let e = refused(dir.path(), &arm, &["--tip-link", "tcp", "--locked", "finger_joint1"], 2);
+    assert!(e.contains("--locked: takes JOINT=VALUE"), "{e}");
+    let e = refused(dir.path(), &arm, &["--tip-link", "tcp", "--damping", "1,2"], 2);
+    assert!(e.contains("--damping: has 2 values; the chain has 7 joints"), "{e}");
+}
