@@ -171,20 +171,16 @@ impl<'de> Deserialize<'de> for TorqueLimit {
                 Ok(TorqueLimit::Named(name.into()))
             }
             fn visit_f64<E: de::Error>(self, x: f64) -> Result<TorqueLimit, E> {
-                Ok(TorqueLimit::Values(Numbers::Scalar(x)))
+                NumbersVisitor.visit_f64(x).map(TorqueLimit::Values)
             }
             fn visit_i64<E: de::Error>(self, x: i64) -> Result<TorqueLimit, E> {
-                Ok(TorqueLimit::Values(Numbers::Scalar(x as f64)))
+                NumbersVisitor.visit_i64(x).map(TorqueLimit::Values)
             }
             fn visit_u64<E: de::Error>(self, x: u64) -> Result<TorqueLimit, E> {
-                Ok(TorqueLimit::Values(Numbers::Scalar(x as f64)))
+                NumbersVisitor.visit_u64(x).map(TorqueLimit::Values)
             }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<TorqueLimit, A::Error> {
-                let mut v = Vec::new();
-                while let Some(x) = seq.next_element::<Number>()? {
-                    v.push(x.0);
-                }
-                Ok(TorqueLimit::Values(Numbers::List(v)))
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<TorqueLimit, A::Error> {
+                NumbersVisitor.visit_seq(seq).map(TorqueLimit::Values)
             }
         }
         d.deserialize_any(V)
@@ -348,30 +344,34 @@ impl Serialize for Numbers {
 
 impl<'de> Deserialize<'de> for Numbers {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = Numbers;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a number or an array of numbers")
-            }
-            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Numbers, E> {
-                Ok(Numbers::Scalar(x))
-            }
-            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Numbers, E> {
-                Ok(Numbers::Scalar(x as f64))
-            }
-            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Numbers, E> {
-                Ok(Numbers::Scalar(x as f64))
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Numbers, A::Error> {
-                let mut v = Vec::new();
-                while let Some(x) = seq.next_element::<Number>()? {
-                    v.push(x.0);
-                }
-                Ok(Numbers::List(v))
-            }
+        d.deserialize_any(NumbersVisitor)
+    }
+}
+
+/// What a [`Numbers`] is read from: a number (a TOML integer too) or an
+/// array of them; [`TorqueLimit`] reads its numbers with it.
+struct NumbersVisitor;
+
+impl<'de> Visitor<'de> for NumbersVisitor {
+    type Value = Numbers;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("a number or an array of numbers")
+    }
+    fn visit_f64<E: de::Error>(self, x: f64) -> Result<Numbers, E> {
+        Ok(Numbers::Scalar(x))
+    }
+    fn visit_i64<E: de::Error>(self, x: i64) -> Result<Numbers, E> {
+        Ok(Numbers::Scalar(x as f64))
+    }
+    fn visit_u64<E: de::Error>(self, x: u64) -> Result<Numbers, E> {
+        Ok(Numbers::Scalar(x as f64))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Numbers, A::Error> {
+        let mut v = Vec::new();
+        while let Some(x) = seq.next_element::<Number>()? {
+            v.push(x.0);
         }
-        d.deserialize_any(V)
+        Ok(Numbers::List(v))
     }
 }
 

@@ -70,7 +70,10 @@ fn failed_by_the_injected_panic(watched: &Watched) {
     assert_eq!(reason_of(&from_rpc(error)).as_deref(), Some(reason::ENGINE_FAILED), "{error:?}");
     assert!(error.message.starts_with("the engine failed: "), "{}", error.message);
     assert!(error.message.contains(Fault::MESSAGE), "{}", error.message);
-    assert_eq!(watched.states.last(), Some(&State::Failed), "{:?}", watched.states);
+    // A watch that begins after the study failed learns its state from the snapshot alone.
+    let snapshot = watched.snapshot.as_ref().and_then(|s| State::try_from(s.state).ok());
+    let last = watched.states.last().copied().or(snapshot);
+    assert_eq!(last, Some(State::Failed), "{:?} after {snapshot:?}", watched.states);
 }
 
 /// `rmuq-server` on `db` with the engine's panic injected at step 3.
