@@ -718,7 +718,8 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
         Some(given) => {
             let damping = ck.vector("mechanism.damping", given, chain.dof());
             for (i, d) in damping.iter().flatten().enumerate() {
-                if !(*d >= 0.0) || !d.is_finite() {
+                // `vector` has refused what is not finite.
+                if !(*d >= 0.0) {
                     ck.refuse(
                         format!("mechanism.damping[{i}]"),
                         format!("must be a finite number >= 0 (N m s/rad or N s/m; got {d})"),

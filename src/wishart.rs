@@ -250,25 +250,12 @@ impl<const N: usize, T: Real> GermFactor<N, T> {
     /// `A v = s T (Tᵀ v)`.
     #[inline(always)]
     pub fn apply(&self, v: &[T; N]) -> [T; N] {
-        let t = &self.t;
-        let mut w = [T::zero(); N];
-        for k in 0..N {
-            for i in k..N {
-                w[k] += t[i][k] * v[i];
-            }
-        }
-        std::array::from_fn(|i| {
-            let mut x = T::zero();
-            for k in 0..=i {
-                x += t[i][k] * w[k];
-            }
-            x * self.scale
-        })
+        self.apply_to_upper(v, N - 1)
     }
 
-    /// [`Self::apply`] of a `v` that is zero below row `j` (a column of an
-    /// upper triangular matrix): the same sums in the same order, without
-    /// their terms that are products with those zeros.
+    /// `A v` for a `v` that is zero below row `j` (a column of an upper
+    /// triangular matrix; `j = N - 1` for any `v`): the sums of `T (Tᵀ v)`
+    /// in index order, without their terms that are products with those zeros.
     #[inline(always)]
     pub fn apply_to_upper(&self, v: &[T; N], j: usize) -> [T; N] {
         let t = &self.t;

@@ -89,8 +89,7 @@ pub(super) fn closed_loop<const N: usize>(
     let (mut z_next, mut zd_next) = (z, zd);
     let (zdd, solved) = match law.integrator {
         Integrator::SemiImplicitEuler => {
-            let tau = input.torques(&law.demand(plants, &error, &error_rate, &zd));
-            let tau = law.saturated(tau).0;
+            let tau = law.saturated(input.torques(&law.demand(plants, &error, &error_rate, &zd)));
             (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all())
         }
         Integrator::LinearImplicitEuler => {
@@ -99,9 +98,9 @@ pub(super) fn closed_loop<const N: usize>(
             let ahead: [Lanes; N] = std::array::from_fn(|i| error[i] - zd[i] * dt);
             let tau = input.torques(&law.demand(plants, &ahead, &error_rate, &zd));
             // A saturated torque no longer depends on the step's end: its gains leave the system.
-            let (tau, active) = law.saturated(tau);
+            let active = law.unsaturated(&tau);
             let system = implicit_system(&plant, input, law.gain_matrix(plants), active.as_ref(), law, dt);
-            Lu::of(&system).solve_rows(&plant.force(&tau, &zd))
+            Lu::of(&system).solve_rows(&plant.force(&law.saturated(tau), &zd))
         }
     };
     semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
@@ -129,15 +128,19 @@ impl<const N: usize> Law<'_, N> {
         }
     }
 
-    /// The torques `tau` within the task's limits, with a lane's 1 where a
-    /// torque is below its limit and 0 where it is held at it (`None`:
-    /// no limits, every torque as the law asks).
+    /// The torques `tau` within the task's limits (as the law asks, without limits).
     #[inline(always)]
-    fn saturated(&self, tau: [Lanes; N]) -> ([Lanes; N], Option<[Lanes; N]>) {
-        let Some(limit) = self.torque_limit else { return (tau, None) };
-        let clamped = std::array::from_fn(|i| Lanes(tau[i].0.map(|x| x.clamp(-limit[i], limit[i]))));
-        let active = std::array::from_fn(|i| Lanes(tau[i].0.map(|x| if x.abs() < limit[i] { 1.0 } else { 0.0 })));
-        (clamped, Some(active))
+    fn saturated(&self, tau: [Lanes; N]) -> [Lanes; N] {
+        let Some(limit) = self.torque_limit else { return tau };
+        std::array::from_fn(|i| Lanes(tau[i].0.map(|x| x.clamp(-limit[i], limit[i]))))
+    }
+
+    /// A lane's 1 where a torque of `tau` is below its limit and 0 where it
+    /// is held at it (`None`: no limits, every torque free).
+    #[inline(always)]
+    fn unsaturated(&self, tau: &[Lanes; N]) -> Option<[Lanes; N]> {
+        let limit = self.torque_limit?;
+        Some(std::array::from_fn(|i| Lanes(tau[i].0.map(|x| if x.abs() < limit[i] { 1.0 } else { 0.0 }))))
     }
 
     /// The matrix `W` through which the PD gains reach the demand: the

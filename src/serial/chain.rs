@@ -141,7 +141,9 @@ pub struct Chain {
     pub bodies: Vec<Body>,
     /// The tip link's frame in the last body's frame.
     pub tip: Placement,
-    /// The moving joints off the chain, held at their positions, in file order.
+    /// The moving joints off the chain, held at their positions, in the order
+    /// the walk meets them: what hangs from the base, then down the chain,
+    /// each branch depth first.
     pub locked: Vec<LockedJoint>,
 }
 
@@ -276,15 +278,8 @@ impl<'a> Tree<'a> {
     }
 
     fn default_tip(&self, base: &str) -> Result<&'a str, SerialError> {
-        let mut leaves = Vec::new();
-        let mut stack = vec![base];
-        while let Some(link) = stack.pop() {
-            let children = self.children(link);
-            if children.is_empty() && link != base {
-                leaves.push(link);
-            }
-            stack.extend(children.iter().map(|&j| self.joints[j].child.link.as_str()));
-        }
+        let mut leaves: Vec<&str> =
+            self.below(base).into_iter().filter(|&link| link != base && self.children(link).is_empty()).collect();
         leaves.sort_unstable();
         match leaves.as_slice() {
             [leaf] => Ok(self.links[leaf].name.as_str()),
@@ -398,7 +393,7 @@ impl<'a> Tree<'a> {
     }
 
     /// The links below `base`, the base included.
-    fn below(&self, base: &'a str) -> HashSet<&'a str> {
+    fn below<'s>(&'s self, base: &'s str) -> HashSet<&'s str> {
         let mut links = HashSet::new();
         let mut stack = vec![base];
         while let Some(link) = stack.pop() {
@@ -588,7 +583,7 @@ fn kind_of(joint: &urdf_rs::Joint) -> Result<Option<JointKind>, SerialError> {
 fn actuated_joint(joint: &urdf_rs::Joint, kind: JointKind, origin: Placement) -> Result<Joint, SerialError> {
     let err = |reason: String| SerialError::Joint { joint: joint.name.clone(), reason };
     let axis = unit_axis(joint)?;
-    let limits = if kind == JointKind::Continuous { None } else { limits_of(joint)? };
+    let limits = limits_of(joint)?;
     let (damping, friction) = joint.dynamics.as_ref().map_or((0.0, 0.0), |d| (d.damping, d.friction));
     if !(damping >= 0.0) || !damping.is_finite() {
         return Err(err(format!("damping {damping} must be finite and >= 0")));
