@@ -26,7 +26,7 @@ use crate::engine::{RunError, RunOptions, run};
 use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
 use crate::stats::{Series, Window};
 use crate::study::Study;
-use crate::summary::RunSummary;
+use crate::summary::{RunSummary, Statistic};
 
 /// One design point: values for some fields of the base study.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -164,22 +164,99 @@ pub struct Evaluation {
 /// design never costs the batch the others' results.
 pub type Outcome = Result<Evaluation, RunError>;
 
-/// The robust tracking objective of `series` in one design's summary
-/// (`None`: the design's run failed): `integral of mean e_x + weight *
-/// integral of std e_x`, and `inf` for a failed design, a series that lost
-/// a sample (docs/model.md, "Lost samples": an integral over the samples
-/// that remain would reward a design for losing the ones that went wrong)
-/// or one the design does not run. The one statement of the rule for every
-/// Rust front end.
-pub fn objective(summary: Option<&RunSummary>, series: Series, weight: f64) -> f64 {
-    let figures = summary.and_then(|s| s.series.iter().find(|s| s.series == series));
-    match figures {
-        Some(s) if s.lost == 0 => match (s.e_x_mean_integral, s.e_x_std_integral) {
-            (Some(mean), Some(std)) => mean + weight * std,
-            _ => f64::INFINITY,
-        },
-        _ => f64::INFINITY,
+/// What a design is scored by: one metric's statistic over a series, whole
+/// (its integral over t) or at the final step, plus a weight times the
+/// metric's std taken the same way. The default is the robust tracking
+/// objective `integral of mean e_x + weight * integral of std e_x`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Objective {
+    pub series: Series,
+    /// A metric the study reports (`e_x`, `track_x`, `tau_max`, ...).
+    pub metric: String,
+    pub statistic: Statistic,
+    /// `Over::Integral`: the trapezoidal integral over t; `Over::Final`: the value at the last step.
+    pub over: Over,
+    /// The weight of the metric's std, taken as `over` says.
+    pub weight: f64,
+}
+
+/// How an [`Objective`] takes a statistic over the steps of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Over {
+    Integral,
+    Final,
+}
+
+impl Over {
+    pub const ALL: [Over; 2] = [Over::Integral, Over::Final];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Over::Integral => "integral",
+            Over::Final => "final",
+        }
     }
+
+    pub fn from_name(name: &str) -> Option<Over> {
+        Self::ALL.into_iter().find(|o| o.name() == name)
+    }
+}
+
+impl Default for Objective {
+    fn default() -> Objective {
+        Objective {
+            series: Series::RandomMatrix,
+            metric: crate::stats::E_X.to_string(),
+            statistic: Statistic::Mean,
+            over: Over::Integral,
+            weight: 0.0,
+        }
+    }
+}
+
+impl Objective {
+    /// Refuses a metric that `plan`'s study does not report, or a weight
+    /// that is not a finite number, naming the field (`objective.metric`,
+    /// `objective.weight`) and what is allowed; before any design runs.
+    pub fn check(&self, plan: &Plan) -> Result<(), FieldError> {
+        if !plan.metrics.contains(&self.metric) {
+            let message =
+                format!("{:?} is not a metric this study reports; one of: {}", self.metric, plan.metrics.join(", "));
+            return Err(FieldError { field: "objective.metric".into(), message });
+        }
+        if !self.weight.is_finite() {
+            let message = format!("must be a finite number (got {})", self.weight);
+            return Err(FieldError { field: "objective.weight".into(), message });
+        }
+        Ok(())
+    }
+
+    /// The objective of one design's summary (`None`: the design's run
+    /// failed), and `inf` for a failed design, a series that lost a sample
+    /// (docs/model.md, "Lost samples": a figure over the samples that remain
+    /// would reward a design for losing the ones that went wrong), one the
+    /// design does not run, or a metric it does not report. The one
+    /// statement of the rule for every Rust front end.
+    pub fn of(&self, summary: Option<&RunSummary>) -> f64 {
+        let series = summary.and_then(|s| s.series.iter().find(|s| s.series == self.series));
+        let Some(series) = series.filter(|s| s.lost == 0) else { return f64::INFINITY };
+        let figures = series.metric(&self.metric);
+        let taken = match self.over {
+            Over::Integral => figures.and_then(|f| f.integral.as_ref()),
+            Over::Final => figures.and_then(|f| f.last.as_ref()),
+        };
+        match taken {
+            Some(s) => self.statistic.of(s) + self.weight * s.std,
+            None => f64::INFINITY,
+        }
+    }
+}
+
+/// The robust tracking objective of `series` in one design's summary:
+/// `integral of mean e_x + weight * integral of std e_x`, [`Objective::of`]
+/// with the default metric and statistic.
+pub fn objective(summary: Option<&RunSummary>, series: Series, weight: f64) -> f64 {
+    Objective { series, weight, ..Objective::default() }.of(summary)
 }
 
 /// Designs written as `(dotted field, JSON text)` pairs, as the wire and the
@@ -349,6 +426,37 @@ mod tests {
         assert_eq!(objective(Some(summaries[1]), Series::RandomMatrix, 0.0), f64::INFINITY);
         assert_eq!(objective(Some(summaries[0]), Series::Parametric, 0.0), f64::INFINITY, "a series not run");
         assert_eq!(objective(None, Series::RandomMatrix, 0.0), f64::INFINITY, "a failed design");
+    }
+
+    #[test]
+    fn an_objective_takes_any_metric_and_statistic_whole_or_final() {
+        let plans = prepare(&base(), &[Design::default()], &Limits::default()).unwrap();
+        let outcomes = evaluate(&plans, &crate::thread_pool(1), &AtomicBool::new(false), false).unwrap();
+        let summary = &outcomes[0].as_ref().unwrap().summary;
+        let rm = summary.series.iter().find(|s| s.series == Series::RandomMatrix).unwrap();
+        let e_phi = rm.metric("e_phi").unwrap();
+        let (last, integral) = (e_phi.last.unwrap(), e_phi.integral.unwrap());
+        let scored = |statistic, over, weight| {
+            let objective = Objective { metric: "e_phi".into(), statistic, over, weight, ..Objective::default() };
+            objective.check(&plans[0]).unwrap();
+            objective.of(Some(summary))
+        };
+        assert_eq!(scored(Statistic::P95, Over::Integral, 0.0), integral.p95);
+        assert_eq!(scored(Statistic::Max, Over::Final, 2.0), last.max + 2.0 * last.std);
+        assert_eq!(scored(Statistic::Mean, Over::Integral, 3.0), integral.mean + 3.0 * integral.std);
+        // The default objective is the e_x figures' of old.
+        let old = rm.e_x_mean_integral.unwrap() + 0.5 * rm.e_x_std_integral.unwrap();
+        assert_eq!(objective(Some(summary), Series::RandomMatrix, 0.5), old);
+    }
+
+    #[test]
+    fn an_objective_of_an_unknown_metric_is_refused_naming_the_field_and_the_metrics() {
+        let plan = validate(&base(), &Limits::default()).unwrap();
+        let refused = Objective { metric: "e_y".into(), ..Objective::default() }.check(&plan).unwrap_err();
+        assert_eq!(refused.field, "objective.metric");
+        assert!(refused.message.contains("\"e_y\"") && refused.message.contains(&plan.metrics.join(", ")), "{refused}");
+        let refused = Objective { weight: f64::NAN, ..Objective::default() }.check(&plan).unwrap_err();
+        assert_eq!(refused.field, "objective.weight");
     }
 
     #[test]

@@ -22,7 +22,7 @@ use rmuq::study::{
     CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, TorqueLimit,
     UncertaintySpec,
 };
-use rmuq::summary::SeriesSummary;
+use rmuq::summary::{MetricFigures, SeriesSummary};
 use rmuq::{Design, FieldError, InvalidStudy, RunSummary, Series, Study, Window};
 use tonic_types::{BadRequest, FieldViolation};
 
@@ -507,6 +507,23 @@ fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
         lost: s.lost,
         redraws: s.redraws,
         first_lost_step: s.first_lost_step,
+        metrics: s.metrics.iter().map(metric_figures_to_pb).collect(),
+    }
+}
+
+fn metric_figures_to_pb(m: &MetricFigures) -> v1::MetricFigures {
+    v1::MetricFigures {
+        name: m.name.clone(),
+        last: m.last.as_ref().map(metric_to_pb),
+        integral: m.integral.as_ref().map(metric_to_pb),
+    }
+}
+
+fn metric_figures_from_pb(m: v1::MetricFigures) -> MetricFigures {
+    MetricFigures {
+        name: m.name,
+        last: m.last.as_ref().map(metric_from_pb),
+        integral: m.integral.as_ref().map(metric_from_pb),
     }
 }
 
@@ -525,6 +542,7 @@ fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSum
         lost: s.lost,
         redraws: s.redraws,
         first_lost_step: s.first_lost_step,
+        metrics: s.metrics.into_iter().map(metric_figures_from_pb).collect(),
     })
 }
 

@@ -399,3 +399,63 @@ proptest! {
         }
     }
 }
+
+fn metric_summary() -> impl Strategy<Value = v1::MetricSummary> {
+    vec(-1e3..1e3f64, 7).prop_map(|v| v1::MetricSummary {
+        mean: v[0],
+        std: v[1],
+        min: v[2],
+        max: v[3],
+        p05: v[4],
+        p50: v[5],
+        p95: v[6],
+    })
+}
+
+fn metric_figures() -> impl Strategy<Value = v1::MetricFigures> {
+    let name = word(&["e_x", "e_phi", "e_q", "q_1", "track_x", "dev_x", "tau", "tau_max"]);
+    let figures = || proptest::option::of(metric_summary());
+    (name, figures(), figures()).prop_map(|(name, last, integral)| v1::MetricFigures { name, last, integral })
+}
+
+fn series_summary() -> impl Strategy<Value = v1::SeriesSummary> {
+    let value = || proptest::option::of(-1e3..1e3f64);
+    (
+        (1..=3i32, count(), value(), value(), value(), value()),
+        (value(), value(), value(), value(), count(), count()),
+        (proptest::option::of(count()), vec(metric_figures(), 0..5)),
+    )
+        .prop_map(|((series, samples, a, b, c, d), (e, f, g, h, lost, redraws), (first_lost_step, metrics))| {
+            v1::SeriesSummary {
+                series,
+                samples,
+                final_e_x_mean: a,
+                final_e_x_std: b,
+                final_e_phi_mean: c,
+                final_e_phi_std: d,
+                final_e_q_mean: e,
+                final_e_q_std: f,
+                e_x_mean_integral: g,
+                e_x_std_integral: h,
+                lost,
+                redraws,
+                first_lost_step,
+                metrics,
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Every figure of a series' summary, per metric too, survives the wire
+    /// both ways, and what the core writes of it is what it read.
+    #[test]
+    fn series_summaries_round_trip_with_their_metric_figures(series in vec(series_summary(), 0..4)) {
+        let pb = v1::Summary { series: series.clone(), ..v1::Summary::default() };
+        let core = rmuq::RunSummary::try_from(pb).unwrap();
+        prop_assert_eq!(&v1::Summary::from(&core).series, &series);
+        let again = rmuq::RunSummary::try_from(v1::Summary::from(&core)).unwrap();
+        prop_assert_eq!(rmuq::report::summary_json(&again), rmuq::report::summary_json(&core));
+    }
+}
