@@ -19,7 +19,8 @@
 //! - [`identity`]: who is calling (socket peer credentials, bearer
 //!   [`token`]s, the [`os_user`] database), with the per-owner [`rate`] limit;
 //! - [`transport`]: the Unix socket and TCP listeners and their limits;
-//! - [`metrics`]: the Prometheus endpoint;
+//! - [`metrics`]: the Prometheus endpoint, and [`throughput`], the measured
+//!   rate a submission's expected run time is told from;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -47,6 +48,7 @@ pub mod shutdown;
 pub mod status;
 pub mod store;
 pub mod telemetry;
+pub mod throughput;
 pub mod token;
 pub mod transport;
 pub mod watch;
@@ -88,6 +90,8 @@ pub struct Shared {
     /// claimed from it with leases.
     pub cluster: Option<lease::Cluster>,
     pub metrics: Arc<metrics::Metrics>,
+    /// Sample-steps per second of the runs that succeeded last.
+    pub throughput: Arc<throughput::Throughput>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -196,7 +200,9 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         stopping: AtomicBool::new(false),
         cluster: store.claims().map(|_| lease::Cluster::new(config.server_name.clone(), config.lease)),
         metrics: Arc::new(metrics::Metrics::default()),
+        throughput: Arc::new(throughput::Throughput::measured(store.as_ref()).await?),
     });
+    let throughput = shared.throughput.clone();
     let metrics_listener = match config.metrics {
         Some(addr) => {
             let failed = |source| StartError::Metrics { addr, source };
@@ -231,6 +237,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
             config.transport.request_burst_per_owner,
         )),
         concurrency: GlobalConcurrencyLimitLayer::new(config.transport.max_concurrent_requests),
+        throughput,
         stopped: stopped.clone(),
         health_service,
     };
@@ -293,6 +300,7 @@ struct Listener<'a, H> {
     watchers: Arc<Semaphore>,
     rate: Arc<RateLimit>,
     concurrency: GlobalConcurrencyLimitLayer,
+    throughput: Arc<throughput::Throughput>,
     stopped: signal::Receiver<bool>,
     health_service: tonic_health::pb::health_server::HealthServer<H>,
 }
@@ -320,6 +328,7 @@ impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
             },
             access: self.access.clone(),
             rate: self.rate.clone(),
+            throughput: self.throughput.clone(),
         };
         let reflection = || {
             tonic_reflection::server::Builder::configure()

@@ -429,6 +429,17 @@ impl Queue {
         }
         let work = self.shared.limits.max_queued_sample_steps_per_owner;
         let sample_steps = new.sample_steps;
+        if sample_steps > work {
+            // Waiting would not help: say what to change instead.
+            return Err(error::status(
+                Code::ResourceExhausted,
+                reason::OWNER_LIMIT,
+                format!(
+                    "this study is {sample_steps} sample-steps (samples × reported steps), more than \
+                     max_queued_sample_steps_per_owner = {work} lets one owner queue; use fewer samples or steps"
+                ),
+            ));
+        }
         if queued.saturating_add(sample_steps) > work {
             return Err(error::status(
                 Code::ResourceExhausted,

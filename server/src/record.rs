@@ -57,14 +57,20 @@ pub fn parse_name(name: &str) -> Option<StudyId> {
     id.parse().ok().filter(|id| *id > 0)
 }
 
-/// Samples × reported steps of a stored study: what the per-owner work
-/// limit counts. A spec that does not decode counts its steps once.
+/// The work of a study of `samples` samples and `total_steps` reported
+/// steps, in sample-steps: what the per-owner work limit counts, what a
+/// submission is told, and the unit of the server's measured rate.
+pub fn work(samples: u64, total_steps: u64) -> u64 {
+    samples.max(1).saturating_mul(total_steps)
+}
+
+/// The [`work`] of a stored study. A spec that does not decode counts its steps once.
 pub fn sample_steps(row: &StudyRow) -> u64 {
     let samples = v1::Study::decode(row.spec.as_slice())
         .ok()
         .and_then(|spec| rmuq::Study::from(spec).samples)
         .unwrap_or(rmuq::plan::defaults::SAMPLES);
-    samples.max(1).saturating_mul(row.total_steps)
+    work(samples, row.total_steps)
 }
 
 /// The API view of a stored study. Blobs that do not decode (they were
@@ -87,6 +93,9 @@ pub fn record(row: &StudyRow) -> v1::StudyRecord {
         attempts: row.attempts,
         error: row.error.as_deref().and_then(|e| RpcStatus::decode(e).ok()),
         summary: row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()),
+        sample_steps: sample_steps(row),
+        // Told by the calls that queue a study (crate::service), which know the server's rate.
+        estimated_seconds: None,
     }
 }
 

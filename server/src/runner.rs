@@ -184,7 +184,10 @@ async fn follow(
             FromEngine::Done(done) => *done,
         };
         match done {
-            Ok(Ok(summary)) => return succeed(run, fence, &summary).await,
+            Ok(Ok(summary)) => {
+                run.shared.throughput.record(record::sample_steps(row), summary.wall_seconds);
+                return succeed(run, fence, &summary).await;
+            }
             Ok(Err(RunError::Cancelled(step))) if run.shared.stopping.load(Ordering::Relaxed) => {
                 store.requeue(run.id, fence).await?;
                 info!(step, "stopped for shutdown; it reruns at the next start");
@@ -330,6 +333,7 @@ mod tests {
             stopping: AtomicBool::new(false),
             cluster: None,
             metrics: Default::default(),
+            throughput: Default::default(),
         };
         let run = Run {
             id: row.id,

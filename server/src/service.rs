@@ -29,6 +29,7 @@ use crate::rate::RateLimit;
 use crate::record::{self, now, record};
 use crate::status::{not_found, store_failed};
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
+use crate::throughput::Throughput;
 use crate::watch::{self, Watcher};
 
 /// Longest accepted `request_id` and owner filter.
@@ -47,6 +48,8 @@ pub struct StudiesService {
     pub access: Arc<Access>,
     /// Shared by every listener, so that an owner has one bucket.
     pub rate: Arc<RateLimit>,
+    /// The server's measured rate, for the expected run time of a study just queued.
+    pub throughput: Arc<Throughput>,
 }
 
 impl StudiesService {
@@ -83,8 +86,22 @@ impl StudiesService {
             return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
         }
         let total_steps = plan.total_steps();
-        let sample_steps = (plan.samples as u64).max(1).saturating_mul(total_steps);
+        let sample_steps = record::work(plan.samples as u64, total_steps);
         Ok(NewStudy { owner, priority, request_id, spec, total_steps, sample_steps, create_time: now() })
+    }
+
+    /// The record of a study just queued, with the time its run is expected
+    /// to take at the server's measured rate (none before one was measured).
+    fn queued(&self, row: &StudyRow) -> v1::StudyRecord {
+        let mut queued = record(row);
+        queued.estimated_seconds = self.throughput.estimate(queued.sample_steps);
+        info!(
+            study = row.id,
+            sample_steps = queued.sample_steps,
+            estimated_seconds = queued.estimated_seconds,
+            "the work of a study queued"
+        );
+        queued
     }
 
     /// Checks what a create request may ask for whatever its study: the
@@ -206,7 +223,7 @@ impl rmuq_proto::Studies for StudiesService {
         })?;
         let new = self.new_study(owner, request.priority, request.request_id, &study, &plan)?;
         let row = self.queue.create(new).await?;
-        Ok(Response::new(record(&row)))
+        Ok(Response::new(self.queued(&row)))
     }
 
     async fn create_evaluation(
@@ -253,7 +270,7 @@ impl rmuq_proto::Studies for StudiesService {
         }
         let rows = self.queue.create_batch(batch).await?;
         info!(owner = %owner, designs = rows.len(), "queued an evaluation");
-        Ok(Response::new(v1::CreateEvaluationResponse { studies: rows.iter().map(record).collect() }))
+        Ok(Response::new(v1::CreateEvaluationResponse { studies: rows.iter().map(|r| self.queued(r)).collect() }))
     }
 
     async fn get_study(&self, request: Request<v1::GetStudyRequest>) -> Result<Response<v1::StudyRecord>, Status> {

@@ -10,6 +10,12 @@
 //! core's rule (src/design.rs) sets whole fields, so a half-given vector
 //! could not be expressed.
 //!
+//! The objective column is the core's [`rmuq::design::Objective`]: a metric
+//! (`--metric`, any the study reports), a statistic of it (`--statistic`),
+//! integrated over t or taken at the last step (`--final`), plus `--weight`
+//! times its std taken alike. A metric the study does not report is refused
+//! before anything runs, with the metrics it does report.
+//!
 //! A design that fails (the engine's error) or whose series lose samples is
 //! a row like the others, with an `inf` objective, and the rest of the batch
 //! runs to its end: an optimiser learns that this design is bad, not that
@@ -20,6 +26,8 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
+use rmuq::design::{Objective, Over};
+use rmuq::summary::Statistic;
 use rmuq::{Design, Limits, Plan, RunSummary, Series};
 
 use super::connect::connect_or_embed;
@@ -40,6 +48,7 @@ pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
     // series, for the rows of a design that fails.
     let limits = if args.local { Limits::default() } else { Limits::UNLIMITED };
     let plans = rmuq::design::prepare(&study, &designs, &limits).map_err(|e| Error::invalid_study(&origin, &e))?;
+    let objective = objective(args, &plans)?;
     let outcomes: Vec<Outcome> = if args.local {
         let pool = rmuq::thread_pool(args.threads);
         let batch = rmuq::evaluate(&plans, &pool, &AtomicBool::new(false), false).map_err(crate::local::run_error)?;
@@ -54,7 +63,7 @@ pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
             Ok::<_, Error>(results?.into_iter().map(|r| r.map(|r| r.summary).map_err(|e| e.to_string())).collect())
         })?
     };
-    let table = figures_csv(&plans, &outcomes, args.weight);
+    let table = figures_csv(&plans, &outcomes, &objective);
     print!("{table}");
     if let Some(dir) = &args.out {
         write_out(dir, &table, &outcomes)?;
@@ -63,20 +72,56 @@ pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
     failures(&outcomes)
 }
 
-/// The columns of the table, in order.
-const HEADER: &str = "design,series,e_x_mean_integral,e_x_std_integral,final_e_x_mean,final_e_x_std,\
-                      final_e_phi_mean,final_e_phi_std,lost,first_lost_step,objective,error";
+/// The objective the flags name (its series set per row), checked against
+/// every design's study before anything runs.
+fn objective(args: &EvaluateArgs, plans: &[Plan]) -> Result<Objective> {
+    let objective = Objective {
+        metric: args.metric.clone(),
+        statistic: Statistic::from_name(&args.statistic).expect("clap admits only the statistics' names"),
+        over: if args.at_final { Over::Final } else { Over::Integral },
+        weight: args.weight,
+        ..Objective::default()
+    };
+    for (k, plan) in plans.iter().enumerate() {
+        objective.check(plan).map_err(|e| {
+            let flag = e.field.strip_prefix("objective.").unwrap_or(&e.field);
+            Error::Invalid(format!("--{flag}: design {k}: {}", e.message))
+        })?;
+    }
+    Ok(objective)
+}
+
+/// The columns of the table, in order; `{second}` is the mechanism's
+/// second error metric, `e_phi` for the built-ins and `e_q` for a URDF robot.
+fn header(second: &str) -> String {
+    format!(
+        "design,series,e_x_mean_integral,e_x_std_integral,final_e_x_mean,final_e_x_std,\
+         final_{second}_mean,final_{second}_std,lost,first_lost_step,objective,error"
+    )
+}
+
+/// The second error metric of the table: `e_q` where the designs report it
+/// and no `e_phi`, else `e_phi` (so the built-ins' table keeps its columns).
+fn second_metric(plans: &[Plan]) -> &'static str {
+    let reports = |name: &str| plans.first().is_some_and(|p| p.metrics.iter().any(|m| m == name));
+    if reports(rmuq::stats::E_Q) && !reports(rmuq::stats::E_PHI) { rmuq::stats::E_Q } else { rmuq::stats::E_PHI }
+}
 
 /// One row per design and series: the figures an objective is made of,
 /// the objective, and a failed design's error (its figures empty).
-fn figures_csv(plans: &[Plan], outcomes: &[Outcome], weight: f64) -> String {
-    let mut out = format!("{HEADER}\n");
+fn figures_csv(plans: &[Plan], outcomes: &[Outcome], objective: &Objective) -> String {
+    let second = second_metric(plans);
+    let mut out = format!("{}\n", header(second));
     let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
     for (k, (plan, outcome)) in plans.iter().zip(outcomes).enumerate() {
-        let objective = |series| rmuq::design::objective(outcome.as_ref().ok(), series, weight);
+        let objective = |series| Objective { series, ..objective.clone() }.of(outcome.as_ref().ok());
         match outcome {
             Ok(summary) => {
                 for s in &summary.series {
+                    let (mean, std) = match second {
+                        rmuq::stats::E_Q => (s.final_e_q_mean, s.final_e_q_std),
+                        _ => (s.final_e_phi_mean, s.final_e_phi_std),
+                    };
                     out.push_str(&format!(
                         "{k},{},{},{},{},{},{},{},{},{},{},\n",
                         s.series.name(),
@@ -84,8 +129,8 @@ fn figures_csv(plans: &[Plan], outcomes: &[Outcome], weight: f64) -> String {
                         opt(s.e_x_std_integral),
                         opt(s.final_e_x_mean),
                         opt(s.final_e_x_std),
-                        opt(s.final_e_phi_mean),
-                        opt(s.final_e_phi_std),
+                        opt(mean),
+                        opt(std),
                         s.lost,
                         s.first_lost_step.map(|step| step.to_string()).unwrap_or_default(),
                         objective(s.series),

@@ -154,10 +154,21 @@ pub struct EvaluateArgs {
     /// Engine worker threads of a local run or an embedded server (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Weight W of the objective column: e_x_mean_integral + W * e_x_std_integral
-    /// (inf where the series lost a sample or the design failed).
-    #[arg(long, value_name = "W", default_value_t = 0.0)]
+    /// Weight W of the objective column: integral of the statistic of the metric + W * integral of its
+    /// std (by default e_x_mean_integral + W * e_x_std_integral; inf where the series lost a sample or the
+    /// design failed).
+    #[arg(long, value_name = "W", default_value_t = 0.0, allow_hyphen_values = true)]
     pub weight: f64,
+    /// The metric the objective column is made of: any the study reports (e_x, e_phi, e_q, q_1, ...).
+    #[arg(long, value_name = "NAME", default_value = "e_x")]
+    pub metric: String,
+    /// The statistic of the metric over the samples that the objective takes.
+    #[arg(long, value_name = "STAT", default_value = "mean",
+          value_parser = clap::builder::PossibleValuesParser::new(["mean", "std", "min", "max", "p05", "p50", "p95"]))]
+    pub statistic: String,
+    /// Take the statistic (and its std) at the final step instead of integrating them over t.
+    #[arg(long = "final")]
+    pub at_final: bool,
     /// Data directory of an embedded server (as for `run`).
     #[arg(long, value_name = "DIR", env = "RMUQ_DATA_DIR")]
     pub data_dir: Option<PathBuf>,

@@ -124,6 +124,39 @@ fn a_design_that_loses_its_samples_scores_inf_and_the_others_complete() {
     }
 }
 
+#[test]
+fn the_objective_may_name_any_metric_and_statistic_and_an_unknown_metric_is_refused_before_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = study(dir.path(), "base.toml", BASE);
+    let designs = study(dir.path(), "designs.csv", "task.kp\n20\n9\n");
+    let out = dir.path().join("out");
+    let (base, designs) = (base.to_str().unwrap(), designs.to_str().unwrap());
+    let args = ["evaluate", "--local", base, designs, "--metric", "e_phi", "--statistic", "p95", "--weight", "0.5"];
+    let o = run(&[&args[..], &["--out", out.to_str().unwrap(), "-q"]].concat());
+    ok(&o);
+    for row in rows(&stdout(&o)) {
+        let k = &row[0];
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(format!("design-{k}/summary.json"))).unwrap())
+                .unwrap();
+        let series = summary["series"].as_array().unwrap().iter().find(|s| s["series"] == row[1].as_str()).unwrap();
+        let e_phi = &series["metrics"]["e_phi"];
+        let want = e_phi["p95_integral"].as_f64().unwrap() + 0.5 * e_phi["std_integral"].as_f64().unwrap();
+        assert_eq!(row[OBJECTIVE].parse::<f64>().unwrap(), want, "{row:?}");
+    }
+    let at_final = run(&["evaluate", "--local", base, designs, "--metric", "e_x", "--statistic", "max", "--final", "-q"]);
+    ok(&at_final);
+    let last = rows(&stdout(&at_final));
+    assert!(last.iter().all(|row| row[OBJECTIVE].parse::<f64>().unwrap() >= row[4].parse::<f64>().unwrap()));
+
+    let refused = run(&["evaluate", "--local", base, designs, "--metric", "e_q", "-q"]);
+    assert!(!refused.status.success());
+    let message = stderr(&refused);
+    assert!(message.contains("--metric") && message.contains("\"e_q\""), "{message}");
+    assert!(message.contains("e_x, e_phi, x_e, y_e, phi_e, delta"), "the metrics allowed: {message}");
+    assert_eq!(stdout(&refused), "", "nothing ran");
+}
+
 /// `rmuq evaluate` of `args` with the engine's panic injected, in the
 /// command's own process and so in an embedded server's too.
 fn with_injected_panic(dir: &std::path::Path, args: &[&str]) -> std::process::Output {

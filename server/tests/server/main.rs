@@ -26,3 +26,4 @@ mod store_failures;
 mod tls;
 mod validation;
 mod watchers;
+mod work;
