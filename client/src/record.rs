@@ -77,6 +77,11 @@ pub struct StudyInfo {
     /// Why it failed or was cancelled.
     pub error: Option<String>,
     pub summary: Option<RunSummary>,
+    /// Its work: samples × reported steps, what the server's per-owner limit counts.
+    pub sample_steps: u64,
+    /// How long its run is expected to take, s, at the server's measured
+    /// rate; told only when it is queued, once the server has measured one.
+    pub estimated_seconds: Option<f64>,
 }
 
 impl StudyInfo {
@@ -100,7 +105,29 @@ impl StudyInfo {
             attempts: r.attempts,
             error: r.error.map(|e| e.message),
             summary,
+            sample_steps: r.sample_steps,
+            estimated_seconds: r.estimated_seconds.filter(|s| s.is_finite() && *s >= 0.0),
         })
+    }
+}
+
+/// The work of a study as a submission tells it: `"123 sample-steps, about
+/// 2.5 s at the server's measured rate"`.
+pub fn work(info: &StudyInfo) -> String {
+    let time = match info.estimated_seconds {
+        Some(seconds) => format!("about {} at the server's measured rate", duration(seconds)),
+        None => "no run time estimate yet (the server has measured no run)".into(),
+    };
+    format!("{} sample-steps, {time}", info.sample_steps)
+}
+
+/// `seconds` for people: `0.42 s`, `12 s`, `3 min 20 s`, `2 h 05 min`.
+pub fn duration(seconds: f64) -> String {
+    match seconds {
+        s if s < 10.0 => format!("{s:.2} s"),
+        s if s < 60.0 => format!("{s:.0} s"),
+        s if s < 3_600.0 => format!("{} min {:02} s", (s / 60.0) as u64, (s % 60.0) as u64),
+        s => format!("{} h {:02} min", (s / 3_600.0) as u64, (s % 3_600.0 / 60.0) as u64),
     }
 }
 
@@ -139,6 +166,19 @@ mod tests {
         }
         let info = StudyInfo::from_pb(record(1_797_133_230)).unwrap();
         assert_eq!(format_time(info.create_time.unwrap()), "2026-12-13T03:40:30Z");
+    }
+
+    #[test]
+    fn durations_read_in_the_unit_that_suits_them() {
+        let cases = [(0.423, "0.42 s"), (12.4, "12 s"), (200.0, "3 min 20 s"), (7_500.0, "2 h 05 min")];
+        for (seconds, text) in cases {
+            assert_eq!(duration(seconds), text);
+        }
+        let record = v1::StudyRecord { name: "studies/3".into(), sample_steps: 123, ..Default::default() };
+        let mut info = StudyInfo::from_pb(record).unwrap();
+        assert!(work(&info).starts_with("123 sample-steps, no run time estimate yet"), "{}", work(&info));
+        info.estimated_seconds = Some(2.5);
+        assert_eq!(work(&info), "123 sample-steps, about 2.50 s at the server's measured rate");
     }
 
     #[test]

@@ -15,7 +15,11 @@ pub async fn submit(global: &Global, path: &Path, priority: i32, request_id: Opt
     let client = connect(global).await?;
     let options = CreateOptions { priority, request_id: request_id.unwrap_or_default() };
     let record = client.create(&study, &options).await?;
+    // The id alone on stdout, for scripts; the work beside it for people.
     println!("{}", record.id);
+    if !global.quiet {
+        eprintln!("queued {}: {}", record.id, crate::record::work(&record));
+    }
     Ok(())
 }
 
@@ -76,6 +80,7 @@ fn describe(s: &StudyInfo) -> String {
         ("owner", s.owner.clone()),
         ("state", s.state.name().to_string()),
         ("steps", format!("{}/{}", s.steps_done, s.total_steps)),
+        ("work", format!("{} sample-steps", s.sample_steps)),
         ("priority", s.priority.to_string()),
         ("attempts", s.attempts.to_string()),
     ];

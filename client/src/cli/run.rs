@@ -39,7 +39,7 @@ async fn remote(global: &Global, args: &RunArgs, study: &Study, plan: &Plan, pro
     let connection = connect_or_embed(global, args.data_dir.clone(), args.threads, progress).await?;
     let client = &connection.client;
     let record = client.create(study, &CreateOptions::default()).await?;
-    progress.note(&format!("study {} created on {}", record.id, client.address()));
+    progress.note(&format!("study {} created on {}: {}", record.id, client.address(), crate::record::work(&record)));
     let mut sink = RunSink::create(&args.out, plan, false)?;
     let followed = tokio::select! {
         followed = follow(client, &record.id, progress, &mut sink) => followed,

@@ -90,6 +90,9 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     ok(&o);
     let id = stdout(&o).trim().to_string();
     assert!(!id.is_empty() && !id.contains(char::is_whitespace), "{id:?}");
+    // ... and its work on stderr: samples × reported steps.
+    let told = format!("queued {id}: {} sample-steps, ", 6 * TINY_STEPS);
+    assert!(stderr(&o).contains(&told), "{told:?} in {}", stderr(&o));
     let watched = dir.path().join("watched");
     let o = at(s, &["watch", &id, "--out", watched.to_str().unwrap()]);
     ok(&o);
