@@ -18,14 +18,17 @@ See docs/python.md.
 from . import _native
 from .client import DEFAULT_SERVER, Client
 from .errors import EngineError, InvalidStudy, StudyError
-from .local import Evaluation, SeriesFigures, evaluate, run, validate
-from .result import STATISTICS, Result, Schedule, SeriesResult
+from .local import Evaluation, evaluate, run, validate
+from .record import STATES, StudyInfo
+from .result import OVER, STATISTICS, Result, Schedule, SeriesFigures, SeriesResult
 from .study import load
 
 __version__: str = _native.__version__
 
 __all__ = [
     "DEFAULT_SERVER",
+    "OVER",
+    "STATES",
     "STATISTICS",
     "Client",
     "EngineError",
@@ -36,6 +39,7 @@ __all__ = [
     "SeriesFigures",
     "SeriesResult",
     "StudyError",
+    "StudyInfo",
     "evaluate",
     "load",
     "run",

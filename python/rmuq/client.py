@@ -9,6 +9,11 @@ is named before anything is sent, in the same words as in-process; a
 server's ``INVALID_ARGUMENT`` is raised as :class:`rmuq.InvalidStudy` with
 the fields its details carry.
 
+``create``, ``get``, ``list`` and ``cancel`` return :class:`rmuq.StudyInfo`
+(the state by name: ``"queued"``, ``"running"``, ...). Queueing a study
+logs its work (sample-steps, and the time the server expects its run to
+take) on the ``rmuq`` logger at INFO.
+
 Addresses: ``unix:///path/to/socket`` (the caller is known by its
 operating-system user: no token), ``https://host:port`` (TLS) and
 ``http://host:port`` or ``host:port`` (plaintext TCP, loopback only when a
@@ -18,6 +23,7 @@ Bearer <token>`` on every call (see :class:`Client` for where it is read).
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -26,11 +32,14 @@ from typing import Any, Optional
 import grpc
 
 from . import _native
-from ._proto import StudiesStub, enum_value, message
+from ._proto import StudiesStub, message
 from .errors import EngineError, InvalidStudy, StudyError
 from .local import Evaluation, encode_designs, evaluation, failed
+from .record import StudyInfo, state_number
 from .result import Result, from_columns
 from .study import StudyLike, to_json
+
+log = logging.getLogger("rmuq")
 
 def _local_sockets() -> list[str]:
     """The sockets of a local server, as the CLI looks for them: the user's own, then the system service's."""
@@ -188,33 +197,38 @@ class Client:
         except grpc.RpcError as e:
             raise _error(e) from None
 
-    def create(self, study: StudyLike, priority: int = 0, request_id: str = ""):
-        """Queues ``study``; returns its ``rmuq.v1.StudyRecord``."""
+    def create(self, study: StudyLike, priority: int = 0, request_id: str = "") -> StudyInfo:
+        """Queues ``study``; returns its :class:`StudyInfo` (state ``"queued"``), whose
+        ``sample_steps`` and ``estimated_seconds`` tell its work, as the log does."""
         Study = message("rmuq.v1.Study")
         request = message("rmuq.v1.CreateStudyRequest")(
             study=Study.FromString(_native.study_to_proto(to_json(study))), priority=priority, request_id=request_id
         )
-        return self._call(self._stub.CreateStudy, request)
+        info = StudyInfo.of(self._call(self._stub.CreateStudy, request))
+        log.info("queued %s: %s", info.name, info.work())
+        return info
 
-    def get(self, study_id: str):
-        """The record of one study."""
-        return self._call(self._stub.GetStudy, message("rmuq.v1.GetStudyRequest")(name=_name(study_id)))
+    def get(self, study_id: str) -> StudyInfo:
+        """One study."""
+        return StudyInfo.of(self._call(self._stub.GetStudy, message("rmuq.v1.GetStudyRequest")(name=_name(study_id))))
 
-    def list(self, state: Optional[str] = None, owner: str = "") -> list:
-        """Every study (all pages), newest first; ``state`` is e.g. ``"SUCCEEDED"``."""
-        number = enum_value("rmuq.v1.State", state if state else "STATE_UNSPECIFIED")
+    def list(self, state: Optional[str] = None, owner: str = "") -> list[StudyInfo]:
+        """Every study (all pages), newest first; ``state`` is one of :data:`rmuq.STATES`
+        (``"succeeded"``; any case), ``owner`` an owner's name."""
+        number = 0 if state is None else state_number(state)
         studies, token = [], ""
         while True:
             request = message("rmuq.v1.ListStudiesRequest")(page_token=token, state=number, owner=owner)
             page = self._call(self._stub.ListStudies, request)
-            studies.extend(page.studies)
+            studies.extend(StudyInfo.of(r) for r in page.studies)
             if not page.next_page_token:
                 return studies
             token = page.next_page_token
 
-    def cancel(self, study_id: str):
-        """Cancels a queued or running study; returns its record."""
-        return self._call(self._stub.CancelStudy, message("rmuq.v1.CancelStudyRequest")(name=_name(study_id)))
+    def cancel(self, study_id: str) -> StudyInfo:
+        """Cancels a queued or running study; returns it as it is now."""
+        request = message("rmuq.v1.CancelStudyRequest")(name=_name(study_id))
+        return StudyInfo.of(self._call(self._stub.CancelStudy, request))
 
     def delete(self, study_id: str) -> None:
         """Deletes a finished study and its statistics."""
@@ -308,7 +322,11 @@ class Client:
             priority=priority,
             request_id=request_id,
         )
-        records = self._call(self._stub.CreateEvaluation, request).studies
+        records = [StudyInfo.of(r) for r in self._call(self._stub.CreateEvaluation, request).studies]
+        work = sum(r.sample_steps for r in records)
+        seconds = [r.estimated_seconds for r in records]
+        told = "" if None in seconds else f", about {sum(seconds):.3g} s of runs at the server's measured rate"
+        log.info("queued %d designs: %d sample-steps%s", len(records), work, told)
         out = []
         for design, record in zip(designs, records):
             try:
@@ -316,7 +334,7 @@ class Client:
             except StudyError as e:
                 # The watch ends with the study's error as it ends with a lost
                 # connection: the record tells the two apart.
-                if self.get(record.name).state != enum_value("rmuq.v1.State", "FAILED"):
+                if self.get(record.name).state != "failed":
                     raise
                 out.append(failed(design, e.message))
                 continue

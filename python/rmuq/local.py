@@ -12,11 +12,11 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, Optional
 
 from . import _native
-from .result import Result, from_columns
+from .result import OVER, Result, SeriesFigures, figures_of, from_columns
 from .study import StudyLike, to_json, value_json
 
 
@@ -38,38 +38,18 @@ def validate(study: StudyLike) -> str:
     return _native.validate(to_json(study))
 
 
-@dataclass
-class SeriesFigures:
-    """One series' figures of merit over a whole run of one design.
-
-    Integrals are trapezoidal over t (m s), and None where the series lost a
-    sample: an integral over the samples that remain would reward a design
-    for losing the ones that went wrong. Finals are at the last step (None
-    if every sample was lost); ``first_lost_step`` is the step at which the
-    first sample was lost (None: none was).
-    """
-
-    series: str
-    e_x_mean_integral: Optional[float]
-    e_x_std_integral: Optional[float]
-    final_e_x_mean: Optional[float]
-    final_e_x_std: Optional[float]
-    final_e_phi_mean: Optional[float]
-    final_e_phi_std: Optional[float]
-    lost: int
-    first_lost_step: Optional[int] = None
-
-
-@dataclass
+@dataclass(repr=False)
 class Evaluation:
     """One design's outcome: ``design`` as given, ``series`` its figures by
-    series name, ``summary`` its summary.json dict, and ``result`` its full
-    statistics (only when the batch was run with ``full=True``).
+    series name (:class:`rmuq.SeriesFigures`), ``summary`` its summary.json
+    dict, and ``result`` its full statistics (only when the batch was run
+    with ``full=True``).
 
     ``error`` is None, or why the design's run failed (the engine's message,
     ``"the engine failed: ..."``); a failed design has no figures
     (``series`` is empty, ``summary`` and ``result`` are None) and the other
-    designs of its batch are complete.
+    designs of its batch are complete. ``print(evaluation)`` shows a few
+    lines: the design, and each series' samples, lost samples and finals.
     """
 
     design: dict[str, Any]
@@ -78,17 +58,44 @@ class Evaluation:
     result: Optional[Result]
     error: Optional[str] = None
 
-    def objective(self, weight: float = 0.0, series: str = "random_matrix") -> float:
-        """``integral of mean e_x + weight * integral of std e_x`` of ``series``;
-        infinite for a design whose run failed or whose series lost a sample
-        (docs/model.md, "Lost samples"), so that a minimiser never prefers it.
-        A series the design does not run is a KeyError."""
+    def objective(
+        self,
+        weight: float = 0.0,
+        series: str = "random_matrix",
+        metric: str = "e_x",
+        statistic: str = "mean",
+        over: str = "integral",
+    ) -> float:
+        """``integral of statistic(metric) + weight * integral of std(metric)`` of
+        ``series`` (``over="final"``: both at the last step instead); by default
+        ``integral of mean e_x + weight * integral of std e_x``, the core's
+        ``rmuq::design::Objective``. Infinite for a design whose run failed, or
+        whose series lost a sample (docs/model.md, "Lost samples"), so that a
+        minimiser never prefers it. A series the design does not run is a
+        KeyError; a metric its study does not report, a statistic or an
+        ``over`` that does not exist, a ValueError naming the argument and
+        what is allowed."""
+        if over not in OVER:
+            raise ValueError(f"over: {over!r} is not one of: {', '.join(OVER)}")
         if self.error is not None:
             return math.inf
         figures = self.series[series]
-        if figures.lost > 0 or figures.e_x_mean_integral is None or figures.e_x_std_integral is None:
+        take = figures.integral if over == "integral" else figures.final
+        value, std = take(metric, statistic), take(metric, "std")
+        if figures.lost > 0 or value is None or std is None:
             return math.inf
-        return figures.e_x_mean_integral + weight * figures.e_x_std_integral
+        return value + weight * std
+
+    def __repr__(self) -> str:
+        lines = [f"<Evaluation of {self.design!r}" + (f": failed: {self.error}" if self.error else "")]
+        for name, figures in self.series.items():
+            lost = "0 lost" if figures.lost == 0 else f"{figures.lost} lost (first at step {figures.first_lost_step})"
+            samples = next((s.get("samples") for s in (self.summary or {}).get("series", []) if s["series"] == name), None)
+            counted = f"{samples} sample{'' if samples == 1 else 's'}, " if samples is not None else ""
+            lines.append(f"  {name}: {counted}{lost}, {figures.finals()}")
+        return "\n".join(lines) + ">"
+
+    __str__ = __repr__
 
 
 def evaluate(
@@ -141,14 +148,6 @@ def evaluation(design: dict[str, Any], summary_text: str, result: Optional[Resul
 def failed(design: dict[str, Any], error: str) -> Evaluation:
     """The Evaluation of a design whose run failed with ``error``."""
     return Evaluation(design=design, series={}, summary=None, result=None, error=error)
-
-
-def figures_of(summary: Mapping[str, Any]) -> dict[str, SeriesFigures]:
-    """The figures of merit of each series of a summary (summary.json's dict), by series name.
-
-    summary.json leaves out ``first_lost_step`` where no sample was lost."""
-    names = [f.name for f in fields(SeriesFigures)]
-    return {s["series"]: SeriesFigures(**{k: s[k] for k in names if k in s}) for s in summary["series"]}
 
 
 def _threads(threads: Optional[int]) -> Optional[int]:

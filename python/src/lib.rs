@@ -134,8 +134,9 @@ fn u64_bytes<'py>(py: Python<'py>, values: impl Iterator<Item = u64>) -> Bound<'
 /// The per-step statistics of `windows` as flat buffers: `step`, `t`; per
 /// series `n`, `lost`, `redraws`, `stats` (steps x metrics x statistics,
 /// NaN where no sample ran), `cond_mean`, `cond_max`; `sigma` when the
-/// random-matrix series ran; `metrics`, the mechanism's metric names in the
-/// order of `stats`. The one layout both kinds of run share.
+/// random-matrix series ran (its `sigma_g` None for a mechanism without
+/// gravity); `metrics`, the mechanism's metric names in the order of
+/// `stats`. The one layout both kinds of run share.
 fn columns<'py>(py: Python<'py>, windows: &[Window], metrics: &[String]) -> PyResult<Bound<'py, PyDict>> {
     let steps: Vec<&rmuq::stats::StepStats> = windows.iter().flat_map(|w| &w.steps).collect();
     let out = PyDict::new(py);
@@ -179,6 +180,13 @@ fn columns<'py>(py: Python<'py>, windows: &[Window], metrics: &[String]) -> PyRe
         sigma.set_item("sigma_c", f64_bytes(py, column(|s| s.sigma_c).into_iter()))?;
         sigma.set_item("sigma_e", f64_bytes(py, column(|s| s.sigma_e).into_iter()))?;
         sigma.set_item("clamped", u64_bytes(py, steps.iter().map(|s| s.sigma.map_or(0, |x| u64::from(x.clamped)))))?;
+        // A mechanism with gravity (a URDF robot) has a gravity germ; the built-ins none.
+        if steps.iter().any(|s| s.sigma.is_some_and(|x| x.sigma_g.is_some())) {
+            let sigma_g = steps.iter().map(|s| s.sigma.and_then(|x| x.sigma_g).unwrap_or(f64::NAN));
+            sigma.set_item("sigma_g", f64_bytes(py, sigma_g))?;
+        } else {
+            sigma.set_item("sigma_g", py.None())?;
+        }
         out.set_item("sigma", sigma)?;
     } else {
         out.set_item("sigma", py.None())?;
