@@ -262,8 +262,7 @@ impl Trapezoid {
 
 /// Adds each statistic of `at` at time `t` to its integral; the integrals so far.
 fn integrate(trapezoids: &mut [Trapezoid; 7], t: f64, at: &Summary) -> Summary {
-    let [mean, std, min, max, p05, p50, p95] =
-        std::array::from_fn(|i| trapezoids[i].add(t, Statistic::ALL[i].of(at)));
+    let [mean, std, min, max, p05, p50, p95] = std::array::from_fn(|i| trapezoids[i].add(t, Statistic::ALL[i].of(at)));
     Summary { mean, std, min, max, p05, p50, p95 }
 }
 
@@ -358,7 +357,8 @@ impl SeriesSummary {
     fn fill_in(&mut self, e_x: Option<usize>, e_phi: Option<usize>, e_q: Option<usize>) {
         let figures = |at: Option<usize>| at.and_then(|i| self.metrics.get(i));
         let last = |at, statistic: Statistic| figures(at).and_then(|f| f.last.as_ref()).map(|s| statistic.of(s));
-        let integral = |at, statistic: Statistic| figures(at).and_then(|f| f.integral.as_ref()).map(|s| statistic.of(s));
+        let integral =
+            |at, statistic: Statistic| figures(at).and_then(|f| f.integral.as_ref()).map(|s| statistic.of(s));
         (self.final_e_x_mean, self.final_e_x_std) = (last(e_x, Statistic::Mean), last(e_x, Statistic::Std));
         (self.final_e_phi_mean, self.final_e_phi_std) = (last(e_phi, Statistic::Mean), last(e_phi, Statistic::Std));
         (self.final_e_q_mean, self.final_e_q_std) = (last(e_q, Statistic::Mean), last(e_q, Statistic::Std));
@@ -424,7 +424,11 @@ mod tests {
                 assert_eq!(series.e_x_mean_integral, Some(e_x.integral.unwrap().mean));
                 assert_eq!(series.e_x_std_integral, Some(e_x.integral.unwrap().std));
                 let second = series.metric(E_PHI).or(series.metric(E_Q)).unwrap().last.unwrap();
-                let (mean, std) = series.final_e_phi_mean.zip(series.final_e_phi_std).or(series.final_e_q_mean.zip(series.final_e_q_std)).unwrap();
+                let (mean, std) = series
+                    .final_e_phi_mean
+                    .zip(series.final_e_phi_std)
+                    .or(series.final_e_q_mean.zip(series.final_e_q_std))
+                    .unwrap();
                 assert_eq!((mean, std), (second.mean, second.std));
             }
         }

@@ -144,7 +144,8 @@ fn the_objective_may_name_any_metric_and_statistic_and_an_unknown_metric_is_refu
         let want = e_phi["p95_integral"].as_f64().unwrap() + 0.5 * e_phi["std_integral"].as_f64().unwrap();
         assert_eq!(row[OBJECTIVE].parse::<f64>().unwrap(), want, "{row:?}");
     }
-    let at_final = run(&["evaluate", "--local", base, designs, "--metric", "e_x", "--statistic", "max", "--final", "-q"]);
+    let at_final =
+        run(&["evaluate", "--local", base, designs, "--metric", "e_x", "--statistic", "max", "--final", "-q"]);
     ok(&at_final);
     let last = rows(&stdout(&at_final));
     assert!(last.iter().all(|row| row[OBJECTIVE].parse::<f64>().unwrap() >= row[4].parse::<f64>().unwrap()));
