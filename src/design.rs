@@ -24,9 +24,10 @@ use serde_json::Value;
 
 use crate::engine::{RunError, RunOptions, run};
 use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+use crate::stats::{E_PHI, E_Q, E_X};
 use crate::stats::{Series, Window};
 use crate::study::Study;
-use crate::summary::{RunSummary, Statistic};
+use crate::summary::{RunSummary, SeriesSummary, Statistic};
 
 /// One design point: values for some fields of the base study.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -206,7 +207,7 @@ impl Default for Objective {
     fn default() -> Objective {
         Objective {
             series: Series::RandomMatrix,
-            metric: crate::stats::E_X.to_string(),
+            metric: E_X.to_string(),
             statistic: Statistic::Mean,
             over: Over::Integral,
             weight: 0.0,
@@ -240,6 +241,9 @@ impl Objective {
     pub fn of(&self, summary: Option<&RunSummary>) -> f64 {
         let series = summary.and_then(|s| s.series.iter().find(|s| s.series == self.series));
         let Some(series) = series.filter(|s| s.lost == 0) else { return f64::INFINITY };
+        if series.metrics.is_empty() {
+            return self.of_older(series);
+        }
         let figures = series.metric(&self.metric);
         let taken = match self.over {
             Over::Integral => figures.and_then(|f| f.integral.as_ref()),
@@ -248,6 +252,27 @@ impl Objective {
         match taken {
             Some(s) => self.statistic.of(s) + self.weight * s.std,
             None => f64::INFINITY,
+        }
+    }
+
+    /// [`Objective::of`] a series summary stored before the per-metric
+    /// figures were kept: only the mean and std its own fields hold.
+    fn of_older(&self, s: &SeriesSummary) -> f64 {
+        let (mean, std) = match (self.metric.as_str(), self.over) {
+            (E_X, Over::Integral) => (s.e_x_mean_integral, s.e_x_std_integral),
+            (E_X, Over::Final) => (s.final_e_x_mean, s.final_e_x_std),
+            (E_PHI, Over::Final) => (s.final_e_phi_mean, s.final_e_phi_std),
+            (E_Q, Over::Final) => (s.final_e_q_mean, s.final_e_q_std),
+            _ => (None, None),
+        };
+        let value = match self.statistic {
+            Statistic::Mean => mean,
+            Statistic::Std => std,
+            _ => None,
+        };
+        match (value, std) {
+            (Some(value), Some(std)) => value + self.weight * std,
+            _ => f64::INFINITY,
         }
     }
 }
@@ -444,9 +469,16 @@ mod tests {
         assert_eq!(scored(Statistic::P95, Over::Integral, 0.0), integral.p95);
         assert_eq!(scored(Statistic::Max, Over::Final, 2.0), last.max + 2.0 * last.std);
         assert_eq!(scored(Statistic::Mean, Over::Integral, 3.0), integral.mean + 3.0 * integral.std);
-        // The default objective is the e_x figures' of old.
+        // The default objective is the e_x figures' of old, and a summary
+        // stored before the per-metric figures is scored by those alone.
         let old = rm.e_x_mean_integral.unwrap() + 0.5 * rm.e_x_std_integral.unwrap();
         assert_eq!(objective(Some(summary), Series::RandomMatrix, 0.5), old);
+        let mut older = summary.clone();
+        older.series.iter_mut().for_each(|s| s.metrics.clear());
+        assert_eq!(objective(Some(&older), Series::RandomMatrix, 0.5), old);
+        let final_phi = Objective { metric: "e_phi".into(), over: Over::Final, weight: 1.0, ..Objective::default() };
+        assert_eq!(final_phi.of(Some(&older)), last.mean + last.std);
+        assert_eq!(Objective { statistic: Statistic::P95, ..Objective::default() }.of(Some(&older)), f64::INFINITY);
     }
 
     #[test]
