@@ -307,8 +307,9 @@ pub struct Plan {
     /// The robot, as an instance carrying its data (the study names a
     /// built-in; validation turns the name into this).
     pub mechanism: AnyMechanism,
-    /// Names of the metrics reported per sample and step, from the
-    /// mechanism: the order of every `StepSummary::metrics` and `stats.csv`.
+    /// Names of the metrics reported per sample and step: those the study
+    /// selects (all by default), in the mechanism's order, which is the
+    /// order of every `StepSummary::metrics` and `stats.csv`.
     pub metrics: Vec<String>,
     /// Nominal parameters, flat in the mechanism's table order.
     pub nominal: Vec<f64>,
@@ -518,14 +519,15 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     let random_matrix = check_random_matrix(&mut ck, &study.uncertainty.random_matrix, kind);
     let calibration =
         check_calibration(&mut ck, &study.uncertainty.calibration, &random_matrix, kind.map(|k| k.dof()), limits);
-    if let Some(kind) = kind {
-        check_window_bytes(&mut ck, model, kind, window_steps);
+    let metrics = kind.map(|kind| check_metrics(&mut ck, study.metrics.as_deref(), kind));
+    if let (Some(kind), Some(metrics)) = (kind, &metrics) {
+        check_window_bytes(&mut ck, model, kind, metrics.len(), window_steps);
     }
     if !ck.errors.is_empty() || ck.more > 0 {
         return Err(InvalidStudy(ck.into_refusals()));
     }
     let (mechanism, nominal) = checked.expect("a study without refusals has its mechanism");
-    let metrics = mechanism.metric_names();
+    let metrics = metrics.expect("a study without refusals has its metrics");
     let plan = Plan {
         name: study.name.clone().unwrap_or_default(),
         samples: samples as usize,
@@ -550,9 +552,32 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     Ok(plan)
 }
 
-/// Windows of `window_steps` steps of `kind` small enough to store and send.
-fn check_window_bytes(ck: &mut Checker, model: Model, kind: &AnyMechanism, window_steps: u64) {
-    let (metrics, gravity) = (kind.metric_names().len(), kind.has_gravity());
+/// The metrics a study selects, in the mechanism's order (all of them by
+/// default); each name must be one of the mechanism's, once.
+fn check_metrics(ck: &mut Checker, given: Option<&[String]>, kind: &AnyMechanism) -> Vec<String> {
+    let all = kind.metric_names();
+    let Some(given) = given else { return all };
+    let allowed = || all.join(", ");
+    if given.is_empty() || given.len() > all.len() {
+        let message =
+            format!("must name between 1 and {} metrics (got {}); allowed: {}", all.len(), given.len(), allowed());
+        ck.refuse("metrics", message);
+        return all;
+    }
+    for (i, name) in given.iter().enumerate() {
+        if !all.contains(name) {
+            ck.refuse(&format!("metrics[{i}]"), format!("unknown metric {}; allowed: {}", quoted(name), allowed()));
+        } else if given[..i].contains(name) {
+            ck.refuse(&format!("metrics[{i}]"), format!("names {} a second time", quoted(name)));
+        }
+    }
+    all.into_iter().filter(|m| given.contains(m)).collect()
+}
+
+/// Windows of `window_steps` steps of `kind`, reporting `metrics`
+/// metrics, small enough to store and send.
+fn check_window_bytes(ck: &mut Checker, model: Model, kind: &AnyMechanism, metrics: usize, window_steps: u64) {
+    let gravity = kind.has_gravity();
     let bytes = window_bytes(model, metrics, gravity, window_steps);
     // One refusal per field: a count already out of its range says enough.
     if bytes > bounds::MAX_WINDOW_BYTES && !ck.errors.iter().any(|e| e.field == "window_steps") {
@@ -1120,6 +1145,7 @@ impl Plan {
             seed: Some(self.seed),
             window_steps: Some(self.window_steps as u64),
             shard_samples: Some(self.shard_samples as u64),
+            metrics: Some(self.metrics.clone()),
             mechanism: self.mechanism_spec(by_name(&self.nominal)),
             task: TaskSpec {
                 z0: Some(self.task.z0.clone()),

@@ -36,6 +36,10 @@ pub struct Study {
     /// study (never changes a number). Default 1,000.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shard_samples: Option<u64>,
+    /// The metrics to report, by name (`rmuq model` lists a robot's), in
+    /// any order: they are reported in the mechanism's order. Default: all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metrics: Option<Vec<String>>,
     #[serde(default, skip_serializing_if = "MechanismSpec::is_empty")]
     pub mechanism: MechanismSpec,
     #[serde(default, skip_serializing_if = "TaskSpec::is_empty")]

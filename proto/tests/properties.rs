@@ -17,8 +17,18 @@ use rmuq::{Limits, Study};
 use rmuq_proto::v1;
 
 /// The top-level keys of a study file: the first segment of every refused field.
-const SECTIONS: [&str; 9] =
-    ["name", "samples", "seed", "window_steps", "shard_samples", "mechanism", "task", "uncertainty", "study"];
+const SECTIONS: [&str; 10] = [
+    "name",
+    "samples",
+    "seed",
+    "window_steps",
+    "shard_samples",
+    "metrics",
+    "mechanism",
+    "task",
+    "uncertainty",
+    "study",
+];
 
 /// Every parameter name of both mechanisms, so that overrides often hit a real one.
 const PARAMETERS: [&str; 20] = [
@@ -243,19 +253,23 @@ fn study() -> impl Strategy<Value = v1::Study> {
         proptest::option::of(count()),
         proptest::option::of(count()),
         proptest::option::of(count()),
+        proptest::option::of(vec(word(&["e_x", "e_q", "dev_x", "track_phi", "tau", "q_3"]), 0..4)),
         proptest::option::of(mechanism()),
         proptest::option::of(task()),
         proptest::option::of(uncertainty()),
     )
-        .prop_map(|(name, samples, seed, window_steps, shard_samples, mechanism, task, uncertainty)| v1::Study {
-            name,
-            samples,
-            seed,
-            window_steps,
-            shard_samples,
-            mechanism,
-            task,
-            uncertainty,
+        .prop_map(|(name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty)| {
+            v1::Study {
+                name,
+                samples,
+                seed,
+                window_steps,
+                shard_samples,
+                metrics: metrics.map(|names| v1::Names { names }),
+                mechanism,
+                task,
+                uncertainty,
+            }
         })
 }
 
@@ -274,7 +288,8 @@ fn toml_value() -> impl Strategy<Value = String> {
 
 /// TOML text of known sections and keys (and some unknown ones) with arbitrary values.
 fn toml_study() -> impl Strategy<Value = String> {
-    let top = btree_map(word(&["name", "samples", "seed", "window_steps", "shard_samples"]), toml_value(), 0..4);
+    let top =
+        btree_map(word(&["name", "samples", "seed", "window_steps", "shard_samples", "metrics"]), toml_value(), 0..4);
     let section = (
         word(&[
             "mechanism",

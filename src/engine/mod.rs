@@ -35,7 +35,7 @@ use rayon::prelude::*;
 use crate::control::{NominalInput, reference, reference_acceleration};
 use crate::factor::Lu;
 use crate::lanes::{LANES, Lanes, Real, Simd};
-use crate::mechanism::{Batched, Domain, MAX_METRICS, Visit};
+use crate::mechanism::{Batched, Domain, MAX_METRICS, TORQUE_METRICS, Targets, Visit};
 use crate::plan::{Controller, Integrator, Plan};
 use crate::rng::{self, Purpose};
 use crate::stats::{Series, SigmaStep, StepStats, TracePoint, Window};
@@ -56,6 +56,14 @@ pub use stability::explicit_step_refusal;
 const BLOCK: usize = 16;
 /// Most values recorded per sample and step: the metrics, then cond(E~).
 const MAX_VALUES: usize = MAX_METRICS + 1;
+
+/// What the `track_*` and `dev_*` metrics of one step compare a state with
+/// (with the task's final pose, the three [`Targets`]): the reference at
+/// the step's time, and the nominal sample at the step.
+struct StepTargets<T> {
+    reference: T,
+    nominal: T,
+}
 /// Upper bound on the per-window sample buffer, bytes; larger studies are
 /// advanced in shorter chunks inside a window.
 const BUFFER_BYTES: usize = 64 << 20;
@@ -214,6 +222,10 @@ type Records = [Option<([f64; MAX_VALUES], u32)>; LANES];
 /// One series' samples and the values they recorded in the current chunk.
 struct SeriesRun<P, const N: usize> {
     series: Series,
+    /// The nominal series only: its last state in bounds, which the
+    /// `dev_*` metrics measure from (a lost nominal sample leaves them its
+    /// last pose rather than a state out of bounds).
+    anchor: SVector<f64, N>,
     /// The study's index of `states[0]`: a part of a study holds samples
     /// `first..first + states.len()`, and a sample's randomness is keyed by
     /// this index, never by its place in the part.
@@ -247,7 +259,12 @@ struct Engine<'a, M: Batched<N>, const N: usize> {
     /// The commanded torques' saturation, where the task sets one.
     torque_limit: Option<[f64; N]>,
     target: M::Target,
-    /// Values recorded per sample and step: the mechanism's metrics, then cond(E~).
+    /// The metrics the mechanism writes for a state ([`crate::mechanism::Mechanism::state_metrics`]);
+    /// the two torque metrics follow them.
+    state_metrics: usize,
+    /// Where each of the plan's metrics is among the mechanism's, in order.
+    selected: Vec<usize>,
+    /// Values recorded per sample and step: the plan's metrics, then cond(E~).
     values: usize,
     parametric_key: rng::Key,
     random_matrix_key: rng::Key,
@@ -272,8 +289,13 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         let vector = |v: &[f64]| SVector::<f64, N>::from_column_slice(v);
         let z_end = vector(&plan.task.z_end);
         let prepared = mechanism.prepare(&nominal, None);
-        let metrics = plan.metrics.len();
-        assert!(metrics <= MAX_METRICS, "validation caps the metrics at {MAX_METRICS}");
+        let all = mechanism.metric_names();
+        assert!(all.len() <= MAX_METRICS, "validation caps the metrics at {MAX_METRICS}");
+        let selected: Vec<usize> = plan
+            .metrics
+            .iter()
+            .map(|m| all.iter().position(|a| a == m).expect("validation admits the mechanism's metrics only"))
+            .collect();
         let nominal_batch = mechanism.batch([&prepared; LANES]);
         let z0 = vector(&plan.task.z0);
         let constant_input = mechanism.input_is_constant().then(|| {
@@ -308,7 +330,9 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 .torque_limit
                 .as_ref()
                 .map(|limit| limit.as_slice().try_into().expect("validated torque limits have N elements")),
-            values: metrics + 1,
+            state_metrics: mechanism.state_metrics().len(),
+            values: selected.len() + 1,
+            selected,
             parametric_key: rng::key(plan.seed, Purpose::Parametric),
             random_matrix_key: rng::key(plan.seed, Purpose::RandomMatrix),
             calibration_key: rng::key(plan.seed, Purpose::Calibration),
@@ -353,6 +377,11 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         let per_step_bytes: usize = runs.iter().map(|r| r.states.len() * (self.values * 8 + 4)).sum();
         let chunk = (BUFFER_BYTES / per_step_bytes.max(1)).clamp(1, self.plan.window_steps) as u64;
         self.draw_once_per_sample(pool, runs);
+        // A part without the nominal series still measures its `dev_*`
+        // metrics from the nominal sample: it runs its own, unreported (one
+        // sample beside many, and the same bits as the nominal part's).
+        let mut shadow =
+            (!runs.iter().any(|r| r.series == Series::Nominal)).then(|| self.series_run(Series::Nominal, 0..1));
         let mut window_start = 0;
         while window_start < total {
             if cancel.load(Ordering::Relaxed) {
@@ -363,7 +392,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             while chunk_start < window_end {
                 let steps = chunk_start..(chunk_start + chunk).min(window_end);
                 let sigmas = given.map(|all| all[steps.start as usize..steps.end as usize].to_vec());
-                let sigmas = self.advance_chunk(pool, runs, steps.clone(), sigmas);
+                let sigmas = self.advance_chunk(pool, runs, shadow.as_mut(), steps.clone(), sigmas);
                 event(Event::Chunk { runs, steps: steps.clone(), sigmas });
                 chunk_start = steps.end;
             }
@@ -377,6 +406,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         let start = State { z: self.z0, zd: SVector::zeros(), alive: true };
         SeriesRun {
             series,
+            anchor: self.z0,
             first: samples.start,
             states: vec![start; samples.len()],
             params: Vec::new(),
@@ -387,10 +417,13 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
     /// Advances every series in `runs` over `steps`, filling their buffers;
     /// returns the dispersions of those steps when the random-matrix series
     /// runs (`sigmas` when given, else computed at the nominal states).
+    /// `shadow` is the unreported nominal sample of a part without the
+    /// nominal series.
     fn advance_chunk(
         &self,
         pool: &ThreadPool,
         runs: &mut [SeriesRun<M::Prepared, N>],
+        shadow: Option<&mut SeriesRun<M::Prepared, N>>,
         steps: Range<u64>,
         sigmas: Option<Vec<SigmaStep>>,
     ) -> Option<Vec<SigmaStep>> {
@@ -402,23 +435,19 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 Series::RandomMatrix => random_matrix = Some(run),
             }
         }
-        let nominal_states = nominal.map(|run| self.advance_nominal(run, steps.clone()));
         // A part of random-matrix samples is given its dispersions; the
         // nominal series (a whole run, or the nominal part) computes them.
-        let calibrates = sigmas.is_none() && self.plan.model.runs_random_matrix() && nominal_states.is_some();
+        let calibrates = sigmas.is_none() && self.plan.model.runs_random_matrix() && nominal.is_some();
+        let (nominal_states, targets) =
+            self.advance_nominal(nominal.or(shadow).expect("a run or part has a nominal sample"), steps.clone());
         // The parametric series needs no dispersion: it runs beside the
         // calibration, in one parallel pass with one barrier.
         let (computed, ()) = pool.install(|| {
             rayon::join(
-                || {
-                    calibrates.then(|| {
-                        let states = nominal_states.as_deref().expect("a run that calibrates runs the nominal series");
-                        self.sigmas(pool, states, steps.clone())
-                    })
-                },
+                || calibrates.then(|| self.sigmas(pool, &nominal_states, steps.clone())),
                 || {
                     if let Some(run) = parametric {
-                        self.advance_series(pool, run, steps.clone(), &[]);
+                        self.advance_series(pool, run, steps.clone(), &[], &targets);
                     }
                 },
             )
@@ -431,7 +460,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 .iter()
                 .map(|s| self.germs(s))
                 .collect();
-            self.advance_series(pool, run, steps, &germs);
+            self.advance_series(pool, run, steps, &germs, &targets);
         }
         sigmas
     }
@@ -488,17 +517,33 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         }
     }
 
-    /// The nominal sample over `steps`; returns its state at the start of each step.
-    fn advance_nominal(&self, run: &mut SeriesRun<M::Prepared, N>, steps: Range<u64>) -> Vec<State<N>> {
+    /// The nominal sample over `steps`; returns its state at the start of
+    /// each step, and what every series' metrics compare with at each step.
+    fn advance_nominal(
+        &self,
+        run: &mut SeriesRun<M::Prepared, N>,
+        steps: Range<u64>,
+    ) -> (Vec<State<N>>, Vec<StepTargets<M::Target>>) {
         let len = (steps.end - steps.start) as usize;
         run.buffer.start_chunk(len);
         let mut seen = Vec::with_capacity(len);
+        let mut targets = Vec::with_capacity(len);
         for (s, k) in steps.enumerate() {
-            seen.push(run.states[0]);
-            let [recorded, ..] = self.advance_group(Series::Nominal, 0, k, &mut run.states[..1], &[], None);
+            let state = run.states[0];
+            if self.bounds.admit(&mut state.clone()) {
+                run.anchor = state.z;
+            }
+            seen.push(state);
+            let (z_ref, _) = reference(&self.plan.task, &self.z0, &self.z_end, k as f64 * self.plan.task.dt);
+            let step = StepTargets {
+                reference: self.mechanism.target(&self.nominal, &z_ref),
+                nominal: self.mechanism.target(&self.nominal, &run.anchor),
+            };
+            let [recorded, ..] = self.advance_group(Series::Nominal, 0, k, &mut run.states[..1], &[], None, &step);
             run.buffer.whole().record(s, 0, recorded.as_ref());
+            targets.push(step);
         }
-        seen
+        (seen, targets)
     }
 
     /// Every sample of an uncertain series over `steps`, in parallel blocks.
@@ -509,6 +554,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         run: &mut SeriesRun<M::Prepared, N>,
         steps: Range<u64>,
         germs: &[Germs<N>],
+        targets: &[StepTargets<M::Target>],
     ) {
         let len = (steps.end - steps.start) as usize;
         run.buffer.start_chunk(len);
@@ -526,7 +572,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                         let local = b * BLOCK + g * LANES;
                         let first = run_first + local;
                         let once = params.get(local..).unwrap_or_default();
-                        let records = self.advance_group(series, first, k, group, once, germs.get(s));
+                        let records = self.advance_group(series, first, k, group, once, germs.get(s), &targets[s]);
                         for (l, recorded) in records.iter().enumerate().take(group.len()) {
                             block.record(s, g * LANES + l, recorded.as_ref());
                         }
@@ -538,11 +584,13 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
 
     /// Records up to [`LANES`] samples of `series` at step `k` (sample
     /// `first` in lane 0) and advances them to `k + 1`, all lanes at once.
-    /// `once` holds the robots drawn once per sample, from sample `first` on.
+    /// `once` holds the robots drawn once per sample, from sample `first` on;
+    /// `targets` what the metrics compare with at step `k`.
     ///
     /// The whole step is one wide region: the batches of matrices that pass
     /// from one stage to the next (kilobytes at seven joints) then stay where
     /// they are, instead of being copied out of and into each stage's call.
+    #[allow(clippy::too_many_arguments)]
     fn advance_group(
         &self,
         series: Series,
@@ -551,6 +599,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
         group: &mut [State<N>],
         once: &[(M::Prepared, u32)],
         germs: Option<&Germs<N>>,
+        targets: &StepTargets<M::Target>,
     ) -> Records {
         // The kernels below are `#[inline(always)]` into this region, except
         // the parametric draws, which dispatch on their own.
@@ -593,35 +642,62 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                     diagonal_input: self.diagonal_input,
                     integrator: self.plan.task.integrator,
                 };
-                let (z_next, zd_next, cond, regular) =
-                    closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt);
+                let stepped = closed_loop(&plants, factors.as_ref(), (z, zd), (error, error_rate), &law, dt);
                 let integrate = k < self.plan.task.steps as u64;
-                let metrics = self.values - 1;
-                // Every lane's metrics at once; those of lanes that end here are dropped.
-                let mut values = [[0.0; MAX_VALUES]; LANES];
-                let out = values.each_mut().map(|v| &mut v[..metrics]);
-                self.mechanism.metrics_batch(&self.nominal, &self.target, &z, out);
+                let all = self.metric_values(&z, &stepped.tau, targets);
                 std::array::from_fn(|l| {
                     let state = group.get_mut(l).filter(|_| live[l])?;
-                    if !(plants.e_closes[l] && plants.plant.closes[l] && regular[l]) {
+                    if !(plants.e_closes[l] && plants.plant.closes[l] && stepped.regular[l]) {
                         state.alive = false;
                         return None;
                     }
-                    let mut values = values[l];
-                    // A state in bounds can still overflow a metric (a squared error).
-                    if !values[..metrics].iter().all(|x| x.is_finite()) {
+                    // A state in bounds can still overflow a metric (a squared error, a torque):
+                    // every metric is judged, reported or not, so that a selection changes no number.
+                    if !all[l][..self.state_metrics + TORQUE_METRICS.len()].iter().all(|x| x.is_finite()) {
                         state.alive = false;
                         return None;
                     }
-                    values[metrics] = cond.0[l];
+                    let mut values = [0.0; MAX_VALUES];
+                    for (value, &m) in values.iter_mut().zip(&self.selected) {
+                        *value = all[l][m];
+                    }
+                    values[self.selected.len()] = stepped.cond.0[l];
                     if integrate {
-                        state.z = lane(&z_next, l);
-                        state.zd = lane(&zd_next, l);
+                        state.z = lane(&stepped.z, l);
+                        state.zd = lane(&stepped.zd, l);
                     }
                     Some((values, plants.redraws[l]))
                 })
             },
         )
+    }
+
+    /// Every metric of the mechanism for each lane at the states `z` (its
+    /// state metrics, then [`TORQUE_METRICS`] of the commanded `tau`);
+    /// those of lanes that end here are dropped. Inlined into
+    /// [`Engine::advance_group`]'s wide region.
+    #[inline(always)]
+    fn metric_values(
+        &self,
+        z: &[Lanes; N],
+        tau: &[Lanes; N],
+        targets: &StepTargets<M::Target>,
+    ) -> [[f64; MAX_METRICS]; LANES] {
+        let mut all = [[0.0; MAX_METRICS]; LANES];
+        let targets = Targets { end: &self.target, reference: &targets.reference, nominal: &targets.nominal };
+        let out = all.each_mut().map(|v| &mut v[..self.state_metrics]);
+        self.mechanism.metrics_batch(&self.nominal, &targets, z, out);
+        for (l, values) in all.iter_mut().enumerate() {
+            let (mut sum, mut largest) = (0.0, 0.0_f64);
+            for t in tau {
+                let x = t.0[l];
+                sum += x * x;
+                largest = largest.max(x.abs());
+            }
+            values[self.state_metrics] = sum.sqrt();
+            values[self.state_metrics + 1] = largest;
+        }
+        all
     }
 
     /// The plants of a batch of `series` at step `k`, at the states given

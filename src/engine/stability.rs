@@ -73,7 +73,7 @@ impl Visit for Check<'_> {
                     worst = Some(Worst { t: k as f64 * plan.task.dt, radius, stiffness, damping });
                 }
             }
-            engine.advance_group(Series::Nominal, 0, k, &mut run.states[..1], &[], None);
+            engine.advance_nominal(&mut run, k..k + 1);
         }
         let worst = worst.filter(|w| w.radius > 1.0 + GROWTH)?;
         let joint = fastest_joint(&worst.stiffness, &worst.damping);

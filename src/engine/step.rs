@@ -62,10 +62,22 @@ pub(super) struct Law<'a, const N: usize> {
 /// The coordinates and rates of a batch, and their errors from the reference.
 pub(super) type Pair<const N: usize> = ([Lanes; N], [Lanes; N]);
 
+/// What one step of the closed loop gives a batch.
+pub(super) struct Stepped<const N: usize> {
+    /// The coordinates and rates at the step's end.
+    pub(super) z: [Lanes; N],
+    pub(super) zd: [Lanes; N],
+    /// The torques the law commanded over the step (within the task's limits).
+    pub(super) tau: [Lanes; N],
+    /// cond(E~) of the nominal input matrix.
+    pub(super) cond: Lanes,
+    /// Whether each lane's step exists (regular `E~`, positive definite
+    /// `M~`, and for the implicit step a regular system).
+    pub(super) regular: [bool; LANES],
+}
+
 /// One step of the closed loop for a batch: the law on the nominal model,
-/// the plant's load, and the integrator. Returns the next coordinates and
-/// rates, cond(E~), and whether each lane's step exists (regular `E~`,
-/// positive definite `M~`, and for the implicit step a regular system).
+/// the plant's load, and the integrator.
 #[inline(always)]
 pub(super) fn closed_loop<const N: usize>(
     plants: &Plants<N>,
@@ -74,7 +86,7 @@ pub(super) fn closed_loop<const N: usize>(
     (error, error_rate): Pair<N>,
     law: &Law<N>,
     dt: f64,
-) -> ([Lanes; N], [Lanes; N], Lanes, [bool; LANES]) {
+) -> Stepped<N> {
     // The controller knows only the nominal robot.
     let at_state;
     let input = match law.constant_input {
@@ -87,10 +99,10 @@ pub(super) fn closed_loop<const N: usize>(
     let plant = PlantMaps::of(&plants.plant, &input.lu, factors);
     let (cond, regular) = (input.cond, input.regular);
     let (mut z_next, mut zd_next) = (z, zd);
-    let (zdd, solved) = match law.integrator {
+    let (zdd, solved, tau) = match law.integrator {
         Integrator::SemiImplicitEuler => {
             let tau = law.saturated(input.torques(&law.demand(plants, &error, &error_rate, &zd)));
-            (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all())
+            (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all(), tau)
         }
         Integrator::LinearImplicitEuler => {
             // The law's Kp acts on the coordinates the step reaches (z + dt zd + dt^2 zdd): its
@@ -99,12 +111,44 @@ pub(super) fn closed_loop<const N: usize>(
             let tau = input.torques(&law.demand(plants, &ahead, &error_rate, &zd));
             // A saturated torque no longer depends on the step's end: its gains leave the system.
             let active = law.unsaturated(&tau);
-            let system = implicit_system(&plant, input, law.gain_matrix(plants), active.as_ref(), law, dt);
-            Lu::of(&system).solve_rows(&plant.force(&law.saturated(tau), &zd))
+            let gain_matrix = law.gain_matrix(plants);
+            let system = implicit_system(&plant, input, gain_matrix, active.as_ref(), law, dt);
+            let saturated = law.saturated(tau);
+            let (zdd, solved) = Lu::of(&system).solve_rows(&plant.force(&saturated, &zd));
+            let commanded = implicit_torques(input, gain_matrix, active.as_ref(), law, dt, &saturated, &zdd);
+            (zdd, solved, commanded)
         }
     };
     semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
-    (z_next, zd_next, cond, Lanes::and(Lanes::and(regular, plant.positive), solved))
+    Stepped { z: z_next, zd: zd_next, tau, cond, regular: Lanes::and(Lanes::and(regular, plant.positive), solved) }
+}
+
+/// The torques the implicit step commanded: the law at the step's end,
+/// `tau - D E~^-1 W diag(dt (Kd + dt Kp)) zdd`, which is what the system
+/// matrix's law columns add to the explicit part `tau` (the saturated
+/// torques, whose `D` entry is 0, stay as they are).
+#[inline(always)]
+fn implicit_torques<const N: usize>(
+    input: &NominalInput<N, Lanes>,
+    w: Option<&Square<Lanes, N>>,
+    active: Option<&[Lanes; N]>,
+    law: &Law<N>,
+    dt: f64,
+    tau: &[Lanes; N],
+    zdd: &[Lanes; N],
+) -> [Lanes; N] {
+    let scaled: [Lanes; N] = std::array::from_fn(|j| zdd[j] * (dt * (law.kd[j] + dt * law.kp[j])));
+    let demand = match w {
+        None => scaled,
+        Some(w) => mul_rows(w, &scaled),
+    };
+    let mut back = input.torques(&demand);
+    if let Some(active) = active {
+        for (x, a) in back.iter_mut().zip(active) {
+            *x = *x * *a;
+        }
+    }
+    std::array::from_fn(|i| tau[i] - back[i])
 }
 
 impl<const N: usize> Law<'_, N> {

@@ -6,7 +6,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use super::{Domain, Dynamics, Mechanism, PLANAR_METRICS, ParamDef, Pose, Reduced, chain_blocks};
+use super::{Domain, Dynamics, Mechanism, PLANAR_METRICS, ParamDef, Pose, Reduced, Targets, chain_blocks};
 
 /// The planar 2R arm, with its parameter table. It has no lane code of its
 /// own: the engine runs it through [`super::Lanewise`], the path any robot
@@ -80,7 +80,7 @@ impl Mechanism for Arm2r {
         self.closes(&self.params(p), &Vector2::from_column_slice(z))
     }
 
-    fn metric_names(&self) -> Vec<String> {
+    fn state_metrics(&self) -> Vec<String> {
         PLANAR_METRICS.map(String::from).to_vec()
     }
 }
@@ -116,8 +116,8 @@ impl Dynamics<2> for Arm2r {
         pose(p, z_end)
     }
 
-    fn metrics(&self, p: &[f64; COUNT], target: &Pose, z: &Vector2<f64>, out: &mut [f64]) {
-        pose(p, z).metrics(target, out)
+    fn metrics(&self, p: &[f64; COUNT], targets: &Targets<Pose>, z: &Vector2<f64>, out: &mut [f64]) {
+        pose(p, z).metrics(targets, out)
     }
 }
 

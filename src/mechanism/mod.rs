@@ -45,9 +45,27 @@ use crate::lanes::{LANES, Lanes, Real};
 pub const MAX_COORDINATES: usize = crate::serial::MAX_JOINTS;
 
 /// The most metrics a mechanism may report per sample and step (a 12-joint
-/// serial robot reports `e_q`, `e_x` and `q_1 ..= q_12`); the engine keeps
-/// one sample's values in a fixed-size record of this many plus one.
-pub const MAX_METRICS: usize = 15;
+/// serial robot reports `e_q`, `e_x`, `q_1 ..= q_12`, `track_q`, `track_x`,
+/// `dev_q`, `dev_x`, `tau` and `tau_max`); the engine keeps one sample's
+/// values in a fixed-size record of this many plus one.
+pub const MAX_METRICS: usize = 20;
+
+/// The metrics of the commanded torques, which every mechanism reports
+/// after its own: the Euclidean norm of `tau` (N m, or N for a prismatic
+/// actuator; summed in coordinate order) and the largest `|tau_i|`. The
+/// engine writes them, from the torques the law commanded over the step.
+pub const TORQUE_METRICS: [&str; 2] = ["tau", "tau_max"];
+
+/// What a state's metrics compare it with at one step: the task's final
+/// pose (`e_*`), the reference trajectory at the step's time (`track_*`)
+/// and the nominal sample at the same step (`dev_*`, docs/model.md
+/// section 6). Each is a [`Dynamics::target`] of the nominal robot.
+#[derive(Clone, Copy, Debug)]
+pub struct Targets<'a, T> {
+    pub end: &'a T,
+    pub reference: &'a T,
+    pub nominal: &'a T,
+}
 
 /// One named group of physical parameters (`l1`, three elements, one per limb).
 #[derive(Clone, Debug, PartialEq)]
@@ -187,10 +205,21 @@ pub trait Mechanism: Send + Sync + fmt::Debug {
     /// (every loop closes away from its folds; joint limits, for a robot that
     /// has them). Validation refuses a task pose for which it is false.
     fn closes_at(&self, p: &[f64], z: &[f64]) -> bool;
-    /// Names of the metrics reported for every sample at every step, in
-    /// the order of [`crate::stats::StepSummary::metrics`]. A metric named
-    /// `e_x` (and `e_phi`, where there is one) feeds the run summary.
-    fn metric_names(&self) -> Vec<String>;
+    /// Names of the metrics that [`Dynamics::metrics`] writes for a state,
+    /// in its order: the errors to the final pose, the robot's own
+    /// outputs, then the `track_*` and `dev_*` errors.
+    fn state_metrics(&self) -> Vec<String>;
+
+    /// Names of every metric the mechanism reports per sample and step,
+    /// the order of [`crate::stats::StepSummary::metrics`] for a study
+    /// that selects none: [`Mechanism::state_metrics`], then
+    /// [`TORQUE_METRICS`]. A metric named `e_x` (and `e_phi`, where there
+    /// is one) feeds the run summary.
+    fn metric_names(&self) -> Vec<String> {
+        let mut names = self.state_metrics();
+        names.extend(TORQUE_METRICS.map(String::from));
+        names
+    }
 
     /// Whether the robot's equations have a gravity term `g` (the built-ins
     /// are horizontal: they have none, and refuse a gravity dispersion).
@@ -279,9 +308,10 @@ pub trait Dynamics<const N: usize>: Mechanism + Clone + 'static {
     /// task's final coordinates `z_end`, worked out once per run.
     fn target(&self, p: &Self::Params, z_end: &SVector<f64, N>) -> Self::Target;
 
-    /// The reported metrics at `z` (computed with the nominal parameters
-    /// `p`), written into `out` in [`Mechanism::metric_names`] order.
-    fn metrics(&self, p: &Self::Params, target: &Self::Target, z: &SVector<f64, N>, out: &mut [f64]);
+    /// The state's metrics at `z` against `targets` (computed with the
+    /// nominal parameters `p`), written into `out` in
+    /// [`Mechanism::state_metrics`] order.
+    fn metrics(&self, p: &Self::Params, targets: &Targets<Self::Target>, z: &SVector<f64, N>, out: &mut [f64]);
 
     /// [`Dynamics::reduced_with`] for a parameter set used once.
     fn reduced(&self, p: &Self::Params, z: &SVector<f64, N>, zd: &SVector<f64, N>) -> Option<Reduced<N>> {
@@ -323,9 +353,15 @@ pub trait Batched<const N: usize>: Dynamics<N> {
     /// [`Dynamics::metrics`] at every lane's state, lane `j` (at `z[j]`)
     /// into `out[j]`, with the bits of the one-state call. This default
     /// calls it lane after lane.
-    fn metrics_batch(&self, p: &Self::Params, target: &Self::Target, z: &[Lanes; N], out: [&mut [f64]; LANES]) {
+    fn metrics_batch(
+        &self,
+        p: &Self::Params,
+        targets: &Targets<Self::Target>,
+        z: &[Lanes; N],
+        out: [&mut [f64]; LANES],
+    ) {
         for (l, out) in out.into_iter().enumerate() {
-            self.metrics(p, target, &SVector::from_fn(|i, _| z[i].0[l]), out);
+            self.metrics(p, targets, &SVector::from_fn(|i, _| z[i].0[l]), out);
         }
     }
 }
@@ -361,8 +397,8 @@ impl<M: Mechanism> Mechanism for Lanewise<M> {
     fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
         self.0.closes_at(p, z)
     }
-    fn metric_names(&self) -> Vec<String> {
-        self.0.metric_names()
+    fn state_metrics(&self) -> Vec<String> {
+        self.0.state_metrics()
     }
     fn has_gravity(&self) -> bool {
         self.0.has_gravity()
@@ -400,8 +436,8 @@ impl<M: Dynamics<N>, const N: usize> Dynamics<N> for Lanewise<M> {
     fn input_is_constant(&self) -> bool {
         self.0.input_is_constant()
     }
-    fn metrics(&self, p: &M::Params, target: &M::Target, z: &SVector<f64, N>, out: &mut [f64]) {
-        self.0.metrics(p, target, z, out)
+    fn metrics(&self, p: &M::Params, targets: &Targets<M::Target>, z: &SVector<f64, N>, out: &mut [f64]) {
+        self.0.metrics(p, targets, z, out)
     }
 }
 
@@ -521,8 +557,8 @@ impl Mechanism for AnyMechanism {
     fn closes_at(&self, p: &[f64], z: &[f64]) -> bool {
         self.describe().closes_at(p, z)
     }
-    fn metric_names(&self) -> Vec<String> {
-        self.describe().metric_names()
+    fn state_metrics(&self) -> Vec<String> {
+        self.describe().state_metrics()
     }
     fn has_gravity(&self) -> bool {
         self.describe().has_gravity()
@@ -540,7 +576,7 @@ impl serde::Serialize for AnyMechanism {
 }
 
 /// Task-space outputs of the planar built-ins, from which they report
-/// `e_x`, `e_phi`, `x_e`, `y_e`, `phi_e` and `delta`.
+/// [`PLANAR_METRICS`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
     /// End-effector (platform centre or tool tip) x, m.
@@ -553,19 +589,30 @@ pub struct Pose {
     pub delta: f64,
 }
 
-/// The metrics of the planar built-ins, in this order: position error (m),
-/// orientation error (rad), x_E (m), y_E (m), phi_E (rad), delta (m).
-pub const PLANAR_METRICS: [&str; 6] = ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"];
+/// The state metrics of the planar built-ins, in this order: position
+/// error to the final pose (m), orientation error to it (rad), x_E (m),
+/// y_E (m), phi_E (rad), delta (m); the same two errors to the reference
+/// at the step (`track_*`) and to the nominal sample at the step (`dev_*`).
+pub const PLANAR_METRICS: [&str; 10] =
+    ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta", "track_x", "track_phi", "dev_x", "dev_phi"];
 
 impl Pose {
-    /// [`PLANAR_METRICS`] at this pose, against `target`.
+    /// [`PLANAR_METRICS`] at this pose, against `targets`.
     #[inline]
-    pub fn metrics(&self, target: &Pose, out: &mut [f64]) {
+    pub fn metrics(&self, targets: &Targets<Pose>, out: &mut [f64]) {
+        let (e_x, e_phi) = self.errors(targets.end);
+        let (track_x, track_phi) = self.errors(targets.reference);
+        let (dev_x, dev_phi) = self.errors(targets.nominal);
+        out[..10]
+            .copy_from_slice(&[e_x, e_phi, self.x, self.y, self.phi, self.delta, track_x, track_phi, dev_x, dev_phi]);
+    }
+
+    /// The distance of the end effectors (m) and the difference of the orientations (rad).
+    #[inline]
+    fn errors(&self, target: &Pose) -> (f64, f64) {
         let (dx, dy) = (self.x - target.x, self.y - target.y);
         // Errors are far from overflow: the plain root, not the slower `hypot`.
-        let e_x = (dx * dx + dy * dy).sqrt();
-        let e_phi = (self.phi - target.phi).abs();
-        out[..6].copy_from_slice(&[e_x, e_phi, self.x, self.y, self.phi, self.delta]);
+        ((dx * dx + dy * dy).sqrt(), (self.phi - target.phi).abs())
     }
 }
 

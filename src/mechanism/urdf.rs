@@ -5,7 +5,8 @@
 //! contract's side of it. A URDF robot arrives as text at validation, so
 //! everything the built-ins keep in code is data here: the parameter table
 //! (eight random-variable parameters per joint), the coordinates (the joints),
-//! the metrics (`e_q`, `e_x`, `q_1 ..= q_n`) and the joint count, which
+//! the metrics (`e_q`, `e_x`, `q_1 ..= q_n`, `track_q`, `track_x`,
+//! `dev_q`, `dev_x`) and the joint count, which
 //! [`Urdf`] turns into one fixed-size [`Serial<N>`] per count: the only
 //! place a runtime joint count meets the engine's compiled code.
 //!
@@ -19,7 +20,7 @@ use std::sync::Arc;
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::{Batched, Domain, Dynamics, Mechanism, ParamDef, Reduced, ReducedBatch};
+use super::{Batched, Domain, Dynamics, Mechanism, ParamDef, Reduced, ReducedBatch, Targets};
 use crate::factor::Square;
 use crate::lanes::{LANES, Lanes, Real};
 use crate::serial::kernel::{self, Bodies, Matrices};
@@ -82,16 +83,29 @@ pub struct Target<const N: usize> {
 }
 
 impl<const N: usize> Target<N> {
-    /// `e_q` and `e_x` at `q` (see [`Dynamics::metrics`]), of one state or
-    /// of a batch side by side: one formula for both, so that a lane's
-    /// metrics are the one-state call's bits.
+    /// The joint error and the tip's distance (`e_q`, `e_x`, or their
+    /// `track_*` and `dev_*` counterparts) of the state `q` whose tip is
+    /// `tip`, of one state or of a batch side by side: one formula for
+    /// both, so that a lane's metrics are the one-state call's bits.
     #[inline(always)]
-    fn errors<R: Real>(&self, q: &[R; N]) -> (R, R) {
-        let tip = self.robot.tip_at(q);
+    fn errors<R: Real>(&self, q: &[R; N], tip: &[R; 3]) -> (R, R) {
         let e_q = norm(q.iter().zip(self.q_end.iter()).map(|(&q, &end)| q - R::splat(end)));
         let e_x = norm(tip.iter().zip(self.tip.iter()).map(|(&x, &target)| x - R::splat(target)));
         (e_q, e_x)
     }
+}
+
+/// The state metrics at `q` against `targets`, of one state or of a batch:
+/// the tip is found once (its sines and cosines are most of the cost) and
+/// measured from the three targets. The order of [`Mechanism::state_metrics`]
+/// without the joints, which the callers copy themselves.
+#[inline(always)]
+fn serial_errors<R: Real, const N: usize>(targets: &Targets<Target<N>>, q: &[R; N]) -> [R; 6] {
+    let tip = targets.end.robot.tip_at(q);
+    let (e_q, e_x) = targets.end.errors(q, &tip);
+    let (track_q, track_x) = targets.reference.errors(q, &tip);
+    let (dev_q, dev_x) = targets.nominal.errors(q, &tip);
+    [e_q, e_x, track_q, track_x, dev_q, dev_x]
 }
 
 /// The Euclidean norm, summed in order.
@@ -217,7 +231,9 @@ impl Urdf {
             .iter()
             .map(|j| format!("{} ({})", j.name, if j.kind == JointKind::Prismatic { "m" } else { "rad" }))
             .collect();
-        let metrics = ["e_q", "e_x"].into_iter().map(String::from).chain((1..=chain.dof()).map(|i| format!("q_{i}")));
+        let joints = (1..=chain.dof()).map(|i| format!("q_{i}"));
+        let errors = ["track_q", "track_x", "dev_q", "dev_x"].into_iter().map(String::from);
+        let metrics = ["e_q", "e_x"].into_iter().map(String::from).chain(joints).chain(errors);
         let gravity = spec.gravity;
         let description = Arc::new(Description { spec, chain, table, coordinates, metrics: metrics.collect() });
         let chain = &description.chain;
@@ -304,7 +320,7 @@ impl<const N: usize> Mechanism for Serial<N> {
         })
     }
 
-    fn metric_names(&self) -> Vec<String> {
+    fn state_metrics(&self) -> Vec<String> {
         self.description.metrics.clone()
     }
 
@@ -405,12 +421,14 @@ impl<const N: usize> Dynamics<N> for Serial<N> {
         true
     }
 
-    /// `e_q = |q − q_end|` (rad and m mixed, as the joints are), `e_x = |tip − tip(q_end)|` (m), then `q`.
-    fn metrics(&self, _p: &Vec<f64>, target: &Target<N>, z: &SVector<f64, N>, out: &mut [f64]) {
-        let (e_q, e_x) = target.errors(&std::array::from_fn(|i| z[i]));
+    /// `e_q = |q − q_end|` (rad and m mixed, as the joints are), `e_x = |tip − tip(q_end)|` (m),
+    /// then `q`, then the same two errors to the reference (`track_*`) and to the nominal sample (`dev_*`).
+    fn metrics(&self, _p: &Vec<f64>, targets: &Targets<Target<N>>, z: &SVector<f64, N>, out: &mut [f64]) {
+        let [e_q, e_x, errors @ ..] = serial_errors(targets, &std::array::from_fn(|i| z[i]));
         out[0] = e_q;
         out[1] = e_x;
         out[2..2 + N].copy_from_slice(z.as_slice());
+        out[2 + N..6 + N].copy_from_slice(&errors);
     }
 }
 
@@ -430,13 +448,16 @@ impl<const N: usize> Batched<N> for Serial<N> {
     /// [`Dynamics::metrics`] of four states in one forward pass (the tip's
     /// sines and cosines are most of a metric's cost).
     #[inline(always)]
-    fn metrics_batch(&self, _p: &Vec<f64>, target: &Target<N>, z: &[Lanes; N], out: [&mut [f64]; LANES]) {
-        let (e_q, e_x) = target.errors(z);
+    fn metrics_batch(&self, _p: &Vec<f64>, targets: &Targets<Target<N>>, z: &[Lanes; N], out: [&mut [f64]; LANES]) {
+        let [e_q, e_x, errors @ ..] = serial_errors(targets, z);
         for (l, out) in out.into_iter().enumerate() {
             out[0] = e_q.0[l];
             out[1] = e_x.0[l];
             for (value, q) in out[2..2 + N].iter_mut().zip(z) {
                 *value = q.0[l];
+            }
+            for (value, e) in out[2 + N..6 + N].iter_mut().zip(&errors) {
+                *value = e.0[l];
             }
         }
     }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Matrix4, Vector4};
 use rand_distr::{Distribution, StandardNormal};
-use rmuq::mechanism::{Dynamics, Mechanism, PLANAR_METRICS as METRICS, Prrr3};
+use rmuq::mechanism::{Dynamics, Mechanism, PLANAR_METRICS as METRICS, Prrr3, TORQUE_METRICS};
 use rmuq::report::{STATS_HEADER, write_schedule, write_stats, write_traces};
 use rmuq::rng::{self, Purpose};
 use rmuq::stats::{SeriesStep, SigmaStep, StepStats, Summary, TracePoint};
@@ -271,14 +271,31 @@ fn the_nominal_series_is_the_closed_loop_of_the_model() {
     let (mut z, mut zd) = (z0, Vector4::zeros());
     for (k, recorded) in path.iter().enumerate() {
         let v = recorded.as_ref().expect("the nominal sample runs to the end");
-        let want = [(z[0] - 0.4).hypot(z[1] - 0.4), z[2].abs(), z[0], z[1], z[2], z[3]];
-        for m in 0..METRICS.len() {
-            assert!((v[m] - want[m]).abs() < 1e-12, "step {k} {}: {} vs {}", METRICS[m], v[m], want[m]);
-        }
         let r = Prrr3::new().reduced(&p, &z, &zd).expect("closes");
         let (z_ref, zd_ref) = rmuq::control::reference(&plan.task, &z0, &z_end, k as f64 * plan.task.dt);
         let demand = kd.component_mul(&(zd_ref - zd)) + kp.component_mul(&(z_ref - z));
         let tau = r.e.try_inverse().expect("E~ is regular") * demand;
+        // The platform's errors to the final pose, its pose, its errors to
+        // the reference and to itself, and the commanded torques.
+        let want = [
+            (z[0] - 0.4).hypot(z[1] - 0.4),
+            z[2].abs(),
+            z[0],
+            z[1],
+            z[2],
+            z[3],
+            (z[0] - z_ref[0]).hypot(z[1] - z_ref[1]),
+            (z[2] - z_ref[2]).abs(),
+            0.0,
+            0.0,
+            tau.norm(),
+            tau.amax(),
+        ];
+        assert_eq!(plan.metrics.len(), want.len());
+        for m in 0..want.len() {
+            let tolerance = 1e-12 * (1.0 + want[m].abs());
+            assert!((v[m] - want[m]).abs() < tolerance, "step {k} {}: {} vs {}", plan.metrics[m], v[m], want[m]);
+        }
         let zdd = r.m.cholesky().expect("M~ is SPD").solve(&(r.e * tau - r.c * zd));
         zd += zdd * plan.task.dt;
         z += zd * plan.task.dt;
@@ -589,7 +606,7 @@ fn windows_cover_every_step_once_in_order() {
     assert_eq!(out.windows.len(), 4);
     // One row per step, series and metric.
     let csv = String::from_utf8(out.stats_csv()).expect("UTF-8");
-    assert_eq!(csv.lines().count(), 1 + 201 * 3 * METRICS.len());
+    assert_eq!(csv.lines().count(), 1 + 201 * 3 * (METRICS.len() + TORQUE_METRICS.len()));
     assert_eq!(out.schedule_csv().iter().filter(|b| **b == b'\n').count(), 201);
     // Sample evaluations: 1 nominal + 2 x 4 samples + 500 calibration draws, at every step.
     assert_eq!(out.summary.sample_steps, (1 + 2 * 4 + 500) * 201);

@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rmuq::engine::{dispersion, dispersions};
 use rmuq::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, rows};
 use rmuq::lanes::{LANES, Lanes, Real};
-use rmuq::mechanism::{Arm2r, Batched, Dynamics, Lanewise, Mechanism, Prrr3, Reduced, ReducedBatch};
+use rmuq::mechanism::{Arm2r, Batched, Dynamics, Lanewise, Mechanism, Prrr3, Reduced, ReducedBatch, Targets};
 use rmuq::normal::Normal;
 use rmuq::rng::{self, Purpose};
 use rmuq::wishart::{Ensemble, Germ, GermFactor};
@@ -396,7 +396,10 @@ fn a_urdf_robots_batched_metrics_and_constant_input_hold_lane_by_lane() {
     let panda = panda();
     let nominal = panda.params(&panda.nominal_values());
     let base = panda.prepare(&nominal, None);
-    let target = panda.target(&nominal, &[0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4].into());
+    let end = panda.target(&nominal, &[0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4].into());
+    let reference = panda.target(&nominal, &[0.1, -0.3, 0.2, -1.2, 0.0, 1.5, 0.7].into());
+    let at_nominal = panda.target(&nominal, &[-0.2, 0.4, 0.1, -2.0, 0.5, 1.1, -0.3].into());
+    let targets = Targets { end: &end, reference: &reference, nominal: &at_nominal };
     assert!(panda.input_is_constant());
     let (e_at_rest, _) = panda.input_matrix_batch(&panda.batch([&base; LANES]), &[Lanes::splat(0.0); 7]);
     let mut rng = rng::stream(&rng::key(19, Purpose::Parametric), 0, 0);
@@ -404,11 +407,11 @@ fn a_urdf_robots_batched_metrics_and_constant_input_hold_lane_by_lane() {
         // Angles over several turns, so that the sines and cosines leave the first quadrant.
         let states: [[f64; 7]; LANES] = std::array::from_fn(|_| std::array::from_fn(|_| 4.0 * normal(&mut rng)));
         let z = lanes(&states);
-        let mut values = [[f64::NAN; 9]; LANES];
-        panda.metrics_batch(&nominal, &target, &z, values.each_mut().map(|v| &mut v[..]));
+        let mut values = [[f64::NAN; 13]; LANES];
+        panda.metrics_batch(&nominal, &targets, &z, values.each_mut().map(|v| &mut v[..]));
         for l in 0..LANES {
-            let mut one = [0.0; 9];
-            panda.metrics(&nominal, &target, &states[l].into(), &mut one);
+            let mut one = [0.0; 13];
+            panda.metrics(&nominal, &targets, &states[l].into(), &mut one);
             assert_eq!(values[l].map(bits), one.map(bits), "metrics, round {round}, lane {l}");
         }
         let mut p = nominal.clone();

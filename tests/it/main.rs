@@ -10,6 +10,7 @@ mod factor;
 mod gravity_germ;
 mod integrator;
 mod lanes;
+mod metrics;
 mod model;
 mod normal;
 mod parts;

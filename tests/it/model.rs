@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{Matrix2, Matrix4, SMatrix, SVector, Vector2, Vector4};
 use rmuq::factor::{cholesky, spd_solve};
-use rmuq::mechanism::{Arm2r, Dynamics, Mechanism, ParamDef, Prrr3};
+use rmuq::mechanism::{Arm2r, Dynamics, Mechanism, ParamDef, Prrr3, Targets};
 
 type Q = SVector<f64, 10>;
 type M10 = SMatrix<f64, 10, 10>;
@@ -652,10 +652,21 @@ fn arm_pose_is_the_tool_tip() {
     let tip = arm.target(&p, &Vector2::new(PI / 2.0, -PI / 2.0));
     assert!((tip.x - 0.5).abs() < 1e-15 && (tip.y - 0.5).abs() < 1e-15 && tip.phi == 0.0);
     // The metrics at the folded pose, against the stretched one.
+    // The metrics at the folded pose, against the stretched one (the final
+    // pose), the arm folded the other way (the reference) and itself (the nominal sample).
     let stretched = arm.target(&p, &Vector2::new(0.0, 0.0));
-    let mut m = [f64::NAN; 6];
-    arm.metrics(&p, &stretched, &Vector2::new(PI / 2.0, -PI / 2.0), &mut m);
-    assert_eq!(arm.metric_names(), ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"]);
+    let other_fold = arm.target(&p, &Vector2::new(0.0, PI / 2.0));
+    let folded = arm.target(&p, &Vector2::new(PI / 2.0, -PI / 2.0));
+    let targets = Targets { end: &stretched, reference: &other_fold, nominal: &folded };
+    let mut m = [f64::NAN; 10];
+    arm.metrics(&p, &targets, &Vector2::new(PI / 2.0, -PI / 2.0), &mut m);
+    assert_eq!(
+        arm.metric_names(),
+        ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta", "track_x", "track_phi", "dev_x", "dev_phi", "tau", "tau_max"]
+    );
+    // The other fold puts the tip at (0.5, 0.5) too, turned a quarter turn further.
+    assert!(m[6].abs() < 1e-15 && m[7] == PI / 2.0, "track_x, track_phi = {}, {}", m[6], m[7]);
+    assert_eq!((m[8], m[9]), (0.0, 0.0), "the state is its own nominal sample");
     assert!((m[0] - 0.5f64.sqrt()).abs() < 1e-15, "e_x = |(0.5, 0.5) - (1, 0)|: {}", m[0]);
     assert_eq!(m[1], 0.0);
     assert!((m[2] - 0.5).abs() < 1e-15 && (m[3] - 0.5).abs() < 1e-15);

@@ -3,7 +3,7 @@
 //! none left).
 
 use rmuq::Mechanism;
-use rmuq::mechanism::{AnyMechanism, PLANAR_METRICS};
+use rmuq::mechanism::{AnyMechanism, PLANAR_METRICS, TORQUE_METRICS};
 use rmuq::stats::{Series, Summary, quantile};
 
 fn q7(values: &[f64], q: f64) -> f64 {
@@ -80,9 +80,15 @@ fn series_and_metric_names_are_those_of_the_output_files() {
         assert_eq!(Series::from_name(s.name()), Some(s));
     }
     assert_eq!(Series::from_name("rm"), None);
-    assert_eq!(PLANAR_METRICS, ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta"]);
+    assert_eq!(
+        PLANAR_METRICS,
+        ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta", "track_x", "track_phi", "dev_x", "dev_phi"]
+    );
+    assert_eq!(TORQUE_METRICS, ["tau", "tau_max"]);
+    let planar: Vec<&str> = PLANAR_METRICS.iter().chain(&TORQUE_METRICS).copied().collect();
     for mechanism in AnyMechanism::builtins() {
-        assert_eq!(mechanism.metric_names(), PLANAR_METRICS, "{}", mechanism.name());
+        assert_eq!(mechanism.state_metrics(), PLANAR_METRICS, "{}", mechanism.name());
+        assert_eq!(mechanism.metric_names(), planar, "{}", mechanism.name());
     }
     assert_eq!(rmuq::report::STATS_HEADER, "series,step,t,metric,mean,std,min,max,p05,p50,p95,n");
     assert_eq!(rmuq::report::SCHEDULE_HEADER, "step,t,sigma_m,sigma_c,sigma_e,clamped");

@@ -97,7 +97,7 @@ fn the_urdf_arm_runs_as_the_built_in_arm() {
         24,
     );
     assert_eq!(urdf.plan.task.controller, Controller::Pd);
-    assert_eq!(urdf.plan.metrics, ["e_q", "e_x", "q_1", "q_2"]);
+    assert_eq!(urdf.plan.metrics[..4], ["e_q", "e_x", "q_1", "q_2"]);
     let (arm_e_x, arm_phi) = (0, PLANAR_METRICS.iter().position(|m| *m == "phi_e").unwrap());
     let mut compared = 0;
     for series in [Series::Nominal, Series::RandomMatrix] {

@@ -363,11 +363,21 @@ fn a_name_has_at_most_200_characters() {
 #[test]
 fn a_window_is_bounded_by_its_encoded_bytes_for_its_model() {
     use rmuq::plan::{bounds, window_bytes};
-    for (model, most) in [("compare", 2_983), ("random_matrix", 4_382), ("parametric", 4_549), ("nominal", 8_867)] {
-        let text = |steps: u64| format!("window_steps = {steps}\n[uncertainty]\nmodel = \"{model}\"\n");
-        let plan = accepted(&text(most));
-        assert!(window_bytes(plan.model, plan.metrics.len(), false, most) <= bounds::MAX_WINDOW_BYTES);
-        refused(&text(most + 1), "window_steps", &["bytes", &format!("at most {most} steps for the {model} model")]);
+    // The paper's six metrics, then all twelve of the 3-(P)RRR's: the bound
+    // counts the metrics a study reports.
+    let six = "metrics = [\"e_x\", \"e_phi\", \"x_e\", \"y_e\", \"phi_e\", \"delta\"]\n";
+    let cases = [
+        (six, [("compare", 2_983), ("random_matrix", 4_382), ("parametric", 4_549), ("nominal", 8_867)]),
+        ("", [("compare", 1_628), ("random_matrix", 2_414), ("parametric", 2_464), ("nominal", 4_860)]),
+    ];
+    for (metrics, bounds) in cases {
+        for (model, most) in bounds {
+            let text = |steps: u64| format!("{metrics}window_steps = {steps}\n[uncertainty]\nmodel = \"{model}\"\n");
+            let plan = accepted(&text(most));
+            assert!(window_bytes(plan.model, plan.metrics.len(), false, most) <= bounds::MAX_WINDOW_BYTES);
+            let message = format!("at most {most} steps for the {model} model");
+            refused(&text(most + 1), "window_steps", &["bytes", &message]);
+        }
     }
     // The old step bound still holds on its own.
     refused("window_steps = 100001\n[uncertainty]\nmodel = \"nominal\"", "window_steps", &["between 1 and 100000"]);

@@ -17,7 +17,7 @@ use nalgebra::{Matrix4, Vector4};
 
 pub use batch::{Prepared, PreparedOf};
 
-use super::{Batched, Dynamics, Mechanism, PLANAR_METRICS, ParamDef, Pose, Reduced, ReducedBatch};
+use super::{Batched, Dynamics, Mechanism, PLANAR_METRICS, ParamDef, Pose, Reduced, ReducedBatch, Targets};
 use crate::lanes::{LANES, Lanes};
 use params::COUNT;
 
@@ -77,7 +77,7 @@ impl Mechanism for Prrr3 {
         self.closes(&self.params(p), &Vector4::from_column_slice(z))
     }
 
-    fn metric_names(&self) -> Vec<String> {
+    fn state_metrics(&self) -> Vec<String> {
         PLANAR_METRICS.map(String::from).to_vec()
     }
 }
@@ -119,8 +119,8 @@ impl Dynamics<4> for Prrr3 {
         pose(p, z_end)
     }
 
-    fn metrics(&self, p: &[f64; COUNT], target: &Pose, z: &Vector4<f64>, out: &mut [f64]) {
-        pose(p, z).metrics(target, out)
+    fn metrics(&self, p: &[f64; COUNT], targets: &Targets<Pose>, z: &Vector4<f64>, out: &mut [f64]) {
+        pose(p, z).metrics(targets, out)
     }
 }
 
