@@ -118,6 +118,15 @@ fn norm<R: Real>(v: impl Iterator<Item = R>) -> R {
     sum.sqrt()
 }
 
+/// The state metrics of a serial robot of `joints` joints, in order (its
+/// [`Mechanism::state_metrics`]; [`super::TORQUE_METRICS`] follow them).
+pub fn state_metrics(joints: usize) -> Vec<String> {
+    let errors = ["e_q", "e_x"].into_iter().map(String::from);
+    let positions = (1..=joints).map(|i| format!("q_{i}"));
+    let against = ["track_q", "track_x", "dev_q", "dev_x"].into_iter().map(String::from);
+    errors.chain(positions).chain(against).collect()
+}
+
 /// A URDF robot of any supported joint count.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Urdf {
@@ -231,11 +240,9 @@ impl Urdf {
             .iter()
             .map(|j| format!("{} ({})", j.name, if j.kind == JointKind::Prismatic { "m" } else { "rad" }))
             .collect();
-        let joints = (1..=chain.dof()).map(|i| format!("q_{i}"));
-        let errors = ["track_q", "track_x", "dev_q", "dev_x"].into_iter().map(String::from);
-        let metrics = ["e_q", "e_x"].into_iter().map(String::from).chain(joints).chain(errors);
+        let metrics = state_metrics(chain.dof());
         let gravity = spec.gravity;
-        let description = Arc::new(Description { spec, chain, table, coordinates, metrics: metrics.collect() });
+        let description = Arc::new(Description { spec, chain, table, coordinates, metrics });
         let chain = &description.chain;
         let robot = crate::serial::Robot::new(chain, gravity)?;
         macro_rules! wrap {

@@ -47,3 +47,21 @@ fn study_reference_lists_every_kind_of_urdf_parameter_and_field() {
         assert!(doc.contains(&format!("| `{field}`")), "docs/study.md lacks the row for {field}");
     }
 }
+
+/// Every metric a mechanism can report is described where the study file's
+/// `metrics` list is.
+#[test]
+fn study_reference_describes_every_metric() {
+    let doc = include_str!("../../docs/study.md");
+    let panda = format!(
+        "[mechanism]\nkind = \"urdf\"\nurdf_text = '''{}'''\n[task]\nq0 = [0, -0.3, 0, -2.2, 0, 2.0, 0.8]\n\
+         q_end = [0.6, 0.2, -0.4, -1.6, 0.3, 1.9, 0.4]\n",
+        include_str!("../../examples/robots/panda.urdf")
+    );
+    let panda = rmuq::validate(&rmuq::Study::from_toml(&panda).unwrap(), &rmuq::Limits::default()).unwrap();
+    let mut names: Vec<String> = AnyMechanism::builtins().flat_map(|k| k.metric_names()).collect();
+    names.extend(panda.metrics.into_iter().filter(|m| !m.starts_with("q_")));
+    for name in names {
+        assert!(doc.contains(&format!("`{name}`")), "docs/study.md does not describe the metric {name}");
+    }
+}

@@ -92,6 +92,7 @@ pub fn model(args: &ModelArgs) -> Result<()> {
             "mass": b.mass,
         })).collect::<Vec<_>>(),
         "moving_mass": chain.moving_mass(),
+        "metrics": metric_names(chain.dof()),
     });
     println!("{out}");
     Ok(())
@@ -127,4 +128,11 @@ fn friction_note(chain: &Chain) -> String {
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
+}
+
+/// The names a study of this robot may list in `metrics` (docs/study.md).
+fn metric_names(joints: usize) -> Vec<String> {
+    let mut names = rmuq::mechanism::urdf::state_metrics(joints);
+    names.extend(rmuq::mechanism::TORQUE_METRICS.map(String::from));
+    names
 }

@@ -121,5 +121,6 @@ fn refusals_name_the_field_and_paging_returns_everything() {
 
 /// The metric names of the built-in mechanisms, which every study here uses.
 fn builtin_metrics() -> Vec<String> {
-    rmuq::mechanism::PLANAR_METRICS.map(String::from).to_vec()
+    use rmuq::Mechanism;
+    rmuq::AnyMechanism::builtin("prrr3").expect("a built-in").metric_names()
 }

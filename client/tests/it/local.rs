@@ -14,8 +14,8 @@ fn a_local_run_writes_statistics_schedule_summary_and_figures() {
     let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
     let mut lines = stats.lines();
     assert_eq!(lines.next(), Some(rmuq::report::STATS_HEADER));
-    // Three series, six metrics, every step.
-    assert_eq!(lines.count(), 3 * 6 * TINY_STEPS);
+    // Three series, twelve metrics, every step.
+    assert_eq!(lines.count(), 3 * 12 * TINY_STEPS);
     assert!(stats.contains("\nrandom_matrix,60,0.3,e_phi,"), "the last step is there");
 
     let schedule = std::fs::read_to_string(out.join("schedule.csv")).unwrap();
@@ -99,7 +99,10 @@ fn constant_dispersions_write_no_schedule_and_traces_write_paths() {
     assert!(!out.join("schedule.csv").exists());
     assert!(!out.join("fig3-schedule.png").exists());
     let paths = std::fs::read_to_string(out.join("paths.csv")).unwrap();
-    assert_eq!(paths.lines().next(), Some("series,sample,step,e_x,e_phi,x_e,y_e,phi_e,delta"));
+    assert_eq!(
+        paths.lines().next(),
+        Some("series,sample,step,e_x,e_phi,x_e,y_e,phi_e,delta,track_x,track_phi,dev_x,dev_phi,tau,tau_max")
+    );
     // Two traced samples of the random-matrix series (and the nominal one) at 21 steps.
     let rm_rows = paths.lines().filter(|l| l.starts_with("random_matrix,")).count();
     assert_eq!(rm_rows, 2 * 21);

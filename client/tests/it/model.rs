@@ -147,6 +147,9 @@ fn model_shows_the_locked_fingers_the_merged_bodies_and_the_files_joint_data() {
     let moving = 3.2 + 3.1 + 2.6 + 2.5 + 1.9 + 1.4 + 0.55 + 0.3 + 0.73 + 0.015 + 0.015;
     assert!((tcp["moving_mass"].as_f64().unwrap() - moving).abs() < 1e-12, "{}", tcp["moving_mass"]);
     assert_eq!(tcp["damping"], serde_json::json!([0.5, 0.5, 0.4, 0.4, 0.2, 0.2, 0.1]));
+    let metrics: Vec<&str> = tcp["metrics"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    assert_eq!(metrics.len(), 2 + 7 + 6, "{metrics:?}");
+    assert_eq!((metrics[0], metrics[8], metrics[9], metrics[14]), ("e_q", "q_7", "track_q", "tau_max"));
     assert_eq!(tcp["effort_limits"], serde_json::json!([87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]));
     assert!(tcp["friction"].as_str().unwrap().starts_with("ignored"), "{}", tcp["friction"]);
 }

@@ -58,8 +58,8 @@ fn python_run_returns_the_same_statistics_as_a_local_run() {
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/run_study.py");
     let o = crate::python::package()
         .run(&script, &[OsStr::new(&server.address), study.as_os_str(), out.join("stats.csv").as_os_str()]);
-    // Three series, 51 steps, six metrics, seven statistics.
-    assert_eq!(stdout(&o).trim(), format!("checked {} statistics", 3 * 51 * 6 * 7));
+    // Three series, 51 steps, twelve metrics, seven statistics.
+    assert_eq!(stdout(&o).trim(), format!("checked {} statistics", 3 * 51 * 12 * 7));
 }
 
 /// `cargo tree`'s `package|features` lines for `args`, without repeats.

@@ -27,9 +27,9 @@ fn the_planar2r_example_runs_locally_with_every_output() {
     let out = dir.path().join("out");
     ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "2"]));
     let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
-    // Three series, four metrics (e_q, e_x, q_1, q_2), 61 steps.
-    assert_eq!(stats.lines().count(), 1 + 3 * 4 * 61);
-    for metric in ["e_q", "e_x", "q_1", "q_2"] {
+    // Three series, ten metrics, 61 steps.
+    assert_eq!(stats.lines().count(), 1 + 3 * 10 * 61);
+    for metric in ["e_q", "e_x", "q_1", "q_2", "track_q", "track_x", "dev_q", "dev_x", "tau", "tau_max"] {
         assert!(stats.contains(&format!("\nrandom_matrix,60,0.3,{metric},")), "{metric} at the last step");
     }
     let schedule = std::fs::read_to_string(out.join("schedule.csv")).unwrap();

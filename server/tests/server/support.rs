@@ -291,7 +291,8 @@ samples = 400
 
 /// The metric names of the built-in mechanisms, which every study here uses.
 fn builtin_metrics() -> Vec<String> {
-    rmuq::mechanism::PLANAR_METRICS.map(String::from).to_vec()
+    use rmuq::Mechanism;
+    rmuq::AnyMechanism::builtin("prrr3").expect("a built-in").metric_names()
 }
 
 /// `rmuq-server` as a child process (killed when dropped).
