@@ -7,17 +7,86 @@
 use std::path::Path;
 
 use rmuq::report::{self, SCHEDULE_HEADER, SCHEDULE_HEADER_GRAVITY, STATS_HEADER};
-use rmuq::{Series, Window};
+use rmuq::{Limits, Mechanism, Plan, Series, Study, Window};
 
 use crate::error::{Error, Result};
-use crate::output::{SCHEDULE, STATS};
+use crate::output::{SCHEDULE, STATS, SUMMARY};
 
-/// Mean and standard deviation of one metric over time (steps with no sample running are left out).
+/// The statistics `stats.csv` gives of a metric at each step, in its column order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Statistic {
+    Mean,
+    Std,
+    Min,
+    Max,
+    P05,
+    P50,
+    P95,
+}
+
+impl Statistic {
+    pub const ALL: [Statistic; 7] = [
+        Statistic::Mean,
+        Statistic::Std,
+        Statistic::Min,
+        Statistic::Max,
+        Statistic::P05,
+        Statistic::P50,
+        Statistic::P95,
+    ];
+
+    /// The column's name in `stats.csv`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Statistic::Mean => "mean",
+            Statistic::Std => "std",
+            Statistic::Min => "min",
+            Statistic::Max => "max",
+            Statistic::P05 => "p05",
+            Statistic::P50 => "p50",
+            Statistic::P95 => "p95",
+        }
+    }
+}
+
+/// Every statistic of one metric over time (steps with no sample running are left out).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Curve {
     pub t: Vec<f64>,
     pub mean: Vec<f64>,
     pub std: Vec<f64>,
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    pub p05: Vec<f64>,
+    pub p50: Vec<f64>,
+    pub p95: Vec<f64>,
+}
+
+impl Curve {
+    /// The values of one statistic, a value per time in `t`.
+    pub fn values(&self, statistic: Statistic) -> &[f64] {
+        match statistic {
+            Statistic::Mean => &self.mean,
+            Statistic::Std => &self.std,
+            Statistic::Min => &self.min,
+            Statistic::Max => &self.max,
+            Statistic::P05 => &self.p05,
+            Statistic::P50 => &self.p50,
+            Statistic::P95 => &self.p95,
+        }
+    }
+
+    fn values_mut(&mut self, statistic: Statistic) -> &mut Vec<f64> {
+        match statistic {
+            Statistic::Mean => &mut self.mean,
+            Statistic::Std => &mut self.std,
+            Statistic::Min => &mut self.min,
+            Statistic::Max => &mut self.max,
+            Statistic::P05 => &mut self.p05,
+            Statistic::P50 => &mut self.p50,
+            Statistic::P95 => &mut self.p95,
+        }
+    }
 }
 
 /// Every metric of one series, in the order the file names them (the
@@ -50,6 +119,43 @@ pub struct Dispersions {
     pub clamped: Vec<u32>,
 }
 
+/// What a figure says of the study besides its numbers: its name, for a
+/// legend that compares studies, and the mechanism's coordinates, which
+/// name a URDF robot's `q_i` after its joints and give their units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct About {
+    /// The study's name (empty when it has none).
+    pub name: String,
+    /// The mechanism (`prrr3`, `arm2r`, `urdf`; empty when unknown).
+    pub mechanism: String,
+    /// The coordinates with their units, in order: `shoulder (rad)`.
+    pub coordinates: Vec<String>,
+}
+
+impl About {
+    pub fn of(plan: &Plan) -> About {
+        About {
+            name: plan.name.clone(),
+            mechanism: plan.mechanism.name().to_string(),
+            coordinates: plan.mechanism.coordinates(),
+        }
+    }
+
+    /// The study `summary.json` records, read back. A summary that does
+    /// not read (a hand-edited file, another version's) leaves the figures
+    /// their generic labels rather than refusing to draw the numbers.
+    fn from_summary(text: &str) -> About {
+        #[derive(serde::Deserialize)]
+        struct Recorded {
+            study: Study,
+        }
+        let Ok(Recorded { study }) = serde_json::from_str::<Recorded>(text) else {
+            return About::default();
+        };
+        rmuq::validate(&study, &Limits::UNLIMITED).map(|plan| About::of(&plan)).unwrap_or_default()
+    }
+}
+
 /// What the figures draw.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Results {
@@ -57,6 +163,7 @@ pub struct Results {
     pub series: Vec<SeriesCurves>,
     /// Present when the dispersions were calibrated.
     pub schedule: Option<Dispersions>,
+    pub about: About,
 }
 
 impl Results {
@@ -68,7 +175,9 @@ impl Results {
         };
         let stats = read(STATS)?;
         let schedule = if dir.join(SCHEDULE).exists() { Some(read(SCHEDULE)?) } else { None };
+        let about = if dir.join(SUMMARY).exists() { About::from_summary(&read(SUMMARY)?) } else { About::default() };
         Ok(Results {
+            about,
             series: parse_stats(&stats).map_err(|e| Error::Failure(format!("{}: {e}", dir.join(STATS).display())))?,
             schedule: schedule
                 .map(|s| parse_schedule(&s))
@@ -78,8 +187,9 @@ impl Results {
     }
 
     /// The same results from windows (a study watched from the server), through the same CSV form.
-    /// `metrics` names the windows' summaries (the plan's).
-    pub fn from_windows(windows: &[Window], metrics: &[String], calibrated: bool) -> Results {
+    /// `plan` is the study's: its metrics name the windows' summaries.
+    pub fn from_windows(windows: &[Window], plan: &Plan) -> Results {
+        let (metrics, calibrated) = (&plan.metrics, crate::output::calibrates(plan));
         let mut stats = format!("{STATS_HEADER}\n").into_bytes();
         let gravity = windows.iter().flat_map(|w| &w.steps).any(|s| s.sigma.is_some_and(|g| g.sigma_g.is_some()));
         let mut schedule = format!("{}\n", report::schedule_header(gravity)).into_bytes();
@@ -89,6 +199,7 @@ impl Results {
         }
         let text = |b: Vec<u8>| String::from_utf8(b).expect("the report writes UTF-8");
         Results {
+            about: About::of(plan),
             series: parse_stats(&text(stats)).expect("the report's own rows parse"),
             schedule: calibrated.then(|| parse_schedule(&text(schedule)).expect("the report's own rows parse")),
         }
@@ -123,7 +234,7 @@ pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
     for (i, row) in text.lines().enumerate().skip(1) {
         let line = i + 1;
         let f: Vec<&str> = row.split(',').collect();
-        let [series, _step, t, metric, mean, std, ..] = f[..] else {
+        let [series, _step, t, metric, ref values @ .., _n] = f[..] else {
             return Err(format!("line {line}: expected 12 fields, found {}", f.len()));
         };
         if f.len() != 12 {
@@ -133,7 +244,7 @@ pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
         if metric.is_empty() {
             return Err(format!("line {line}: the metric name is empty"));
         }
-        if mean.is_empty() {
+        if values[0].is_empty() {
             continue;
         }
         let index = match out.iter().position(|s| s.series == series) {
@@ -154,8 +265,9 @@ pub fn parse_stats(text: &str) -> Result<Vec<SeriesCurves>, String> {
         };
         let curve = &mut curves.metrics[at];
         curve.t.push(number(t, "t", line)?);
-        curve.mean.push(number(mean, "mean", line)?);
-        curve.std.push(number(std, "std", line)?);
+        for (statistic, value) in Statistic::ALL.into_iter().zip(values) {
+            curve.values_mut(statistic).push(number(value, statistic.name(), line)?);
+        }
     }
     out.sort_by_key(|s| s.series);
     Ok(out)

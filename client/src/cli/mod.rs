@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand};
 
 use crate::error::{Error, Result};
-use crate::figures::Figure;
+use crate::figures::{Figure, Stat, TimeWindow};
 use crate::record::State;
 
 #[derive(Debug, Parser)]
@@ -165,20 +165,38 @@ pub struct EvaluateArgs {
 
 #[derive(Debug, Args)]
 pub struct PlotArgs {
-    /// An output directory of `rmuq run`, or the id of a study on the server.
-    pub source: String,
+    /// An output directory of `rmuq run`, or the id of a study on the server; two to six of them
+    /// are overlaid on one figure (`--figure compare`).
+    #[arg(required = true, value_name = "ID|DIR")]
+    pub sources: Vec<String>,
     /// Figure file; `.png` or `.svg`.
     #[arg(long)]
     pub out: PathBuf,
-    /// Which figure (default: errors when the study has uncertain series, else nominal).
+    /// Which figure (default: uncertainty when the study has uncertain series, else nominal;
+    /// compare for several studies).
     #[arg(long, value_enum)]
     pub figure: Option<Figure>,
-    /// Width in pixels.
-    #[arg(long, default_value_t = crate::figures::DEFAULT_SIZE.0)]
-    pub width: u32,
-    /// Height in pixels.
-    #[arg(long, default_value_t = crate::figures::DEFAULT_SIZE.1)]
-    pub height: u32,
+    /// The metrics to draw, by name as stats.csv gives them (default: the figure's own).
+    #[arg(long, value_delimiter = ',', value_name = "NAME[,NAME]")]
+    pub metric: Vec<String>,
+    /// The series to draw (default: the figure's own).
+    #[arg(long, value_delimiter = ',', value_name = "SERIES[,SERIES]", value_parser = crate::figures::options::parse_series)]
+    pub series: Vec<rmuq::Series>,
+    /// What to draw of each metric: one statistic as a line, or the bands (default: the figure's own).
+    #[arg(long, value_enum)]
+    pub stat: Option<Stat>,
+    /// A logarithmic y axis (values at or below 0 sit on its floor).
+    #[arg(long)]
+    pub log: bool,
+    /// Only the times from START to END, s (either side may be empty: `2:`, `:1.5`).
+    #[arg(long = "t", value_name = "START:END", allow_hyphen_values = true)]
+    pub t: Option<TimeWindow>,
+    /// Width in pixels (default: 1200, wider for more than three columns of panels).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Height in pixels (default: 800, taller when the rows of panels need room).
+    #[arg(long)]
+    pub height: Option<u32>,
 }
 
 #[derive(Debug, Args)]

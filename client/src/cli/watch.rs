@@ -10,7 +10,6 @@ use super::connect::connect;
 use super::run::RunSink;
 use crate::client::{Client, Event};
 use crate::error::{Error, Result};
-use crate::output::calibrates;
 use crate::progress::{Mode, Progress};
 use crate::record::{State, StudyInfo};
 use crate::results::Results;
@@ -176,5 +175,5 @@ pub async fn export(global: &Global, id: &str, format: Format, out: &Path) -> Re
 pub async fn results(global: &Global, id: &str) -> Result<Results> {
     let (info, windows) = collect(global, id).await?;
     let plan = plan_of(&info)?;
-    Ok(Results::from_windows(&windows, &plan.metrics, calibrates(&plan)))
+    Ok(Results::from_windows(&windows, &plan))
 }

@@ -120,7 +120,8 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
 
     // plot from the server, at the requested size.
     let png = dir.path().join("fig.png");
-    ok(&at(s, &["plot", &id, "--out", png.to_str().unwrap(), "--width", "800", "--height", "600"]));
+    let size = ["--width", "800", "--height", "600"];
+    ok(&at(s, &[&["plot", &id, "--figure", "errors", "--out", png.to_str().unwrap()][..], &size].concat()));
     assert_eq!(png_size(&png), (800, 600));
 
     // cancel: a running study, then a queued one behind a second long
