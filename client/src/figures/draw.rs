@@ -435,8 +435,8 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let y_label = s.axis_label(panel);
     let y_axis = Ticked { inner: (s.y.0..s.y.1).into(), ticks: s.ticks.clone() };
-    // A time tick every 110 pixels or so, all with the decimals their spacing needs.
-    let x_ticks = nice_ticks(s.x, (area.dim_in_pixel().0 as i64 / 110).clamp(3, 10));
+    // A time tick every 90 pixels or so, all with the decimals their spacing needs.
+    let x_ticks = nice_ticks(s.x, (area.dim_in_pixel().0 as i64 / 90).clamp(3, 12));
     let x_step = x_ticks.windows(2).map(|w| w[1] - w[0]).next().unwrap_or(s.x.1 - s.x.0);
     let x_axis = Ticked { inner: (s.x.0..s.x.1).into(), ticks: x_ticks };
     let mut chart = chart_builder(area, panel).build_cartesian_2d(x_axis, y_axis).map_err(err)?;
