@@ -85,12 +85,6 @@ pub fn default_size(sheet: &Sheet) -> (u32, u32) {
     (width, 800.max(header + sheet.rows() as u32 * PANEL_HEIGHT))
 }
 
-/// The smallest size at which every panel of `sheet` keeps [`MIN_PANEL`].
-pub fn smallest_size(sheet: &Sheet) -> (u32, u32) {
-    let header = (TITLE_HEIGHT + 2 * KEY_ROW_HEIGHT + NOTE_HEIGHT) as u32;
-    (sheet.columns.max(1) as u32 * MIN_PANEL.0, header + sheet.rows().max(1) as u32 * MIN_PANEL.1)
-}
-
 type Drawn<T = ()> = std::result::Result<T, String>;
 
 fn font(size: u32) -> TextStyle<'static> {
@@ -158,7 +152,8 @@ pub fn layout(
     let grid_rows = sheet.rows().max(1) as i32;
     let (cell_w, cell_h) = (w / columns, (h - top) / grid_rows);
     if cell_w < MIN_PANEL.0 as i32 || cell_h < MIN_PANEL.1 as i32 {
-        let (min_w, min_h) = smallest_size(sheet);
+        // The header as laid out at this width (a wider figure needs no more legend rows).
+        let (min_w, min_h) = (columns * MIN_PANEL.0 as i32, top + grid_rows * MIN_PANEL.1 as i32);
         return Err(format!(
             "figure size {width}x{height} leaves {grid_rows} x {columns} panels too small to read: \
              give --width {min_w} and --height {min_h} or more"
@@ -203,15 +198,13 @@ fn layout_on<DB: DrawingBackend>(
     layout(sheet, notes, size, &measure)
 }
 
-/// Whether `sheet` fits `size` (every panel at least [`MIN_PANEL`]), and
-/// the notes the figure will carry; measured off screen, so that a refused
-/// size leaves no file behind.
-pub fn check(sheet: &Sheet, view: &View, (width, height): (u32, u32)) -> Drawn<Vec<String>> {
+/// Whether `sheet` fits `size` (every panel at least [`MIN_PANEL`]),
+/// measured off screen, so that a refused size leaves no file behind.
+pub fn check(sheet: &Sheet, view: &View, size: (u32, u32)) -> Drawn {
     let (_, notes) = scale_all(sheet, view);
     let mut pixel = [255u8; 3];
     let root = BitMapBackend::with_buffer(&mut pixel, (1, 1)).into_drawing_area();
-    layout_on(&root, sheet, notes.len(), (width, height))?;
-    Ok(notes)
+    layout_on(&root, sheet, notes.len(), size).map(|_| ())
 }
 
 /// Draws `sheet` on `root`.
@@ -277,10 +270,8 @@ fn key<DB: DrawingBackend>(
     style: &TextStyle,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let band = |opacity: f64| Rectangle::new([(x, y - 7), (x + SWATCH_WIDTH, y + 7)], key.color.mix(opacity).filled());
-    match key.swatch {
-        Swatch::Band(opacity) => root.draw(&band(opacity))?,
-        Swatch::LineOnBand(opacity) => root.draw(&band(opacity))?,
-        Swatch::Line => {}
+    if let Swatch::Band(opacity) | Swatch::LineOnBand(opacity) = key.swatch {
+        root.draw(&band(opacity))?;
     }
     if matches!(key.swatch, Swatch::Line | Swatch::LineOnBand(_)) {
         root.draw(&PathElement::new(vec![(x, y), (x + SWATCH_WIDTH, y)], key.color.stroke_width(2)))?;

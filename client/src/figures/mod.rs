@@ -110,13 +110,18 @@ pub const MAX_SIZE: (u32, u32) = (10_000, 10_000);
 pub fn build(figure: Figure, studies: &[Source], options: &Options) -> Result<Sheet> {
     options.check(figure, studies.len())?;
     let one = studies[0].results;
-    match figure {
+    let sheet = match figure {
         Figure::Nominal => paper::nominal(one, options),
         Figure::Schedule => paper::schedule(one),
         Figure::Errors => paper::errors(one, options),
         Figure::Uncertainty => uncertainty::uncertainty(one, options),
         Figure::Compare => compare::compare(studies, options),
+    }?;
+    if sheet.panels.is_empty() {
+        // Results in which every series lost every sample from the first step.
+        return Err(paper::absent(figure, "no step with a sample running"));
     }
+    Ok(sheet)
 }
 
 /// The times `figure` draws from `studies`, s: the window asked for, within the results.

@@ -251,6 +251,18 @@ fn an_unknown_metric_or_series_is_refused_naming_what_there_is() {
 }
 
 #[test]
+fn results_with_nothing_running_are_refused_rather_than_drawn_empty() {
+    let empty = Results::default();
+    for figure in [Figure::Uncertainty, Figure::Errors, Figure::Nominal] {
+        let refused = build(figure, &one(&empty), &Options::default()).unwrap_err().to_string();
+        assert!(refused.starts_with(&format!("--figure {}: these results have", figure.name())), "{refused}");
+    }
+    let studies = [Source { source: "a", results: &empty }, Source { source: "b", results: &empty }];
+    let refused = build(Figure::Compare, &studies, &Options::default()).unwrap_err().to_string();
+    assert_eq!(refused, "--figure compare: these results have no step with a sample running");
+}
+
+#[test]
 fn a_time_window_outside_the_results_is_refused() {
     let results = fixtures::prrr3();
     let window = Options { window: Some("3:4".parse().unwrap()), ..Options::default() };
