@@ -9,11 +9,11 @@
 use plotters::style::RGBColor;
 
 use super::Source;
-use super::labels::{self, Kind};
+use super::labels;
 use super::options::{Options, Stat};
 use super::paper::stat_words;
 use super::select;
-use super::sheet::{COMPARE_OPACITY, Key, Panel, Sheet, Swatch, Trace};
+use super::sheet::{COMPARE_OPACITY, Key, Panel, Sheet, Swatch, Title, Trace};
 use crate::error::Result;
 use crate::results::Results;
 
@@ -83,9 +83,8 @@ pub fn compare(studies: &[Source], options: &Options) -> Result<Sheet> {
                 });
             }
             let missing = traces.is_empty().then(|| format!("no study has {metric} of this series"));
-            let title = format!("{}: {}", s.name(), Kind::of(metric).describe());
             panels.push(Panel {
-                title: Some((title, RGBColor(40, 40, 40))),
+                title: Some(Title::of(*s, metric, RGBColor(40, 40, 40))),
                 quantity: labels::quantity(metric, &about),
                 unit: labels::unit(metric, &about),
                 traces,

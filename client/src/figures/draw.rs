@@ -257,7 +257,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, sheet: &Sheet, vi
 /// A panel's name in a note: its title, else what its axis measures.
 fn panel_name(panel: &Panel) -> String {
     match &panel.title {
-        Some((title, _)) => title.clone(),
+        Some(title) => title.text.clone(),
         None => panel.quantity.clone(),
     }
 }
@@ -416,8 +416,11 @@ fn chart_builder<'a, 'b, DB: DrawingBackend>(
 ) -> ChartBuilder<'a, 'b, DB> {
     let mut builder = ChartBuilder::on(area);
     builder.margin(10).margin_right(18).x_label_area_size(42).y_label_area_size(84);
-    if let Some((title, color)) = &panel.title {
-        builder.caption(title, font(16).color(color));
+    if let Some(title) = &panel.title {
+        let style = font(16).color(&title.color);
+        let room = area.dim_in_pixel().0 as i32 - 20;
+        let fits = area.estimate_text_size(&title.text, &style).is_ok_and(|(w, _)| w as i32 <= room);
+        builder.caption(if fits { &title.text } else { &title.short }, style);
     }
     builder
 }

@@ -13,13 +13,13 @@ use rmuq::Series;
 use super::labels::{self, Kind};
 use super::options::{Options, Stat};
 use super::select;
-use super::sheet::{COMPARE_OPACITY, Key, Panel, STD_OPACITY, Sheet, Swatch, Trace};
+use super::sheet::{COMPARE_OPACITY, Key, Panel, STD_OPACITY, Sheet, Swatch, Title, Trace};
 use super::{Figure, series_color};
 use crate::error::{Error, Result};
 use crate::results::{Results, Statistic};
 
 /// A panel of `metric` with `traces`.
-pub fn panel(metric: &str, results: &Results, title: Option<(String, RGBColor)>, traces: Vec<Trace>) -> Panel {
+pub fn panel(metric: &str, results: &Results, title: Option<Title>, traces: Vec<Trace>) -> Panel {
     Panel {
         title,
         quantity: labels::quantity(metric, &results.about),

@@ -7,7 +7,9 @@
 //! rules: the legend in its own strip above the panels, never over the data.
 
 use plotters::style::RGBColor;
+use rmuq::Series;
 
+use super::labels::Kind;
 use crate::results::{Curve, Statistic};
 
 /// How opaque a band is: the min–max range lightest, the central 90 % darker
@@ -42,8 +44,8 @@ impl Sheet {
 /// One plot of the figure, on its own y scale.
 #[derive(Clone, Debug, Default)]
 pub struct Panel {
-    /// Above the plot, in the colour of what it shows (a series, a study).
-    pub title: Option<(String, RGBColor)>,
+    /// Above the plot, in the colour of what it shows (a series).
+    pub title: Option<Title>,
     /// The y axis: what it measures (`dev_x`, `q_1 (shoulder)`) and its unit.
     pub quantity: String,
     pub unit: Option<String>,
@@ -51,6 +53,24 @@ pub struct Panel {
     /// Why the panel has nothing to draw (a study without this metric);
     /// it keeps its place in the grid and says so.
     pub missing: Option<String>,
+}
+
+/// A panel's title, with a shorter form for a panel too narrow for it.
+#[derive(Clone, Debug)]
+pub struct Title {
+    /// `parametric: deviation from the nominal sample`
+    pub text: String,
+    /// `parametric` (the y axis names the metric)
+    pub short: String,
+    pub color: RGBColor,
+}
+
+impl Title {
+    /// The title of `series`' panel of `metric`.
+    pub fn of(series: Series, metric: &str, color: RGBColor) -> Title {
+        let text = format!("{}: {}", series.name(), Kind::of(metric).describe());
+        Title { text, short: series.name().to_string(), color }
+    }
 }
 
 /// What one series (or study) puts into a panel: bands, then a line over them.

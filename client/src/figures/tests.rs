@@ -36,7 +36,7 @@ impl Painted {
     }
 
     fn panel(&self, title: &str) -> usize {
-        let titled = |p: &sheet::Panel| p.title.as_ref().is_some_and(|(t, _)| t == title);
+        let titled = |p: &sheet::Panel| p.title.as_ref().is_some_and(|t| t.text == title);
         self.sheet.panels.iter().position(titled).unwrap_or_else(|| panic!("no panel {title:?}"))
     }
 }
@@ -63,7 +63,7 @@ fn one(results: &Results) -> [Source<'_>; 1] {
 fn a_spread_of_a_tenth_of_a_millimetre_fills_its_panel() {
     let results = fixtures::prrr3();
     let painted = paint(Figure::Uncertainty, &one(&results), &Options::default());
-    let titles: Vec<String> = painted.sheet.panels.iter().map(|p| p.title.clone().unwrap().0).collect();
+    let titles: Vec<String> = painted.sheet.panels.iter().map(|p| p.title.clone().unwrap().text).collect();
     assert_eq!(
         titles,
         [

@@ -9,12 +9,11 @@
 //! spread the uncertainty causes, alone) and the errors against the
 //! reference trajectory (`track_*`).
 
-use super::labels::Kind;
 use super::options::{Options, Stat};
 use super::paper::{panel, stat_words};
 use super::select;
 use super::series_color;
-use super::sheet::{Key, MIN_MAX_OPACITY, P05_P95_OPACITY, Panel, Sheet, Swatch, Trace};
+use super::sheet::{Key, MIN_MAX_OPACITY, P05_P95_OPACITY, Panel, Sheet, Swatch, Title, Trace};
 use crate::error::Result;
 use crate::results::Results;
 use plotters::style::RGBColor;
@@ -37,7 +36,7 @@ pub fn uncertainty(results: &Results, options: &Options) -> Result<Sheet> {
     for metric in &metrics {
         for s in &series {
             let color = series_color(*s);
-            let title = Some((format!("{}: {}", s.name(), Kind::of(metric).describe()), color));
+            let title = Some(Title::of(*s, metric, color));
             let curve = results.series(*s).and_then(|c| c.metric(metric));
             let traces = match (curve, options.stat) {
                 (None, _) => vec![],
