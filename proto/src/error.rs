@@ -47,6 +47,8 @@ pub mod reason {
     pub const OWNER_LIMIT: &str = "OWNER_LIMIT";
     /// RESOURCE_EXHAUSTED: the owner sends requests faster than the rate limit.
     pub const RATE_LIMITED: &str = "RATE_LIMITED";
+    /// FAILED_PRECONDITION: a login link asked of a server without a dashboard.
+    pub const NO_DASHBOARD: &str = "NO_DASHBOARD";
 }
 
 /// A status with an `ErrorInfo` of `reason`.

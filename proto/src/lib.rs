@@ -49,6 +49,6 @@ mod tests {
         }
         let studies = fds.file.iter().find(|f| f.name() == "rmuq/v1/studies.proto").unwrap();
         assert_eq!(studies.service[0].name(), "Studies");
-        assert_eq!(studies.service[0].method.len(), 7);
+        assert_eq!(studies.service[0].method.len(), 8);
     }
 }

@@ -37,6 +37,13 @@ pub struct Config {
     pub transport: Transport,
     /// Where `/metrics` is served, Prometheus text over HTTP (`None`: not served).
     pub metrics: Option<SocketAddr>,
+    /// Where the dashboard is served (`None`: not served); HTTPS with the
+    /// TCP listener's certificate when `tls` is set, required off loopback.
+    pub http: Option<SocketAddr>,
+    /// Names besides the loopback ones and the bound address that the
+    /// dashboard answers to (the `Host` header); the first is the one its
+    /// login links use.
+    pub http_hosts: Vec<String>,
     // Store, engine and queue.
     /// The SQLite database file, created with its schema if missing.
     pub db: PathBuf,
@@ -69,6 +76,8 @@ impl Default for Config {
             access: Access::default(),
             transport: Transport::default(),
             metrics: None,
+            http: None,
+            http_hosts: Vec::new(),
             db: default_db(),
             threads: 0,
             max_running: 1,
@@ -119,6 +128,8 @@ pub struct ConfigFile {
     pub access: Option<Access>,
     pub transport: Option<Transport>,
     pub metrics: Option<SocketAddr>,
+    pub http: Option<SocketAddr>,
+    pub http_hosts: Option<Vec<String>>,
     // Store, engine and queue.
     pub db: Option<PathBuf>,
     pub threads: Option<usize>,
@@ -199,6 +210,8 @@ impl ConfigFile {
         config.access = self.access.clone().unwrap_or(config.access);
         config.transport = self.transport.unwrap_or(config.transport);
         config.metrics = self.metrics.or(config.metrics);
+        config.http = self.http.or(config.http);
+        config.http_hosts = self.http_hosts.clone().unwrap_or(config.http_hosts);
         config.db = self.db.clone().unwrap_or(config.db);
         config.threads = self.threads.unwrap_or(config.threads);
         config.max_running = self.max_running.unwrap_or(config.max_running);

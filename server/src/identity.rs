@@ -65,6 +65,26 @@ pub struct Access {
     pub admin_group: Option<String>,
 }
 
+impl Access {
+    /// Whether `caller` may read (get, list, watch) a study of `owner`.
+    pub fn may_read(&self, caller: &Caller, owner: &str) -> bool {
+        self.visibility == Visibility::All || caller.admin || caller.owner == owner
+    }
+
+    /// The owner filter of a listing by `caller` that asked for `requested`
+    /// (`None`: every owner), or `Err(())` when nothing it asked for is
+    /// visible to it (another owner's studies under owner visibility).
+    pub fn listing_owner(&self, caller: &Caller, requested: Option<String>) -> Result<Option<String>, ()> {
+        if self.visibility == Visibility::All || caller.admin {
+            return Ok(requested);
+        }
+        match requested {
+            Some(owner) if owner != caller.owner => Err(()),
+            _ => Ok(Some(caller.owner.clone())),
+        }
+    }
+}
+
 /// The listener a request arrived on: it decides how the caller is known.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Via {
@@ -137,29 +157,64 @@ impl Identify {
     }
 
     async fn token_caller<T>(&self, request: &Request<T>) -> Result<Caller, Status> {
-        let invalid = |message: &str| error::status(Code::Unauthenticated, reason::TOKEN_INVALID, message);
-        let Some(value) = request.metadata().get("authorization") else {
-            return Err(error::status(
-                Code::Unauthenticated,
-                reason::TOKEN_REQUIRED,
-                "a TCP connection needs `authorization: Bearer TOKEN` (an operator creates one with \
-                 `rmuq-server token create --owner NAME`; clients read it from RMUQ_TOKEN or --token-file)",
-            ));
-        };
-        let text = value.to_str().map_err(|_| invalid("the authorization header is not printable ASCII"))?;
-        let Some(token) = text.strip_prefix("Bearer ").map(str::trim) else {
-            return Err(invalid("the authorization header must be `Bearer TOKEN`"));
-        };
-        if !token::well_formed(token) {
-            return Err(invalid(&format!("malformed token: an rmuq token is `{}` and 64 hex digits", token::PREFIX)));
+        let token = bearer_token(request)?;
+        token_caller(self.store.as_ref(), token).await
+    }
+
+    /// How `request`'s caller proved who they are: the token's hash on TCP
+    /// (so that whatever acts for them later can check it is still
+    /// unrevoked), the kernel's word on the socket. Call after [`Identify::caller`].
+    pub fn proof<T>(&self, request: &Request<T>) -> Proof {
+        match (self.via, bearer_token(request)) {
+            (Via::Tcp, Ok(token)) => Proof::Token(token::hash(token)),
+            _ => Proof::Peer,
         }
-        let row = self.store.token_by_hash(&token::hash(token)).await.map_err(store_failed)?;
-        match row {
-            None => Err(invalid("unknown token: it was never created on this server")),
-            Some(row) if row.revoke_time.is_some() => {
-                Err(invalid(&format!("token {} (of {}) was revoked", row.id, row.owner)))
-            }
-            Some(row) => Ok(Caller { owner: row.owner, admin: row.admin }),
+    }
+}
+
+/// What vouches for a caller beyond one request (see [`Identify::proof`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Proof {
+    /// The socket's peer credentials, read when the caller connected.
+    Peer,
+    /// A bearer token, by its SHA-256: looked up again on every use.
+    Token([u8; 32]),
+}
+
+fn token_invalid(message: &str) -> Status {
+    error::status(Code::Unauthenticated, reason::TOKEN_INVALID, message)
+}
+
+/// The token of an `authorization: Bearer TOKEN` header.
+fn bearer_token<T>(request: &Request<T>) -> Result<&str, Status> {
+    let Some(value) = request.metadata().get("authorization") else {
+        return Err(error::status(
+            Code::Unauthenticated,
+            reason::TOKEN_REQUIRED,
+            "a TCP connection needs `authorization: Bearer TOKEN` (an operator creates one with \
+             `rmuq-server token create --owner NAME`; clients read it from RMUQ_TOKEN or --token-file)",
+        ));
+    };
+    let text = value.to_str().map_err(|_| token_invalid("the authorization header is not printable ASCII"))?;
+    text.strip_prefix("Bearer ").map(str::trim).ok_or_else(|| token_invalid("the authorization header must be `Bearer TOKEN`"))
+}
+
+/// The caller a bearer token's text names: refused when malformed, unknown or revoked.
+pub async fn token_caller(store: &dyn Store, token: &str) -> Result<Caller, Status> {
+    if !token::well_formed(token) {
+        return Err(token_invalid(&format!("malformed token: an rmuq token is `{}` and 64 hex digits", token::PREFIX)));
+    }
+    token_hash_caller(store, &token::hash(token)).await
+}
+
+/// The caller the token hashing to `hash` names, as of now: a token revoked
+/// since is refused at its next use.
+pub async fn token_hash_caller(store: &dyn Store, hash: &[u8; 32]) -> Result<Caller, Status> {
+    match store.token_by_hash(hash).await.map_err(store_failed)? {
+        None => Err(token_invalid("unknown token: it was never created on this server")),
+        Some(row) if row.revoke_time.is_some() => {
+            Err(token_invalid(&format!("token {} (of {}) was revoked", row.id, row.owner)))
         }
+        Some(row) => Ok(Caller { owner: row.owner, admin: row.admin }),
     }
 }

@@ -20,6 +20,8 @@
 //!   [`token`]s, the [`os_user`] database), with the per-owner [`rate`] limit;
 //! - [`transport`]: the Unix socket and TCP listeners and their limits;
 //! - [`metrics`]: the Prometheus endpoint;
+//! - [`dashboard`]: the queue and live studies in a browser, over the same
+//!   queue, store, watches and rules;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -27,6 +29,7 @@
 //! `rmuq-server` binary is a thin wrapper over the same two calls.
 
 pub mod config;
+pub mod dashboard;
 pub mod health;
 pub mod identity;
 pub mod idle;
@@ -98,6 +101,8 @@ pub enum StartError {
     Bind { addr: SocketAddr, source: std::io::Error },
     #[error("cannot serve /metrics on {addr}: {source}")]
     Metrics { addr: SocketAddr, source: std::io::Error },
+    #[error("{0}")]
+    Dashboard(#[from] dashboard::BindError),
     #[error("cannot listen on the socket {path}: {source}")]
     Socket { path: PathBuf, source: std::io::Error },
     #[error("cannot read {path}: {source}")]
@@ -121,6 +126,7 @@ pub enum StartError {
 pub struct ServerHandle {
     tcp_addr: Option<SocketAddr>,
     metrics_addr: Option<SocketAddr>,
+    dashboard_url: Option<String>,
     tls: bool,
     socket: Option<PathBuf>,
     stop: signal::Sender<bool>,
@@ -129,6 +135,7 @@ pub struct ServerHandle {
     health: HealthReporter,
     serve: Vec<JoinHandle<Result<(), tonic::transport::Error>>>,
     metrics_task: Option<JoinHandle<()>>,
+    dashboard_task: Option<JoinHandle<()>>,
     grace: std::time::Duration,
 }
 
@@ -207,6 +214,11 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         None => None,
     };
     let metrics_addr = metrics_listener.as_ref().map(|(_, bound)| *bound);
+    let dashboard = match config.http {
+        Some(addr) => Some(dashboard::bind(&dashboard_settings(addr, &config)).await?),
+        None => None,
+    };
+    let dashboard_url = dashboard.as_ref().map(|d| d.url().to_owned());
     let metrics = shared.metrics.clone();
     let (health, health_service) = tonic_health::server::health_reporter();
     let settings = queue::Settings {
@@ -233,6 +245,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         concurrency: GlobalConcurrencyLimitLayer::new(config.transport.max_concurrent_requests),
         stopped: stopped.clone(),
         health_service,
+        links: dashboard.as_ref().map(|d| Arc::new(d.links())),
     };
     let serves_tls = tls.is_some() && tcp.is_some();
     let mut serve: Vec<Serving> = Vec::new();
@@ -243,13 +256,25 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         serve.push(listener.serve(Via::Tcp, tls, incoming)?);
     }
     let metrics_task = metrics_listener.map(|(listener, _)| {
-        let watchers = metrics::Watchers { permits: watchers, max: config.limits.max_watchers };
+        let watchers = metrics::Watchers { permits: watchers.clone(), max: config.limits.max_watchers };
         metrics::serve(listener, metrics::Endpoint { metrics, store: store.clone(), watchers }, stopped.clone())
+    });
+    let dashboard_task = dashboard.map(|bound| {
+        let parts = dashboard::Parts {
+            store: store.clone(),
+            queue: queue.clone(),
+            access: access.clone(),
+            rate: listener.rate.clone(),
+            watchers: watchers.clone(),
+            limits: config.limits,
+        };
+        dashboard::serve(bound, parts, stopped.clone())
     });
     info!(
         socket = %config.socket.as_deref().map_or("none".into(), |p| p.display().to_string()),
         tcp = %tcp_addr.map_or("none".into(), |a| a.to_string()),
         metrics = %metrics_addr.map_or("none".into(), |a| a.to_string()),
+        dashboard = %dashboard_url.as_deref().unwrap_or("none"),
         db = %store::Location::of(&config.db),
         threads = pool.current_num_threads(),
         max_running = config.max_running,
@@ -260,6 +285,8 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         tcp_addr,
         metrics_addr,
         metrics_task,
+        dashboard_url,
+        dashboard_task,
         tls: serves_tls,
         socket: config.socket.clone(),
         stop,
@@ -269,6 +296,17 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         serve,
         grace: config.shutdown_grace,
     })
+}
+
+/// The dashboard's listener: its own address, the TCP listener's TLS files.
+fn dashboard_settings(addr: SocketAddr, config: &Config) -> dashboard::Settings {
+    dashboard::Settings {
+        addr,
+        hosts: config.http_hosts.clone(),
+        tls: config.tls.clone(),
+        insecure_plaintext_on_network: config.insecure_plaintext_on_network,
+        tls_handshake_timeout: config.transport.tls_handshake_timeout(),
+    }
 }
 
 /// The TLS settings of the TCP listener, from its PEM files.
@@ -295,6 +333,8 @@ struct Listener<'a, H> {
     concurrency: GlobalConcurrencyLimitLayer,
     stopped: signal::Receiver<bool>,
     health_service: tonic_health::pb::health_server::HealthServer<H>,
+    /// Login links of the dashboard, when it is served.
+    links: Option<Arc<dashboard::Links>>,
 }
 
 impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
@@ -320,6 +360,7 @@ impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
             },
             access: self.access.clone(),
             rate: self.rate.clone(),
+            links: self.links.clone(),
         };
         let reflection = || {
             tonic_reflection::server::Builder::configure()
@@ -367,6 +408,11 @@ impl ServerHandle {
         self.metrics_addr
     }
 
+    /// The dashboard's address (`http://127.0.0.1:PORT`), if it is served.
+    pub fn dashboard_url(&self) -> Option<&str> {
+        self.dashboard_url.as_deref()
+    }
+
     /// Whether the TCP listener speaks TLS.
     pub fn tls(&self) -> bool {
         self.tls
@@ -395,6 +441,12 @@ impl ServerHandle {
         }
         if let Some(task) = self.metrics_task {
             task.abort();
+        }
+        if let Some(mut task) = self.dashboard_task {
+            // Its pages end with their watch streams, which the stop ended.
+            if shutdown::within(self.grace, "closing dashboard connections", &mut task).await.is_none() {
+                task.abort();
+            }
         }
         if let Some(path) = &self.socket {
             // The next server would replace it anyway; removing it tells clients at once.

@@ -43,6 +43,14 @@ struct Args {
     /// Serve Prometheus metrics at http://ADDR/metrics (e.g. 127.0.0.1:9464) [default: not served].
     #[arg(long, value_name = "ADDR")]
     metrics: Option<SocketAddr>,
+    /// Serve the dashboard (queue, live studies, comparisons) in a browser at http://ADDR/;
+    /// users sign in with `rmuq ui` [default: not served; ADDR defaults to 127.0.0.1:8780].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = rmuq_server::dashboard::DEFAULT_ADDR)]
+    http: Option<SocketAddr>,
+    /// A host name the dashboard answers to besides the loopback names and its address (the Host
+    /// header is checked); repeat for several; the first is the one login links use.
+    #[arg(long, value_name = "NAME[:PORT]")]
+    http_host: Vec<String>,
     /// TLS certificate chain (PEM) of the TCP listener; required off loopback.
     #[arg(long, value_name = "FILE", requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -207,6 +215,10 @@ fn config(args: &Args) -> Result<(Config, LogFormat), String> {
     config.socket_mode = args.socket_mode.unwrap_or(config.socket_mode);
     config.listen = args.listen.or(config.listen);
     config.metrics = args.metrics.or(config.metrics);
+    config.http = args.http.or(config.http);
+    if !args.http_host.is_empty() {
+        config.http_hosts = args.http_host.clone();
+    }
     if let (Some(cert), Some(key)) = (&args.tls_cert, &args.tls_key) {
         config.tls = Some(TlsFiles { cert: cert.clone(), key: key.clone(), client_ca: args.tls_client_ca.clone() });
     }
@@ -352,6 +364,9 @@ async fn main() -> ExitCode {
     }
     if let Some(addr) = server.metrics_addr() {
         println!("rmuq-server metrics on http://{addr}/metrics");
+    }
+    if let Some(url) = server.dashboard_url() {
+        println!("rmuq-server dashboard on {url}/");
     }
     shutdown::signal().await;
     server.shutdown().await;

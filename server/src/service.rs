@@ -22,14 +22,14 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Code, Request, Response, Status};
 use tracing::info;
 
-use crate::identity::{Access, Caller, Identify, Visibility};
+use crate::identity::{Access, Caller, Identify};
 use crate::limits::Limits;
 use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record::{self, now, record};
 use crate::status::{not_found, store_failed};
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
-use crate::watch::{self, Watcher};
+use crate::watch;
 
 /// Longest accepted `request_id` and owner filter.
 const MAX_ID_LEN: usize = 128;
@@ -47,6 +47,8 @@ pub struct StudiesService {
     pub access: Arc<Access>,
     /// Shared by every listener, so that an owner has one bucket.
     pub rate: Arc<RateLimit>,
+    /// The dashboard's login links (`None`: no dashboard is served).
+    pub links: Option<Arc<crate::dashboard::Links>>,
 }
 
 impl StudiesService {
@@ -60,11 +62,7 @@ impl StudiesService {
     /// The study `id` if `caller` may read it (another owner's study is
     /// "not found" under owner visibility).
     async fn readable(&self, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
-        let row = self.store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
-        if self.access.visibility == Visibility::Owner && !caller.admin && row.owner != caller.owner {
-            return Err(not_found(id));
-        }
-        Ok(row)
+        readable(self.store.as_ref(), &self.access, caller, id).await
     }
 
     /// A valid study as the queue stores it.
@@ -108,17 +106,38 @@ impl StudiesService {
 
     /// The study `id` if `caller` may `verb` it (cancel, delete).
     async fn changeable(&self, caller: &Caller, id: StudyId, verb: &str) -> Result<StudyRow, Status> {
-        let row = self.readable(caller, id).await?;
-        if !caller.may_change(&row.owner) {
-            info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
-            return Err(error::status(
-                Code::PermissionDenied,
-                reason::NOT_OWNER,
-                format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
-            ));
-        }
-        Ok(row)
+        changeable(self.store.as_ref(), &self.access, caller, id, verb).await
     }
+}
+
+/// The study `id` if `caller` may read it (another owner's study is "not
+/// found" under owner visibility): the rule of every front end.
+pub async fn readable(store: &dyn Store, access: &Access, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
+    let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+    if !access.may_read(caller, &row.owner) {
+        return Err(not_found(id));
+    }
+    Ok(row)
+}
+
+/// The study `id` if `caller` may `verb` it (cancel, delete): its owner or an admin.
+pub async fn changeable(
+    store: &dyn Store,
+    access: &Access,
+    caller: &Caller,
+    id: StudyId,
+    verb: &str,
+) -> Result<StudyRow, Status> {
+    let row = readable(store, access, caller, id).await?;
+    if !caller.may_change(&row.owner) {
+        info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
+        return Err(error::status(
+            Code::PermissionDenied,
+            reason::NOT_OWNER,
+            format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
+        ));
+    }
+    Ok(row)
 }
 
 fn study_id(name: &str) -> Result<StudyId, Status> {
@@ -283,14 +302,11 @@ impl rmuq_proto::Studies for StudiesService {
             Err(_) => return Err(error::invalid_request("state", format!("unknown state {}", request.state))),
         };
         let before = parse_page_token(&request.page_token, request.state, &request.owner, &caller.owner)?;
-        let mut owner = (!request.owner.is_empty()).then(|| request.owner.clone());
-        if self.access.visibility == Visibility::Owner && !caller.admin {
-            if owner.as_ref().is_some_and(|o| *o != caller.owner) {
-                // Nobody else's studies are visible: an empty page, as for an owner with none.
-                return Ok(Response::new(v1::ListStudiesResponse::default()));
-            }
-            owner = Some(caller.owner.clone());
-        }
+        let requested = (!request.owner.is_empty()).then(|| request.owner.clone());
+        let Ok(owner) = self.access.listing_owner(&caller, requested) else {
+            // Nobody else's studies are visible: an empty page, as for an owner with none.
+            return Ok(Response::new(v1::ListStudiesResponse::default()));
+        };
         let query = ListQuery { before, limit: size as u32 + 1, state, owner };
         let mut rows = self.store.list(query).await.map_err(store_failed)?;
         let mut more = rows.len() > size as usize;
@@ -335,30 +351,28 @@ impl rmuq_proto::Studies for StudiesService {
         let request = request.into_inner();
         let id = study_id(&request.name)?;
         self.readable(&caller, id).await?;
-        let permit = self.watchers.clone().try_acquire_owned().map_err(|_| {
-            error::status(
-                Code::ResourceExhausted,
-                reason::TOO_MANY_WATCHERS,
-                format!(
-                    "the server already serves {} watch streams (the limit); retry later",
-                    self.limits.max_watchers
-                ),
-            )
-        })?;
-        // Subscribe first: whatever is broadcast after this is received, and
-        // whatever was broadcast before is already in the store read next.
-        let live = self.queue.subscribe(id).await?;
-        let row = self.store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
-        let watcher = Watcher {
-            id,
-            from_step: request.from_step,
-            store: self.store.clone(),
-            shutdown: self.shutdown.clone(),
-            permit,
-            max_message_bytes: self.limits.max_message_bytes,
-            shared: self.store.claims().is_some(),
+        let permit = watch::permit(&self.watchers, self.limits.max_watchers)?;
+        let settings =
+            watch::Settings { shutdown: self.shutdown.clone(), max_message_bytes: self.limits.max_message_bytes };
+        let stream = watch::open(&self.queue, self.store.clone(), id, request.from_step, settings, permit).await?;
+        Ok(Response::new(ReceiverStream::new(stream)))
+    }
+
+    async fn create_login_link(
+        &self,
+        request: Request<v1::CreateLoginLinkRequest>,
+    ) -> Result<Response<v1::LoginLink>, Status> {
+        let caller = self.caller(&request).await?;
+        let Some(links) = &self.links else {
+            return Err(error::status(
+                Code::FailedPrecondition,
+                reason::NO_DASHBOARD,
+                "this server serves no dashboard: its operator starts it with --http ADDR (docs/server.md)",
+            ));
         };
-        Ok(Response::new(ReceiverStream::new(watch::spawn(watcher, live, row))))
+        let who = crate::dashboard::session::Who { caller, proof: self.identify.proof(&request) };
+        info!(owner = %who.caller.owner, "login link issued");
+        Ok(Response::new(links.issue(who)?))
     }
 }
 

@@ -72,6 +72,52 @@ enum Stop {
     Fail(Status),
 }
 
+/// Opens a watch of study `id` from `from_step` on, holding `permit`: the
+/// broadcast is subscribed first, then the study read, so that whatever is
+/// broadcast afterwards is received and whatever was before is in the
+/// store (every front end that follows a study starts it here).
+pub async fn open(
+    queue: &crate::queue::QueueHandle,
+    store: Arc<dyn Store>,
+    id: StudyId,
+    from_step: u64,
+    settings: Settings,
+    permit: OwnedSemaphorePermit,
+) -> Result<mpsc::Receiver<Item>, Status> {
+    let live = queue.subscribe(id).await?;
+    let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+    let shared = store.claims().is_some();
+    let watcher = Watcher {
+        id,
+        from_step,
+        store,
+        shutdown: settings.shutdown,
+        permit,
+        max_message_bytes: settings.max_message_bytes,
+        shared,
+    };
+    Ok(spawn(watcher, live, row))
+}
+
+/// A place under the limit of `max` open watch streams (`permits`), or RESOURCE_EXHAUSTED.
+pub fn permit(permits: &Arc<tokio::sync::Semaphore>, max: usize) -> Result<OwnedSemaphorePermit, Status> {
+    permits.clone().try_acquire_owned().map_err(|_| {
+        rmuq_proto::error::status(
+            tonic::Code::ResourceExhausted,
+            rmuq_proto::error::reason::TOO_MANY_WATCHERS,
+            format!("the server already serves {max} watch streams (the limit); retry later"),
+        )
+    })
+}
+
+/// What every watch of one server shares.
+#[derive(Clone)]
+pub struct Settings {
+    pub shutdown: watch::Receiver<bool>,
+    /// The largest message a stream may send (the server's `max_message_bytes`).
+    pub max_message_bytes: usize,
+}
+
 /// Starts the stream's task. `live` was subscribed before `row` was read.
 pub fn spawn(watcher: Watcher, live: Option<live::Receiver>, row: StudyRow) -> mpsc::Receiver<Item> {
     let (tx, rx) = mpsc::channel(4);

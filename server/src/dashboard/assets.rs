@@ -1,0 +1,83 @@
+//! The dashboard's files, compiled into the binary: nothing to build or
+//! install beside the server, and nothing fetched from elsewhere at run
+//! time. The plotting library is uPlot, vendored with its licence (see
+//! `server/assets/vendor/uplot/README.md` for its version and checksums).
+
+/// One embedded file.
+pub struct Asset {
+    pub path: &'static str,
+    pub content_type: &'static str,
+    pub body: &'static [u8],
+    /// Served without a session: only what the login page itself uses.
+    pub public: bool,
+}
+
+macro_rules! asset {
+    ($path:literal, $file:literal, $type:literal, $public:literal) => {
+        Asset {
+            path: $path,
+            content_type: $type,
+            body: include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/", $file)),
+            public: $public,
+        }
+    };
+}
+
+
+
+
+pub const ASSETS: &[Asset] = &[
+    asset!("/assets/style.css", "style.css", "text/css; charset=utf-8", true),
+    asset!("/assets/app.js", "app.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/uPlot.iife.min.js", "vendor/uplot/uPlot.iife.min.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/uPlot.min.css", "vendor/uplot/uPlot.min.css", "text/css; charset=utf-8", false),
+    asset!("/assets/uPlot.LICENSE.txt", "vendor/uplot/LICENSE", "text/plain; charset=utf-8", false),
+];
+
+/// The page every signed-in view loads; its script draws the view the path names.
+pub const APP: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/app.html"));
+/// The login page, with `{message}` where a refusal is shown.
+pub const LOGIN: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/login.html"));
+
+pub fn find(path: &str) -> Option<&'static Asset> {
+    ASSETS.iter().find(|a| a.path == path)
+}
+
+/// The login page with `message` (escaped) shown above the form.
+pub fn login_page(message: &str) -> String {
+    LOGIN.replace("{message}", &escape(message))
+}
+
+/// `text` safe inside HTML text and attribute values.
+pub fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_asset_is_embedded_and_the_login_page_escapes() {
+        for asset in ASSETS {
+            assert!(!asset.body.is_empty(), "{}", asset.path);
+        }
+        assert!(find("/assets/app.js").is_some_and(|a| !a.public));
+        assert!(find("/assets/style.css").is_some_and(|a| a.public));
+        assert!(find("/etc/passwd").is_none());
+        let page = login_page("<script>x</script>");
+        assert!(page.contains("&lt;script&gt;x&lt;/script&gt;") && !page.contains("<script>x"));
+        assert!(APP.contains("/assets/app.js") && APP.contains("/assets/uPlot.iife.min.js"));
+    }
+}

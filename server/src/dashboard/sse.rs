@@ -1,0 +1,181 @@
+//! A running study, live in the browser: Server-Sent Events fed by the
+//! same watch as a gRPC `WatchStudy` ([`crate::watch::open`]), so the page
+//! gets every step once, in order, from the store and then from the
+//! study's broadcast, and a slow page costs only itself.
+//!
+//! Each window is folded into the page's buckets ([`super::columns`]) and
+//! sent as the buckets it touched, from the last one the page already has
+//! (which it replaces) on: the page appends, it never reloads. Every event
+//! carries the next step as its id, so a browser that reconnects on its
+//! own (EventSource does, with `Last-Event-ID`) resumes where it was,
+//! from the start of that step's bucket.
+//!
+//! Events: `state` (`{state}`), `window` (columns), `progress`
+//! (`{steps_done, total_steps}`), then `summary` (`summary.json`) or
+//! `error` (`{error}`) and `end`; a comment every [`PING`] keeps proxies
+//! from closing a quiet stream and tells the server when a page has gone.
+
+use std::collections::HashMap;
+use std::time::Duration;
+
+use http_body_util::{BodyExt, StreamBody};
+use hyper::body::{Bytes, Frame};
+use hyper::header::HeaderMap;
+use hyper::{Response, StatusCode};
+use rmuq_proto::v1::{State, watch_study_response::Event as Out};
+use serde::Serialize;
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+
+use super::api::{self, state_name};
+use super::columns::Columns;
+use super::reply::{self, Reply};
+use super::{Dashboard, stored};
+use crate::identity::Caller;
+use crate::service::readable;
+use crate::store::StudyId;
+use crate::watch;
+
+/// How often a quiet stream sends a comment.
+pub const PING: Duration = Duration::from_secs(15);
+
+type Sink = mpsc::Sender<Result<Frame<Bytes>, reply::BodyError>>;
+
+/// `GET /api/studies/ID/events?metric=NAME&every=K&from=STEP`.
+pub async fn events(
+    dashboard: &Dashboard,
+    caller: &Caller,
+    id: StudyId,
+    query: &HashMap<String, String>,
+    headers: &HeaderMap,
+) -> Reply {
+    let row = match readable(dashboard.store.as_ref(), &dashboard.access, caller, id).await {
+        Ok(row) => row,
+        Err(status) => return reply::refused(&status),
+    };
+    let label = dashboard.labels.of(&row);
+    let index = match api::metric_index(&label, query.get("metric")) {
+        Ok(index) => index,
+        Err(refused) => return refused,
+    };
+    let most = row.total_steps.max(1);
+    let every = match query.get("every").map(|k| k.parse::<u64>()) {
+        None => 1,
+        Some(Ok(k)) if (1..=most).contains(&k) => k,
+        Some(_) => return reply::refused_with(StatusCode::BAD_REQUEST, &format!("every must be in 1..={most}")),
+    };
+    let resume = headers.get("last-event-id").and_then(|v| v.to_str().ok()).or(query.get("from").map(String::as_str));
+    let from = match resume.map(str::parse::<u64>) {
+        None => 0,
+        Some(Ok(step)) => step / every * every,
+        Some(Err(_)) => return reply::refused_with(StatusCode::BAD_REQUEST, "from must be a step number"),
+    };
+    let opened = async {
+        let permit = watch::permit(&dashboard.watchers, dashboard.limits.max_watchers)?;
+        let settings = watch::Settings {
+            shutdown: dashboard.shutdown.clone(),
+            max_message_bytes: dashboard.limits.max_message_bytes,
+        };
+        watch::open(&dashboard.queue, dashboard.store.clone(), id, from, settings, permit).await
+    };
+    let items = match opened.await {
+        Ok(items) => items,
+        Err(status) => return reply::refused(&status),
+    };
+    let (sink, frames) = mpsc::channel(8);
+    tokio::spawn(forward(items, sink, Columns::new(&label.metrics[index], index, every)));
+    let body = StreamBody::new(ReceiverStream::new(frames)).boxed();
+    let mut response = Response::new(body);
+    reply::set(&mut response, hyper::header::CONTENT_TYPE, "text/event-stream");
+    reply::secure(response)
+}
+
+/// One event in the stream's format.
+fn event(name: &str, id: Option<u64>, data: &impl Serialize) -> Bytes {
+    let data = serde_json::to_string(data).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
+    let id = id.map_or(String::new(), |id| format!("id: {id}\n"));
+    Bytes::from(format!("{id}event: {name}\ndata: {data}\n\n"))
+}
+
+/// Why forwarding stopped early.
+struct Gone;
+
+async fn send(sink: &Sink, bytes: Bytes) -> Result<(), Gone> {
+    sink.send(Ok(Frame::data(bytes))).await.map_err(|_| Gone)
+}
+
+/// Turns the watch's items into events until the study ends or the page goes.
+async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns: Columns) {
+    let mut ping = tokio::time::interval(PING);
+    ping.tick().await;
+    loop {
+        let item = tokio::select! {
+            item = items.recv() => item,
+            _ = ping.tick() => match send(&sink, Bytes::from_static(b": ping\n\n")).await {
+                Ok(()) => continue,
+                Err(Gone) => return,
+            },
+            () = sink.closed() => return,
+        };
+        let ended = match item {
+            None => true,
+            Some(Ok(message)) => match message.event {
+                Some(out) => match relay(&sink, out, &mut columns).await {
+                    Ok(ended) => ended,
+                    Err(Gone) => return,
+                },
+                None => false,
+            },
+            Some(Err(status)) => {
+                let _ = send(&sink, event("error", None, &serde_json::json!({ "error": status.message() }))).await;
+                true
+            }
+        };
+        if ended {
+            let _ = send(&sink, event("end", None, &serde_json::json!({}))).await;
+            return;
+        }
+    }
+}
+
+/// Sends one watch event; true once it was the study's last.
+async fn relay(sink: &Sink, out: Out, columns: &mut Columns) -> Result<bool, Gone> {
+    let state = |s: i32| state_name(State::try_from(s).unwrap_or(State::Unspecified));
+    match out {
+        Out::Snapshot(record) => {
+            let data = serde_json::json!({ "state": state(record.state), "steps_done": record.steps_done });
+            send(sink, event("state", None, &data)).await?;
+        }
+        Out::StateChange(change) => {
+            send(sink, event("state", None, &serde_json::json!({ "state": state(change.state) }))).await?;
+        }
+        Out::Progress(p) => {
+            let data = serde_json::json!({ "steps_done": p.steps_done, "total_steps": p.total_steps });
+            send(sink, event("progress", None, &data)).await?;
+        }
+        Out::Window(window) => {
+            let window = match stored::from_pb(window) {
+                Ok(window) => window,
+                Err(status) => {
+                    send(sink, event("error", None, &serde_json::json!({ "error": status.message() }))).await?;
+                    return Ok(true);
+                }
+            };
+            window.steps.iter().for_each(|s| columns.push(s));
+            if !columns.is_empty() {
+                send(sink, event("window", Some(columns.next_step), columns)).await?;
+                columns.keep_last();
+            }
+        }
+        Out::Summary(summary) => {
+            let summary = rmuq::RunSummary::try_from(summary).ok();
+            send(sink, event("summary", None, &summary)).await?;
+            return Ok(true);
+        }
+        Out::Error(status) => {
+            send(sink, event("error", None, &serde_json::json!({ "error": status.message }))).await?;
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
