@@ -110,6 +110,16 @@ pub enum Event {
     Finished(Box<RunSummary>),
 }
 
+/// A dashboard login link (see [`Client::login_link`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LoginLink {
+    pub url: String,
+    /// Who the browser will be signed in as.
+    pub owner: String,
+    /// When the link's code expires, Unix seconds.
+    pub expires: Option<i64>,
+}
+
 /// A finished study: every window in step order, and its summary.
 #[derive(Clone, Debug)]
 pub struct StudyResult {
@@ -316,6 +326,15 @@ impl Client {
         let message = v1::DeleteStudyRequest { name: study_name(id) };
         self.inner.clone().delete_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
         Ok(())
+    }
+
+    /// A one-time link that signs a browser into the server's dashboard as
+    /// this client's caller (`rmuq ui`).
+    pub async fn login_link(&self) -> Result<LoginLink> {
+        let request = self.request(v1::CreateLoginLinkRequest {}, true);
+        let link = self.inner.clone().create_login_link(request).await.map_err(|s| self.fail(s))?.into_inner();
+        let seconds = link.expire_time.map(|t| t.seconds);
+        Ok(LoginLink { url: link.url, owner: link.owner, expires: seconds })
     }
 
     /// Watches a study from `from_step` on.

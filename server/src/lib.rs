@@ -127,6 +127,7 @@ pub struct ServerHandle {
     tcp_addr: Option<SocketAddr>,
     metrics_addr: Option<SocketAddr>,
     dashboard_url: Option<String>,
+    dashboard_addr: Option<SocketAddr>,
     tls: bool,
     socket: Option<PathBuf>,
     stop: signal::Sender<bool>,
@@ -219,6 +220,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         None => None,
     };
     let dashboard_url = dashboard.as_ref().map(|d| d.url().to_owned());
+    let dashboard_addr = dashboard.as_ref().map(|d| d.addr());
     let metrics = shared.metrics.clone();
     let (health, health_service) = tonic_health::server::health_reporter();
     let settings = queue::Settings {
@@ -286,6 +288,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         metrics_addr,
         metrics_task,
         dashboard_url,
+        dashboard_addr,
         dashboard_task,
         tls: serves_tls,
         socket: config.socket.clone(),
@@ -411,6 +414,11 @@ impl ServerHandle {
     /// The dashboard's address (`http://127.0.0.1:PORT`), if it is served.
     pub fn dashboard_url(&self) -> Option<&str> {
         self.dashboard_url.as_deref()
+    }
+
+    /// The dashboard's bound address (the actual port when `http` had port 0).
+    pub fn dashboard_addr(&self) -> Option<SocketAddr> {
+        self.dashboard_addr
     }
 
     /// Whether the TCP listener speaks TLS.

@@ -11,6 +11,7 @@ mod manage;
 mod model;
 mod plot;
 mod run;
+mod ui;
 mod watch;
 
 use std::path::PathBuf;
@@ -111,6 +112,12 @@ pub enum Command {
     Plot(PlotArgs),
     /// Print M, C, g, B and the tip position of a URDF robot at one state, as JSON.
     Model(ModelArgs),
+    /// Sign a browser into the server's dashboard: print a one-time login link and open it.
+    Ui {
+        /// Only print the link (for another machine's browser, or a script).
+        #[arg(long)]
+        no_open: bool,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -257,6 +264,7 @@ pub fn execute(cli: Cli) -> Result<()> {
         Command::Cancel { id } => block_on(manage::cancel(g, &id)),
         Command::Delete { id } => block_on(manage::delete(g, &id)),
         Command::Export { id, format, out } => block_on(watch::export(g, &id, format, &out)),
+        Command::Ui { no_open } => block_on(ui::ui(g, no_open)),
     }
 }
 

@@ -11,6 +11,7 @@ mod python;
 mod bounds;
 mod cluster;
 mod create_watch;
+mod dashboard;
 mod deploy;
 mod engine_failures;
 mod identity;
