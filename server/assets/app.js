@@ -74,6 +74,13 @@ function duration(seconds) {
   return `${Math.floor(s / 86400)} d ${Math.floor((s % 86400) / 3600)} h`;
 }
 
+// A number as a table shows it: counts whole, measurements to six figures.
+function figure(v) {
+  if (v == null) return "–";
+  if (typeof v !== "number") return String(v);
+  return Number.isInteger(v) ? String(v) : v.toPrecision(6);
+}
+
 function age(unix) {
   return duration(Date.now() / 1000 - unix) + " ago";
 }
@@ -155,10 +162,13 @@ class Chart {
           value: (u, v) => (v == null ? "–" : Number(v).toPrecision(5)),
         }))],
         bands: (spec.bands || []).map(([hi, lo, fill]) => ({ series: [hi, lo], fill })),
-        axes: [{ label: spec.xLabel || "t (s)" }, { label: spec.yLabel, size: 70 }],
+        axes: [{ label: spec.xLabel || "t (s)" }, { label: spec.yLabel, size: 80, values: ticks }],
         legend: { live: true },
       };
       this.plot = new uPlot(opts, data, this.box);
+      // A band's bounds are drawn but not listed: the legend names the lines.
+      const rows = this.plot.root.querySelectorAll(".u-legend .u-series");
+      spec.series.forEach((s, i) => { if (s.bound && rows[i + 1]) rows[i + 1].style.display = "none"; });
     } else {
       this.plot.setData(data);
     }
@@ -173,6 +183,16 @@ class Chart {
     link.click();
     link.remove();
   }
+}
+
+// Tick labels with as many figures as tell neighbours apart: a spread of
+// 1e-4 m around 0.141 m reads 0.14105, 0.14110, not 0.141 eight times.
+function ticks(u, splits) {
+  if (splits.length < 2) return splits.map(String);
+  const step = Math.abs(splits[1] - splits[0]) || 1;
+  const big = Math.max(...splits.map(Math.abs)) || step;
+  const figures = Math.min(12, Math.max(2, Math.ceil(Math.log10(big / step)) + 1));
+  return splits.map((v) => String(Number(v.toPrecision(figures))));
 }
 
 // Values a log axis can show: not zero, not negative.
@@ -195,9 +215,9 @@ function lines(cols, { visible, centre, band, log }) {
       const n = cols.t.length;
       const hi = Array.from({ length: n }, (_, i) => b.hi(s, i));
       const lo = Array.from({ length: n }, (_, i) => b.lo(s, i));
-      spec.series.push({ label: `${s.name} ${b.label} high`, stroke: alpha(color, 0.5), width: 1 });
+      spec.series.push({ label: `${s.name} ${b.label} high`, stroke: alpha(color, 0.5), width: 1, bound: true });
       data.push(positive(hi, log));
-      spec.series.push({ label: `${s.name} ${b.label} low`, stroke: alpha(color, 0.5), width: 1 });
+      spec.series.push({ label: `${s.name} ${b.label} low`, stroke: alpha(color, 0.5), width: 1, bound: true });
       data.push(positive(lo, log));
       spec.bands.push([data.length - 2, data.length - 1, alpha(color, 0.15)]);
     }
@@ -381,7 +401,7 @@ async function studyPage(main, id) {
     summary.replaceChildren(
       el("table", {}, el("thead", {}, el("tr", {}, el("th", {}, "series"), keys.map((k) => el("th", { class: "num" }, k)))),
         el("tbody", {}, s.series.map((x) => el("tr", {}, el("td", {}, x.series),
-          keys.map((k) => el("td", { class: "num" }, x[k] == null ? "–" : typeof x[k] === "number" ? Number(x[k]).toPrecision(6) : String(x[k]))))))),
+          keys.map((k) => el("td", { class: "num" }, figure(x[k]))))))),
       el("p", {}, `seed ${s.seed}, ${s.steps} steps, ${s.sample_steps} sample-steps in ${s.wall_seconds.toFixed(2)} s `
         + `(${Math.round(s.sample_steps_per_second)} a second), ${s.clamped} clamped matrix-steps`));
   }
@@ -555,8 +575,8 @@ async function comparePage(main) {
         const seriesDash = dash[names.indexOf(x.name) % dash.length];
         spec.series.push({ label: `${label} ${view.centre}`, stroke: color, width: 2, dash: seriesDash });
         if (BANDS[view.band].lo) {
-          spec.series.push({ label: `${label} ${BANDS[view.band].label} high`, stroke: alpha(color, 0.4), width: 1, dash: seriesDash });
-          spec.series.push({ label: `${label} ${BANDS[view.band].label} low`, stroke: alpha(color, 0.4), width: 1, dash: seriesDash });
+          spec.series.push({ label: `${label} ${BANDS[view.band].label} high`, stroke: alpha(color, 0.4), width: 1, dash: seriesDash, bound: true });
+          spec.series.push({ label: `${label} ${BANDS[view.band].label} low`, stroke: alpha(color, 0.4), width: 1, dash: seriesDash, bound: true });
           spec.bands.push([column + s + 1, column + s + 2, alpha(color, 0.12)]);
           s += 3;
         } else {

@@ -1,7 +1,8 @@
 //! Python for Rust tests: finds `python3`, makes sure the pinned packages of
 //! `python/requirements.txt` are importable, and runs scripts with them;
 //! [`package`] also builds and installs the `rmuq` package into a virtual
-//! environment under target/, as a user's `pip install ./python` would.
+//! environment under target/, as a user's `pip install ./python` would
+//! ([`venv`] is that environment with the pinned packages only).
 //!
 //! Packages already installed (as `.ci/run` does) are used as they are;
 //! otherwise they are installed once from PyPI with
@@ -181,19 +182,38 @@ pub fn package() -> Python {
     READY.get_or_init(install_package).clone().unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn install_package() -> Result<Python, String> {
+/// The virtual environment with the pinned packages only, without the
+/// `rmuq` package (for tests that drive other programs from Python, such
+/// as the dashboard's browser tests): made once per test process.
+pub fn venv() -> Python {
+    ready_venv().unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn ready_venv() -> Result<Python, String> {
+    static READY: OnceLock<Result<Python, String>> = OnceLock::new();
+    READY.get_or_init(make_venv).clone()
+}
+
+fn pip(exe: &Path) -> Command {
+    let mut c = Command::new(exe);
+    c.args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-input"]);
+    c
+}
+
+fn make_venv() -> Result<Python, String> {
     let system = find_python3()?;
     let venv = venv_dir();
     let exe = venv.join("bin/python");
     if !exe.is_file() {
         step(Command::new(&system).args(["-m", "venv"]).arg(&venv), "creating the virtual environment")?;
     }
-    let pip = || {
-        let mut c = Command::new(&exe);
-        c.args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-input"]);
-        c
-    };
-    step(pip().args(["--only-binary=:all:", "-r"]).arg(requirements()), "installing python/requirements.txt")?;
+    step(pip(&exe).args(["--only-binary=:all:", "-r"]).arg(requirements()), "installing python/requirements.txt")?;
+    Ok(Python { exe, path: Vec::new() })
+}
+
+fn install_package() -> Result<Python, String> {
+    let Python { exe, .. } = ready_venv()?;
+    let venv = venv_dir();
     // The build tools come from the pins just installed (no isolated build
     // environment to download, maturin found on the venv's PATH), and the
     // build shares the workspace's target directory and profile, whose
@@ -204,7 +224,7 @@ fn install_package() -> Result<Python, String> {
     // the core again.
     let mut path = vec![venv.join("bin")];
     path.extend(std::env::var_os("PATH").map(|p| std::env::split_paths(&p).collect::<Vec<_>>()).unwrap_or_default());
-    let mut build = pip();
+    let mut build = pip(&exe);
     // What cargo tells this test process about its own package (its
     // manifest directory above all) must not reach the build's cargo: build
     // scripts that track such a variable (ring's does) would run again, and

@@ -7,6 +7,7 @@ mod common;
 mod python;
 
 mod addresses;
+mod dashboard;
 mod docs;
 mod evaluate;
 mod library;
