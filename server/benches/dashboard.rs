@@ -77,7 +77,8 @@ async fn run(client: &mut StudiesClient<Channel>, study: &rmuq::Study) -> (Strin
 async fn page(addr: SocketAddr, cookie: String, id: String) -> usize {
     let mut stream = TcpStream::connect(addr).await.expect("the dashboard answers");
     let path = format!("/api/studies/{id}/events?metric=e_x&every=1&from=0");
-    let request = format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nCookie: {cookie}\r\nAccept: text/event-stream\r\n\r\n");
+    let request =
+        format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\nCookie: {cookie}\r\nAccept: text/event-stream\r\n\r\n");
     stream.write_all(request.as_bytes()).await.expect("the request is sent");
     let (mut windows, mut tail) = (0, Vec::new());
     let mut buffer = vec![0u8; 1 << 16];
@@ -177,14 +178,19 @@ async fn slowdown(client: &mut StudiesClient<Channel>, addr: SocketAddr, cookie:
             windows += reader.await.expect("a page reads to the end");
         }
         events = windows;
-        let finished = client.get_study(v1::GetStudyRequest { name: record.name }).await.expect("the study").into_inner();
+        let finished =
+            client.get_study(v1::GetStudyRequest { name: record.name }).await.expect("the study").into_inner();
         watched_by.push(finished.summary.expect("it succeeded").wall_seconds);
     }
     let (a, b) = (median(alone), median(watched_by));
     println!("| paper study, {samples} samples, windows of 10 steps | engine wall (s) |");
     println!("|---|---|");
     println!("| no page open | {a:.3} |");
-    println!("| {pages} live pages ({} window events each) | {b:.3} ({:+.1} %) |", events / pages, (b / a - 1.0) * 100.0);
+    println!(
+        "| {pages} live pages ({} window events each) | {b:.3} ({:+.1} %) |",
+        events / pages,
+        (b / a - 1.0) * 100.0
+    );
 }
 
 fn main() {

@@ -196,7 +196,9 @@ fn bearer_token<T>(request: &Request<T>) -> Result<&str, Status> {
         ));
     };
     let text = value.to_str().map_err(|_| token_invalid("the authorization header is not printable ASCII"))?;
-    text.strip_prefix("Bearer ").map(str::trim).ok_or_else(|| token_invalid("the authorization header must be `Bearer TOKEN`"))
+    text.strip_prefix("Bearer ")
+        .map(str::trim)
+        .ok_or_else(|| token_invalid("the authorization header must be `Bearer TOKEN`"))
 }
 
 /// The caller a bearer token's text names: refused when malformed, unknown or revoked.

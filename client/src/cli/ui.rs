@@ -25,11 +25,5 @@ pub async fn ui(global: &Global, no_open: bool) -> Result<()> {
 
 /// Opens `url` with the desktop's browser; false if none could be started.
 fn open(url: &str) -> bool {
-    Command::new("xdg-open")
-        .arg(url)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .is_ok()
+    Command::new("xdg-open").arg(url).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().is_ok()
 }

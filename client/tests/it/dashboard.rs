@@ -65,3 +65,12 @@ fn the_dashboard_works_in_a_real_browser() {
     );
     println!("{}", stdout.lines().last().unwrap_or_default());
 }
+
+#[test]
+fn rmuq_ui_says_when_the_server_serves_no_dashboard() {
+    let server = crate::common::server::TestServer::start();
+    let o = crate::common::run(&["--server", &server.address, "ui", "--no-open"]);
+    assert_eq!(o.status.code(), Some(4), "{}", crate::common::stderr(&o));
+    let said = crate::common::stderr(&o);
+    assert!(said.contains("serves no dashboard") && said.contains("--http"), "{said}");
+}

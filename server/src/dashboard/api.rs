@@ -44,13 +44,16 @@ pub struct Label {
     pub metrics: Vec<String>,
 }
 
-/// Labels by study id.
+/// Labels by study (its id and creation time: a study that replaced a
+/// deleted one under the same id in a database restored by hand is
+/// another study).
 #[derive(Default)]
-pub struct Labels(Mutex<HashMap<StudyId, Arc<Label>>>);
+pub struct Labels(Mutex<HashMap<(StudyId, i64), Arc<Label>>>);
 
 impl Labels {
     pub fn of(&self, row: &StudyRow) -> Arc<Label> {
-        if let Some(label) = self.0.lock().unwrap_or_else(|e| e.into_inner()).get(&row.id) {
+        let key = (row.id, row.create_time);
+        if let Some(label) = self.0.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
             return label.clone();
         }
         let label = Arc::new(label_of(row));
@@ -58,7 +61,7 @@ impl Labels {
         if map.len() >= MAX_LABELS {
             map.clear();
         }
-        map.insert(row.id, label.clone());
+        map.insert(key, label.clone());
         label
     }
 }
@@ -160,10 +163,7 @@ pub fn me(dashboard: &Dashboard, who: &Who) -> Reply {
         Proof::Peer => "socket",
         Proof::Token(_) => "token",
     };
-    reply::json(
-        StatusCode::OK,
-        &Me { owner: &who.caller.owner, admin: who.caller.admin, visibility, signed_in_with },
-    )
+    reply::json(StatusCode::OK, &Me { owner: &who.caller.owner, admin: who.caller.admin, visibility, signed_in_with })
 }
 
 #[derive(Serialize)]
@@ -246,11 +246,7 @@ pub async fn detail(dashboard: &Dashboard, caller: &Caller, id: StudyId) -> Repl
         Ok(row) => row,
         Err(status) => return reply::refused(&status),
     };
-    let error = row
-        .error
-        .as_deref()
-        .and_then(|e| tonic_types::pb::Status::decode(e).ok())
-        .map(|s| s.message);
+    let error = row.error.as_deref().and_then(|e| tonic_types::pb::Status::decode(e).ok()).map(|s| s.message);
     let detail = Detail {
         line: line(dashboard, caller, &row),
         metrics: dashboard.labels.of(&row).metrics.clone(),

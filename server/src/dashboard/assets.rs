@@ -23,9 +23,6 @@ macro_rules! asset {
     };
 }
 
-
-
-
 pub const ASSETS: &[Asset] = &[
     asset!("/assets/style.css", "style.css", "text/css; charset=utf-8", true),
     asset!("/assets/app.js", "app.js", "text/javascript; charset=utf-8", false),
@@ -66,7 +63,23 @@ pub fn escape(text: &str) -> String {
 
 #[cfg(test)]
 mod tests {
+    use sha2::{Digest, Sha256};
+
     use super::*;
+
+    #[test]
+    fn the_vendored_files_are_the_ones_their_readme_names() {
+        let readme = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/vendor/uplot/README.md"));
+        for (file, body) in [
+            ("uPlot.iife.min.js", find("/assets/uPlot.iife.min.js").unwrap().body),
+            ("uPlot.min.css", find("/assets/uPlot.min.css").unwrap().body),
+            ("LICENSE", find("/assets/uPlot.LICENSE.txt").unwrap().body),
+        ] {
+            let sum: String = Sha256::digest(body).iter().map(|b| format!("{b:02x}")).collect();
+            assert!(readme.contains(&format!("| `{file}` | `{sum}` |")), "{file}: sha256 {sum} is not in the README");
+        }
+        assert!(String::from_utf8_lossy(find("/assets/uPlot.LICENSE.txt").unwrap().body).contains("MIT"));
+    }
 
     #[test]
     fn every_asset_is_embedded_and_the_login_page_escapes() {

@@ -115,15 +115,9 @@ impl SeriesColumns {
 
     /// Drops the first `k` entries.
     fn drop_first(&mut self, k: usize) {
-        for column in [
-            &mut self.mean,
-            &mut self.std,
-            &mut self.p50,
-            &mut self.min,
-            &mut self.max,
-            &mut self.p05,
-            &mut self.p95,
-        ] {
+        for column in
+            [&mut self.mean, &mut self.std, &mut self.p50, &mut self.min, &mut self.max, &mut self.p05, &mut self.p95]
+        {
             column.drain(..k);
         }
         self.n.drain(..k);
@@ -230,7 +224,11 @@ mod tests {
             n,
             lost: 4 - n,
             redraws: 0,
-            stats: (n > 0).then(|| StepSummary { metrics: vec![summary(0.0), summary(x)], cond_mean: 1.0, cond_max: 1.0 }),
+            stats: (n > 0).then(|| StepSummary {
+                metrics: vec![summary(0.0), summary(x)],
+                cond_mean: 1.0,
+                cond_max: 1.0,
+            }),
         };
         StepStats {
             step: k,

@@ -81,8 +81,7 @@ impl Names {
             }
             (None, Some(site)) if site == "same-origin" => Ok(()),
             _ => Err(Refusal::CrossSite(
-                "refused: a request that changes something must come from the dashboard's own pages (no Origin)"
-                    .into(),
+                "refused: a request that changes something must come from the dashboard's own pages (no Origin)".into(),
             )),
         }
     }

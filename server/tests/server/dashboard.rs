@@ -232,7 +232,8 @@ async fn a_token_signs_in_through_the_form_until_it_is_revoked() {
     let wrong = browser.send("POST", "/login", &headers(), &form("rmuq_nonsense")).await;
     assert_eq!(wrong.status, 401);
     assert!(wrong.body.contains("malformed token"), "{}", wrong.body);
-    let cross = browser.send("POST", "/login", &[("Origin", "http://evil.example".into())], &form(&token_of("bob"))).await;
+    let cross =
+        browser.send("POST", "/login", &[("Origin", "http://evil.example".into())], &form(&token_of("bob"))).await;
     assert_eq!(cross.status, 403, "a login posted from another site");
     let signed = browser.send("POST", "/login", &headers(), &form(&token_of("bob"))).await;
     assert_eq!(signed.status, 303);
