@@ -21,6 +21,8 @@
 //! - [`transport`]: the Unix socket and TCP listeners and their limits;
 //! - [`metrics`]: the Prometheus endpoint, and [`throughput`], the measured
 //!   rate a submission's expected run time is told from;
+//! - [`dashboard`]: the queue and live studies in a browser, over the same
+//!   queue, store, watches and rules;
 //! - [`limits`], [`config`], [`shutdown`], [`telemetry`].
 //!
 //! A program embeds the server with [`start`] (the `rmuq` CLI does, when no
@@ -28,6 +30,7 @@
 //! `rmuq-server` binary is a thin wrapper over the same two calls.
 
 pub mod config;
+pub mod dashboard;
 pub mod health;
 pub mod identity;
 pub mod idle;
@@ -102,6 +105,8 @@ pub enum StartError {
     Bind { addr: SocketAddr, source: std::io::Error },
     #[error("cannot serve /metrics on {addr}: {source}")]
     Metrics { addr: SocketAddr, source: std::io::Error },
+    #[error("{0}")]
+    Dashboard(#[from] dashboard::BindError),
     #[error("cannot listen on the socket {path}: {source}")]
     Socket { path: PathBuf, source: std::io::Error },
     #[error("cannot read {path}: {source}")]
@@ -125,6 +130,8 @@ pub enum StartError {
 pub struct ServerHandle {
     tcp_addr: Option<SocketAddr>,
     metrics_addr: Option<SocketAddr>,
+    dashboard_url: Option<String>,
+    dashboard_addr: Option<SocketAddr>,
     tls: bool,
     socket: Option<PathBuf>,
     stop: signal::Sender<bool>,
@@ -133,6 +140,7 @@ pub struct ServerHandle {
     health: HealthReporter,
     serve: Vec<JoinHandle<Result<(), tonic::transport::Error>>>,
     metrics_task: Option<JoinHandle<()>>,
+    dashboard_task: Option<JoinHandle<()>>,
     grace: std::time::Duration,
 }
 
@@ -213,6 +221,12 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         None => None,
     };
     let metrics_addr = metrics_listener.as_ref().map(|(_, bound)| *bound);
+    let dashboard = match config.http {
+        Some(addr) => Some(dashboard::bind(&dashboard_settings(addr, &config)).await?),
+        None => None,
+    };
+    let dashboard_url = dashboard.as_ref().map(|d| d.url().to_owned());
+    let dashboard_addr = dashboard.as_ref().map(|d| d.addr());
     let metrics = shared.metrics.clone();
     let (health, health_service) = tonic_health::server::health_reporter();
     let settings = queue::Settings {
@@ -240,6 +254,7 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         throughput,
         stopped: stopped.clone(),
         health_service,
+        links: dashboard.as_ref().map(|d| Arc::new(d.links())),
     };
     let serves_tls = tls.is_some() && tcp.is_some();
     let mut serve: Vec<Serving> = Vec::new();
@@ -250,13 +265,25 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         serve.push(listener.serve(Via::Tcp, tls, incoming)?);
     }
     let metrics_task = metrics_listener.map(|(listener, _)| {
-        let watchers = metrics::Watchers { permits: watchers, max: config.limits.max_watchers };
+        let watchers = metrics::Watchers { permits: watchers.clone(), max: config.limits.max_watchers };
         metrics::serve(listener, metrics::Endpoint { metrics, store: store.clone(), watchers }, stopped.clone())
+    });
+    let dashboard_task = dashboard.map(|bound| {
+        let parts = dashboard::Parts {
+            store: store.clone(),
+            queue: queue.clone(),
+            access: access.clone(),
+            rate: listener.rate.clone(),
+            watchers: watchers.clone(),
+            limits: config.limits,
+        };
+        dashboard::serve(bound, parts, stopped.clone())
     });
     info!(
         socket = %config.socket.as_deref().map_or("none".into(), |p| p.display().to_string()),
         tcp = %tcp_addr.map_or("none".into(), |a| a.to_string()),
         metrics = %metrics_addr.map_or("none".into(), |a| a.to_string()),
+        dashboard = %dashboard_url.as_deref().unwrap_or("none"),
         db = %store::Location::of(&config.db),
         threads = pool.current_num_threads(),
         max_running = config.max_running,
@@ -267,6 +294,9 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         tcp_addr,
         metrics_addr,
         metrics_task,
+        dashboard_url,
+        dashboard_addr,
+        dashboard_task,
         tls: serves_tls,
         socket: config.socket.clone(),
         stop,
@@ -276,6 +306,17 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         serve,
         grace: config.shutdown_grace,
     })
+}
+
+/// The dashboard's listener: its own address, the TCP listener's TLS files.
+fn dashboard_settings(addr: SocketAddr, config: &Config) -> dashboard::Settings {
+    dashboard::Settings {
+        addr,
+        hosts: config.http_hosts.clone(),
+        tls: config.tls.clone(),
+        insecure_plaintext_on_network: config.insecure_plaintext_on_network,
+        tls_handshake_timeout: config.transport.tls_handshake_timeout(),
+    }
 }
 
 /// The TLS settings of the TCP listener, from its PEM files.
@@ -303,6 +344,8 @@ struct Listener<'a, H> {
     throughput: Arc<throughput::Throughput>,
     stopped: signal::Receiver<bool>,
     health_service: tonic_health::pb::health_server::HealthServer<H>,
+    /// Login links of the dashboard, when it is served.
+    links: Option<Arc<dashboard::Links>>,
 }
 
 impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
@@ -329,6 +372,7 @@ impl<H: tonic_health::pb::health_server::Health> Listener<'_, H> {
             access: self.access.clone(),
             rate: self.rate.clone(),
             throughput: self.throughput.clone(),
+            links: self.links.clone(),
         };
         let reflection = || {
             tonic_reflection::server::Builder::configure()
@@ -376,6 +420,16 @@ impl ServerHandle {
         self.metrics_addr
     }
 
+    /// The dashboard's address (`http://127.0.0.1:PORT`), if it is served.
+    pub fn dashboard_url(&self) -> Option<&str> {
+        self.dashboard_url.as_deref()
+    }
+
+    /// The dashboard's bound address (the actual port when `http` had port 0).
+    pub fn dashboard_addr(&self) -> Option<SocketAddr> {
+        self.dashboard_addr
+    }
+
     /// Whether the TCP listener speaks TLS.
     pub fn tls(&self) -> bool {
         self.tls
@@ -404,6 +458,12 @@ impl ServerHandle {
         }
         if let Some(task) = self.metrics_task {
             task.abort();
+        }
+        if let Some(mut task) = self.dashboard_task {
+            // Its pages end with their watch streams, which the stop ended.
+            if shutdown::within(self.grace, "closing dashboard connections", &mut task).await.is_none() {
+                task.abort();
+            }
         }
         if let Some(path) = &self.socket {
             // The next server would replace it anyway; removing it tells clients at once.
