@@ -13,6 +13,14 @@ fresh seed at the end. kd is kept below the limit where the semi-implicit
 Euler step of the light platform rotation becomes unstable at dt = 0.005 s;
 a design that loses a sample costs infinity.
 
+No sample count is guessed: each design runs until the mean and the std of
+e_x are precise at every step (a confidence-interval half-width of at most
+`--relative` of the estimate, with `--floor` m as the floor where e_x is
+near 0), from a pilot of `--pilot` samples up to `--max-samples`, and each
+stops at its own count. At the end the start and the best design run as one
+batch, and the interval of their difference says whether the improvement is
+real (common random numbers make it far narrower than either objective's).
+
     pip install ./python scipy
     python examples/optimise_gains.py            # about a minute on two cores
     python examples/optimise_gains.py --toy      # seconds
@@ -32,7 +40,7 @@ BOUNDS = [(1.0, 80.0), (0.5, 5.5)]
 def base_study(args, seed):
     return {
         "name": "optimise gains",
-        "samples": args.samples,
+        "samples": args.pilot,
         "seed": seed,
         "window_steps": 200,
         "task": {"t_end": args.t_end, "dt": 0.005},
@@ -40,18 +48,40 @@ def base_study(args, seed):
             "model": "random_matrix",
             "random_matrix": {"sigma_m": 0.1, "sigma_c": 0.3, "sigma_e": 0.1},
         },
+        "precision": {
+            "metric": "e_x",
+            "statistic": ["mean", "std"],
+            "relative": args.relative,
+            "absolute": args.floor,
+            "block": args.pilot,
+            "max_samples": args.max_samples,
+        },
     }
 
 
-def objective(study, x, args):
+def design(x):
     kp, kd = (float(v) for v in x)
-    [evaluation] = rmuq.evaluate(study, [{"task.kp": kp, "task.kd": kd}], threads=args.threads)
-    return evaluation.objective(weight=args.weight)
+    return {"task.kp": kp, "task.kd": kd}
+
+
+def objective(study, x, args):
+    [evaluation] = rmuq.evaluate(study, [design(x)], threads=args.threads)
+    return evaluation.objective(weight=args.weight), samples(evaluation)
+
+
+def samples(evaluation):
+    """The samples the random-matrix series took to reach the target (0 for a failed design)."""
+    if evaluation.summary is None:
+        return 0
+    return next(s["samples"] for s in evaluation.summary["series"] if s["series"] == "random_matrix")
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--samples", type=int, default=40)
+    p.add_argument("--pilot", type=int, default=40, help="samples of each design's pilot")
+    p.add_argument("--relative", type=float, default=0.05, help="half-width to reach, relative to the estimate")
+    p.add_argument("--floor", type=float, default=2e-4, help="half-width that always suffices, m")
+    p.add_argument("--max-samples", type=int, default=2000, help="the budget of each design")
     p.add_argument("--t-end", type=float, default=6.0)
     p.add_argument("--seed", type=int, default=2024)
     p.add_argument("--weight", type=float, default=3.0, help="w in J = int mean e_x + w int std e_x")
@@ -63,16 +93,16 @@ def main():
     p.add_argument("--json", action="store_true", help="print the outcome as one JSON line at the end")
     args = p.parse_args()
     if args.toy:
-        args.samples, args.t_end, args.evaluations = 4, 1.0, 20
+        args.pilot, args.max_samples, args.t_end, args.evaluations = 8, 64, 1.0, 20
 
     study = base_study(args, args.seed)
     start = np.array([args.kp, args.kd])
     evaluations = []
 
     def f(x):
-        value = objective(study, x, args)
+        value, n = objective(study, x, args)
         evaluations.append(value)
-        print(f"eval {len(evaluations):3d}  kp={x[0]:8.4f}  kd={x[1]:7.4f}  J={value:.6e}")
+        print(f"eval {len(evaluations):3d}  kp={x[0]:8.4f}  kd={x[1]:7.4f}  J={value:.6e}  samples={n}")
         return value
 
     found = minimize(
@@ -85,10 +115,16 @@ def main():
     kp, kd = (float(v) for v in found.x)
     # The same design on a seed the search never saw: the honest estimate.
     fresh = base_study(args, args.seed + 1)
-    recheck = objective(fresh, found.x, args)
-    recheck_start = objective(fresh, start, args)
+    best, first = rmuq.evaluate(fresh, [design(found.x), design(start)], threads=args.threads)
+    recheck, recheck_start = best.objective(weight=args.weight), first.objective(weight=args.weight)
+    difference = best.difference(first, weight=args.weight)
     print(f"best       kp={kp:.4f}  kd={kd:.4f}  J={found.fun:.6e} (from {evaluations[0]:.6e})")
     print(f"fresh seed J={recheck:.6e} (the start: {recheck_start:.6e})")
+    if difference is not None:
+        print(
+            f"best - start on the fresh seed: {difference.estimate:.6e} +- {difference.half_width:.2e} "
+            f"({difference.confidence:.0%}, {difference.common_samples} shared samples)"
+        )
     if args.json:
         outcome = {
             "kp": kp,
@@ -100,6 +136,7 @@ def main():
             "recheck": recheck,
             "recheck_start": recheck_start,
             "evaluations": len(evaluations),
+            "difference": None if difference is None else [difference.estimate, difference.half_width],
         }
         print(json.dumps(outcome))
 

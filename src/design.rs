@@ -22,7 +22,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::engine::{RunError, RunOptions, run};
+use crate::engine::{RunError, RunOptions, Update, Wants, run, run_precise};
+use crate::precision::{self, Difference, Influence};
 use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
 use crate::stats::{Series, Window};
 use crate::study::Study;
@@ -157,6 +158,28 @@ pub struct Evaluation {
     /// Every window of statistics (only when the batch keeps them).
     #[serde(skip)]
     pub windows: Option<Vec<Window>>,
+    /// A design run until precise: each series' samples' shares in its
+    /// objective (series that lost no sample), from which
+    /// [`Evaluation::difference`] makes the interval of two designs'
+    /// difference. Empty for a fixed sample count.
+    #[serde(skip)]
+    pub influence: Vec<(Series, Influence)>,
+}
+
+impl Evaluation {
+    /// `objective(self) - objective(other)` of `series` at `weight` (see
+    /// [`objective`]) with its interval at `confidence`: the designs ran with
+    /// common random numbers, each to its own sample count, and their shared
+    /// samples make the difference more precise than either objective.
+    /// `None` unless both ran until precise and the series lost no sample in either.
+    pub fn difference(&self, other: &Evaluation, series: Series, weight: f64, confidence: f64) -> Option<Difference> {
+        let of = |e: &Evaluation| {
+            let influence = e.influence.iter().find(|(s, _)| *s == series).map(|(_, i)| i)?;
+            let objective = objective(Some(&e.summary), series, weight);
+            objective.is_finite().then_some((influence, objective))
+        };
+        precision::difference(of(self)?, of(other)?, weight, confidence)
+    }
 }
 
 /// One design of a batch: its evaluation, or why its run failed
@@ -222,12 +245,23 @@ pub fn evaluate(plans: &[Plan], pool: &ThreadPool, cancel: &AtomicBool, full: bo
 
 fn evaluate_one(plan: &Plan, pool: &ThreadPool, cancel: &AtomicBool, full: bool) -> Outcome {
     let mut windows = full.then(Vec::new);
-    let summary = run(plan, pool, cancel, &RunOptions::default(), &mut |w| {
+    let mut influence = Vec::new();
+    let mut keep = |w: Window| {
         if let Some(kept) = windows.as_mut() {
             kept.push(w);
         }
-    })?;
-    Ok(Evaluation { summary, windows })
+    };
+    let summary = if plan.precision.is_some() {
+        let wants = Wants { pilot: false, influence: true };
+        run_precise(plan, pool, cancel, &RunOptions::default(), wants, &mut |update| match update {
+            Update::Final(w) => keep(w),
+            Update::Influence(i) => influence = i,
+            Update::Pilot(_) | Update::Check(_) | Update::Intervals(_) => {}
+        })?
+    } else {
+        run(plan, pool, cancel, &RunOptions::default(), &mut keep)?
+    };
+    Ok(Evaluation { summary, windows, influence })
 }
 
 #[cfg(test)]

@@ -32,6 +32,7 @@ pub mod mechanism;
 pub mod normal;
 pub mod parse;
 pub mod plan;
+pub mod precision;
 pub mod report;
 pub mod rng;
 pub mod serial;

@@ -15,9 +15,10 @@ use serde::Serialize;
 use crate::mechanism::urdf::{self, DISPERSIONS, URDF, Urdf, UrdfSpec};
 use crate::mechanism::{AnyMechanism, Domain, MAX_METRICS, Mechanism, ParamDef};
 use crate::serial::{DEFAULT_GRAVITY, SerialError};
+use crate::precision::{Precision, Statistic};
 use crate::study::{
-    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, Study, TaskSpec, TorqueLimit,
-    UncertaintySpec,
+    CalibrationSpec, MechanismSpec, Names, Numbers, ParametricSpec, PrecisionSpec, RandomMatrixSpec, Sigma, Study,
+    TaskSpec, TorqueLimit, UncertaintySpec,
 };
 use crate::wishart::Ensemble;
 
@@ -317,6 +318,9 @@ pub struct Plan {
     pub parametric: Parametric,
     pub random_matrix: RandomMatrix,
     pub calibration: Calibration,
+    /// The precision target; `None`: `samples` is the sample count.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub precision: Option<Precision>,
 }
 
 /// Defaults (docs/model.md sections 4 and 5; the assumptions are documented there).
@@ -334,6 +338,10 @@ pub mod defaults {
     pub const CALIBRATION_SAMPLES: u64 = 500;
     pub const SIGMA_MAX: f64 = 0.9;
     pub const MAX_RATE: f64 = 100.0;
+    pub const PRECISION_METRIC: &str = crate::stats::E_X;
+    pub const PRECISION_CONFIDENCE: f64 = 0.95;
+    pub const PRECISION_BLOCK: u64 = 100;
+    pub const PRECISION_MAX_SAMPLES: u64 = 10_000;
 }
 
 /// Bounds on how much a study may spell out, so that no study, and no
@@ -359,6 +367,10 @@ pub mod bounds {
     pub const MAX_URDF_BYTES: usize = 128 << 10;
     /// Characters of a refused value or key quoted back in a refusal.
     pub const MAX_QUOTED_CHARS: usize = 64;
+    /// Largest memory a study with a precision target may hold: it keeps
+    /// every sample's metrics at every step until it knows its sample count
+    /// (docs/study.md, `[precision]`).
+    pub const MAX_HELD_BYTES: u64 = 4 << 30;
 }
 
 /// An upper bound on the encoded size (rmuq.v1.Window) of `steps` steps of
@@ -521,6 +533,10 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
     if let Some(kind) = kind {
         check_window_bytes(&mut ck, model, kind, window_steps);
     }
+    let precision = study
+        .precision
+        .as_ref()
+        .and_then(|spec| check_precision(&mut ck, spec, samples, model, kind, task.as_ref(), limits));
     if !ck.errors.is_empty() || ck.more > 0 {
         return Err(InvalidStudy(ck.into_refusals()));
     }
@@ -540,6 +556,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         parametric,
         random_matrix,
         calibration,
+        precision,
     };
     // Last, on an otherwise valid study: it runs the nominal closed loop.
     if plan.task.integrator == Integrator::SemiImplicitEuler
@@ -564,6 +581,155 @@ fn check_window_bytes(ck: &mut Checker, model: Model, kind: &AnyMechanism, windo
         );
         ck.refuse("window_steps", message);
     }
+}
+
+/// The precision target of a study of `samples` pilot samples, or `None`
+/// with its refusals (or where the mechanism or the task was refused, whose
+/// metrics and steps it is judged by).
+fn check_precision(
+    ck: &mut Checker,
+    spec: &PrecisionSpec,
+    samples: u64,
+    model: Model,
+    kind: Option<&AnyMechanism>,
+    task: Option<&Task>,
+    limits: &Limits,
+) -> Option<Precision> {
+    let errors_before = ck.refusals();
+    let series = model.uncertain_series().count() as u64;
+    if series == 0 {
+        ck.refuse("precision", "needs an uncertain series to add samples to; uncertainty.model is \"nominal\"");
+    }
+    let metrics = names(ck, "precision.metric", spec.metric.as_ref(), defaults::PRECISION_METRIC);
+    if let Some(kind) = kind {
+        let known = kind.metric_names();
+        for (i, name) in metrics.iter().enumerate() {
+            if !known.contains(name) {
+                let field = if metrics.len() > 1 { format!("precision.metric[{i}]") } else { "precision.metric".into() };
+                let message =
+                    format!("unknown metric {} of the {}; allowed: {}", quoted(name), kind.name(), known.join(", "));
+                ck.refuse(field, message);
+            }
+        }
+    }
+    let mut statistics = Vec::new();
+    for name in names(ck, "precision.statistic", spec.statistic.as_ref(), Statistic::Mean.name()) {
+        let s = ck.choice("precision.statistic", Some(&name), Statistic::Mean, &Statistic::ALL, Statistic::name);
+        if !statistics.contains(&s) {
+            statistics.push(s);
+        }
+    }
+    let absolute = match spec.absolute {
+        Some(a) if ck.finite("precision.absolute", a) && !(a > 0.0) => {
+            ck.refuse("precision.absolute", format!("must be > 0, in the metric's unit (got {a}): no interval of a random quantity has zero width"));
+            None
+        }
+        Some(a) => Some(a),
+        None if spec.relative.is_some() => {
+            ck.refuse(
+                "precision.absolute",
+                "required with precision.relative, as its floor (> 0, in the metric's unit): where an estimate is \
+                 near 0 (the errors at t = 0 are exactly 0 when the robot starts on its reference, and every std is \
+                 0 there) a relative target alone asks for no error at all",
+            );
+            None
+        }
+        None => {
+            ck.refuse("precision.absolute", "required: the confidence-interval half-width to reach (> 0, in the metric's unit)");
+            None
+        }
+    };
+    if let Some(r) = spec.relative
+        && ck.finite("precision.relative", r)
+        && !(r > 0.0)
+    {
+        ck.refuse("precision.relative", format!("must be > 0 (got {r})"));
+    }
+    let confidence = spec.confidence.unwrap_or(defaults::PRECISION_CONFIDENCE);
+    if ck.finite("precision.confidence", confidence) && !(confidence > 0.0 && confidence < 1.0) {
+        ck.refuse("precision.confidence", format!("must satisfy 0 < confidence < 1 (got {confidence})"));
+    }
+    let max_samples = spec.max_samples.unwrap_or(defaults::PRECISION_MAX_SAMPLES.max(samples).min(limits.max_samples));
+    let max_samples = ck.count("precision.max_samples", max_samples, samples, limits.max_samples);
+    let block = spec.block.unwrap_or(defaults::PRECISION_BLOCK.min(max_samples));
+    if !(1..=max_samples).contains(&block) {
+        ck.refuse("precision.block", format!("must be between 1 and precision.max_samples = {max_samples} (got {block})"));
+    }
+    let (t, steps) = task.map(|task| check_precision_t(ck, spec.t.as_ref(), task)).unzip();
+    if let (Some(kind), Some(task)) = (kind, task) {
+        let per_sample = kind.metric_names().len() as u64 * 8 * (task.steps as u64 + 1) * series;
+        if per_sample > 0 && max_samples.saturating_mul(per_sample) > bounds::MAX_HELD_BYTES {
+            let most = bounds::MAX_HELD_BYTES / per_sample;
+            let message = format!(
+                "holds every sample's metrics at every step until the sample count is known: {max_samples} \
+                 samples need {} MiB, more than {} MiB; at most {most} for this task and model",
+                max_samples.saturating_mul(per_sample) >> 20,
+                bounds::MAX_HELD_BYTES >> 20
+            );
+            ck.refuse("precision.max_samples", message);
+        }
+    }
+    if ck.refusals() > errors_before {
+        return None;
+    }
+    let (t, steps) = (t??, steps??);
+    Some(Precision {
+        metrics,
+        statistics,
+        absolute: absolute?,
+        relative: spec.relative,
+        confidence,
+        t,
+        steps,
+        block: block as usize,
+        max_samples: max_samples as usize,
+    })
+}
+
+/// One name or several, at least one, each once.
+fn names(ck: &mut Checker, field: &str, given: Option<&Names>, default: &str) -> Vec<String> {
+    let given = given.map_or_else(|| vec![default.to_string()], |n| n.names().to_vec());
+    if given.is_empty() {
+        ck.refuse(field, "needs at least one name");
+    }
+    let mut once = Vec::new();
+    for name in given {
+        if !once.contains(&name) {
+            once.push(name);
+        }
+    }
+    once
+}
+
+/// The time range of a precision target and its steps (`None`: refused).
+fn check_precision_t(ck: &mut Checker, given: Option<&Numbers>, task: &Task) -> (Option<[f64; 2]>, Option<Range<u64>>) {
+    const FIELD: &str = "precision.t";
+    let end = task.steps as f64 * task.dt;
+    let [from, to] = match given.map(Numbers::values) {
+        None => [0.0, end],
+        Some(&[t]) => [t, t],
+        Some(&[from, to]) => [from, to],
+        Some(other) => {
+            ck.refuse(FIELD, format!("must be one time or a range [from, to], s (got {} values)", other.len()));
+            return (None, None);
+        }
+    };
+    if !(ck.finite(FIELD, from) && ck.finite(FIELD, to)) {
+        return (None, None);
+    }
+    if !(0.0 <= from && from <= to && to <= end + 1e-9 * task.dt) {
+        ck.refuse(FIELD, format!("must satisfy 0 <= from <= to <= {end} s, the task's last step (got [{from}, {to}])"));
+        return (None, None);
+    }
+    // The steps whose times fall in the range, read as the steps' times are written.
+    let first = (from / task.dt - 1e-9).ceil().max(0.0) as u64;
+    let last = ((to / task.dt + 1e-9).floor() as u64).min(task.steps as u64);
+    if first > last {
+        let message = format!("[{from}, {to}] s holds no step of dt = {} s; widen it or give one step's time", task.dt);
+        ck.refuse(FIELD, message);
+        return (None, None);
+    }
+    (Some([from, to]), Some(first..last + 1))
 }
 
 /// Each parameter group of `mechanism` with its range in the flat value array.
@@ -1159,6 +1325,16 @@ impl Plan {
                     sigma_max: Some(self.calibration.sigma_max),
                 },
             },
+            precision: self.precision.as_ref().map(|p| PrecisionSpec {
+                metric: Some(Names::Many(p.metrics.clone())),
+                statistic: Some(Names::Many(p.statistics.iter().map(|s| s.name().to_string()).collect())),
+                absolute: Some(p.absolute),
+                relative: p.relative,
+                confidence: Some(p.confidence),
+                t: Some(Numbers::List(p.t.to_vec())),
+                block: Some(p.block as u64),
+                max_samples: Some(p.max_samples as u64),
+            }),
         }
     }
 }

@@ -85,16 +85,44 @@ pub struct Extent {
 impl Extent {
     /// In one pass, summing in sample order; `None` when empty.
     pub fn of(values: &[f64]) -> Option<Extent> {
-        if values.is_empty() {
-            return None;
-        }
-        let (mut sum, mut min, mut max) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        let mut running = RunningExtent::default();
+        running.add(values);
+        running.extent()
+    }
+}
+
+/// An [`Extent`] taken over values that arrive in pieces, in sample order:
+/// the same additions in the same order as one pass over them all, so the
+/// same bits (a study that adds samples block by block keeps its
+/// diagnostics this way instead of holding their values).
+#[derive(Clone, Copy, Debug)]
+pub struct RunningExtent {
+    sum: f64,
+    min: f64,
+    max: f64,
+    len: usize,
+}
+
+impl Default for RunningExtent {
+    fn default() -> RunningExtent {
+        RunningExtent { sum: 0.0, min: f64::INFINITY, max: f64::NEG_INFINITY, len: 0 }
+    }
+}
+
+impl RunningExtent {
+    /// Adds the next values, in sample order.
+    pub fn add(&mut self, values: &[f64]) {
         for &x in values {
-            sum += x;
-            min = min.min(x);
-            max = max.max(x);
+            self.sum += x;
+            self.min = self.min.min(x);
+            self.max = self.max.max(x);
         }
-        Some(Extent { mean: sum / values.len() as f64, min, max })
+        self.len += values.len();
+    }
+
+    /// The extent of every value added; `None` when none was.
+    pub fn extent(&self) -> Option<Extent> {
+        (self.len > 0).then(|| Extent { mean: self.sum / self.len as f64, min: self.min, max: self.max })
     }
 }
 

@@ -42,6 +42,59 @@ pub struct Study {
     pub task: TaskSpec,
     #[serde(default, skip_serializing_if = "UncertaintySpec::is_empty")]
     pub uncertainty: UncertaintySpec,
+    /// Run until precise: `samples` is then the pilot, and each uncertain
+    /// series adds samples until its statistics reach the target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub precision: Option<PrecisionSpec>,
+}
+
+/// A precision target instead of a fixed sample count (docs/study.md, `[precision]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrecisionSpec {
+    /// The metric(s) whose statistics must be precise. Default `"e_x"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metric: Option<Names>,
+    /// `"mean"` (default), `"std"`, `"p05"`, `"p50"`, `"p95"`, or several.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub statistic: Option<Names>,
+    /// Confidence-interval half-width to reach, in the metric's unit, > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub absolute: Option<f64>,
+    /// Half-width relative to |estimate|, > 0; the larger of the two bounds
+    /// counts, so it needs `absolute` as its floor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative: Option<f64>,
+    /// Probability that the final intervals hold the truth. Default 0.95.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
+    /// The time range `[from, to]` (s) whose steps must reach the target,
+    /// or one time. Default: every step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t: Option<Numbers>,
+    /// Samples added at a time. Default 100.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub block: Option<u64>,
+    /// The budget of samples per series; reaching it is reported, not an error. Default 10,000.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_samples: Option<u64>,
+}
+
+/// One name or several: `metric = "e_x"` or `metric = ["e_x", "e_phi"]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Names {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl Names {
+    pub fn names(&self) -> &[String] {
+        match self {
+            Names::One(name) => std::slice::from_ref(name),
+            Names::Many(names) => names,
+        }
+    }
 }
 
 /// Which robot, and any changes to its nominal parameters.

@@ -6,6 +6,7 @@
 use serde::Serialize;
 
 use crate::plan::Plan;
+use crate::precision::SeriesPrecision;
 use crate::stats::{E_PHI, E_Q, E_X, Series, Window};
 use crate::study::Study;
 
@@ -58,6 +59,10 @@ pub struct SeriesSummary {
     pub first_lost_step: Option<u64>,
     /// Parameter redraws over the whole run.
     pub redraws: u64,
+    /// A study run until precise: what the series' last check found (its
+    /// `samples` are the series' samples).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub precision: Option<SeriesPrecision>,
 }
 
 /// Accumulates a [`RunSummary`] from windows, in step order.
@@ -76,6 +81,8 @@ pub struct Tally {
     e_phi_at: Option<usize>,
     e_q_at: Option<usize>,
     clamped: u64,
+    /// A study run until precise: what each series reached, with the samples it used.
+    precise: Vec<(Series, SeriesPrecision)>,
 }
 
 /// A running trapezoidal integral over t of values seen in step order: the
@@ -116,7 +123,14 @@ impl Tally {
             e_phi_at: plan.metrics.iter().position(|m| m == E_PHI),
             e_q_at: plan.metrics.iter().position(|m| m == E_Q),
             clamped: 0,
+            precise: Vec::new(),
         }
+    }
+
+    /// Says, before the first window, what each series of a run until
+    /// precise reached and so how many samples it used.
+    pub fn precise(&mut self, reached: Vec<(Series, SeriesPrecision)>) {
+        self.precise = reached;
     }
 
     pub fn add(&mut self, window: &Window) {
@@ -154,9 +168,15 @@ impl Tally {
     }
 
     fn empty(&self, series: Series) -> SeriesSummary {
+        let precision = self.precise.iter().find(|(s, _)| *s == series).map(|(_, p)| p.clone());
         SeriesSummary {
             series,
-            samples: if series == Series::Nominal { 1 } else { self.samples },
+            samples: match &precision {
+                _ if series == Series::Nominal => 1,
+                Some(p) => p.samples,
+                None => self.samples,
+            },
+            precision,
             final_e_x_mean: None,
             final_e_x_std: None,
             final_e_phi_mean: None,

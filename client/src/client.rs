@@ -108,6 +108,11 @@ pub enum Event {
     Resumed { from_step: u64 },
     /// Last event of a succeeded study.
     Finished(Box<RunSummary>),
+    /// A study run until precise: a window of its pilot's statistics, a
+    /// preview that the final windows replace (sent live, never replayed).
+    Pilot(Window),
+    /// A study run until precise: what a check point found, per series.
+    Check(Vec<(rmuq::Series, rmuq::precision::SeriesPrecision)>),
 }
 
 /// A finished study: every window in step order, and its summary.
@@ -502,6 +507,12 @@ impl Watch {
                 self.done = true;
                 Err(from_status(rmuq_proto::error::from_rpc(&rpc)))
             }
+            PbEvent::PilotWindow(w) => Window::try_from(w)
+                .map(Event::Pilot)
+                .map_err(|e| Error::Failure(format!("the server sent a malformed pilot window: {e}"))),
+            PbEvent::PrecisionCheck(c) => rmuq_proto::convert::precision_check_from_pb(c)
+                .map(Event::Check)
+                .map_err(|e| Error::Failure(format!("the server sent a malformed check: {e}"))),
         };
         Some(event)
     }

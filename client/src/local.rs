@@ -5,6 +5,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use rmuq::engine::{Update, Wants};
 use rmuq::{Plan, RunError, RunOptions, RunSummary, Window};
 
 use crate::error::{Error, Result};
@@ -21,14 +22,29 @@ pub fn run(
     trace: usize,
     on_window: &mut (dyn FnMut(&Window) -> Result<()> + Send),
 ) -> Result<RunSummary> {
+    run_updates(plan, threads, trace, &mut |update| match update {
+        Update::Final(w) => on_window(&w),
+        Update::Pilot(_) | Update::Check(_) | Update::Intervals(_) | Update::Influence(_) => Ok(()),
+    })
+}
+
+/// [`run`] with everything a study run until precise tells as it goes:
+/// its pilot's windows, its checks and its final windows (a study of a
+/// fixed sample count sends its windows as final ones).
+pub fn run_updates(
+    plan: &Plan,
+    threads: usize,
+    trace: usize,
+    on_update: &mut (dyn FnMut(Update) -> Result<()> + Send),
+) -> Result<RunSummary> {
     let pool = rmuq::thread_pool(threads);
     let stop = AtomicBool::new(false);
     let (outcome, written) = std::thread::scope(|scope| {
-        let (windows, queue) = std::sync::mpsc::sync_channel::<Window>(QUEUED_WINDOWS);
+        let (updates, queue) = std::sync::mpsc::sync_channel::<Update>(QUEUED_WINDOWS);
         let stop = &stop;
         let writer = scope.spawn(move || {
-            for w in queue {
-                if let Err(e) = on_window(&w) {
+            for u in queue {
+                if let Err(e) = on_update(u) {
                     stop.store(true, Ordering::Relaxed);
                     return Err(e);
                 }
@@ -36,10 +52,17 @@ pub fn run(
             Ok(())
         });
         // A send fails only once the writer has failed; its error is reported below.
-        let outcome = rmuq::run(plan, &pool, stop, &RunOptions { trace, ..RunOptions::default() }, &mut |w: Window| {
-            let _ = windows.send(w);
-        });
-        drop(windows);
+        let options = RunOptions { trace, ..RunOptions::default() };
+        let outcome = if plan.precision.is_some() {
+            rmuq::engine::run_precise(plan, &pool, stop, &options, Wants { pilot: true, influence: false }, &mut |u| {
+                let _ = updates.send(u);
+            })
+        } else {
+            rmuq::run(plan, &pool, stop, &options, &mut |w: Window| {
+                let _ = updates.send(Update::Final(w));
+            })
+        };
+        drop(updates);
         (outcome, writer.join().expect("the window writer does not panic"))
     });
     written?;

@@ -10,6 +10,7 @@ use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rmuq::precision::SeriesPrecision;
 use rmuq::{Series, Window};
 
 /// How progress is shown.
@@ -50,6 +51,8 @@ pub struct Progress {
     tracks: Vec<Track>,
     /// Once the bars are done, notes go below them instead of above.
     finished: std::cell::Cell<bool>,
+    /// The bars followed the pilot of a study run until precise.
+    pilot_seen: bool,
 }
 
 impl Progress {
@@ -62,6 +65,7 @@ impl Progress {
             first_step: None,
             tracks: Vec::new(),
             finished: std::cell::Cell::new(false),
+            pilot_seen: false,
         }
     }
 
@@ -81,7 +85,28 @@ impl Progress {
         self.started = Instant::now();
     }
 
+    /// A window of the pilot of a study run until precise: it moves the
+    /// bars, and the final windows that follow it do not.
+    pub fn pilot(&mut self, window: &Window) {
+        self.show(window);
+        self.pilot_seen = true;
+    }
+
+    /// What a check point of a study run until precise found: the samples
+    /// of each series and its worst half-width against the target.
+    pub fn check(&self, check: &[(Series, SeriesPrecision)]) {
+        let Some((_, first)) = check.first() else { return };
+        let series: Vec<String> = check.iter().map(|(s, p)| format!("{} {}", s.name(), precision_line(p))).collect();
+        self.note(&format!("check {}/{}: {}", first.check, first.checks, series.join("; ")));
+    }
+
     pub fn window(&mut self, window: &Window) {
+        if !self.pilot_seen {
+            self.show(window);
+        }
+    }
+
+    fn show(&mut self, window: &Window) {
         let Some(last) = window.steps.last() else { return };
         self.first_step.get_or_insert(window.first_step());
         if self.tracks.is_empty() {
@@ -156,6 +181,25 @@ impl Progress {
             }
         }
     }
+}
+
+/// One series at a check: `n 750, half-width 1.2e-5 of 1e-5 at t = 0.45 s (e_x mean)`, and
+/// whether it reached the target or spent its budget.
+pub fn precision_line(p: &SeriesPrecision) -> String {
+    let width = p.half_width.map_or("unbounded".to_string(), |h| format!("{h:.3e}"));
+    let state = match (p.reached, p.budget_stopped) {
+        (true, _) => ", reached",
+        (false, true) => ", budget spent",
+        _ => "",
+    };
+    format!(
+        "n {}, half-width {width} of {:.3e} at t = {} s ({} {}){state}",
+        p.samples,
+        p.target,
+        p.worst_t,
+        p.metric,
+        p.statistic.name()
+    )
 }
 
 /// `12.3k`: a rate with an SI prefix.

@@ -18,9 +18,10 @@ use std::collections::BTreeMap;
 
 use rmuq::engine::{Part, PartStep, PartWindow, SeriesRecord};
 use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
+use rmuq::precision::{SeriesPrecision, Statistic};
 use rmuq::study::{
-    CalibrationSpec, MechanismSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma, TaskSpec, TorqueLimit,
-    UncertaintySpec,
+    CalibrationSpec, MechanismSpec, Names, Numbers, ParametricSpec, PrecisionSpec, RandomMatrixSpec, Sigma, TaskSpec,
+    TorqueLimit, UncertaintySpec,
 };
 use rmuq::summary::SeriesSummary;
 use rmuq::{Design, FieldError, InvalidStudy, RunSummary, Series, Study, Window};
@@ -56,6 +57,7 @@ impl From<&Study> for v1::Study {
             mechanism: section(&s.mechanism, MechanismSpec::is_empty, mechanism_to_pb),
             task: section(&s.task, TaskSpec::is_empty, task_to_pb),
             uncertainty: section(&s.uncertainty, UncertaintySpec::is_empty, uncertainty_to_pb),
+            precision: s.precision.as_ref().map(precision_to_pb),
         }
     }
 }
@@ -77,7 +79,50 @@ impl From<v1::Study> for Study {
             mechanism: s.mechanism.map(mechanism_from_pb).unwrap_or_default(),
             task: s.task.map(task_from_pb).unwrap_or_default(),
             uncertainty: s.uncertainty.map(uncertainty_from_pb).unwrap_or_default(),
+            precision: s.precision.map(precision_from_pb),
         }
+    }
+}
+
+fn precision_to_pb(p: &PrecisionSpec) -> v1::Precision {
+    v1::Precision {
+        metric: p.metric.as_ref().map(names_to_pb),
+        statistic: p.statistic.as_ref().map(names_to_pb),
+        absolute: p.absolute,
+        relative: p.relative,
+        confidence: p.confidence,
+        t: p.t.as_ref().map(numbers_to_pb),
+        block: p.block,
+        max_samples: p.max_samples,
+    }
+}
+
+fn precision_from_pb(p: v1::Precision) -> PrecisionSpec {
+    PrecisionSpec {
+        metric: p.metric.and_then(names_from_pb),
+        statistic: p.statistic.and_then(names_from_pb),
+        absolute: p.absolute,
+        relative: p.relative,
+        confidence: p.confidence,
+        t: p.t.and_then(numbers_from_pb),
+        block: p.block,
+        max_samples: p.max_samples,
+    }
+}
+
+fn names_to_pb(n: &Names) -> v1::Names {
+    let value = match n {
+        Names::One(name) => v1::names::Value::One(name.clone()),
+        Names::Many(names) => v1::names::Value::Many(v1::NameList { names: names.clone() }),
+    };
+    v1::Names { value: Some(value) }
+}
+
+/// `None` when nothing is set: not given.
+fn names_from_pb(n: v1::Names) -> Option<Names> {
+    match n.value? {
+        v1::names::Value::One(name) => Some(Names::One(name)),
+        v1::names::Value::Many(list) => Some(Names::Many(list.names)),
     }
 }
 
@@ -507,7 +552,73 @@ fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
         lost: s.lost,
         redraws: s.redraws,
         first_lost_step: s.first_lost_step,
+        precision: s.precision.as_ref().map(|p| series_precision_to_pb(s.series, p)),
     }
+}
+
+/// What a check found for `series`, on the wire.
+pub fn series_precision_to_pb(series: Series, p: &SeriesPrecision) -> v1::SeriesPrecision {
+    v1::SeriesPrecision {
+        series: v1::Series::from(series) as i32,
+        samples: p.samples,
+        reached: p.reached,
+        budget_stopped: p.budget_stopped,
+        check: p.check,
+        checks: p.checks,
+        level: p.level,
+        worst_step: p.worst_step,
+        worst_t: p.worst_t,
+        metric: p.metric.clone(),
+        statistic: p.statistic.name().into(),
+        estimate: p.estimate,
+        half_width: p.half_width,
+        target: p.target,
+    }
+}
+
+/// What a check found, and for which series; the statistic must be one rmuq knows.
+pub fn series_precision_from_pb(
+    field: &str,
+    p: v1::SeriesPrecision,
+) -> Result<(Series, SeriesPrecision), ConvertError> {
+    let statistic = Statistic::ALL
+        .into_iter()
+        .find(|s| s.name() == p.statistic)
+        .ok_or_else(|| ConvertError::new(format!("{field}.statistic"), format!("unknown statistic {:?}", p.statistic)))?;
+    let series = series_from_pb(&format!("{field}.series"), p.series)?;
+    Ok((
+        series,
+        SeriesPrecision {
+            samples: p.samples,
+            reached: p.reached,
+            budget_stopped: p.budget_stopped,
+            check: p.check,
+            checks: p.checks,
+            level: p.level,
+            worst_step: p.worst_step,
+            worst_t: p.worst_t,
+            metric: p.metric,
+            statistic,
+            estimate: p.estimate,
+            half_width: p.half_width,
+            target: p.target,
+        },
+    ))
+}
+
+/// A check point on the wire.
+pub fn precision_check_to_pb(check: &[(Series, SeriesPrecision)]) -> v1::PrecisionCheck {
+    v1::PrecisionCheck { series: check.iter().map(|(s, p)| series_precision_to_pb(*s, p)).collect() }
+}
+
+/// A check point from the wire.
+pub fn precision_check_from_pb(check: v1::PrecisionCheck) -> Result<Vec<(Series, SeriesPrecision)>, ConvertError> {
+    check
+        .series
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| series_precision_from_pb(&format!("precision_check.series[{i}]"), p))
+        .collect()
 }
 
 fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSummary, ConvertError> {
@@ -525,6 +636,10 @@ fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSum
         lost: s.lost,
         redraws: s.redraws,
         first_lost_step: s.first_lost_step,
+        precision: match s.precision {
+            Some(p) => Some(series_precision_from_pb(&format!("{field}.precision"), p)?.1),
+            None => None,
+        },
     })
 }
 

@@ -18,7 +18,7 @@ See docs/python.md.
 from . import _native
 from .client import DEFAULT_SERVER, Client
 from .errors import EngineError, InvalidStudy, StudyError
-from .local import Evaluation, SeriesFigures, evaluate, run, validate
+from .local import Difference, Evaluation, SeriesFigures, evaluate, run, validate
 from .result import STATISTICS, Result, Schedule, SeriesResult
 from .study import load
 
@@ -28,6 +28,7 @@ __all__ = [
     "DEFAULT_SERVER",
     "STATISTICS",
     "Client",
+    "Difference",
     "EngineError",
     "Evaluation",
     "InvalidStudy",

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Optional
 
 from . import _native
@@ -77,6 +77,41 @@ class Evaluation:
     summary: Optional[dict[str, Any]]
     result: Optional[Result]
     error: Optional[str] = None
+    influence: dict[str, tuple[bytes, bytes]] = field(default_factory=dict, repr=False)
+    """A design run until precise in-process: each series' samples' shares in
+    its objective, which :meth:`difference` reads."""
+
+    def difference(
+        self, other: "Evaluation", weight: float = 0.0, series: str = "random_matrix", confidence: float = 0.95
+    ) -> Optional[Difference]:
+        """``self.objective(weight, series) - other.objective(weight, series)`` with its
+        confidence interval (docs/model.md, "The difference of two designs").
+
+        Both designs ran with common random numbers, each until its own
+        precision target: the samples they share make their difference more
+        precise than either objective. None unless both ran until precise
+        in-process (``rmuq.evaluate`` with a ``precision`` table) and the
+        series lost no sample in either."""
+        a, b = self.influence.get(series), other.influence.get(series)
+        oa, ob = self.objective(weight, series), other.objective(weight, series)
+        if a is None or b is None or math.isinf(oa) or math.isinf(ob):
+            return None
+        found = _native.difference(a, oa, b, ob, float(weight), float(confidence))
+        if found is None:
+            return None
+        estimate, half_width, common = found
+        return Difference(estimate=estimate, half_width=half_width, confidence=confidence, common_samples=common)
+
+
+@dataclass
+class Difference:
+    """The difference of two designs' objectives, ``estimate`` ± ``half_width`` at
+    ``confidence``, from the ``common_samples`` samples the two designs share."""
+
+    estimate: float
+    half_width: float
+    confidence: float
+    common_samples: int
 
     def objective(self, weight: float = 0.0, series: str = "random_matrix") -> float:
         """``integral of mean e_x + weight * integral of std e_x`` of ``series``;
@@ -113,11 +148,13 @@ def evaluate(
     designs, encoded = encode_designs(designs)
     answers = _native.evaluate(to_json(study), encoded, _threads(threads), full)
     out = []
-    for design, (summary, columns, error) in zip(designs, answers):
+    for design, (summary, columns, error, influence) in zip(designs, answers):
         if error is not None:
             out.append(failed(design, error))
         else:
-            out.append(evaluation(design, summary, None if columns is None else from_columns(columns, summary)))
+            done = evaluation(design, summary, None if columns is None else from_columns(columns, summary))
+            done.influence = dict(influence)
+            out.append(done)
     return out
 
 

@@ -67,6 +67,10 @@ class SeriesResult:
     cond_mean: np.ndarray
     cond_max: np.ndarray
     first_lost_step: Optional[int] = None
+    precision: Optional[dict[str, Any]] = None
+    """A study run until precise: what the series' last check found, as
+    summary.json's ``precision`` (``samples`` used, ``reached``,
+    ``budget_stopped``, the worst ``half_width`` against its ``target``, ...)."""
 
     def mean(self, metric: str = "e_x") -> np.ndarray:
         """The mean of ``metric`` at every step."""
@@ -167,6 +171,10 @@ def from_columns(columns: dict[str, Any], summary_json: str, study_id: Optional[
             cond_mean=_f64(c["cond_mean"]),
             cond_max=_f64(c["cond_max"]),
         )
+    summary = json.loads(summary_json)
+    for s in summary.get("series", []):
+        if s.get("series") in series:
+            series[s["series"]].precision = s.get("precision")
     sigma = columns["sigma"]
     schedule = None
     if sigma is not None:
@@ -181,7 +189,7 @@ def from_columns(columns: dict[str, Any], summary_json: str, study_id: Optional[
         t=_f64(columns["t"]),
         series=series,
         schedule=schedule,
-        summary=json.loads(summary_json),
+        summary=summary,
         id=study_id,
         metrics=metrics,
     )

@@ -221,9 +221,11 @@ fn validate(py: Python<'_>, study_json: &str) -> PyResult<String> {
 }
 
 /// Runs a batch: `designs` is a list of lists of `(field, value JSON)`.
-/// Returns, per design, `(summary JSON, columns or None, None)`, or
-/// `(None, None, error)` for a design whose run failed: the others run to
-/// their end.
+/// Returns, per design, `(summary JSON, columns or None, None, influence)`,
+/// or `(None, None, error, {})` for a design whose run failed: the others
+/// run to their end. `influence` maps a series name to the `(mean, std)`
+/// buffers of its samples' shares in the objective (designs run until
+/// precise; empty otherwise), which `difference` reads.
 #[pyfunction]
 #[pyo3(signature = (study_json, designs, threads=None, full=false))]
 fn evaluate<'py>(
@@ -245,12 +247,48 @@ fn evaluate<'py>(
         match outcome {
             Ok(e) => {
                 let columns = e.windows.as_deref().map(|w| columns(py, w, &plan.metrics)).transpose()?;
-                out.append((Some(to_json(&e.summary)), columns, None::<String>))?;
+                let influence = PyDict::new(py);
+                for (series, i) in &e.influence {
+                    let buffers = (f64_bytes(py, i.mean.iter().copied()), f64_bytes(py, i.std.iter().copied()));
+                    influence.set_item(series.name(), buffers)?;
+                }
+                out.append((Some(to_json(&e.summary)), columns, None::<String>, influence))?;
             }
-            Err(failed) => out.append((None::<String>, None::<Bound<'py, PyDict>>, Some(failed.to_string())))?,
+            Err(failed) => out.append((
+                None::<String>,
+                None::<Bound<'py, PyDict>>,
+                Some(failed.to_string()),
+                PyDict::new(py),
+            ))?,
         }
     }
     Ok(out)
+}
+
+/// The interval of `objective_a - objective_b` (see
+/// `rmuq::precision::difference`) from each design's `(mean, std)`
+/// influence buffers and objective; `(estimate, half_width,
+/// common_samples)`, or None below 2 shared samples.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn difference(
+    a: (Vec<u8>, Vec<u8>),
+    objective_a: f64,
+    b: (Vec<u8>, Vec<u8>),
+    objective_b: f64,
+    weight: f64,
+    confidence: f64,
+) -> PyResult<Option<(f64, f64, u64)>> {
+    if !(confidence > 0.0 && confidence < 1.0) {
+        return Err(PyValueError::new_err(format!("confidence: must satisfy 0 < confidence < 1 (got {confidence})")));
+    }
+    let floats = |b: &[u8]| -> Vec<f64> {
+        b.chunks_exact(8).map(|c| f64::from_ne_bytes(c.try_into().expect("8 bytes"))).collect()
+    };
+    let influence = |(m, s): &(Vec<u8>, Vec<u8>)| rmuq::precision::Influence { mean: floats(m), std: floats(s) };
+    let (ia, ib) = (influence(&a), influence(&b));
+    let d = rmuq::precision::difference((&ia, objective_a), (&ib, objective_b), weight, confidence);
+    Ok(d.map(|d| (d.estimate, d.half_width, d.common_samples)))
 }
 
 /// The `ErrorInfo.reason` of a `google.rpc.Status` (its bytes, as a
@@ -314,6 +352,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(difference, m)?)?;
     m.add_function(wrap_pyfunction!(study_to_proto, m)?)?;
     m.add_function(wrap_pyfunction!(windows_from_proto, m)?)?;
     m.add_function(wrap_pyfunction!(summary_from_proto, m)?)?;

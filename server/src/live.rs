@@ -28,6 +28,10 @@ pub enum Event {
     Summary(Arc<v1::Summary>),
     /// The last event of a FAILED or CANCELLED study.
     Error(Arc<RpcStatus>),
+    /// A study run until precise: a window of its pilot, never stored (a preview).
+    Pilot(Arc<v1::Window>),
+    /// A study run until precise: what a check point found, never stored.
+    Check(Arc<v1::PrecisionCheck>),
 }
 
 pub type Sender = tokio::sync::broadcast::Sender<Event>;

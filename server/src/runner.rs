@@ -28,7 +28,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use prost::Message;
+use rmuq::engine::{Update, Wants};
 use rmuq::{RunError, RunOptions, RunSummary, Window};
+use rmuq_proto::convert;
 use rmuq_proto::error::{self, reason};
 use rmuq_proto::v1::{self, State};
 use tokio::sync::mpsc;
@@ -63,6 +65,10 @@ pub struct Run {
 pub(crate) enum FromEngine {
     /// A window, and when the engine finished it.
     Window(Window, Nanos),
+    /// A study run until precise: a window of its pilot (a preview, never stored).
+    Pilot(Window),
+    /// A study run until precise: what a check point found (never stored).
+    Check(Vec<(rmuq::Series, rmuq::precision::SeriesPrecision)>),
     Done(Box<Result<Result<RunSummary, RunError>, String>>),
 }
 
@@ -181,6 +187,14 @@ async fn follow(
                 }
                 continue;
             }
+            FromEngine::Pilot(window) => {
+                let _ = run.events.send(Event::Pilot(Arc::new(v1::Window::from(&window))));
+                continue;
+            }
+            FromEngine::Check(check) => {
+                let _ = run.events.send(Event::Check(Arc::new(convert::precision_check_to_pb(&check))));
+                continue;
+            }
             FromEngine::Done(done) => *done,
         };
         match done {
@@ -225,11 +239,24 @@ fn start_engine(
         // The engine returns its own panics as `RunError::Failed`; one
         // outside it must still end the thread with a result, never silence.
         let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
-            rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
-                if tx.blocking_send(FromEngine::Window(w, now())).is_err() {
+            let send = |message: FromEngine| {
+                if tx.blocking_send(message).is_err() {
                     // Nobody is recording: computing on is wasted work.
                     cancel.store(true, Ordering::Relaxed);
                 }
+            };
+            if plan.precision.is_none() {
+                return rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
+                    send(FromEngine::Window(w, now()))
+                });
+            }
+            // A run until precise stores its final windows only; its pilot and checks are shown live.
+            let wants = Wants { pilot: true, influence: false };
+            rmuq::engine::run_precise(&plan, &pool, &cancel, &RunOptions::default(), wants, &mut |update| match update {
+                Update::Pilot(w) => send(FromEngine::Pilot(w)),
+                Update::Check(check) => send(FromEngine::Check(check)),
+                Update::Intervals(_) | Update::Influence(_) => {}
+                Update::Final(w) => send(FromEngine::Window(w, now())),
             })
         }));
         let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(|p| rmuq::engine::panic_message(&*p)))));

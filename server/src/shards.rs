@@ -55,7 +55,11 @@ const POLL: Duration = Duration::from_millis(100);
 
 /// Whether a study claimed from the store runs split over the servers.
 pub fn splits(shared: &Shared, plan: &Plan) -> bool {
-    shared.cluster.is_some() && shared.store.shards().is_some() && plan.samples > plan.shard_samples
+    // A study run until precise learns its sample count as it runs: it runs on the server that holds it.
+    shared.cluster.is_some()
+        && shared.store.shards().is_some()
+        && plan.samples > plan.shard_samples
+        && plan.precision.is_none()
 }
 
 /// The parts of `plan`, and which of them wait for the nominal part's dispersions.

@@ -170,6 +170,13 @@ impl Stream {
                     *next = end;
                 }
                 Ok(Event::Progress(p)) => self.send(Out::Progress(p)).await?,
+                // Previews of a run until precise: sent as they come, whatever `next` is.
+                Ok(Event::Pilot(window)) => {
+                    for piece in pieces(&window, 0, self.w.max_message_bytes) {
+                        self.send(Out::PilotWindow(piece)).await?;
+                    }
+                }
+                Ok(Event::Check(check)) => self.send(Out::PrecisionCheck((*check).clone())).await?,
                 Ok(Event::State(change)) => {
                     *state = State::try_from(change.state).unwrap_or(*state);
                     self.send(Out::StateChange(change)).await?;

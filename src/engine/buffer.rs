@@ -84,6 +84,15 @@ impl SampleBuffer {
         out
     }
 
+    /// Appends the running samples' values of value `v` at chunk step `s`
+    /// to `out`, in sample order: [`SampleBuffer::column`] without its own vector.
+    pub(super) fn extend_column(&self, s: usize, v: usize, out: &mut Vec<f64>) {
+        for (b, width) in self.block_bases() {
+            let base = b * BLOCK * self.len * self.values_per + (s * self.values_per + v) * width;
+            out.extend(self.values[base..base + width].iter().copied().filter(|x| !x.is_nan()));
+        }
+    }
+
     /// The metrics of sample `j` at chunk step `s`, `None` once it is lost.
     pub(super) fn trace(&self, s: usize, j: usize) -> Option<Vec<f64>> {
         let (b, jj) = (j / BLOCK, j % BLOCK);

@@ -20,6 +20,7 @@ mod buffer;
 mod calibration;
 mod draw;
 mod part;
+mod precision;
 mod reduce;
 mod stability;
 mod step;
@@ -46,6 +47,7 @@ use reduce::{Column, series_step};
 use step::{Germs, Law, Plants, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
+pub use precision::{Update, Wants, run_precise};
 pub use part::{MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, run_part};
 pub use stability::explicit_step_refusal;
 
@@ -139,6 +141,14 @@ pub fn run(
     options: &RunOptions,
     sink: &mut dyn FnMut(Window),
 ) -> Result<RunSummary, RunError> {
+    if plan.precision.is_some() {
+        // The final windows only: the pilot's would be replaced by them.
+        return run_precise(plan, pool, cancel, options, Wants::default(), &mut |update| {
+            if let Update::Final(window) = update {
+                sink(window);
+            }
+        });
+    }
     let started = Instant::now();
     let mut tally = Tally::new(plan);
     let mut forward = |w: Window| {

@@ -13,6 +13,7 @@ mod lanes;
 mod model;
 mod normal;
 mod parts;
+mod precision;
 mod rng;
 mod robust;
 mod saturation;

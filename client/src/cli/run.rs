@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use rmuq::engine::Update;
 use rmuq::{Plan, RunSummary, Study, Window};
 
 use super::connect::connect_or_embed;
@@ -22,9 +23,20 @@ pub fn run(global: &Global, args: &RunArgs) -> Result<()> {
     let mut progress = Progress::new(Mode::detect(global.quiet));
     if args.local {
         let mut sink = RunSink::create(&args.out, &plan, args.trace > 0)?;
-        let summary = local::run(&plan, args.threads, args.trace, &mut |w| {
-            progress.window(w);
-            sink.window(w)
+        let summary = local::run_updates(&plan, args.threads, args.trace, &mut |update| match update {
+            Update::Final(w) => {
+                progress.window(&w);
+                sink.window(&w)
+            }
+            Update::Pilot(w) => {
+                progress.pilot(&w);
+                Ok(())
+            }
+            Update::Check(check) => {
+                progress.check(&check);
+                Ok(())
+            }
+            Update::Intervals(_) | Update::Influence(_) => Ok(()),
         })?;
         return sink.finish(&summary, !args.no_figures, &progress);
     }
@@ -92,6 +104,10 @@ impl RunSink {
         if draw {
             let figures = figures::write_all(&Results::from_dir(&dir)?, &dir)?;
             files.extend(figures.iter().filter_map(|f| f.file_name()).map(|f| f.to_string_lossy().into_owned()));
+        }
+        for s in summary.series.iter().filter(|s| s.precision.is_some()) {
+            let p = s.precision.as_ref().expect("filtered");
+            progress.note(&format!("{:>13}: {}", s.series.name(), crate::progress::precision_line(p)));
         }
         for s in &summary.series {
             let final_e_x = match (s.final_e_x_mean, s.final_e_x_std) {

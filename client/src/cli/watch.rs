@@ -48,6 +48,8 @@ pub async fn follow(client: &Client, id: &str, progress: &mut Progress, to: &mut
                 progress.note(&format!("connection to the server lost; resumed at step {from_step}"))
             }
             Event::Window(w) => to.window(progress, &w)?,
+            Event::Pilot(w) => progress.pilot(&w),
+            Event::Check(check) => progress.check(&check),
             Event::Finished(summary) => return Ok(*summary),
         }
     }

@@ -12,6 +12,7 @@ mod evaluate;
 mod library;
 mod local;
 mod model;
+mod precision;
 mod python_package;
 mod server;
 mod urdf;

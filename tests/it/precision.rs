@@ -1,0 +1,298 @@
+//! Run until precise: a series that stopped at `n` samples reports, bit for
+//! bit, what a study of `n` samples reports; the decision is the same on
+//! any number of threads; the pilot's windows are those of a study of the
+//! pilot's samples; the budget stops a target out of reach and says so;
+//! and the final intervals hold the truth at least as often as promised.
+
+use rmuq::engine::{Update, Wants, run_precise};
+use rmuq::precision::SeriesPrecision;
+use rmuq::stats::{SeriesStep, StepStats};
+use rmuq::{Limits, Plan, RunOptions, RunSummary, Series, Simd, Study, Window};
+
+fn plan(text: &str) -> Plan {
+    let study = Study::from_toml(text).unwrap_or_else(|e| panic!("parses: {e}\n{text}"));
+    rmuq::validate(&study, &Limits::default()).unwrap_or_else(|e| panic!("valid: {e}\n{text}"))
+}
+
+/// The paper's study, shortened to `t_end`, with `rest` appended (the
+/// uncertainty and precision tables).
+fn prrr3(samples: usize, t_end: f64, rest: &str) -> String {
+    format!(
+        "samples = {samples}\nseed = 11\nwindow_steps = 7\n[mechanism]\nkind = \"prrr3\"\n\
+         [task]\nz0 = [0.3, 0.3, 0.0, 0.05]\nz_end = [0.4, 0.4, 0.0, 0.05]\nt_end = {t_end}\ndt = 0.005\n\
+         trajectory = \"quintic\"\nduration = 0.4\nkp = [15, 15, 15, 15]\nkd = [5, 5, 5, 5]\n{rest}"
+    )
+}
+
+const COMPARE: &str = "[uncertainty]\nmodel = \"compare\"\n[uncertainty.random_matrix]\n\
+    sigma_m = \"calibrated\"\nsigma_c = \"calibrated\"\nsigma_e = \"calibrated\"\n\
+    [uncertainty.calibration]\nsamples = 23\n";
+
+fn options(trace: usize) -> RunOptions {
+    RunOptions { trace, simd: Simd::from_env(), fault: None }
+}
+
+struct Precise {
+    pilot: Vec<Window>,
+    checks: Vec<Vec<(Series, SeriesPrecision)>>,
+    finals: Vec<Window>,
+    summary: RunSummary,
+}
+
+fn precise(plan: &Plan, threads: usize, trace: usize) -> Precise {
+    let pool = rmuq::thread_pool(threads);
+    let (mut pilot, mut checks, mut finals) = (Vec::new(), Vec::new(), Vec::new());
+    let summary = run_precise(plan, &pool, &Default::default(), &options(trace), Wants { pilot: true, influence: false }, &mut |u| match u {
+        Update::Pilot(w) => pilot.push(w),
+        Update::Check(c) => checks.push(c),
+        Update::Final(w) => finals.push(w),
+        Update::Intervals(_) | Update::Influence(_) => {}
+    })
+    .expect("runs");
+    Precise { pilot, checks, finals, summary }
+}
+
+fn fixed(plan: &Plan, samples: usize, threads: usize, trace: usize) -> Vec<Window> {
+    let mut plan = plan.clone();
+    plan.samples = samples;
+    plan.precision = None;
+    let mut windows = Vec::new();
+    let pool = rmuq::thread_pool(threads);
+    rmuq::run(&plan, &pool, &Default::default(), &options(trace), &mut |w| windows.push(w)).expect("runs");
+    windows
+}
+
+/// The steps of `windows` with only `series` (and the nominal series) kept.
+fn of_series(windows: &[Window], series: Series) -> Vec<StepStats> {
+    windows
+        .iter()
+        .flat_map(|w| &w.steps)
+        .map(|s| StepStats {
+            series: s.series.iter().filter(|x| x.series == series || x.series == Series::Nominal).cloned().collect(),
+            ..s.clone()
+        })
+        .collect()
+}
+
+fn samples_of(summary: &RunSummary, series: Series) -> usize {
+    summary.series.iter().find(|s| s.series == series).expect("the series runs").samples as usize
+}
+
+const TARGET: &str = "[precision]\nmetric = \"e_x\"\nstatistic = [\"mean\", \"p95\"]\nabsolute = 4e-5\n\
+    relative = 0.05\nt = [0.05, 0.1]\nblock = 10\nmax_samples = 400\n";
+
+#[test]
+fn a_series_that_stopped_at_n_reports_what_a_study_of_n_samples_reports() {
+    let plan = plan(&(prrr3(30, 0.1, COMPARE) + TARGET));
+    let run = precise(&plan, 2, 3);
+    let used: Vec<usize> = [Series::Parametric, Series::RandomMatrix].map(|s| samples_of(&run.summary, s)).to_vec();
+    eprintln!("samples used {used:?}; checks {:#?}", run.checks.last());
+    assert!(used.iter().all(|&n| n > 30), "both series took more than the pilot: {used:?}");
+    for (series, n) in [Series::Parametric, Series::RandomMatrix].into_iter().zip(used) {
+        let reference = fixed(&plan, n, 1, 3);
+        assert_eq!(of_series(&run.finals, series), of_series(&reference, series), "{series:?} at {n}");
+        let traces = |w: &[Window]| -> Vec<_> {
+            w.iter().flat_map(|w| w.traces.iter().filter(|t| t.series != Series::Nominal || true).cloned()).collect()
+        };
+        let keep = |t: &Vec<rmuq::stats::TracePoint>| -> Vec<_> {
+            t.iter().filter(|p| p.series == series || p.series == Series::Nominal).cloned().collect()
+        };
+        assert_eq!(keep(&traces(&run.finals)), keep(&traces(&reference)), "{series:?} traces");
+    }
+    let precision = run.summary.series[1].precision.as_ref().expect("reported");
+    assert!(precision.reached && !precision.budget_stopped, "{precision:?}");
+}
+
+#[test]
+fn the_pilot_windows_are_those_of_a_study_of_the_pilot() {
+    let plan = plan(&(prrr3(30, 0.1, COMPARE) + TARGET));
+    let run = precise(&plan, 1, 0);
+    let pilot: Vec<Vec<SeriesStep>> = run.pilot.iter().flat_map(|w| &w.steps).map(|s| s.series.clone()).collect();
+    let reference: Vec<Vec<SeriesStep>> =
+        fixed(&plan, 30, 2, 0).iter().flat_map(|w| &w.steps).map(|s| s.series.clone()).collect();
+    assert_eq!(pilot, reference);
+}
+
+#[test]
+fn the_decision_and_its_bytes_are_the_same_on_one_and_two_threads() {
+    let plan = plan(&(prrr3(30, 0.1, COMPARE) + TARGET));
+    let (one, two) = (precise(&plan, 1, 0), precise(&plan, 2, 0));
+    assert_eq!(one.finals, two.finals);
+    assert_eq!(one.checks, two.checks);
+    let mut a = one.summary.clone();
+    let mut b = two.summary.clone();
+    (a.wall_seconds, b.wall_seconds, a.sample_steps_per_second, b.sample_steps_per_second) = (0.0, 0.0, 0.0, 0.0);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_target_out_of_reach_runs_to_the_budget_and_says_so() {
+    let target = "[precision]\nabsolute = 1e-12\nblock = 16\nmax_samples = 70\n";
+    let plan = plan(&(prrr3(20, 0.05, "[uncertainty]\nmodel = \"parametric\"\n") + target));
+    let run = precise(&plan, 2, 0);
+    let p = run.summary.series[1].precision.as_ref().unwrap();
+    assert!(p.budget_stopped && !p.reached, "{p:?}");
+    assert_eq!(p.samples, 70);
+    assert_eq!(run.summary.series[1].samples, 70);
+    // 20, 36, 52, 70: four checks.
+    assert_eq!((p.check, p.checks), (4, 4));
+    assert_eq!(run.checks.len(), 4);
+    assert_eq!(of_series(&run.finals, Series::Parametric), of_series(&fixed(&plan, 70, 1, 0), Series::Parametric));
+}
+
+/// The smallest count of covering runs out of `runs` that a promised
+/// coverage `p` passes: with coverage exactly `p`, fewer happen with
+/// probability at most 1 in 1000 (a binomial tail, computed from `runs`).
+fn binomial_margin(runs: usize, p: f64) -> usize {
+    rmuq::precision::order_ranks(runs, p, 0.002).expect("enough runs").0
+}
+
+/// The statistic's true value for the law of "step" `law` of [`draw`].
+fn truth(law: u64, statistic: Statistic) -> f64 {
+    let z95 = 1.6448536269514722;
+    match (law, statistic) {
+        // Exponential(1): skewed, kurtosis 9.
+        (0, Statistic::Mean) | (0, Statistic::Std) => 1.0,
+        (0, Statistic::P05) => -(0.95f64.ln()),
+        (0, Statistic::P50) => 2f64.ln(),
+        (0, Statistic::P95) => 20f64.ln(),
+        // Uniform(0, 1): light tails.
+        (1, Statistic::Mean) | (1, Statistic::P50) => 0.5,
+        (1, Statistic::Std) => (1.0f64 / 12.0).sqrt(),
+        (1, Statistic::P05) => 0.05,
+        (1, Statistic::P95) => 0.95,
+        // Normal(0, 1).
+        (2, Statistic::Mean) | (2, Statistic::P50) => 0.0,
+        (2, Statistic::Std) => 1.0,
+        (2, Statistic::P05) => -z95,
+        (2, Statistic::P95) => z95,
+        _ => unreachable!("three laws"),
+    }
+}
+
+/// Sample `j` of law `law` in run `seed`.
+fn draw(seed: u64, law: u64, j: u64) -> f64 {
+    let key = rmuq::rng::key(seed, rmuq::rng::Purpose::Parametric);
+    let mut stream = rmuq::rng::stream(&key, j, law);
+    match law {
+        0 => -rmuq::normal::open_unit(&mut stream).ln(),
+        1 => rmuq::normal::open_unit(&mut stream),
+        _ => rmuq::normal::normal(&mut stream),
+    }
+}
+
+use rmuq::precision::{Precision, Statistic};
+
+#[test]
+fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {
+    // Each statistic alone, so that each decides its own stopping time.
+    const RUNS: usize = 200;
+    let margin = binomial_margin(RUNS, 0.95);
+    for (statistic, absolute) in [
+        (Statistic::Mean, 0.04),
+        (Statistic::Std, 0.05),
+        (Statistic::P05, 0.03),
+        (Statistic::P50, 0.06),
+        (Statistic::P95, 0.2),
+    ] {
+        let precision = Precision {
+            metrics: vec!["x".into()],
+            statistics: vec![statistic],
+            absolute,
+            relative: None,
+            confidence: 0.95,
+            t: [0.0, 2.0],
+            steps: 0..3,
+            block: 25,
+            max_samples: 4000,
+        };
+        let grid = precision.grid(50);
+        let level = precision.level(grid.len());
+        let mut covered = [0usize; 3];
+        let mut used = Vec::new();
+        for seed in 0..RUNS as u64 {
+            let values: Vec<Vec<f64>> = (0..3).map(|law| (0..4000).map(|j| draw(seed, law, j)).collect()).collect();
+            let mut last = None;
+            for &n in &grid {
+                let checked = rmuq::precision::check(
+                    &precision,
+                    level,
+                    (0..3).map(|law| (law as u64, vec![&values[law][..n]])),
+                );
+                let reached = checked.reached;
+                last = Some((n, checked));
+                if reached {
+                    break;
+                }
+            }
+            let (n, checked) = last.expect("at least the pilot is checked");
+            used.push(n);
+            for a in &checked.assessed {
+                let [lo, hi] = a.interval.expect("bounded at the stop");
+                let truth = truth(a.step, statistic);
+                covered[a.step as usize] += usize::from(lo <= truth && truth <= hi);
+            }
+        }
+        used.sort();
+        eprintln!("{statistic:?}: covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
+        assert!(used[RUNS / 2] > 50, "{statistic:?}: the target takes more than the pilot");
+        for (law, &c) in covered.iter().enumerate() {
+            assert!(c >= margin, "{statistic:?} of law {law}: {c} of {RUNS} intervals hold the truth, fewer than {margin}");
+        }
+    }
+}
+
+/// Every interval of `series` that a run until precise of `plan` ended with.
+fn final_intervals(plan: &Plan, series: Series) -> (usize, Vec<rmuq::precision::Assessed>) {
+    let pool = rmuq::thread_pool(1);
+    let mut intervals = Vec::new();
+    let summary = run_precise(plan, &pool, &Default::default(), &options(0), Wants::default(), &mut |u| {
+        if let Update::Intervals(all) = u {
+            intervals = all.into_iter().find(|(s, _)| *s == series).expect("the series runs").1;
+        }
+    })
+    .expect("runs");
+    (samples_of(&summary, series), intervals)
+}
+
+#[test]
+fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_promised() {
+    const RUNS: usize = 200;
+    let toy = |seed: u64, samples: usize, precision: &str| {
+        plan(&format!(
+            "samples = {samples}\nseed = {seed}\n[mechanism]\nkind = \"prrr3\"\n[task]\nt_end = 0.02\n\
+             [uncertainty]\nmodel = \"parametric\"\n[precision]\nstatistic = [\"mean\", \"std\", \"p50\"]\n\
+             t = 0.02\n{precision}"
+        ))
+    };
+    // The truth: a run of 100,000 samples on a seed of its own, with its own 99.9 % intervals.
+    let reference = toy(1 << 40, 100_000, "absolute = 1e-300\nconfidence = 0.999\nmax_samples = 100000\n");
+    let (_, truth) = final_intervals(&reference, Series::Parametric);
+    let std = truth[1].estimate.unwrap();
+    // A target a few hundred samples reach.
+    let target = format!("absolute = {}\nblock = 20\nmax_samples = 3000\n", 0.12 * std);
+    let margin = binomial_margin(RUNS, 0.95);
+    let mut covered = [0usize; 3];
+    let mut smallest = f64::INFINITY;
+    let mut used = Vec::new();
+    for seed in 0..RUNS as u64 {
+        let (n, intervals) = final_intervals(&toy(seed, 40, &target), Series::Parametric);
+        used.push(n);
+        for (i, (a, t)) in intervals.iter().zip(&truth).enumerate() {
+            let [lo, hi] = a.interval.expect("bounded at the stop");
+            let truth = t.estimate.unwrap();
+            covered[i] += usize::from(lo <= truth && truth <= hi);
+            smallest = smallest.min(a.half_width().unwrap());
+        }
+    }
+    used.sort();
+    eprintln!("covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
+    // The reference is exact enough to stand for the truth.
+    for t in &truth {
+        assert!(t.half_width().unwrap() < 0.1 * smallest, "the reference's own interval {t:?} against {smallest}");
+    }
+    assert!(used[0] > 40 && used[RUNS - 1] < 3000, "the target takes more than the pilot, less than the budget");
+    for (i, &c) in covered.iter().enumerate() {
+        assert!(c >= margin, "{:?}: {c} of {RUNS} intervals hold the reference, fewer than {margin}", truth[i].statistic);
+    }
+}
