@@ -50,6 +50,10 @@ fn main() {
         return;
     }
     let quick = args.iter().any(|a| a == "quick");
+    if args.iter().any(|a| a == "precision") {
+        precision(if quick { 1 } else { 5 }, quick);
+        return;
+    }
     let sizes = if quick {
         Sizes { runs: 1, samples: 20, scaling: vec![10, 40], memory: vec![1_000] }
     } else {
@@ -160,3 +164,48 @@ fn memory_child(samples: u64) {
         status.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)).unwrap_or("nan");
     println!("{hwm}");
 }
+
+/// The paper's study of one uncertain series with a precision target on
+/// e_x, against the fixed run of the samples it took: what the check points
+/// (and the pilot's preview windows, which the CLI and the server ask for) cost.
+fn precision(runs: usize, quick: bool) {
+    use rmuq::engine::{Wants, run_precise};
+    use std::sync::atomic::AtomicBool;
+    use std::time::Instant;
+    println!("| paper study, e_x mean precise | samples used | checks | fixed run of those samples (s) | until precise, no previews (s) | with previews (s) | overhead |");
+    println!("|---|---|---|---|---|---|---|");
+    for model in ["parametric", "random_matrix"] {
+        let mut text = PAPER.replace("model = \"compare\"", &format!("model = \"{model}\""));
+        let target = if model == "parametric" { 2e-5 } else { 6e-5 };
+        text += &format!("\n[precision]\nmetric = \"e_x\"\nabsolute = {target}\nrelative = 0.02\nmax_samples = 20000\n");
+        if quick {
+            text = text.replace("samples = 500", "samples = 20").replace("t_end = 6.0", "t_end = 0.5");
+        }
+        let plan = rmuq::validate(&Study::from_toml(&text).expect("parses"), &Default::default()).expect("valid");
+        let timed = |wants: Wants| {
+            let pool = rmuq::thread_pool(2);
+            let started = Instant::now();
+            let summary = run_precise(&plan, &pool, &AtomicBool::new(false), &Default::default(), wants, &mut |_| {})
+                .expect("runs");
+            (started.elapsed().as_secs_f64(), summary)
+        };
+        let (_, summary) = timed(Wants::default());
+        let precision = summary.series[1].precision.clone().expect("reported");
+        let mut fixed = plan.clone();
+        fixed.samples = precision.samples as usize;
+        fixed.precision = None;
+        let fixed_s = median_wall(&fixed, 2, runs);
+        let bare = median((0..runs).map(|_| timed(Wants::default()).0).collect());
+        let previews = median((0..runs).map(|_| timed(Wants { pilot: true, influence: false }).0).collect());
+        println!(
+            "| {model} ({}) | {} | {} | {fixed_s:.3} | {bare:.3} | {previews:.3} | {:+.1} % / {:+.1} % |",
+            if precision.reached { "reached" } else { "budget" },
+            precision.samples,
+            precision.check,
+            100.0 * (bare / fixed_s - 1.0),
+            100.0 * (previews / fixed_s - 1.0)
+        );
+    }
+    println!();
+}
+

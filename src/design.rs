@@ -173,13 +173,15 @@ impl Evaluation {
     /// samples make the difference more precise than either objective.
     /// `None` unless both ran until precise and the series lost no sample in either.
     pub fn difference(&self, other: &Evaluation, series: Series, weight: f64, confidence: f64) -> Option<Difference> {
-        let of = |e: &Evaluation| {
-            let influence = e.influence.iter().find(|(s, _)| *s == series).map(|(_, i)| i)?;
-            let objective = objective(Some(&e.summary), series, weight);
-            objective.is_finite().then_some((influence, objective))
-        };
-        precision::difference(of(self)?, of(other)?, weight, confidence)
+        precision::difference(share(self, series, weight)?, share(other, series, weight)?, weight, confidence)
     }
+}
+
+/// A design's influence and objective, where both are known and finite.
+fn share(e: &Evaluation, series: Series, weight: f64) -> Option<(&Influence, f64)> {
+    let influence = e.influence.iter().find(|(s, _)| *s == series).map(|(_, i)| i)?;
+    let objective = objective(Some(&e.summary), series, weight);
+    objective.is_finite().then_some((influence, objective))
 }
 
 /// One design of a batch: its evaluation, or why its run failed

@@ -83,7 +83,9 @@ impl StudiesService {
             return Err(error::invalid_request("study", format!("encodes to {} bytes; at most {most}", spec.len())));
         }
         let total_steps = plan.total_steps();
-        let sample_steps = (plan.samples as u64).max(1).saturating_mul(total_steps);
+        // A study run until precise is counted at its budget: the most it may compute.
+        let samples = plan.precision.as_ref().map_or(plan.samples, |p| p.max_samples);
+        let sample_steps = (samples as u64).max(1).saturating_mul(total_steps);
         Ok(NewStudy { owner, priority, request_id, spec, total_steps, sample_steps, create_time: now() })
     }
 

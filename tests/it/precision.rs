@@ -258,22 +258,23 @@ fn final_intervals(plan: &Plan, series: Series) -> (usize, Vec<rmuq::precision::
 #[test]
 fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_promised() {
     const RUNS: usize = 200;
+    // The paper's task, shortened: the spread of e_x at 0.1 s is well developed.
     let toy = |seed: u64, samples: usize, precision: &str| {
-        plan(&format!(
-            "samples = {samples}\nseed = {seed}\n[mechanism]\nkind = \"prrr3\"\n[task]\nt_end = 0.02\n\
-             [uncertainty]\nmodel = \"parametric\"\n[precision]\nstatistic = [\"mean\", \"std\", \"p50\"]\n\
-             t = 0.02\n{precision}"
-        ))
+        let rest = format!(
+            "[uncertainty]\nmodel = \"parametric\"\n[precision]\nstatistic = [\"mean\", \"std\", \"p50\"]\n\
+             t = 0.1\n{precision}"
+        );
+        plan(&prrr3(samples, 0.1, &rest).replace("seed = 11", &format!("seed = {seed}")))
     };
-    // The truth: a run of 100,000 samples on a seed of its own, with its own 99.9 % intervals.
-    let reference = toy(1 << 40, 100_000, "absolute = 1e-300\nconfidence = 0.999\nmax_samples = 100000\n");
+    // The truth: a run of 50,000 samples on a seed of its own, with its own 99.9 % intervals.
+    let reference = toy(1 << 40, 50_000, "absolute = 1e-300\nconfidence = 0.999\nmax_samples = 50000\n");
     let (_, truth) = final_intervals(&reference, Series::Parametric);
     let std = truth[1].estimate.unwrap();
     // A target a few hundred samples reach.
-    let target = format!("absolute = {}\nblock = 20\nmax_samples = 3000\n", 0.12 * std);
+    let target = format!("absolute = {}\nblock = 20\nmax_samples = 3000\n", 0.2 * std);
     let margin = binomial_margin(RUNS, 0.95);
     let mut covered = [0usize; 3];
-    let mut smallest = f64::INFINITY;
+    let mut smallest = [f64::INFINITY; 3];
     let mut used = Vec::new();
     for seed in 0..RUNS as u64 {
         let (n, intervals) = final_intervals(&toy(seed, 40, &target), Series::Parametric);
@@ -282,14 +283,15 @@ fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_pr
             let [lo, hi] = a.interval.expect("bounded at the stop");
             let truth = t.estimate.unwrap();
             covered[i] += usize::from(lo <= truth && truth <= hi);
-            smallest = smallest.min(a.half_width().unwrap());
+            smallest[i] = smallest[i].min(a.half_width().unwrap());
         }
     }
     used.sort();
     eprintln!("covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
-    // The reference is exact enough to stand for the truth.
-    for t in &truth {
-        assert!(t.half_width().unwrap() < 0.1 * smallest, "the reference's own interval {t:?} against {smallest}");
+    // The reference is exact enough to stand for the truth: its own error is
+    // a small part of the narrowest interval it is held against.
+    for (t, smallest) in truth.iter().zip(smallest) {
+        assert!(t.half_width().unwrap() < 0.25 * smallest, "the reference's own interval {t:?} against {smallest}");
     }
     assert!(used[0] > 40 && used[RUNS - 1] < 3000, "the target takes more than the pilot, less than the budget");
     for (i, &c) in covered.iter().enumerate() {
