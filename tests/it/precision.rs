@@ -189,11 +189,12 @@ fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {
     const RUNS: usize = 200;
     let margin = binomial_margin(RUNS, 0.95);
     for (statistic, absolute) in [
-        (Statistic::Mean, 0.04),
-        (Statistic::Std, 0.05),
-        (Statistic::P05, 0.03),
-        (Statistic::P50, 0.06),
-        (Statistic::P95, 0.2),
+        // Targets that the pilot of 50 misses and the budget of 4,000 far exceeds.
+        (Statistic::Mean, 0.13),
+        (Statistic::Std, 0.15),
+        (Statistic::P05, 0.25),
+        (Statistic::P50, 0.15),
+        (Statistic::P95, 0.55),
     ] {
         let precision = Precision {
             metrics: vec!["x".into()],
@@ -235,7 +236,7 @@ fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {
         }
         used.sort();
         eprintln!("{statistic:?}: covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
-        assert!(used[RUNS / 2] > 50, "{statistic:?}: the target takes more than the pilot");
+        assert!(used[0] > 50 && used[RUNS - 1] < 4000, "{statistic:?}: the checks, not the pilot or the budget, stop the runs");
         for (law, &c) in covered.iter().enumerate() {
             assert!(c >= margin, "{statistic:?} of law {law}: {c} of {RUNS} intervals hold the truth, fewer than {margin}");
         }
