@@ -25,8 +25,8 @@ model = "parametric"
 [precision]
 metric = "e_x"
 statistic = ["mean", "p50"]
-absolute = 2e-5
-relative = 0.05
+absolute = 8e-8
+relative = 7e-7
 t = [0.05, 0.15]
 block = 10
 max_samples = 2000
