@@ -95,9 +95,9 @@ impl Progress {
     /// What a check point of a study run until precise found: the samples
     /// of each series and its worst half-width against the target.
     pub fn check(&self, check: &[(Series, SeriesPrecision)]) {
-        let Some((_, first)) = check.first() else { return };
+        let Some(latest) = check.iter().map(|(_, p)| p).max_by_key(|p| p.check) else { return };
         let series: Vec<String> = check.iter().map(|(s, p)| format!("{} {}", s.name(), precision_line(p))).collect();
-        self.note(&format!("check {}/{}: {}", first.check, first.checks, series.join("; ")));
+        self.note(&format!("check {}/{}: {}", latest.check, latest.checks, series.join("; ")));
     }
 
     pub fn window(&mut self, window: &Window) {
@@ -192,14 +192,10 @@ pub fn precision_line(p: &SeriesPrecision) -> String {
         (false, true) => ", budget spent",
         _ => "",
     };
-    format!(
-        "n {}, half-width {width} of {:.3e} at t = {} s ({} {}){state}",
-        p.samples,
-        p.target,
-        p.worst_t,
-        p.metric,
-        p.statistic.name()
-    )
+    // The step's time as a study gives it, without the float's last digits.
+    let t = format!("{:.9}", p.worst_t);
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    format!("n {}, half-width {width} of {:.3e} at t = {t} s ({} {}){state}", p.samples, p.target, p.metric, p.statistic.name())
 }
 
 /// `12.3k`: a rate with an SI prefix.

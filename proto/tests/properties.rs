@@ -17,8 +17,18 @@ use rmuq::{Limits, Study};
 use rmuq_proto::v1;
 
 /// The top-level keys of a study file: the first segment of every refused field.
-const SECTIONS: [&str; 9] =
-    ["name", "samples", "seed", "window_steps", "shard_samples", "mechanism", "task", "uncertainty", "study"];
+const SECTIONS: [&str; 10] = [
+    "name",
+    "samples",
+    "seed",
+    "window_steps",
+    "shard_samples",
+    "mechanism",
+    "task",
+    "uncertainty",
+    "study",
+    "precision",
+];
 
 /// Every parameter name of both mechanisms, so that overrides often hit a real one.
 const PARAMETERS: [&str; 20] = [
@@ -246,16 +256,42 @@ fn study() -> impl Strategy<Value = v1::Study> {
         proptest::option::of(mechanism()),
         proptest::option::of(task()),
         proptest::option::of(uncertainty()),
+        proptest::option::of(precision()),
     )
-        .prop_map(|(name, samples, seed, window_steps, shard_samples, mechanism, task, uncertainty)| v1::Study {
-            name,
-            samples,
-            seed,
-            window_steps,
-            shard_samples,
-            mechanism,
-            task,
-            uncertainty,
+        .prop_map(|(name, samples, seed, window_steps, shard_samples, mechanism, task, uncertainty, precision)| {
+            v1::Study { name, samples, seed, window_steps, shard_samples, mechanism, task, uncertainty, precision }
+        })
+}
+
+fn names(known: &'static [&'static str]) -> impl Strategy<Value = v1::Names> {
+    use v1::names::Value;
+    let value = prop_oneof![
+        word(known).prop_map(Value::One),
+        vec(word(known), 0..3).prop_map(|names| Value::Many(v1::NameList { names })),
+    ];
+    proptest::option::of(value).prop_map(|value| v1::Names { value })
+}
+
+fn precision() -> impl Strategy<Value = v1::Precision> {
+    (
+        proptest::option::of(names(&["e_x", "e_phi", "delta", "e_q"])),
+        proptest::option::of(names(&["mean", "std", "p05", "p50", "p95"])),
+        proptest::option::of(float()),
+        proptest::option::of(float()),
+        proptest::option::of(float()),
+        proptest::option::of(numbers()),
+        proptest::option::of(count()),
+        proptest::option::of(count()),
+    )
+        .prop_map(|(metric, statistic, absolute, relative, confidence, t, block, max_samples)| v1::Precision {
+            metric,
+            statistic,
+            absolute,
+            relative,
+            confidence,
+            t,
+            block,
+            max_samples,
         })
 }
 
@@ -285,6 +321,7 @@ fn toml_study() -> impl Strategy<Value = String> {
             "uncertainty.parametric.std",
             "uncertainty.random_matrix",
             "uncertainty.calibration",
+            "precision",
         ]),
         btree_map(
             word(&[

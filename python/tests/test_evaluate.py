@@ -209,3 +209,28 @@ def test_a_server_batch_reports_a_design_that_fails_in_the_engine(start_server):
     assert nominal.error is None and math.isfinite(nominal.objective(series="nominal"))
     assert "the engine failed: injected panic at step 3" in failed.error
     assert failed.objective() == math.inf and failed.series == {} and failed.summary is None
+
+
+def test_designs_run_until_precise_stop_on_their_own_and_their_difference_has_an_interval():
+    from test_run import PRECISE
+
+    near = [{"task.kp": 15}, {"task.kp": 15.5}]
+    a, b = rmuq.evaluate(PRECISE, near, threads=2)
+    counts = [e.summary["series"][1]["samples"] for e in (a, b)]
+    assert all(n > 30 for n in counts), counts
+    d = a.difference(b, weight=1.0)
+    assert d is not None and d.common_samples == min(counts)
+    assert d.estimate == a.objective(1.0) - b.objective(1.0)
+    assert d.half_width > 0 and d.confidence == 0.95
+    # A design against itself: every sample shared, no noise left in the difference.
+    same = a.difference(a, weight=1.0)
+    assert same.estimate == 0.0 and same.half_width == 0.0
+    # Common random numbers are what make it narrow: the same shares out of step lose it.
+    backwards = lambda buffer: np.frombuffer(buffer, dtype=np.float64)[::-1].tobytes()
+    shuffled = {k: (backwards(m), backwards(s)) for k, (m, s) in b.influence.items()}
+    loose = rmuq.Evaluation(design=b.design, series=b.series, summary=b.summary, result=None, influence=shuffled)
+    assert d.half_width < a.difference(loose, weight=1.0).half_width / 3
+    # A fixed sample count keeps no shares: no interval.
+    fixed = {k: v for k, v in PRECISE.items() if k != "precision"}
+    x, y = rmuq.evaluate(fixed, near, threads=2)
+    assert x.difference(y) is None

@@ -299,3 +299,31 @@ def test_a_study_that_fails_in_the_server_s_engine_raises_engine_error(start_ser
         assert time.monotonic() - started < 30
     assert e.value.code == "INTERNAL"
     assert "the engine failed: injected panic at step 3" in e.value.message
+
+
+PRECISE = {
+    "samples": 30,
+    "seed": 23,
+    "task": {"t_end": 0.3},
+    "uncertainty": {"model": "random_matrix", "random_matrix": {"sigma_m": 0.2, "sigma_c": 0.3, "sigma_e": 0.1}},
+    "precision": {"metric": "e_x", "statistic": ["mean", "std"], "absolute": 2e-6, "block": 10, "max_samples": 1000},
+}
+
+
+def test_a_study_run_until_precise_reports_its_samples_and_is_the_fixed_run_of_them(server):
+    result = rmuq.run(PRECISE, threads=2)
+    found = result.series["random_matrix"].precision
+    assert found["reached"] and not found["budget_stopped"], found
+    assert 30 < found["samples"] < 1000 and found["half_width"] <= found["target"], found
+    fixed = {k: v for k, v in PRECISE.items() if k != "precision"}
+    fixed["samples"] = found["samples"]
+    alone = rmuq.run(fixed, threads=1)
+    for metric in result.metrics:
+        for stat in rmuq.STATISTICS:
+            a, b = result.series["random_matrix"].stats[metric][stat], alone.series["random_matrix"].stats[metric][stat]
+            assert same_bits(a, b), (metric, stat)
+    assert same_bits(result.series["random_matrix"].n, alone.series["random_matrix"].n)
+    with rmuq.Client(server.address) as client:
+        remote = client.run(PRECISE, timeout=120)
+    assert_same_result(result, remote)
+    assert remote.series["random_matrix"].precision == found

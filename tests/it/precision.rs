@@ -299,3 +299,97 @@ fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_pr
         assert!(c >= margin, "{:?}: {c} of {RUNS} intervals hold the reference, fewer than {margin}", truth[i].statistic);
     }
 }
+
+/// The refused fields of a parametric study with `table` as its `[precision]`.
+fn refused(table: &str) -> Vec<String> {
+    let text = prrr3(20, 0.1, &format!("[uncertainty]\nmodel = \"parametric\"\n[precision]\n{table}\n"));
+    let study = Study::from_toml(&text).unwrap_or_else(|e| panic!("parses: {e}\n{text}"));
+    match rmuq::validate(&study, &Limits::default()) {
+        Ok(_) => Vec::new(),
+        Err(e) => e.0.iter().map(|f| format!("{}: {}", f.field, f.message)).collect(),
+    }
+}
+
+#[test]
+fn bad_precision_tables_are_refused_naming_the_field() {
+    for (table, field, words) in [
+        ("absolute = 0.0", "precision.absolute", "must be > 0"),
+        ("absolute = -1e-5", "precision.absolute", "must be > 0"),
+        ("relative = 0.01", "precision.absolute", "required with precision.relative"),
+        ("statistic = \"std\"", "precision.absolute", "required"),
+        ("metric = \"e_y\"\nabsolute = 1e-5", "precision.metric", "unknown metric \"e_y\" of the prrr3; allowed: e_x, e_phi"),
+        ("metric = [\"e_x\", \"nope\"]\nabsolute = 1e-5", "precision.metric[1]", "unknown metric"),
+        ("statistic = \"p99\"\nabsolute = 1e-5", "precision.statistic", "allowed: mean, std, p05, p50, p95"),
+        ("absolute = 1e-5\nrelative = 0.0", "precision.relative", "must be > 0"),
+        ("absolute = 1e-5\nconfidence = 1.0", "precision.confidence", "0 < confidence < 1"),
+        ("absolute = 1e-5\nblock = 500\nmax_samples = 100", "precision.block", "between 1 and precision.max_samples = 100"),
+        ("absolute = 1e-5\nblock = 0", "precision.block", "between 1"),
+        ("absolute = 1e-5\nmax_samples = 10", "precision.max_samples", "between 20"),
+        ("absolute = 1e-5\nt = [0.05, 0.5]", "precision.t", "<= 0.1 s"),
+        ("absolute = 1e-5\nt = [0.051, 0.054]", "precision.t", "holds no step"),
+        ("absolute = 1e-5\nt = [0.1, 0.2, 0.3]", "precision.t", "one time or a range"),
+    ] {
+        let found = refused(table);
+        assert!(
+            found.iter().any(|f| f.starts_with(&format!("{field}: ")) && f.contains(words)),
+            "{table:?}: expected {field} ({words}), got {found:?}"
+        );
+    }
+    let nominal = prrr3(20, 0.1, "[precision]\nabsolute = 1e-5\n");
+    let e = rmuq::validate(&Study::from_toml(&nominal).unwrap(), &Limits::default()).unwrap_err();
+    assert_eq!(e.0[0].field, "precision", "{e}");
+    // Every sample's metrics at every step are kept until the count is known: bounded.
+    let long = prrr3(20, 6.0, "[uncertainty]\nmodel = \"compare\"\n[precision]\nabsolute = 1e-5\nmax_samples = 100000\n");
+    let e = rmuq::validate(&Study::from_toml(&long).unwrap(), &Limits::default()).unwrap_err();
+    let bound = e.0.iter().find(|f| f.field == "precision.max_samples").unwrap_or_else(|| panic!("{e}"));
+    let most = (4u64 << 30) / (6 * 8 * 1201 * 2);
+    assert!(bound.message.contains(&format!("more than 4096 MiB; at most {most} for this task")), "{}", bound.message);
+    // A target out of reach is not refused.
+    assert_eq!(refused("absolute = 1e-300\nmax_samples = 30"), Vec::<String>::new());
+}
+
+#[test]
+fn a_precision_table_round_trips_through_the_plans_own_study() {
+    let text = prrr3(20, 0.1, &format!("{COMPARE}{TARGET}"));
+    let plan = plan(&text);
+    let again = rmuq::validate(&plan.study(), &Limits::default()).unwrap();
+    assert_eq!(again, plan);
+    let p = plan.precision.as_ref().unwrap();
+    assert_eq!((p.steps.start, p.steps.end), (10, 21), "t = [0.05, 0.1] holds steps 10 to 20");
+    assert_eq!(p.grid(30), [30, 50, 80, 120, 180, 270, 400], "{:?}", p.grid(30));
+}
+
+#[test]
+fn designs_run_until_precise_stop_on_their_own_and_their_difference_has_an_interval() {
+    use rmuq::design::{Design, prepare};
+    let base = Study::from_toml(&prrr3(
+        30,
+        0.1,
+        "[uncertainty]\nmodel = \"parametric\"\n[precision]\nstatistic = [\"mean\", \"std\"]\nabsolute = 1e-7\n\
+         block = 10\nmax_samples = 2000\n",
+    ))
+    .unwrap();
+    let designs = [Design::new([("task.kp", serde_json::json!(15))]), Design::new([("task.kp", serde_json::json!(15.5))])];
+    let plans = prepare(&base, &designs, &Limits::default()).unwrap();
+    let pool = rmuq::thread_pool(2);
+    let outcomes = rmuq::evaluate(&plans, &pool, &Default::default(), false).unwrap();
+    let [a, b] = [&outcomes[0], &outcomes[1]].map(|o| o.as_ref().unwrap());
+    let n = |e: &rmuq::Evaluation| samples_of(&e.summary, Series::Parametric) as u64;
+    assert!(n(a) > 30 && n(b) > 30, "{} {}", n(a), n(b));
+    let d = a.difference(b, Series::Parametric, 1.0, 0.95).expect("both ran until precise");
+    let objective = |e: &rmuq::Evaluation| rmuq::design::objective(Some(&e.summary), Series::Parametric, 1.0);
+    assert_eq!(d.estimate, objective(a) - objective(b));
+    assert_eq!(d.common_samples, n(a).min(n(b)));
+    assert!(d.half_width > 0.0 && d.half_width.is_finite());
+    let same = a.difference(a, Series::Parametric, 1.0, 0.95).unwrap();
+    assert_eq!((same.estimate, same.half_width), (0.0, 0.0));
+    // The shared samples make it narrow: the same shares out of step lose that.
+    let mut loose = b.clone();
+    for (_, i) in &mut loose.influence {
+        i.mean.reverse();
+        i.std.reverse();
+    }
+    let apart = a.difference(&loose, Series::Parametric, 1.0, 0.95).unwrap();
+    eprintln!("difference {d:?}; out of step {apart:?}");
+    assert!(d.half_width < apart.half_width / 3.0, "{d:?} against {apart:?}");
+}
