@@ -30,7 +30,7 @@ use std::ops::Range;
 
 use serde::Serialize;
 
-use crate::stats::Summary;
+use crate::stats::{Summary, quantiles};
 
 /// A statistic whose precision a study can ask for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -67,15 +67,25 @@ impl Statistic {
     }
 
     /// The statistic's estimate, as `stats.csv` reports it.
-    fn of(self, s: &Summary) -> f64 {
+    fn of(self, e: &Estimates) -> f64 {
         match self {
-            Statistic::Mean => s.mean,
-            Statistic::Std => s.std,
-            Statistic::P05 => s.p05,
-            Statistic::P50 => s.p50,
-            Statistic::P95 => s.p95,
+            Statistic::Mean => e.mean,
+            Statistic::Std => e.std,
+            Statistic::P05 => e.quantiles[0],
+            Statistic::P50 => e.quantiles[1],
+            Statistic::P95 => e.quantiles[2],
         }
     }
+}
+
+/// What a check estimates at one step, by the functions of a [`crate::stats::Summary`]
+/// (so with its bits): the quantiles only where one is asked for, since
+/// their selection is most of a summary's cost.
+struct Estimates {
+    mean: f64,
+    std: f64,
+    /// NaN unless a quantile is asked for.
+    quantiles: [f64; 3],
 }
 
 /// A study's precision target, resolved ([`crate::plan`] checks it).
@@ -189,12 +199,17 @@ pub fn check<'a>(precision: &Precision, level: f64, steps: impl Iterator<Item = 
 pub fn assess_step(precision: &Precision, level: f64, step: u64, columns: &[&[f64]]) -> Vec<Assessed> {
     let z = normal_quantile(1.0 - (1.0 - level) / 2.0);
     let mut out = Vec::with_capacity(columns.len() * precision.statistics.len());
+    let ordered = precision.statistics.iter().any(|s| s.probability().is_some());
     for (metric, values) in columns.iter().enumerate() {
-        let mut sorted = values.to_vec();
-        let summary = Summary::of(&mut sorted);
+        let mut sorted = if ordered { values.to_vec() } else { Vec::new() };
+        let estimates = Summary::moments(values).map(|(extent, std)| Estimates {
+            mean: extent.mean,
+            std,
+            quantiles: if ordered { quantiles(&mut sorted, [0.05, 0.50, 0.95]) } else { [f64::NAN; 3] },
+        });
         for &statistic in &precision.statistics {
-            let estimate = summary.as_ref().map(|s| statistic.of(s));
-            let interval = summary.as_ref().and_then(|s| interval(values, &mut sorted, s, statistic, z, level));
+            let estimate = estimates.as_ref().map(|e| statistic.of(e));
+            let interval = estimates.as_ref().and_then(|e| interval(values, &mut sorted, e, statistic, z, level));
             let target = precision.target(estimate.unwrap_or(0.0));
             out.push(Assessed { step, metric, statistic, estimate, interval, target });
         }
@@ -204,7 +219,7 @@ pub fn assess_step(precision: &Precision, level: f64, step: u64, columns: &[&[f6
 
 /// The interval of `statistic` from `values` in sample order (`sorted`:
 /// the same values in any order, reordered here).
-fn interval(values: &[f64], sorted: &mut [f64], s: &Summary, statistic: Statistic, z: f64, level: f64) -> Option<[f64; 2]> {
+fn interval(values: &[f64], sorted: &mut [f64], s: &Estimates, statistic: Statistic, z: f64, level: f64) -> Option<[f64; 2]> {
     let n = values.len();
     if let Some(p) = statistic.probability() {
         let (l, u) = order_ranks(n, p, 1.0 - level)?;
@@ -215,7 +230,7 @@ fn interval(values: &[f64], sorted: &mut [f64], s: &Summary, statistic: Statisti
             let h = z * s.std / (n as f64).sqrt();
             Some([s.mean - h, s.mean + h])
         }
-        Statistic::Std => std_interval(values, s, z).map(|(lo, hi)| [lo, hi]),
+        Statistic::Std => std_interval(values, s.mean, s.std, z).map(|(lo, hi)| [lo, hi]),
         _ => None,
     }
 }
@@ -229,14 +244,14 @@ fn nth(values: &mut [f64], k: usize) -> f64 {
 /// variance, with the sample kurtosis in the standard error (so heavy
 /// tails widen it) and a small-sample factor `c = n / (n - z)`. `None`
 /// below 4 samples, where it is not defined.
-pub fn std_interval(values: &[f64], s: &Summary, z: f64) -> Option<(f64, f64)> {
+pub fn std_interval(values: &[f64], mean: f64, std: f64, z: f64) -> Option<(f64, f64)> {
     let n = values.len() as f64;
     if values.len() < 4 || n <= z + 1.0 {
         return None;
     }
     let (mut m2, mut m4) = (0.0, 0.0);
     for &x in values {
-        let d = (x - s.mean) * (x - s.mean);
+        let d = (x - mean) * (x - mean);
         m2 += d;
         m4 += d * d;
     }
@@ -247,7 +262,7 @@ pub fn std_interval(values: &[f64], s: &Summary, z: f64) -> Option<(f64, f64)> {
     let kurtosis = n * m4 / (m2 * m2);
     let c = n / (n - z);
     let se = c * ((kurtosis - (n - 3.0) / n).max(0.0) / (n - 1.0)).sqrt();
-    let variance = c * s.std * s.std;
+    let variance = c * std * std;
     Some(((variance * (-z * se).exp()).sqrt(), (variance * (z * se).exp()).sqrt()))
 }
 

@@ -62,14 +62,23 @@ impl Summary {
         if n == 0 {
             return None;
         }
-        let Extent { mean, min, max } = Extent::of(values)?;
+        let (Extent { mean, min, max }, std) = Summary::moments(values)?;
+        let [p05, p50, p95] = quantiles(values, [0.05, 0.50, 0.95]);
+        Some(Summary { mean, std, min, max, p05, p50, p95 })
+    }
+
+    /// The extent and the standard deviation alone, as [`Summary::of`]
+    /// computes them (without the quantiles' selection); `None` when empty.
+    pub fn moments(values: &[f64]) -> Option<(Extent, f64)> {
+        let n = values.len();
+        let extent = Extent::of(values)?;
+        let mean = extent.mean;
         let std = if n > 1 {
             (values.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1) as f64).sqrt()
         } else {
             0.0
         };
-        let [p05, p50, p95] = quantiles(values, [0.05, 0.50, 0.95]);
-        Some(Summary { mean, std, min, max, p05, p50, p95 })
+        Some((extent, std))
     }
 }
 
