@@ -14,6 +14,7 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeStruct, Serializer};
 
 use crate::plan::Plan;
+use crate::precision::SeriesPrecision;
 use crate::stats::{E_PHI, E_Q, E_X, Series, Summary, Window};
 use crate::study::Study;
 
@@ -68,6 +69,9 @@ pub struct SeriesSummary {
     pub first_lost_step: Option<u64>,
     /// Parameter redraws over the whole run.
     pub redraws: u64,
+    /// A study run until precise: what the series' last check found (its
+    /// `samples` are the series' samples).
+    pub precision: Option<SeriesPrecision>,
     /// The figures of every metric the study reports, in the plan's order.
     /// Empty only in a summary from before they were kept (a server's
     /// stored one), which is then written as it was.
@@ -162,7 +166,7 @@ impl SeriesSummary {
 
 impl Serialize for SeriesSummary {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut out = serializer.serialize_struct("SeriesSummary", 15)?;
+        let mut out = serializer.serialize_struct("SeriesSummary", 16)?;
         out.serialize_field("series", &self.series)?;
         out.serialize_field("samples", &self.samples)?;
         out.serialize_field("final_e_x_mean", &self.final_e_x_mean)?;
@@ -184,6 +188,9 @@ impl Serialize for SeriesSummary {
         out.serialize_field("redraws", &self.redraws)?;
         if !self.metrics.is_empty() {
             out.serialize_field("metrics", &ByName(&self.metrics))?;
+        }
+        if let Some(precision) = &self.precision {
+            out.serialize_field("precision", precision)?;
         }
         out.end()
     }
@@ -239,6 +246,8 @@ pub struct Tally {
     e_phi_at: Option<usize>,
     e_q_at: Option<usize>,
     clamped: u64,
+    /// A study run until precise: what each series reached, with the samples it used.
+    precise: Vec<(Series, SeriesPrecision)>,
 }
 
 /// A running trapezoidal integral over t of values seen in step order: the
@@ -286,7 +295,14 @@ impl Tally {
             e_phi_at: plan.metrics.iter().position(|m| m == E_PHI),
             e_q_at: plan.metrics.iter().position(|m| m == E_Q),
             clamped: 0,
+            precise: Vec::new(),
         }
+    }
+
+    /// Says, before the first window, what each series of a run until
+    /// precise reached and so how many samples it used.
+    pub fn precise(&mut self, reached: Vec<(Series, SeriesPrecision)>) {
+        self.precise = reached;
     }
 
     pub fn add(&mut self, window: &Window) {
@@ -317,9 +333,15 @@ impl Tally {
 
     fn empty(&self, series: Series) -> SeriesSummary {
         let figures = |name: &String| MetricFigures { name: name.clone(), last: None, integral: None };
+        let precision = self.precise.iter().find(|(s, _)| *s == series).map(|(_, p)| p.clone());
         SeriesSummary {
             series,
-            samples: if series == Series::Nominal { 1 } else { self.samples },
+            samples: match &precision {
+                _ if series == Series::Nominal => 1,
+                Some(p) => p.samples,
+                None => self.samples,
+            },
+            precision,
             final_e_x_mean: None,
             final_e_x_std: None,
             final_e_phi_mean: None,

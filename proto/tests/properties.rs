@@ -17,7 +17,7 @@ use rmuq::{Limits, Study};
 use rmuq_proto::v1;
 
 /// The top-level keys of a study file: the first segment of every refused field.
-const SECTIONS: [&str; 10] = [
+const SECTIONS: [&str; 11] = [
     "name",
     "samples",
     "seed",
@@ -28,6 +28,7 @@ const SECTIONS: [&str; 10] = [
     "task",
     "uncertainty",
     "study",
+    "precision",
 ];
 
 /// Every parameter name of both mechanisms, so that overrides often hit a real one.
@@ -257,19 +258,43 @@ fn study() -> impl Strategy<Value = v1::Study> {
         proptest::option::of(mechanism()),
         proptest::option::of(task()),
         proptest::option::of(uncertainty()),
+        proptest::option::of(precision()),
     )
-        .prop_map(|(name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty)| {
-            v1::Study {
-                name,
-                samples,
-                seed,
-                window_steps,
-                shard_samples,
-                metrics: metrics.map(|names| v1::Names { names }),
-                mechanism,
-                task,
-                uncertainty,
-            }
+        .prop_map(|(name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty, precision)| {
+            let metrics = metrics.map(|names| v1::NameList { names });
+            v1::Study { name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty, precision }
+        })
+}
+
+fn names(known: &'static [&'static str]) -> impl Strategy<Value = v1::Names> {
+    use v1::names::Value;
+    let value = prop_oneof![
+        word(known).prop_map(Value::One),
+        vec(word(known), 0..3).prop_map(|names| Value::Many(v1::NameList { names })),
+    ];
+    proptest::option::of(value).prop_map(|value| v1::Names { value })
+}
+
+fn precision() -> impl Strategy<Value = v1::Precision> {
+    (
+        proptest::option::of(names(&["e_x", "e_phi", "delta", "e_q"])),
+        proptest::option::of(names(&["mean", "std", "p05", "p50", "p95"])),
+        proptest::option::of(float()),
+        proptest::option::of(float()),
+        proptest::option::of(float()),
+        proptest::option::of(numbers()),
+        proptest::option::of(count()),
+        proptest::option::of(count()),
+    )
+        .prop_map(|(metric, statistic, absolute, relative, confidence, t, block, max_samples)| v1::Precision {
+            metric,
+            statistic,
+            absolute,
+            relative,
+            confidence,
+            t,
+            block,
+            max_samples,
         })
 }
 
@@ -300,6 +325,7 @@ fn toml_study() -> impl Strategy<Value = String> {
             "uncertainty.parametric.std",
             "uncertainty.random_matrix",
             "uncertainty.calibration",
+            "precision",
         ]),
         btree_map(
             word(&[

@@ -18,7 +18,7 @@ See docs/python.md.
 from . import _native
 from .client import DEFAULT_SERVER, Client
 from .errors import EngineError, InvalidStudy, StudyError
-from .local import Evaluation, evaluate, run, validate
+from .local import Difference, Evaluation, evaluate, run, validate
 from .record import STATES, StudyInfo
 from .result import OVER, STATISTICS, Result, Schedule, SeriesFigures, SeriesResult
 from .study import load
@@ -31,6 +31,7 @@ __all__ = [
     "STATES",
     "STATISTICS",
     "Client",
+    "Difference",
     "EngineError",
     "Evaluation",
     "InvalidStudy",

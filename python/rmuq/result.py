@@ -217,6 +217,10 @@ class SeriesResult:
     cond_max: np.ndarray
     first_lost_step: Optional[int] = None
     figures: Optional[SeriesFigures] = None
+    precision: Optional[dict[str, Any]] = None
+    """A study run until precise: what the series' last check found, as
+    summary.json's ``precision`` (``samples`` used, ``reached``,
+    ``budget_stopped``, the worst ``half_width`` against its ``target``, ...)."""
 
     def mean(self, metric: str = "e_x") -> np.ndarray:
         """The mean of ``metric`` at every step."""
@@ -360,6 +364,10 @@ def from_columns(columns: dict[str, Any], summary_json: str, study_id: Optional[
             cond_max=_f64(c["cond_max"]),
             figures=figures.get(name),
         )
+    summary = json.loads(summary_json)
+    for s in summary.get("series", []):
+        if s.get("series") in series:
+            series[s["series"]].precision = s.get("precision")
     sigma = columns["sigma"]
     schedule = None
     if sigma is not None:

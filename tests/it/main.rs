@@ -14,6 +14,7 @@ mod metrics;
 mod model;
 mod normal;
 mod parts;
+mod precision;
 mod rng;
 mod robust;
 mod saturation;

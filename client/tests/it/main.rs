@@ -14,6 +14,7 @@ mod library;
 mod local;
 mod model;
 mod plot;
+mod precision;
 mod python_package;
 mod server;
 mod urdf;
