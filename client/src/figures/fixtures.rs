@@ -33,8 +33,8 @@ pub fn results(
     Results { series: parse_stats(&text).expect("made-up rows parse"), schedule: None, about: About::default() }
 }
 
-/// The metrics a 3-(P)RRR reports once the engine gives the tracking,
-/// deviation and torque metrics, in its order.
+/// The metrics a 3-(P)RRR reports, in its order (`PLANAR_METRICS`, then
+/// `TORQUE_METRICS`).
 pub const PRRR3: [&str; 12] =
     ["e_x", "e_phi", "x_e", "y_e", "phi_e", "delta", "track_x", "track_phi", "dev_x", "dev_phi", "tau", "tau_max"];
 

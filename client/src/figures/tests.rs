@@ -63,6 +63,8 @@ fn one(results: &Results) -> [Source<'_>; 1] {
 fn a_spread_of_a_tenth_of_a_millimetre_fills_its_panel() {
     let results = fixtures::prrr3();
     let painted = paint(Figure::Uncertainty, &one(&results), &Options::default());
+    let bands = build(Figure::Uncertainty, &one(&results), &Options { stat: Some(Stat::Bands), ..Options::default() });
+    assert_eq!(bands.unwrap().title, painted.sheet.title, "--stat bands is the default here");
     let titles: Vec<String> = painted.sheet.panels.iter().map(|p| p.title.clone().unwrap().text).collect();
     assert_eq!(
         titles,

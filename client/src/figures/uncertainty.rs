@@ -55,7 +55,9 @@ pub fn uncertainty(results: &Results, options: &Options) -> Result<Sheet> {
         ],
         Some(stat) => vec![Key::new(stat.statistic().expect("not the bands").name(), NEUTRAL, Swatch::Line)],
     };
-    let words = stat_words(options.stat, "mean, p05–p95 and min–max");
+    // The bands here are the min–max one too, asked for or not.
+    let stat = options.stat.filter(|s| *s != Stat::Bands);
+    let words = stat_words(stat, "mean, p05–p95 and min–max");
     Ok(Sheet {
         title: format!("Uncertainty: {words} of each series, each panel on its own scale"),
         keys,
