@@ -464,6 +464,20 @@ mod tests {
     }
 
     #[test]
+    fn a_study_that_selects_metrics_has_the_figures_and_fields_of_those_alone() {
+        let plan = plan("metrics = [\"tau\", \"e_x\"]\nsamples = 2\n[task]\nt_end = 0.05\n");
+        let (_, summary) = run_to_end(&plan, &crate::thread_pool(1)).unwrap();
+        let series = json(&summary)["series"][0].as_object().unwrap().clone();
+        let metrics: Vec<&String> = series["metrics"].as_object().unwrap().keys().collect();
+        assert_eq!(metrics, ["e_x", "tau"]);
+        assert!(series["final_e_x_mean"].is_number() && series["e_x_std_integral"].is_number());
+        assert!(!series.contains_key("final_e_phi_mean") && !series.contains_key("final_e_q_mean"), "{series:?}");
+        let objective = crate::design::Objective { metric: "e_phi".into(), ..Default::default() };
+        let refused = objective.check(&plan).unwrap_err();
+        assert!(refused.message.ends_with("one of: e_x, tau"), "{refused}");
+    }
+
+    #[test]
     fn a_lost_sample_leaves_no_integral_and_no_sample_left_no_final() {
         // The slider origin drawn with a 0.5 m std and no redraws: every
         // sample fails to close within the run (tests/it/engine.rs).

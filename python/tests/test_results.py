@@ -53,7 +53,7 @@ def test_an_evaluation_prints_its_design_and_its_series_in_a_few_lines():
 
 def test_a_urdf_robot_s_figures_are_its_own_metrics():
     result = rmuq.run(URDF, threads=2)
-    assert result.metrics == ("e_q", "e_x", "q_1", "q_2")
+    assert result.metrics[:4] == ("e_q", "e_x", "q_1", "q_2") and "e_phi" not in result.metrics
     for name, series in result.series.items():
         figures = series.figures
         assert set(figures.metrics) == set(result.metrics), name
