@@ -482,6 +482,7 @@ fn series_summary() -> impl Strategy<Value = v1::SeriesSummary> {
                 redraws,
                 first_lost_step,
                 metrics,
+                precision: None,
             }
         })
 }

@@ -30,7 +30,7 @@ use crate::record::{self, now, record};
 use crate::status::{not_found, store_failed};
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
 use crate::throughput::Throughput;
-use crate::watch::{self, Watcher};
+use crate::watch;
 
 /// Longest accepted `request_id` and owner filter.
 const MAX_ID_LEN: usize = 128;

@@ -176,6 +176,22 @@ async fn relay(sink: &Sink, out: Out, columns: &mut Columns) -> Result<bool, Gon
             send(sink, event("error", None, &serde_json::json!({ "error": status.message }))).await?;
             return Ok(true);
         }
+        // A study run until precise previews its pilot; the page draws only
+        // the final statistics, which the window events carry afterwards.
+        Out::PilotWindow(_) => {}
+        Out::PrecisionCheck(check) => {
+            let series: Vec<_> = check
+                .series
+                .iter()
+                .map(|s| {
+                    serde_json::json!({
+                        "samples": s.samples, "reached": s.reached, "budget_stopped": s.budget_stopped,
+                        "half_width": s.half_width, "target": s.target, "worst_t": s.worst_t,
+                    })
+                })
+                .collect();
+            send(sink, event("precision", None, &serde_json::json!({ "series": series }))).await?;
+        }
     }
     Ok(false)
 }

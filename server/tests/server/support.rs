@@ -235,6 +235,8 @@ pub fn record(watched: &mut Watched, event: Event) {
                 Event::Progress(p) => watched.progress.push(p),
                 Event::Summary(s) => watched.summary = Some(s),
                 Event::Error(e) => watched.error = Some(e),
+                // A study run until precise: live previews, which no test here reads.
+                Event::PilotWindow(_) | Event::PrecisionCheck(_) => {}
                 Event::Snapshot(_) => unreachable!(),
             }
         }
