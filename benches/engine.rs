@@ -13,7 +13,7 @@ use std::process::Command;
 use rmuq::{Plan, Study};
 
 mod timing;
-use timing::{load, median_wall, wall};
+use timing::{load, median, median_wall, wall};
 
 const PAPER: &str = include_str!("../examples/paper.toml");
 
@@ -51,7 +51,7 @@ fn main() {
     }
     let quick = args.iter().any(|a| a == "quick");
     if args.iter().any(|a| a == "precision") {
-        precision(if quick { 1 } else { 5 }, quick);
+        precision(if quick { 1 } else { 3 }, quick);
         return;
     }
     let sizes = if quick {
@@ -172,12 +172,15 @@ fn precision(runs: usize, quick: bool) {
     use rmuq::engine::{Wants, run_precise};
     use std::sync::atomic::AtomicBool;
     use std::time::Instant;
-    println!("| paper study, e_x mean precise | samples used | checks | fixed run of those samples (s) | until precise, no previews (s) | with previews (s) | overhead |");
+    println!(
+        "| paper study, e_x mean precise | samples used | checks | fixed run of those samples (s) | until precise, no previews (s) | with previews (s) | overhead |"
+    );
     println!("|---|---|---|---|---|---|---|");
     for model in ["parametric", "random_matrix"] {
         let mut text = PAPER.replace("model = \"compare\"", &format!("model = \"{model}\""));
-        let target = if model == "parametric" { 2e-5 } else { 6e-5 };
-        text += &format!("\n[precision]\nmetric = \"e_x\"\nabsolute = {target}\nrelative = 0.02\nmax_samples = 20000\n");
+        let target = 7e-6;
+        text +=
+            &format!("\n[precision]\nmetric = \"e_x\"\nabsolute = {target}\nrelative = 0.01\nmax_samples = 10000\n");
         if quick {
             text = text.replace("samples = 500", "samples = 20").replace("t_end = 6.0", "t_end = 0.5");
         }
@@ -208,4 +211,3 @@ fn precision(runs: usize, quick: bool) {
     }
     println!();
 }
-

@@ -23,8 +23,8 @@ use serde::Serialize;
 use serde_json::Value;
 
 use crate::engine::{RunError, RunOptions, Update, Wants, run, run_precise};
-use crate::precision::{self, Difference, Influence};
 use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+use crate::precision::{self, Difference, Influence};
 use crate::stats::{Series, Window};
 use crate::study::Study;
 use crate::summary::RunSummary;

@@ -14,8 +14,8 @@ use serde::Serialize;
 
 use crate::mechanism::urdf::{self, DISPERSIONS, URDF, Urdf, UrdfSpec};
 use crate::mechanism::{AnyMechanism, Domain, MAX_METRICS, Mechanism, ParamDef};
-use crate::serial::{DEFAULT_GRAVITY, SerialError};
 use crate::precision::{Precision, Statistic};
+use crate::serial::{DEFAULT_GRAVITY, SerialError};
 use crate::study::{
     CalibrationSpec, MechanismSpec, Names, Numbers, ParametricSpec, PrecisionSpec, RandomMatrixSpec, Sigma, Study,
     TaskSpec, TorqueLimit, UncertaintySpec,
@@ -605,7 +605,8 @@ fn check_precision(
         let known = kind.metric_names();
         for (i, name) in metrics.iter().enumerate() {
             if !known.contains(name) {
-                let field = if metrics.len() > 1 { format!("precision.metric[{i}]") } else { "precision.metric".into() };
+                let field =
+                    if metrics.len() > 1 { format!("precision.metric[{i}]") } else { "precision.metric".into() };
                 let message =
                     format!("unknown metric {} of the {}; allowed: {}", quoted(name), kind.name(), known.join(", "));
                 ck.refuse(field, message);
@@ -621,7 +622,10 @@ fn check_precision(
     }
     let absolute = match spec.absolute {
         Some(a) if ck.finite("precision.absolute", a) && !(a > 0.0) => {
-            ck.refuse("precision.absolute", format!("must be > 0, in the metric's unit (got {a}): no interval of a random quantity has zero width"));
+            ck.refuse(
+                "precision.absolute",
+                format!("must be > 0, in the metric's unit (got {a}): no interval of a random quantity has zero width"),
+            );
             None
         }
         Some(a) => Some(a),
@@ -635,7 +639,10 @@ fn check_precision(
             None
         }
         None => {
-            ck.refuse("precision.absolute", "required: the confidence-interval half-width to reach (> 0, in the metric's unit)");
+            ck.refuse(
+                "precision.absolute",
+                "required: the confidence-interval half-width to reach (> 0, in the metric's unit)",
+            );
             None
         }
     };
@@ -653,7 +660,10 @@ fn check_precision(
     let max_samples = ck.count("precision.max_samples", max_samples, samples, limits.max_samples);
     let block = spec.block.unwrap_or(defaults::PRECISION_BLOCK.min(max_samples));
     if !(1..=max_samples).contains(&block) {
-        ck.refuse("precision.block", format!("must be between 1 and precision.max_samples = {max_samples} (got {block})"));
+        ck.refuse(
+            "precision.block",
+            format!("must be between 1 and precision.max_samples = {max_samples} (got {block})"),
+        );
     }
     let (t, steps) = task.map(|task| check_precision_t(ck, spec.t.as_ref(), task)).unzip();
     if let (Some(kind), Some(task)) = (kind, task) {

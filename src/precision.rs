@@ -219,7 +219,14 @@ pub fn assess_step(precision: &Precision, level: f64, step: u64, columns: &[&[f6
 
 /// The interval of `statistic` from `values` in sample order (`sorted`:
 /// the same values in any order, reordered here).
-fn interval(values: &[f64], sorted: &mut [f64], s: &Estimates, statistic: Statistic, z: f64, level: f64) -> Option<[f64; 2]> {
+fn interval(
+    values: &[f64],
+    sorted: &mut [f64],
+    s: &Estimates,
+    statistic: Statistic,
+    z: f64,
+    level: f64,
+) -> Option<[f64; 2]> {
     let n = values.len();
     if let Some(p) = statistic.probability() {
         let (l, u) = order_ranks(n, p, 1.0 - level)?;
@@ -532,7 +539,10 @@ mod tests {
     fn order_ranks_spend_at_most_alpha_and_no_less_than_they_must() {
         // Exact binomial tails by summing every term, for a small n.
         let tail = |n: usize, p: f64, below: usize| -> f64 {
-            (0..below).map(|k| ln_choose(n, k) + k as f64 * p.ln() + (n - k) as f64 * (1.0 - p).ln()).map(f64::exp).sum()
+            (0..below)
+                .map(|k| ln_choose(n, k) + k as f64 * p.ln() + (n - k) as f64 * (1.0 - p).ln())
+                .map(f64::exp)
+                .sum()
         };
         for (n, p, alpha) in [(100, 0.05, 0.05), (200, 0.5, 0.01), (1000, 0.95, 0.001), (60, 0.5, 0.05)] {
             let (l, u) = order_ranks(n, p, alpha).unwrap();

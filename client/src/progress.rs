@@ -195,7 +195,13 @@ pub fn precision_line(p: &SeriesPrecision) -> String {
     // The step's time as a study gives it, without the float's last digits.
     let t = format!("{:.9}", p.worst_t);
     let t = t.trim_end_matches('0').trim_end_matches('.');
-    format!("n {}, half-width {width} of {:.3e} at t = {t} s ({} {}){state}", p.samples, p.target, p.metric, p.statistic.name())
+    format!(
+        "n {}, half-width {width} of {:.3e} at t = {t} s ({} {}){state}",
+        p.samples,
+        p.target,
+        p.metric,
+        p.statistic.name()
+    )
 }
 
 /// `12.3k`: a rate with an SI prefix.

@@ -17,8 +17,8 @@
 use std::collections::BTreeMap;
 
 use rmuq::engine::{Part, PartStep, PartWindow, SeriesRecord};
-use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::precision::{SeriesPrecision, Statistic};
+use rmuq::stats::{SeriesStep, SigmaStep, StepStats, StepSummary, Summary};
 use rmuq::study::{
     CalibrationSpec, MechanismSpec, Names, Numbers, ParametricSpec, PrecisionSpec, RandomMatrixSpec, Sigma, TaskSpec,
     TorqueLimit, UncertaintySpec,
@@ -581,10 +581,9 @@ pub fn series_precision_from_pb(
     field: &str,
     p: v1::SeriesPrecision,
 ) -> Result<(Series, SeriesPrecision), ConvertError> {
-    let statistic = Statistic::ALL
-        .into_iter()
-        .find(|s| s.name() == p.statistic)
-        .ok_or_else(|| ConvertError::new(format!("{field}.statistic"), format!("unknown statistic {:?}", p.statistic)))?;
+    let statistic = Statistic::ALL.into_iter().find(|s| s.name() == p.statistic).ok_or_else(|| {
+        ConvertError::new(format!("{field}.statistic"), format!("unknown statistic {:?}", p.statistic))
+    })?;
     let series = series_from_pb(&format!("{field}.series"), p.series)?;
     Ok((
         series,

@@ -254,12 +254,9 @@ fn evaluate<'py>(
                 }
                 out.append((Some(to_json(&e.summary)), columns, None::<String>, influence))?;
             }
-            Err(failed) => out.append((
-                None::<String>,
-                None::<Bound<'py, PyDict>>,
-                Some(failed.to_string()),
-                PyDict::new(py),
-            ))?,
+            Err(failed) => {
+                out.append((None::<String>, None::<Bound<'py, PyDict>>, Some(failed.to_string()), PyDict::new(py)))?
+            }
         }
     }
     Ok(out)

@@ -238,27 +238,30 @@ fn start_engine(
         let _span = span.enter();
         // The engine returns its own panics as `RunError::Failed`; one
         // outside it must still end the thread with a result, never silence.
-        let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
-            let send = |message: FromEngine| {
-                if tx.blocking_send(message).is_err() {
-                    // Nobody is recording: computing on is wasted work.
-                    cancel.store(true, Ordering::Relaxed);
+        let result =
+            std::panic::catch_unwind(AssertUnwindSafe(|| {
+                let send = |message: FromEngine| {
+                    if tx.blocking_send(message).is_err() {
+                        // Nobody is recording: computing on is wasted work.
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                };
+                if plan.precision.is_none() {
+                    return rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
+                        send(FromEngine::Window(w, now()))
+                    });
                 }
-            };
-            if plan.precision.is_none() {
-                return rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
-                    send(FromEngine::Window(w, now()))
-                });
-            }
-            // A run until precise stores its final windows only; its pilot and checks are shown live.
-            let wants = Wants { pilot: true, influence: false };
-            rmuq::engine::run_precise(&plan, &pool, &cancel, &RunOptions::default(), wants, &mut |update| match update {
-                Update::Pilot(w) => send(FromEngine::Pilot(w)),
-                Update::Check(check) => send(FromEngine::Check(check)),
-                Update::Intervals(_) | Update::Influence(_) => {}
-                Update::Final(w) => send(FromEngine::Window(w, now())),
-            })
-        }));
+                // A run until precise stores its final windows only; its pilot and checks are shown live.
+                let wants = Wants { pilot: true, influence: false };
+                rmuq::engine::run_precise(&plan, &pool, &cancel, &RunOptions::default(), wants, &mut |update| {
+                    match update {
+                        Update::Pilot(w) => send(FromEngine::Pilot(w)),
+                        Update::Check(check) => send(FromEngine::Check(check)),
+                        Update::Intervals(_) | Update::Influence(_) => {}
+                        Update::Final(w) => send(FromEngine::Window(w, now())),
+                    }
+                })
+            }));
         let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(|p| rmuq::engine::panic_message(&*p)))));
     };
     spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;

@@ -135,7 +135,9 @@ impl Visit for Precise<'_> {
             .map(|series| Held {
                 series,
                 samples: 0,
-                steps: (0..total).map(|_| HeldStep { metrics: vec![Vec::new(); metrics], ..Default::default() }).collect(),
+                steps: (0..total)
+                    .map(|_| HeldStep { metrics: vec![Vec::new(); metrics], ..Default::default() })
+                    .collect(),
                 found: None,
                 going: true,
                 intervals: Vec::new(),
@@ -193,7 +195,14 @@ impl Visit for Precise<'_> {
 }
 
 /// What `held` has reached at check `i` of `checks`, at confidence `level`.
-fn check(plan: &Plan, precision: &Precision, held: &Held, level: f64, i: usize, checks: usize) -> (SeriesPrecision, Checked) {
+fn check(
+    plan: &Plan,
+    precision: &Precision,
+    held: &Held,
+    level: f64,
+    i: usize,
+    checks: usize,
+) -> (SeriesPrecision, Checked) {
     let indices: Vec<usize> = precision
         .metrics
         .iter()
@@ -302,7 +311,9 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                 let reduced = if previews { runs } else { &runs[..1] };
                 let from = window.steps.len();
                 self.reduce_chunk(pool, reduced, steps.clone(), sigmas, &untraced, &mut window);
-                frame.steps.extend(window.steps[from..].iter().map(|s| StepStats { series: s.series[..1].to_vec(), ..s.clone() }));
+                frame.steps.extend(
+                    window.steps[from..].iter().map(|s| StepStats { series: s.series[..1].to_vec(), ..s.clone() }),
+                );
                 for (s, k) in steps.clone().enumerate() {
                     self.trace(runs, s, k, options, &mut frame.traces);
                 }
@@ -360,12 +371,7 @@ fn reserve(held: &mut Held, more: usize) {
 }
 
 /// Appends the values `runs` recorded over `steps` to their held series, in sample order.
-fn record<P, const N: usize>(
-    pool: &ThreadPool,
-    runs: &[SeriesRun<P, N>],
-    held: &mut [Held],
-    steps: Range<u64>,
-) {
+fn record<P, const N: usize>(pool: &ThreadPool, runs: &[SeriesRun<P, N>], held: &mut [Held], steps: Range<u64>) {
     let range = steps.start as usize..steps.end as usize;
     for run in runs {
         let h = held.iter_mut().find(|h| h.series == run.series).expect("every run is of a held series");

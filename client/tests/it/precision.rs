@@ -49,7 +49,16 @@ fn a_run_until_precise_is_the_fixed_run_of_the_samples_it_took_on_any_threads_an
     let out = |name: &str| dir.path().join(name);
     let args = |threads: &'static str, to: &Path| {
         let (s, t) = (study.to_str().unwrap().to_string(), to.to_str().unwrap().to_string());
-        vec!["run".into(), "--local".into(), s, "--out".into(), t, "--threads".into(), threads.into(), "--no-figures".into()]
+        vec![
+            "run".into(),
+            "--local".into(),
+            s,
+            "--out".into(),
+            t,
+            "--threads".into(),
+            threads.into(),
+            "--no-figures".into(),
+        ]
     };
     let o = rmuq().args(args("1", &out("one"))).output().unwrap();
     ok(&o);
@@ -64,17 +73,35 @@ fn a_run_until_precise_is_the_fixed_run_of_the_samples_it_took_on_any_threads_an
     assert!(n > 20 && n < 2000, "the target takes more than the pilot: {n}");
     assert_eq!(parametric["precision"]["reached"], true, "{parametric}");
     assert_eq!(parametric["precision"]["budget_stopped"], false);
-    assert!(parametric["precision"]["half_width"].as_f64().unwrap() <= parametric["precision"]["target"].as_f64().unwrap());
+    assert!(
+        parametric["precision"]["half_width"].as_f64().unwrap() <= parametric["precision"]["target"].as_f64().unwrap()
+    );
     assert!(text.contains(&format!("n {n},")), "the samples used are reported: {text}");
 
     // The same study with samples = n and no [precision] table.
     let fixed_text = PRECISE.split("[precision]").next().unwrap().replace("samples = 20", &format!("samples = {n}"));
     let fixed = crate::common::study(dir.path(), "fixed.toml", &fixed_text);
-    ok(&run(&["run", "--local", fixed.to_str().unwrap(), "--out", out("fixed").to_str().unwrap(), "-q", "--no-figures"]));
+    ok(&run(&[
+        "run",
+        "--local",
+        fixed.to_str().unwrap(),
+        "--out",
+        out("fixed").to_str().unwrap(),
+        "-q",
+        "--no-figures",
+    ]));
 
     let server = TestServer::start();
     let o = rmuq()
-        .args(["--server", &server.address, "run", study.to_str().unwrap(), "--out", out("served").to_str().unwrap(), "--no-figures"])
+        .args([
+            "--server",
+            &server.address,
+            "run",
+            study.to_str().unwrap(),
+            "--out",
+            out("served").to_str().unwrap(),
+            "--no-figures",
+        ])
         .output()
         .unwrap();
     ok(&o);
@@ -95,7 +122,8 @@ fn a_bad_precision_table_is_refused_naming_the_field() {
         ("relative = 0.01", "precision.absolute"),
         ("absolute = 1e-5\nblock = 500\nmax_samples = 100", "precision.block"),
     ] {
-        let text = format!("samples = 20\n[task]\nt_end = 0.1\n[uncertainty]\nmodel = \"parametric\"\n[precision]\n{bad}\n");
+        let text =
+            format!("samples = 20\n[task]\nt_end = 0.1\n[uncertainty]\nmodel = \"parametric\"\n[precision]\n{bad}\n");
         let study = crate::common::study(dir.path(), "bad.toml", &text);
         let o = run(&["run", "--local", study.to_str().unwrap(), "--out", dir.path().join("out").to_str().unwrap()]);
         assert!(!o.status.success(), "{bad} is refused");
