@@ -532,7 +532,8 @@ mod tests {
             factorial *= n as f64;
             assert!((ln_gamma(n as f64 + 1.0) - factorial.ln()).abs() < 1e-12, "{n}");
         }
-        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-13);
+        // The series' first omitted term, 1/(1188 x^9), is below 6e-13 from x = 10.5 on.
+        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
     }
 
     #[test]

@@ -260,10 +260,23 @@ fn study() -> impl Strategy<Value = v1::Study> {
         proptest::option::of(uncertainty()),
         proptest::option::of(precision()),
     )
-        .prop_map(|(name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty, precision)| {
-            let metrics = metrics.map(|names| v1::NameList { names });
-            v1::Study { name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty, precision }
-        })
+        .prop_map(
+            |(name, samples, seed, window_steps, shard_samples, metrics, mechanism, task, uncertainty, precision)| {
+                let metrics = metrics.map(|names| v1::NameList { names });
+                v1::Study {
+                    name,
+                    samples,
+                    seed,
+                    window_steps,
+                    shard_samples,
+                    metrics,
+                    mechanism,
+                    task,
+                    uncertainty,
+                    precision,
+                }
+            },
+        )
 }
 
 fn names(known: &'static [&'static str]) -> impl Strategy<Value = v1::Names> {

@@ -42,12 +42,19 @@ struct Precise {
 fn precise(plan: &Plan, threads: usize, trace: usize) -> Precise {
     let pool = rmuq::thread_pool(threads);
     let (mut pilot, mut checks, mut finals) = (Vec::new(), Vec::new(), Vec::new());
-    let summary = run_precise(plan, &pool, &Default::default(), &options(trace), Wants { pilot: true, influence: false }, &mut |u| match u {
-        Update::Pilot(w) => pilot.push(w),
-        Update::Check(c) => checks.push(c),
-        Update::Final(w) => finals.push(w),
-        Update::Intervals(_) | Update::Influence(_) => {}
-    })
+    let summary = run_precise(
+        plan,
+        &pool,
+        &Default::default(),
+        &options(trace),
+        Wants { pilot: true, influence: false },
+        &mut |u| match u {
+            Update::Pilot(w) => pilot.push(w),
+            Update::Check(c) => checks.push(c),
+            Update::Final(w) => finals.push(w),
+            Update::Intervals(_) | Update::Influence(_) => {}
+        },
+    )
     .expect("runs");
     Precise { pilot, checks, finals, summary }
 }
@@ -215,11 +222,8 @@ fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {
             let values: Vec<Vec<f64>> = (0..3).map(|law| (0..4000).map(|j| draw(seed, law, j)).collect()).collect();
             let mut last = None;
             for &n in &grid {
-                let checked = rmuq::precision::check(
-                    &precision,
-                    level,
-                    (0..3).map(|law| (law as u64, vec![&values[law][..n]])),
-                );
+                let checked =
+                    rmuq::precision::check(&precision, level, (0..3).map(|law| (law as u64, vec![&values[law][..n]])));
                 let reached = checked.reached;
                 last = Some((n, checked));
                 if reached {
@@ -235,10 +239,19 @@ fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {
             }
         }
         used.sort();
-        eprintln!("{statistic:?}: covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
-        assert!(used[0] > 50 && used[RUNS - 1] < 4000, "{statistic:?}: the checks, not the pilot or the budget, stop the runs");
+        eprintln!(
+            "{statistic:?}: covered {covered:?} of {RUNS} (at least {margin}); samples {:?}",
+            [used[0], used[RUNS / 2], used[RUNS - 1]]
+        );
+        assert!(
+            used[0] > 50 && used[RUNS - 1] < 4000,
+            "{statistic:?}: the checks, not the pilot or the budget, stop the runs"
+        );
         for (law, &c) in covered.iter().enumerate() {
-            assert!(c >= margin, "{statistic:?} of law {law}: {c} of {RUNS} intervals hold the truth, fewer than {margin}");
+            assert!(
+                c >= margin,
+                "{statistic:?} of law {law}: {c} of {RUNS} intervals hold the truth, fewer than {margin}"
+            );
         }
     }
 }
@@ -288,7 +301,10 @@ fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_pr
         }
     }
     used.sort();
-    eprintln!("covered {covered:?} of {RUNS} (at least {margin}); samples {:?}", [used[0], used[RUNS / 2], used[RUNS - 1]]);
+    eprintln!(
+        "covered {covered:?} of {RUNS} (at least {margin}); samples {:?}",
+        [used[0], used[RUNS / 2], used[RUNS - 1]]
+    );
     // The reference is exact enough to stand for the truth: its own error is
     // a small part of the narrowest interval it is held against.
     for (t, smallest) in truth.iter().zip(smallest) {
@@ -296,7 +312,11 @@ fn a_study_run_until_precise_covers_a_long_reference_run_at_least_as_often_as_pr
     }
     assert!(used[0] > 40 && used[RUNS - 1] < 3000, "the target takes more than the pilot, less than the budget");
     for (i, &c) in covered.iter().enumerate() {
-        assert!(c >= margin, "{:?}: {c} of {RUNS} intervals hold the reference, fewer than {margin}", truth[i].statistic);
+        assert!(
+            c >= margin,
+            "{:?}: {c} of {RUNS} intervals hold the reference, fewer than {margin}",
+            truth[i].statistic
+        );
     }
 }
 
@@ -317,12 +337,20 @@ fn bad_precision_tables_are_refused_naming_the_field() {
         ("absolute = -1e-5", "precision.absolute", "must be > 0"),
         ("relative = 0.01", "precision.absolute", "required with precision.relative"),
         ("statistic = \"std\"", "precision.absolute", "required"),
-        ("metric = \"e_y\"\nabsolute = 1e-5", "precision.metric", "unknown metric \"e_y\" of the prrr3; allowed: e_x, e_phi"),
+        (
+            "metric = \"e_y\"\nabsolute = 1e-5",
+            "precision.metric",
+            "unknown metric \"e_y\" of the prrr3; allowed: e_x, e_phi",
+        ),
         ("metric = [\"e_x\", \"nope\"]\nabsolute = 1e-5", "precision.metric[1]", "unknown metric"),
         ("statistic = \"p99\"\nabsolute = 1e-5", "precision.statistic", "allowed: mean, std, p05, p50, p95"),
         ("absolute = 1e-5\nrelative = 0.0", "precision.relative", "must be > 0"),
         ("absolute = 1e-5\nconfidence = 1.0", "precision.confidence", "0 < confidence < 1"),
-        ("absolute = 1e-5\nblock = 500\nmax_samples = 100", "precision.block", "between 1 and precision.max_samples = 100"),
+        (
+            "absolute = 1e-5\nblock = 500\nmax_samples = 100",
+            "precision.block",
+            "between 1 and precision.max_samples = 100",
+        ),
         ("absolute = 1e-5\nblock = 0", "precision.block", "between 1"),
         ("absolute = 1e-5\nmax_samples = 10", "precision.max_samples", "between 20"),
         ("absolute = 1e-5\nt = [0.05, 0.5]", "precision.t", "<= 0.1 s"),
@@ -339,7 +367,8 @@ fn bad_precision_tables_are_refused_naming_the_field() {
     let e = rmuq::validate(&Study::from_toml(&nominal).unwrap(), &Limits::default()).unwrap_err();
     assert_eq!(e.0[0].field, "precision", "{e}");
     // Every sample's metrics at every step are kept until the count is known: bounded.
-    let long = prrr3(20, 6.0, "[uncertainty]\nmodel = \"compare\"\n[precision]\nabsolute = 1e-5\nmax_samples = 100000\n");
+    let long =
+        prrr3(20, 6.0, "[uncertainty]\nmodel = \"compare\"\n[precision]\nabsolute = 1e-5\nmax_samples = 100000\n");
     let e = rmuq::validate(&Study::from_toml(&long).unwrap(), &Limits::default()).unwrap_err();
     let bound = e.0.iter().find(|f| f.field == "precision.max_samples").unwrap_or_else(|| panic!("{e}"));
     let most = (4u64 << 30) / (6 * 8 * 1201 * 2);
@@ -369,7 +398,8 @@ fn designs_run_until_precise_stop_on_their_own_and_their_difference_has_an_inter
          block = 10\nmax_samples = 2000\n",
     ))
     .unwrap();
-    let designs = [Design::new([("task.kp", serde_json::json!(15))]), Design::new([("task.kp", serde_json::json!(15.5))])];
+    let designs =
+        [Design::new([("task.kp", serde_json::json!(15))]), Design::new([("task.kp", serde_json::json!(15.5))])];
     let plans = prepare(&base, &designs, &Limits::default()).unwrap();
     let pool = rmuq::thread_pool(2);
     let outcomes = rmuq::evaluate(&plans, &pool, &Default::default(), false).unwrap();
