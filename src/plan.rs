@@ -583,9 +583,9 @@ fn check_metrics(ck: &mut Checker, given: Option<&[String]>, kind: &AnyMechanism
     }
     for (i, name) in given.iter().enumerate() {
         if !all.contains(name) {
-            ck.refuse(&format!("metrics[{i}]"), format!("unknown metric {}; allowed: {}", quoted(name), allowed()));
+            ck.refuse(format!("metrics[{i}]"), format!("unknown metric {}; allowed: {}", quoted(name), allowed()));
         } else if given[..i].contains(name) {
-            ck.refuse(&format!("metrics[{i}]"), format!("names {} a second time", quoted(name)));
+            ck.refuse(format!("metrics[{i}]"), format!("names {} a second time", quoted(name)));
         }
     }
     all.into_iter().filter(|m| given.contains(m)).collect()

@@ -13,41 +13,7 @@ use crate::error::{Error, Result};
 use crate::output::{SCHEDULE, STATS, SUMMARY};
 
 /// The statistics `stats.csv` gives of a metric at each step, in its column order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Statistic {
-    Mean,
-    Std,
-    Min,
-    Max,
-    P05,
-    P50,
-    P95,
-}
-
-impl Statistic {
-    pub const ALL: [Statistic; 7] = [
-        Statistic::Mean,
-        Statistic::Std,
-        Statistic::Min,
-        Statistic::Max,
-        Statistic::P05,
-        Statistic::P50,
-        Statistic::P95,
-    ];
-
-    /// The column's name in `stats.csv`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Statistic::Mean => "mean",
-            Statistic::Std => "std",
-            Statistic::Min => "min",
-            Statistic::Max => "max",
-            Statistic::P05 => "p05",
-            Statistic::P50 => "p50",
-            Statistic::P95 => "p95",
-        }
-    }
-}
+pub use rmuq::summary::Statistic;
 
 /// Every statistic of one metric over time (steps with no sample running are left out).
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -61,38 +61,6 @@ class Evaluation:
     """A design run until precise in-process: each series' samples' shares in
     its objective, which :meth:`difference` reads."""
 
-    def difference(
-        self, other: "Evaluation", weight: float = 0.0, series: str = "random_matrix", confidence: float = 0.95
-    ) -> Optional[Difference]:
-        """``self.objective(weight, series) - other.objective(weight, series)`` with its
-        confidence interval (docs/model.md, "The difference of two designs").
-
-        Both designs ran with common random numbers, each until its own
-        precision target: the samples they share make their difference more
-        precise than either objective. None unless both ran until precise
-        in-process (``rmuq.evaluate`` with a ``precision`` table) and the
-        series lost no sample in either."""
-        a, b = self.influence.get(series), other.influence.get(series)
-        oa, ob = self.objective(weight, series), other.objective(weight, series)
-        if a is None or b is None or math.isinf(oa) or math.isinf(ob):
-            return None
-        found = _native.difference(a, oa, b, ob, float(weight), float(confidence))
-        if found is None:
-            return None
-        estimate, half_width, common = found
-        return Difference(estimate=estimate, half_width=half_width, confidence=confidence, common_samples=common)
-
-
-@dataclass
-class Difference:
-    """The difference of two designs' objectives, ``estimate`` ± ``half_width`` at
-    ``confidence``, from the ``common_samples`` samples the two designs share."""
-
-    estimate: float
-    half_width: float
-    confidence: float
-    common_samples: int
-
     def objective(
         self,
         weight: float = 0.0,
@@ -131,6 +99,38 @@ class Difference:
         return "\n".join(lines) + ">"
 
     __str__ = __repr__
+
+    def difference(
+        self, other: "Evaluation", weight: float = 0.0, series: str = "random_matrix", confidence: float = 0.95
+    ) -> Optional[Difference]:
+        """``self.objective(weight, series) - other.objective(weight, series)`` with its
+        confidence interval (docs/model.md, "The difference of two designs").
+
+        Both designs ran with common random numbers, each until its own
+        precision target: the samples they share make their difference more
+        precise than either objective. None unless both ran until precise
+        in-process (``rmuq.evaluate`` with a ``precision`` table) and the
+        series lost no sample in either."""
+        a, b = self.influence.get(series), other.influence.get(series)
+        oa, ob = self.objective(weight, series), other.objective(weight, series)
+        if a is None or b is None or math.isinf(oa) or math.isinf(ob):
+            return None
+        found = _native.difference(a, oa, b, ob, float(weight), float(confidence))
+        if found is None:
+            return None
+        estimate, half_width, common = found
+        return Difference(estimate=estimate, half_width=half_width, confidence=confidence, common_samples=common)
+
+
+@dataclass
+class Difference:
+    """The difference of two designs' objectives, ``estimate`` ± ``half_width`` at
+    ``confidence``, from the ``common_samples`` samples the two designs share."""
+
+    estimate: float
+    half_width: float
+    confidence: float
+    common_samples: int
 
 
 def evaluate(

@@ -72,18 +72,22 @@ impl Access {
     }
 
     /// The owner filter of a listing by `caller` that asked for `requested`
-    /// (`None`: every owner), or `Err(())` when nothing it asked for is
+    /// (`None`: every owner), or [`Invisible`] when nothing it asked for is
     /// visible to it (another owner's studies under owner visibility).
-    pub fn listing_owner(&self, caller: &Caller, requested: Option<String>) -> Result<Option<String>, ()> {
+    pub fn listing_owner(&self, caller: &Caller, requested: Option<String>) -> Result<Option<String>, Invisible> {
         if self.visibility == Visibility::All || caller.admin {
             return Ok(requested);
         }
         match requested {
-            Some(owner) if owner != caller.owner => Err(()),
+            Some(owner) if owner != caller.owner => Err(Invisible),
             _ => Ok(Some(caller.owner.clone())),
         }
     }
 }
+
+/// A listing of another owner's studies, which the caller may not see.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Invisible;
 
 /// The listener a request arrived on: it decides how the caller is known.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

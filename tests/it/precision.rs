@@ -98,9 +98,7 @@ fn a_series_that_stopped_at_n_reports_what_a_study_of_n_samples_reports() {
     for (series, n) in [Series::Parametric, Series::RandomMatrix].into_iter().zip(used) {
         let reference = fixed(&plan, n, 1, 3);
         assert_eq!(of_series(&run.finals, series), of_series(&reference, series), "{series:?} at {n}");
-        let traces = |w: &[Window]| -> Vec<_> {
-            w.iter().flat_map(|w| w.traces.iter().filter(|t| t.series != Series::Nominal || true).cloned()).collect()
-        };
+        let traces = |w: &[Window]| -> Vec<_> { w.iter().flat_map(|w| w.traces.iter().cloned()).collect() };
         let keep = |t: &Vec<rmuq::stats::TracePoint>| -> Vec<_> {
             t.iter().filter(|p| p.series == series || p.series == Series::Nominal).cloned().collect()
         };
@@ -371,7 +369,8 @@ fn bad_precision_tables_are_refused_naming_the_field() {
         prrr3(20, 6.0, "[uncertainty]\nmodel = \"compare\"\n[precision]\nabsolute = 1e-5\nmax_samples = 100000\n");
     let e = rmuq::validate(&Study::from_toml(&long).unwrap(), &Limits::default()).unwrap_err();
     let bound = e.0.iter().find(|f| f.field == "precision.max_samples").unwrap_or_else(|| panic!("{e}"));
-    let most = (4u64 << 30) / (6 * 8 * 1201 * 2);
+    // Twelve metrics of eight bytes, 1,201 steps, two series.
+    let most = (4u64 << 30) / (12 * 8 * 1201 * 2);
     assert!(bound.message.contains(&format!("more than 4096 MiB; at most {most} for this task")), "{}", bound.message);
     // A target out of reach is not refused.
     assert_eq!(refused("absolute = 1e-300\nmax_samples = 30"), Vec::<String>::new());

@@ -79,7 +79,7 @@ impl Names {
             (Some(origin), _) => {
                 Err(Refusal::CrossSite(format!("refused: the request comes from {origin}, not from this dashboard")))
             }
-            (None, Some(site)) if site == "same-origin" => Ok(()),
+            (None, Some("same-origin")) => Ok(()),
             _ => Err(Refusal::CrossSite(
                 "refused: a request that changes something must come from the dashboard's own pages (no Origin)".into(),
             )),

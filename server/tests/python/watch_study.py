@@ -88,7 +88,7 @@ def main():
             for step in event.window.steps:
                 steps.append(step.step)
                 assert [s.series for s in step.series] == [stats_pb2.SERIES_NOMINAL, stats_pb2.SERIES_RANDOM_MATRIX]
-                assert len(step.series[1].stats.metrics) == 6
+                assert len(step.series[1].stats.metrics) == 12
         elif kind == "state_change":
             states.append(studies_pb2.State.Name(event.state_change.state))
         elif kind == "summary":

@@ -413,7 +413,10 @@ async fn columns_and_downloads_hold_the_engines_numbers() {
     let csv = ann.get(&format!("/api/studies/{id}/stats.csv")).await;
     assert_eq!(csv.header("content-disposition"), Some(&*format!("attachment; filename=\"study-{id}-stats.csv\"")));
     let mut want = format!("{}\n", rmuq::report::STATS_HEADER).into_bytes();
-    let metrics = rmuq::mechanism::PLANAR_METRICS.map(String::from);
+    let metrics = {
+        use rmuq::Mechanism;
+        rmuq::AnyMechanism::builtin("prrr3").expect("a built-in").metric_names()
+    };
     for w in &windows {
         rmuq::report::write_stats(&mut want, &metrics, w).unwrap();
     }

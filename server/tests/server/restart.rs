@@ -116,7 +116,11 @@ async fn a_killed_server_reruns_a_urdf_study_to_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let study = panda(3);
     let plan = rmuq::validate(&rmuq::Study::from_toml(&study).unwrap(), &rmuq::Limits::default()).unwrap();
-    assert_eq!(plan.metrics.len(), 2 + 7, "e_q, e_x and one q_i per joint");
+    assert_eq!(
+        plan.metrics.len(),
+        2 + 7 + 6,
+        "e_q, e_x, one q_i per joint, the tracking, deviation and torque metrics"
+    );
     let (_server, mut client, name, engine) = kill_mid_study(&dir.path().join("rmuq.db"), &study, 100).await;
     let replay = watch(&mut client, &name, 0).await;
     assert_eq!(
