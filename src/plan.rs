@@ -539,6 +539,9 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         .precision
         .as_ref()
         .and_then(|spec| check_precision(&mut ck, spec, samples, model, kind, task.as_ref(), limits));
+    if let Some(precision) = &precision {
+        check_precise_shards(&mut ck, precision, samples, shard_samples, limits);
+    }
     if !ck.errors.is_empty() || ck.more > 0 {
         return Err(InvalidStudy(ck.into_refusals()));
     }
@@ -719,6 +722,50 @@ fn check_precision(
         block: block as usize,
         max_samples: max_samples as usize,
     })
+}
+
+/// A study run until precise is split stage by stage (each stage of the
+/// check grid in shards of its own): the shards of a series that runs to
+/// its budget must stay within the server's `max_shards`.
+fn check_precise_shards(ck: &mut Checker, precision: &Precision, samples: u64, shard_samples: u64, limits: &Limits) {
+    let grid = precision.grid(samples as usize);
+    let shards = |x: u64| {
+        let mut start = 0;
+        grid.iter()
+            .map(|&end| {
+                let n = (end - start) as u64;
+                start = end;
+                n.div_ceil(x)
+            })
+            .sum::<u64>()
+    };
+    let found = shards(shard_samples);
+    if found <= limits.max_shards {
+        return;
+    }
+    let most = precision.max_samples as u64;
+    let allowed = if shards(most) > limits.max_shards {
+        format!(
+            "even one shard per stage is {} shards: raise precision.block or lower precision.max_samples",
+            grid.len()
+        )
+    } else {
+        // The fewest samples per shard that fit: shards fall as shards grow.
+        let (mut low, mut high) = (shard_samples + 1, most);
+        while low < high {
+            let mid = low + (high - low) / 2;
+            if shards(mid) <= limits.max_shards { high = mid } else { low = mid + 1 }
+        }
+        format!("must be at least {low}")
+    };
+    ck.refuse(
+        "shard_samples",
+        format!(
+            "splits the check stages of precision.max_samples = {most} samples into {found} shards, above this \
+             server's {} (max_shards); {allowed}",
+            limits.max_shards
+        ),
+    );
 }
 
 /// One name or several, at least one, each once.

@@ -14,7 +14,7 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeStruct, Serializer};
 
 use crate::plan::Plan;
-use crate::precision::SeriesPrecision;
+use crate::precision::{Influence, SeriesPrecision};
 use crate::stats::{E_PHI, E_Q, E_X, Series, Summary, Window};
 use crate::study::Study;
 
@@ -76,6 +76,11 @@ pub struct SeriesSummary {
     /// Empty only in a summary from before they were kept (a server's
     /// stored one), which is then written as it was.
     pub metrics: Vec<MetricFigures>,
+    /// A study run until precise on a server, for a series that lost no
+    /// sample: each sample's share in its robust tracking objective, so
+    /// that a client can give two designs' difference its interval. Not
+    /// written to `summary.json` (16 bytes per sample).
+    pub influence: Option<Influence>,
 }
 
 /// One metric's figures of merit over a whole run of one series.
@@ -354,6 +359,7 @@ impl Tally {
             first_lost_step: None,
             redraws: 0,
             metrics: self.metrics.iter().map(figures).collect(),
+            influence: None,
         }
     }
 

@@ -556,6 +556,7 @@ fn series_summary_to_pb(s: &SeriesSummary) -> v1::SeriesSummary {
         first_lost_step: s.first_lost_step,
         precision: s.precision.as_ref().map(|p| series_precision_to_pb(s.series, p)),
         metrics: s.metrics.iter().map(metric_figures_to_pb).collect(),
+        influence: s.influence.as_ref().map(|i| v1::SampleInfluence { mean: i.mean.clone(), std: i.std.clone() }),
     }
 }
 
@@ -657,6 +658,16 @@ fn series_summary_from_pb(field: &str, s: v1::SeriesSummary) -> Result<SeriesSum
         metrics: s.metrics.into_iter().map(metric_figures_from_pb).collect(),
         precision: match s.precision {
             Some(p) => Some(series_precision_from_pb(&format!("{field}.precision"), p)?.1),
+            None => None,
+        },
+        influence: match s.influence {
+            Some(i) if i.mean.len() != i.std.len() => {
+                return Err(ConvertError::new(
+                    format!("{field}.influence"),
+                    format!("has {} means and {} stds; one of each per sample", i.mean.len(), i.std.len()),
+                ));
+            }
+            Some(i) => Some(rmuq::precision::Influence { mean: i.mean, std: i.std }),
             None => None,
         },
     })

@@ -477,34 +477,45 @@ fn series_summary() -> impl Strategy<Value = v1::SeriesSummary> {
     (
         (1..=3i32, count(), value(), value(), value(), value()),
         (value(), value(), value(), value(), count(), count()),
-        (proptest::option::of(count()), vec(metric_figures(), 0..5)),
+        (proptest::option::of(count()), vec(metric_figures(), 0..5), proptest::option::of(sample_influence())),
     )
-        .prop_map(|((series, samples, a, b, c, d), (e, f, g, h, lost, redraws), (first_lost_step, metrics))| {
-            v1::SeriesSummary {
-                series,
-                samples,
-                final_e_x_mean: a,
-                final_e_x_std: b,
-                final_e_phi_mean: c,
-                final_e_phi_std: d,
-                final_e_q_mean: e,
-                final_e_q_std: f,
-                e_x_mean_integral: g,
-                e_x_std_integral: h,
-                lost,
-                redraws,
-                first_lost_step,
-                metrics,
-                precision: None,
-            }
-        })
+        .prop_map(
+            |((series, samples, a, b, c, d), (e, f, g, h, lost, redraws), (first_lost_step, metrics, influence))| {
+                v1::SeriesSummary {
+                    series,
+                    samples,
+                    final_e_x_mean: a,
+                    final_e_x_std: b,
+                    final_e_phi_mean: c,
+                    final_e_phi_std: d,
+                    final_e_q_mean: e,
+                    final_e_q_std: f,
+                    e_x_mean_integral: g,
+                    e_x_std_integral: h,
+                    lost,
+                    redraws,
+                    first_lost_step,
+                    metrics,
+                    precision: None,
+                    influence,
+                }
+            },
+        )
+}
+
+/// One share per sample of each half of the objective, as many of each.
+fn sample_influence() -> impl Strategy<Value = v1::SampleInfluence> {
+    (0..20usize).prop_flat_map(|n| {
+        (vec(-1e3..1e3f64, n), vec(-1e3..1e3f64, n)).prop_map(|(mean, std)| v1::SampleInfluence { mean, std })
+    })
 }
 
 proptest! {
     #![proptest_config(config(256))]
 
-    /// Every figure of a series' summary, per metric too, survives the wire
-    /// both ways, and what the core writes of it is what it read.
+    /// Every figure of a series' summary, per metric too, and its samples'
+    /// influence survive the wire both ways, and what the core writes of it
+    /// is what it read.
     #[test]
     fn series_summaries_round_trip_with_their_metric_figures(series in vec(series_summary(), 0..4)) {
         let pb = v1::Summary { series: series.clone(), ..v1::Summary::default() };

@@ -24,6 +24,7 @@ Bearer <token>`` on every call (see :class:`Client` for where it is read).
 from __future__ import annotations
 
 import logging
+from array import array
 import os
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -32,7 +33,7 @@ from typing import Any, Optional
 import grpc
 
 from . import _native
-from ._proto import StudiesStub, message
+from ._proto import StudiesStub, enum_name, message
 from .errors import EngineError, InvalidStudy, StudyError
 from .local import Evaluation, encode_designs, evaluation, failed
 from .record import StudyInfo, state_number
@@ -110,6 +111,20 @@ def _code_name(value: int) -> str:
         if code.value[0] == value:
             return code.name
     return grpc.StatusCode.UNKNOWN.name
+
+
+def _influence(summary) -> dict[str, tuple[bytes, bytes]]:
+    """Each series' samples' influence a server kept in a summary (an
+    ``rmuq.v1.Summary``), as the buffers an in-process evaluation gives."""
+    found = {}
+    for s in summary.series:
+        if s.HasField("influence"):
+            name = enum_name("rmuq.v1.Series", s.series).removeprefix("SERIES_").lower()
+            found[name] = (
+                array("d", s.influence.mean).tobytes(),
+                array("d", s.influence.std).tobytes(),
+            )
+    return found
 
 
 def _name(study_id: str) -> str:
@@ -281,7 +296,7 @@ class Client:
         in-process). ``timeout`` bounds the whole run, seconds."""
         deadline = None if timeout is None else time.monotonic() + timeout
         record = self.create(study)
-        columns, summary = self._follow(record, True, deadline)
+        columns, summary, _ = self._follow(record, True, deadline)
         return from_columns(columns, summary, record.name.removeprefix("studies/"))
 
     def result(self, study_id: str, timeout: Optional[float] = None) -> Result:
@@ -289,7 +304,7 @@ class Client:
         e.g. one design's study of an evaluation after a reconnect."""
         deadline = None if timeout is None else time.monotonic() + timeout
         record = self.get(study_id)
-        columns, summary = self._follow(record, True, deadline)
+        columns, summary, _ = self._follow(record, True, deadline)
         return from_columns(columns, summary, record.name.removeprefix("studies/"))
 
     def evaluate(
@@ -330,7 +345,7 @@ class Client:
         out = []
         for design, record in zip(designs, records):
             try:
-                columns, summary = self._follow(record, full, deadline)
+                columns, summary, influence = self._follow(record, full, deadline)
             except StudyError as e:
                 # The watch ends with the study's error as it ends with a lost
                 # connection: the record tells the two apart.
@@ -339,15 +354,17 @@ class Client:
                 out.append(failed(design, e.message))
                 continue
             result = from_columns(columns, summary, record.name.removeprefix("studies/")) if full else None
-            out.append(evaluation(design, summary, result))
+            out.append(evaluation(design, summary, result, influence))
         return out
 
     def _follow(self, record, windows: bool, deadline: Optional[float]):
-        """Watches a created study to its end; returns its columns and its
-        summary (JSON text). Without ``windows`` the watch starts after the
-        last step, so only the summary comes, and the columns are None."""
+        """Watches a created study to its end; returns its columns, its
+        summary (JSON text) and its samples' influence (a study run until
+        precise: each series' ``(mean, std)`` buffers, as in process).
+        Without ``windows`` the watch starts after the last step, so only
+        the summary comes, and the columns are None."""
         remaining = None if deadline is None else max(deadline - time.monotonic(), 0.001)
-        kept, summary, metrics = [], None, list(record.metrics)
+        kept, summary, metrics, influence = [], None, list(record.metrics), {}
         from_step = 0 if windows else record.total_steps
         for event in self.watch(record.name, from_step=from_step, timeout=remaining):
             kind = event.WhichOneof("event")
@@ -357,4 +374,5 @@ class Client:
                 kept.append(event.window.SerializeToString())
             elif kind == "summary":
                 summary = _native.summary_from_proto(event.summary.SerializeToString())
-        return (_native.windows_from_proto(kept, metrics) if windows else None), summary
+                influence = _influence(event.summary)
+        return (_native.windows_from_proto(kept, metrics) if windows else None), summary, influence

@@ -109,8 +109,8 @@ class Evaluation:
         Both designs ran with common random numbers, each until its own
         precision target: the samples they share make their difference more
         precise than either objective. None unless both ran until precise
-        in-process (``rmuq.evaluate`` with a ``precision`` table) and the
-        series lost no sample in either."""
+        (``rmuq.evaluate`` or ``Client.evaluate`` with a ``precision``
+        table) and the series lost no sample in either."""
         a, b = self.influence.get(series), other.influence.get(series)
         oa, ob = self.objective(weight, series), other.objective(weight, series)
         if a is None or b is None or math.isinf(oa) or math.isinf(ob):
@@ -176,10 +176,18 @@ def encode_designs(designs: Sequence[Mapping[str, Any]]) -> tuple[list[dict[str,
     return designs, [[(name, value_json(value)) for name, value in d.items()] for d in designs]
 
 
-def evaluation(design: dict[str, Any], summary_text: str, result: Optional[Result]) -> Evaluation:
-    """One design's Evaluation from its summary (JSON text, as summary.json)."""
+def evaluation(
+    design: dict[str, Any],
+    summary_text: str,
+    result: Optional[Result],
+    influence: Optional[dict[str, tuple[bytes, bytes]]] = None,
+) -> Evaluation:
+    """One design's Evaluation from its summary (JSON text, as summary.json)
+    and, for a design run until precise, its samples' influence."""
     summary = json.loads(summary_text)
-    return Evaluation(design=design, series=figures_of(summary), summary=summary, result=result)
+    return Evaluation(
+        design=design, series=figures_of(summary), summary=summary, result=result, influence=dict(influence or {})
+    )
 
 
 def failed(design: dict[str, Any], error: str) -> Evaluation:

@@ -1,5 +1,6 @@
 """Batches of designs, in-process and on a server: each design is its own single run bit for bit; refusals name the design."""
 
+import json
 import math
 import time
 
@@ -234,3 +235,20 @@ def test_designs_run_until_precise_stop_on_their_own_and_their_difference_has_an
     fixed = {k: v for k, v in PRECISE.items() if k != "precision"}
     x, y = rmuq.evaluate(fixed, near, threads=2)
     assert x.difference(y) is None
+
+
+def test_a_server_batch_run_until_precise_gives_the_in_process_difference(server):
+    from test_run import PRECISE
+
+    near = [{"task.kp": 15}, {"task.kp": 15.5}]
+    here = rmuq.evaluate(PRECISE, near, threads=2)
+    with rmuq.Client(server.address) as client:
+        there = client.evaluate(PRECISE, near, timeout=120)
+    for local, remote in zip(here, there):
+        assert remote.summary["series"][1]["samples"] == local.summary["series"][1]["samples"]
+        assert remote.influence.keys() == local.influence.keys() and remote.influence
+        assert remote.influence == local.influence, "the server keeps each sample's share, bit for bit"
+    d, e = here[0].difference(here[1], weight=1.0), there[0].difference(there[1], weight=1.0)
+    assert e is not None and e == d
+    # The shares are the summary's, not summary.json's: the dict a user reads stays small.
+    assert "influence" not in json.dumps(there[0].summary)

@@ -154,8 +154,38 @@ async fn load_times(client: &mut StudiesClient<Channel>, addr: SocketAddr, cooki
     println!();
 }
 
+/// Creates `study` with `pages` live pages open on it from before it
+/// starts, and waits for its end; its summary's engine wall time.
+async fn run_watched(
+    client: &mut StudiesClient<Channel>,
+    addr: SocketAddr,
+    cookie: &str,
+    study: &rmuq::Study,
+    pages: usize,
+) -> (f64, usize) {
+    let request = v1::CreateStudyRequest { study: Some(v1::Study::from(study)), ..Default::default() };
+    let record = client.create_study(request).await.expect("the server takes the study").into_inner();
+    let id = record.name.trim_start_matches("studies/").to_string();
+    // A page of a study that has not started yet waits for its windows.
+    let readers: Vec<_> = (0..pages).map(|_| tokio::spawn(page(addr, cookie.to_string(), id.clone()))).collect();
+    let mut events = 0;
+    for reader in readers {
+        events += reader.await.expect("a page reads to the end");
+    }
+    // Both arms wait the same way: by asking for the record.
+    loop {
+        let name = record.name.clone();
+        let found = client.get_study(v1::GetStudyRequest { name }).await.expect("the study").into_inner();
+        match found.summary {
+            Some(summary) => return (summary.wall_seconds, events),
+            None => tokio::time::sleep(Duration::from_millis(20)).await,
+        }
+    }
+}
+
 async fn slowdown(client: &mut StudiesClient<Channel>, addr: SocketAddr, cookie: &str, quick: bool, runs: usize) {
-    let pages = 50;
+    // RMUQ_BENCH_PAGES=0 measures the two arms' spread with no page at all.
+    let pages = std::env::var("RMUQ_BENCH_PAGES").ok().and_then(|v| v.parse().ok()).unwrap_or(50);
     let samples = if quick { 20 } else { 2000 };
     let text = format!(
         "samples = {samples}\nseed = 1\nwindow_steps = 10\n[uncertainty]\nmodel = \"compare\"\n\
@@ -165,22 +195,18 @@ async fn slowdown(client: &mut StudiesClient<Channel>, addr: SocketAddr, cookie:
     run(client, &watched).await;
     let (mut alone, mut watched_by) = (Vec::new(), Vec::new());
     let mut events = 0;
-    for _ in 0..runs {
-        alone.push(run(client, &watched).await.1);
-        // The pages open first, on the study about to be created; a
-        // page of a study that has not started yet waits for its windows.
-        let request = v1::CreateStudyRequest { study: Some(v1::Study::from(&watched)), ..Default::default() };
-        let record = client.create_study(request).await.expect("the server takes the study").into_inner();
-        let id = record.name.trim_start_matches("studies/").to_string();
-        let readers: Vec<_> = (0..pages).map(|_| tokio::spawn(page(addr, cookie.to_string(), id.clone()))).collect();
-        let mut windows = 0;
-        for reader in readers {
-            windows += reader.await.expect("a page reads to the end");
+    // The arms alternate in order (AB, BA, ...), so that a drift of the
+    // machine falls on both.
+    for k in 0..runs {
+        for arm in if k % 2 == 0 { [0, 1] } else { [1, 0] } {
+            if arm == 0 {
+                alone.push(run_watched(client, addr, cookie, &watched, 0).await.0);
+            } else {
+                let (wall, seen) = run_watched(client, addr, cookie, &watched, pages).await;
+                watched_by.push(wall);
+                events = seen;
+            }
         }
-        events = windows;
-        let finished =
-            client.get_study(v1::GetStudyRequest { name: record.name }).await.expect("the study").into_inner();
-        watched_by.push(finished.summary.expect("it succeeded").wall_seconds);
     }
     let (a, b) = (median(alone), median(watched_by));
     println!("| paper study, {samples} samples, windows of 10 steps | engine wall (s) |");
@@ -188,7 +214,7 @@ async fn slowdown(client: &mut StudiesClient<Channel>, addr: SocketAddr, cookie:
     println!("| no page open | {a:.3} |");
     println!(
         "| {pages} live pages ({} window events each) | {b:.3} ({:+.1} %) |",
-        events / pages,
+        events / pages.max(1),
         (b / a - 1.0) * 100.0
     );
 }

@@ -69,6 +69,9 @@ pub(crate) enum FromEngine {
     Pilot(Window),
     /// A study run until precise: what a check point found (never stored).
     Check(Vec<(rmuq::Series, rmuq::precision::SeriesPrecision)>),
+    /// A study run until precise: its samples' influence on the objective,
+    /// kept in its summary (see [`attach`]).
+    Influence(Vec<(rmuq::Series, rmuq::precision::Influence)>),
     Done(Box<Result<Result<RunSummary, RunError>, String>>),
 }
 
@@ -173,6 +176,7 @@ async fn follow(
     from_engine: &mut mpsc::Receiver<FromEngine>,
 ) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
+    let mut influence = Vec::new();
     while let Some(message) = from_engine.recv().await {
         if run.lost.load(Ordering::SeqCst) {
             return Ok(lost(run));
@@ -195,10 +199,15 @@ async fn follow(
                 let _ = run.events.send(Event::Check(Arc::new(convert::precision_check_to_pb(&check))));
                 continue;
             }
+            FromEngine::Influence(found) => {
+                influence = found;
+                continue;
+            }
             FromEngine::Done(done) => *done,
         };
         match done {
-            Ok(Ok(summary)) => {
+            Ok(Ok(mut summary)) => {
+                attach(&mut summary, std::mem::take(&mut influence));
                 run.shared.throughput.record(record::sample_steps(row), summary.wall_seconds);
                 return succeed(run, fence, &summary).await;
             }
@@ -217,6 +226,17 @@ async fn follow(
         }
     }
     fail(run, fence, tonic::Status::internal("the engine thread ended without a result")).await
+}
+
+/// Keeps each series' samples' influence in its summary: a client that
+/// ran designs through `CreateEvaluation` gives their difference its
+/// interval from them, as an in-process evaluation does.
+fn attach(summary: &mut RunSummary, influence: Vec<(rmuq::Series, rmuq::precision::Influence)>) {
+    for (series, found) in influence {
+        if let Some(s) = summary.series.iter_mut().find(|s| s.series == series) {
+            s.influence = Some(found);
+        }
+    }
 }
 
 type Body = Box<dyn FnOnce() + Send + 'static>;
@@ -254,13 +274,15 @@ fn start_engine(
                         send(FromEngine::Window(w, now()))
                     });
                 }
-                // A run until precise stores its final windows only; its pilot and checks are shown live.
-                let wants = Wants { pilot: true, influence: false };
+                // A run until precise stores its final windows only; its
+                // pilot and checks are shown live, its influence kept in its summary.
+                let wants = Wants { pilot: true, influence: true };
                 rmuq::engine::run_precise(&plan, &pool, &cancel, &RunOptions::default(), wants, &mut |update| {
                     match update {
                         Update::Pilot(w) => send(FromEngine::Pilot(w)),
                         Update::Check(check) => send(FromEngine::Check(check)),
-                        Update::Intervals(_) | Update::Influence(_) => {}
+                        Update::Influence(influence) => send(FromEngine::Influence(influence)),
+                        Update::Intervals(_) => {}
                         Update::Final(w) => send(FromEngine::Window(w, now())),
                     }
                 })

@@ -25,13 +25,21 @@
 //!
 //! A random-matrix part needs the dispersions of every step, which the
 //! nominal part computes once: it is claimed once the nominal part is done.
+//!
+//! A study run until precise learns its sample count as it runs, so it is
+//! split stage by stage ([`rmuq::engine::precise_parts`]): the pilot's
+//! parts first, then, after each check, the next stage's shards of the
+//! series still short of their target. A part's index in that list
+//! depends on the study alone, so any server that claims it knows what it
+//! runs, and a holder taken over finds the stages already split and
+//! reaches the same decisions.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use prost::Message;
-use rmuq::engine::{self, Part, PartWindow};
+use rmuq::engine::{self, Part, PartWindow, Stages, Update};
 use rmuq::stats::{Series, SigmaStep};
 use rmuq::summary::Tally;
 use rmuq::{Plan, RunError, RunOptions};
@@ -55,18 +63,25 @@ const POLL: Duration = Duration::from_millis(100);
 
 /// Whether a study claimed from the store runs split over the servers.
 pub fn splits(shared: &Shared, plan: &Plan) -> bool {
-    // A study run until precise learns its sample count as it runs: it runs on the server that holds it.
-    shared.cluster.is_some()
-        && shared.store.shards().is_some()
-        && plan.samples > plan.shard_samples
-        && plan.precision.is_none()
+    // A study run until precise is split stage by stage when its budget is.
+    let samples = plan.precision.as_ref().map_or(plan.samples, |p| p.max_samples);
+    shared.cluster.is_some() && shared.store.shards().is_some() && samples > plan.shard_samples
 }
 
-/// The parts of `plan`, and which of them wait for the nominal part's dispersions.
-fn split_of(plan: &Plan) -> (Vec<Part>, Vec<bool>) {
-    let parts = engine::parts(plan, plan.shard_samples);
-    let needs = parts.iter().map(|p| matches!(p, Part::Samples { series: Series::RandomMatrix, .. })).collect();
-    (parts, needs)
+/// The parts of `plan`, each with its stage (0 for a study of a fixed
+/// sample count): the list a part's index points into.
+fn split_of(plan: &Plan) -> Vec<(usize, Part)> {
+    match plan.precision {
+        Some(_) => engine::precise_parts(plan, plan.shard_samples),
+        None => engine::parts(plan, plan.shard_samples).into_iter().map(|p| (0, p)).collect(),
+    }
+}
+
+/// Parts `indices` of `parts` as the store records them: each with whether
+/// it waits for the nominal part's dispersions.
+fn rows(parts: &[(usize, Part)], indices: &[u32]) -> Vec<(u32, bool)> {
+    let needs = |p: &Part| matches!(p, Part::Samples { series: Series::RandomMatrix, .. });
+    indices.iter().map(|&i| (i, needs(&parts[i as usize].1))).collect()
 }
 
 /// Splits study `id` and merges its parts' windows in order, sending them
@@ -83,7 +98,10 @@ pub(crate) fn merge(
     let span = tracing::Span::current();
     tokio::spawn(
         async move {
-            let done = merge_windows(&shared, id, &plan, &cancel, &tx).await;
+            let done = match plan.precision {
+                Some(_) => merge_precise(&shared, id, plan, &cancel, &tx).await,
+                None => merge_windows(&shared, id, &plan, &cancel, &tx).await,
+            };
             let _ = tx.send(FromEngine::Done(Box::new(done))).await;
         }
         .instrument(span),
@@ -102,54 +120,159 @@ async fn merge_windows(
 ) -> EngineResult {
     let shards = shared.store.shards().expect("a split study is on a store with shards");
     let started = Instant::now();
-    let (parts, needs) = split_of(plan);
-    if retry(cancel, || shards.split(id, &needs)).await.is_none() {
+    let parts = split_of(plan);
+    let all: Vec<u32> = (0..parts.len() as u32).collect();
+    let split = rows(&parts, &all);
+    if retry(cancel, || shards.split(id, &split)).await.is_none() {
         return Ok(Err(RunError::Cancelled(0)));
     }
     info!(parts = parts.len(), shard_samples = plan.shard_samples, "split over the servers");
-    let total = plan.total_steps();
-    let windows = total.div_ceil(plan.window_steps as u64) as u32;
     let mut tally = Tally::new(plan);
-    for index in 0..windows {
-        let first_step = u64::from(index) * plan.window_steps as u64;
-        let count = parts.len() as u32;
-        loop {
-            match retry(cancel, || shards.part_windows_stored(id, index)).await {
-                Some(n) if n >= count => break,
-                Some(_) => tokio::time::sleep(POLL).await,
-                None => return Ok(Err(RunError::Cancelled(first_step))),
-            }
-        }
-        let Some(rows) = retry(cancel, || shards.part_windows(id, index)).await else {
-            return Ok(Err(RunError::Cancelled(first_step)));
+    for index in 0..window_count(plan) {
+        let Some(windows) = part_windows(shards, id, index, &parts, &all, cancel).await? else {
+            return Ok(Err(RunError::Cancelled(first_step(plan, index))));
         };
-        let (plan, parts) = (plan.clone(), parts.clone());
-        let window = tokio::task::spawn_blocking(move || merged(&plan, &parts, rows))
+        let whole = plan.clone();
+        let window = tokio::task::spawn_blocking(move || engine::merge(&whole, &windows))
             .await
-            .map_err(|e| format!("the merge of window {index} stopped: {e}"))??;
+            .map_err(|e| format!("the merge of window {index} stopped: {e}"))?
+            .map_err(|e| format!("the parts do not merge: {e}"))?;
         tally.add(&window);
         if tx.send(FromEngine::Window(window, now())).await.is_err() {
-            return Ok(Err(RunError::Cancelled(first_step)));
+            return Ok(Err(RunError::Cancelled(first_step(plan, index))));
         }
     }
     Ok(Ok(tally.finish(started.elapsed().as_secs_f64())))
 }
 
-/// One window of the study from its parts' stored windows, in part order.
-fn merged(plan: &Plan, parts: &[Part], rows: Vec<(u32, Vec<u8>)>) -> Result<rmuq::Window, String> {
-    if rows.len() != parts.len() || rows.iter().enumerate().any(|(i, (part, _))| *part as usize != i) {
-        let held: Vec<u32> = rows.iter().map(|(part, _)| *part).collect();
-        return Err(format!("the stored parts are {held:?}, not the study's {} parts", parts.len()));
+/// A study run until precise, stage by stage ([`rmuq::engine::Stages`]):
+/// each stage's parts join the split once the check before it has found
+/// which series go on; the merge reads every window of the stage's parts
+/// (the pilot's shown as a preview as it comes), checks, and once every
+/// series has stopped sends the final windows. The decisions read the same
+/// samples in the same order as a run in one process, so they, the sample
+/// counts and the bytes are the same.
+async fn merge_precise(
+    shared: &Shared,
+    id: StudyId,
+    plan: Plan,
+    cancel: &AtomicBool,
+    tx: &mpsc::Sender<FromEngine>,
+) -> EngineResult {
+    let shards = shared.store.shards().expect("a split study is on a store with shards");
+    let started = Instant::now();
+    let parts = split_of(&plan);
+    let mut stages = Stages::new(&plan);
+    while let Some(stage) = stages.open() {
+        let chosen = stage.part_indices(&parts);
+        let split = rows(&parts, &chosen);
+        if retry(cancel, || shards.split(id, &split)).await.is_none() {
+            return Ok(Err(RunError::Cancelled(0)));
+        }
+        info!(stage = stage.index, samples = ?stage.samples, parts = chosen.len(), "a stage split over the servers");
+        for index in 0..window_count(&plan) {
+            let Some(windows) = part_windows(shards, id, index, &parts, &chosen, cancel).await? else {
+                return Ok(Err(RunError::Cancelled(first_step(&plan, index))));
+            };
+            let pilot = stage.index == 0;
+            let (back, preview) = blocking(stages, move |s| {
+                if pilot { s.pilot_parts(&windows).map(Some) } else { s.stage_parts(&windows).map(|()| None) }
+            })
+            .await?;
+            stages = back;
+            let preview = preview.map_err(|e| format!("the parts do not merge: {e}"))?;
+            if let Some(window) = preview
+                && tx.send(FromEngine::Pilot(window)).await.is_err()
+            {
+                return Ok(Err(RunError::Cancelled(first_step(&plan, index))));
+            }
+        }
+        let pool = shared.pool.clone();
+        let (back, found) = blocking(stages, move |s| s.check(&pool)).await?;
+        stages = back;
+        if tx.send(FromEngine::Check(found)).await.is_err() {
+            return Ok(Err(RunError::Cancelled(0)));
+        }
     }
-    let windows = rows
-        .into_iter()
+    let (pool, tx) = (shared.pool.clone(), tx.clone());
+    let tally = tokio::task::spawn_blocking(move || {
+        stages.finish(&pool, true, &mut |update| match update {
+            Update::Final(window) => {
+                let _ = tx.blocking_send(FromEngine::Window(window, now()));
+            }
+            Update::Influence(influence) => {
+                let _ = tx.blocking_send(FromEngine::Influence(influence));
+            }
+            _ => {}
+        })
+    })
+    .await
+    .map_err(|e| format!("the final windows stopped: {e}"))?;
+    Ok(Ok(tally.finish(started.elapsed().as_secs_f64())))
+}
+
+/// Runs `f` on `stages` on a blocking thread (its work is the pool's, never
+/// the runtime's), and hands `stages` back.
+async fn blocking<T: Send + 'static>(
+    mut stages: Stages,
+    f: impl FnOnce(&mut Stages) -> T + Send + 'static,
+) -> Result<(Stages, T), String> {
+    tokio::task::spawn_blocking(move || {
+        let out = f(&mut stages);
+        (stages, out)
+    })
+    .await
+    .map_err(|e| format!("the merge stopped: {e}"))
+}
+
+/// The number of windows of `plan`.
+fn window_count(plan: &Plan) -> u32 {
+    plan.total_steps().div_ceil(plan.window_steps as u64) as u32
+}
+
+fn first_step(plan: &Plan, index: u32) -> u64 {
+    u64::from(index) * plan.window_steps as u64
+}
+
+/// Window `index` of parts `indices` of study `id`, decoded, in part
+/// order, once every one of them has stored it; `None` once `cancel` is set.
+async fn part_windows(
+    shards: &dyn crate::store::shards::Shards,
+    id: StudyId,
+    index: u32,
+    parts: &[(usize, Part)],
+    indices: &[u32],
+    cancel: &AtomicBool,
+) -> Result<Option<Vec<PartWindow>>, String> {
+    loop {
+        match retry(cancel, || shards.part_windows_stored(id, index, indices)).await {
+            Some(n) if n as usize >= indices.len() => break,
+            Some(_) => tokio::time::sleep(POLL).await,
+            None => return Ok(None),
+        }
+    }
+    let Some(rows) = retry(cancel, || shards.part_windows(id, index, indices)).await else { return Ok(None) };
+    let parts: Vec<Part> = indices.iter().map(|&i| parts[i as usize].1.clone()).collect();
+    let indices = indices.to_vec();
+    tokio::task::spawn_blocking(move || decoded(&parts, &indices, rows))
+        .await
+        .map_err(|e| format!("the decoding of window {index} stopped: {e}"))?
+        .map(Some)
+}
+
+/// The stored windows `rows` of parts `indices` (which are `parts`), in part order.
+fn decoded(parts: &[Part], indices: &[u32], rows: Vec<(u32, Vec<u8>)>) -> Result<Vec<PartWindow>, String> {
+    if rows.iter().map(|(part, _)| *part).ne(indices.iter().copied()) {
+        let held: Vec<u32> = rows.iter().map(|(part, _)| *part).collect();
+        return Err(format!("the stored parts are {held:?}, not the study's {indices:?}"));
+    }
+    rows.into_iter()
         .zip(parts)
         .map(|((i, body), part)| {
             let pb = v1::PartWindow::decode(body.as_slice()).map_err(|e| format!("part {i} does not decode: {e}"))?;
             part_window_from_pb(pb, part.clone()).map_err(|e| format!("part {i}: {e}"))
         })
-        .collect::<Result<Vec<PartWindow>, String>>()?;
-    engine::merge(plan, &windows).map_err(|e| format!("the parts do not merge: {e}"))
+        .collect()
 }
 
 /// Calls `call` until it answers, waiting [`POLL`] after each store
@@ -367,9 +490,11 @@ fn prepare(shared: &Shared, claim: &PartClaim) -> Result<(Plan, Part, Vec<SigmaS
     let spec =
         v1::Study::decode(claim.spec.as_slice()).map_err(|e| format!("the stored study does not decode: {e}"))?;
     let plan = rmuq::validate(&rmuq::Study::from(spec), &shared.limits.study()).map_err(|e| e.to_string())?;
-    let (parts, _) = split_of(&plan);
-    let part =
-        parts.get(claim.part as usize).cloned().ok_or_else(|| format!("the study has no part {}", claim.part))?;
+    let part = split_of(&plan)
+        .into_iter()
+        .nth(claim.part as usize)
+        .map(|(_, part)| part)
+        .ok_or_else(|| format!("the study has no part {}", claim.part))?;
     let sigmas = match &claim.sigmas {
         Some(body) => v1::PartSigmas::decode(body.as_slice())
             .map_err(|e| format!("the nominal part's dispersions do not decode: {e}"))?

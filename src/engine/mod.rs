@@ -47,8 +47,10 @@ use reduce::{Column, series_step};
 use step::{Germs, Law, Plants, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
-pub use part::{MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, run_part};
-pub use precision::{Update, Wants, run_precise};
+pub use part::{
+    MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, precise_parts, run_part,
+};
+pub use precision::{Stage, Stages, Update, Wants, run_precise};
 pub use stability::explicit_step_refusal;
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool

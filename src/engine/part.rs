@@ -55,6 +55,32 @@ pub fn parts(plan: &Plan, shard_samples: usize) -> Vec<Part> {
     parts
 }
 
+/// The parts of `plan`, which has a precision target, each with its stage
+/// (0 for the pilot, then one per later check point of the grid,
+/// [`crate::precision::Precision::grid`]): the nominal part, then for each
+/// stage every uncertain series' samples of that stage in shards of at
+/// most `shard_samples`. A run creates a stage's parts only for the series
+/// still short of their target ([`super::Stage::part_indices`]), so not
+/// every part runs; the list, and so a part's index, depends on the study
+/// alone.
+pub fn precise_parts(plan: &Plan, shard_samples: usize) -> Vec<(usize, Part)> {
+    assert!(shard_samples > 0, "validation keeps shard_samples positive");
+    let precision = plan.precision.as_ref().expect("a run until precise has a precision target");
+    let mut parts = vec![(0, Part::Nominal)];
+    let mut start = 0;
+    for (stage, end) in precision.grid(plan.samples).into_iter().enumerate() {
+        for series in plan.model.uncertain_series() {
+            parts.extend(
+                (start..end)
+                    .step_by(shard_samples)
+                    .map(|a| (stage, Part::Samples { series, samples: a..(a + shard_samples).min(end) })),
+            );
+        }
+        start = end;
+    }
+    parts
+}
+
 /// What one series of a part recorded at one step, unreduced.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeriesRecord {

@@ -14,6 +14,12 @@
 //! whole run uses ([`super::reduce`]), so a series that stopped at `n`
 //! reports, bit for bit, what a study of `n` samples reports.
 //!
+//! Who computes the samples is the caller's business: [`Stages`] holds a
+//! run until precise, stage by stage, and is fed either by this process's
+//! engine ([`run_precise`]) or by the windows of the parts a study split
+//! over servers ran ([`super::precise_parts`]). Both give the same checks
+//! and the same bytes.
+//!
 //! The price is memory: a series' metrics are kept at every step until the
 //! run knows how many samples it takes (validation bounds it); the
 //! condition number, which is only summed and ranged, is folded in as it
@@ -26,6 +32,7 @@ use std::time::Instant;
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
+use super::part::{MergeError, Part, PartWindow};
 use super::reduce::{Column, series_step};
 use super::{Engine, Event, RunError, RunOptions, SeriesRun};
 use crate::mechanism::{Batched, Visit};
@@ -74,17 +81,34 @@ pub fn run_precise(
     sink: &mut dyn FnMut(Update),
 ) -> Result<RunSummary, RunError> {
     let started = Instant::now();
-    let tally = super::guarded(|| plan.mechanism.visit(Precise { plan, pool, cancel, options, wants, sink }))?;
+    let tally = super::guarded(|| plan.mechanism.visit(InProcess { plan, pool, cancel, options, wants, sink }))?;
     Ok(tally.finish(started.elapsed().as_secs_f64()))
 }
 
-struct Precise<'a> {
+struct InProcess<'a> {
     plan: &'a Plan,
     pool: &'a ThreadPool,
     cancel: &'a AtomicBool,
     options: &'a RunOptions,
     wants: Wants,
     sink: &'a mut dyn FnMut(Update),
+}
+
+impl Visit for InProcess<'_> {
+    type Output = Result<Tally, RunError>;
+
+    fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Result<Tally, RunError> {
+        let engine = Engine::new(self.plan, mechanism, self.options);
+        let mut stages = Stages::new(self.plan);
+        let pilot = stages.open().expect("a run until precise starts with its pilot");
+        engine.pilot(self.pool, self.cancel, self.options, self.wants.pilot, &mut stages, pilot.samples, self.sink)?;
+        loop {
+            (self.sink)(Update::Check(stages.check(self.pool)));
+            let Some(stage) = stages.open() else { break };
+            engine.stage(self.pool, self.cancel, self.options, &mut stages, stage.samples)?;
+        }
+        Ok(stages.finish(self.pool, self.wants.influence, self.sink))
+    }
 }
 
 /// One uncertain series' kept values and where it stands.
@@ -99,6 +123,9 @@ struct Held {
     going: bool,
     /// Every interval its last check found.
     intervals: Vec<Assessed>,
+    /// Steps of the open stage recorded so far (a merge of parts fills a
+    /// stage window by window).
+    filled: usize,
 }
 
 /// One step of a held series.
@@ -112,24 +139,66 @@ struct HeldStep {
     cond: RunningExtent,
 }
 
-/// The steps a final window starts from: the step, its time, the nominal
-/// series and the dispersions, all from the pilot.
-struct Frame {
+/// One stage of a run until precise: the samples it adds to each series
+/// still short of its target.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Stage {
+    /// 0 for the pilot, then one per later check point.
+    pub index: usize,
+    pub samples: Range<usize>,
+    /// The series that run it, in the study's order.
+    pub series: Vec<Series>,
+}
+
+impl Stage {
+    /// The indices in `parts` (as [`super::precise_parts`] lists them) of
+    /// the parts that run this stage: the nominal part with the pilot, and
+    /// the stage's shards of each series that runs it.
+    pub fn part_indices(&self, parts: &[(usize, Part)]) -> Vec<u32> {
+        let runs = |part: &Part| match part {
+            Part::Nominal => self.index == 0,
+            Part::Samples { series, .. } => self.series.contains(series),
+        };
+        parts
+            .iter()
+            .enumerate()
+            .filter(|(_, (stage, part))| (*stage == self.index || *part == Part::Nominal) && runs(part))
+            .map(|(i, _)| i as u32)
+            .collect()
+    }
+}
+
+/// A run until precise, stage by stage, whoever computes its samples: the
+/// values every uncertain series has run so far (at every step, in sample
+/// order), its checks, and its final windows. A stage is opened
+/// ([`Stages::open`]), its samples recorded, then checked
+/// ([`Stages::check`]), until no series takes more; [`Stages::finish`]
+/// gives the final windows.
+pub struct Stages {
+    plan: Plan,
+    precision: Precision,
+    grid: Vec<usize>,
+    level: f64,
+    held: Vec<Held>,
+    /// Checks made so far; the stage open is the one of check `checks`.
+    checks: usize,
+    /// The steps a final window starts from (the step, its time, the
+    /// nominal series and the dispersions), from the pilot.
     steps: Vec<StepStats>,
+    /// The dispersions of every step, from the pilot's nominal sample.
     sigmas: Vec<SigmaStep>,
     traces: Vec<TracePoint>,
 }
 
-impl Visit for Precise<'_> {
-    type Output = Result<Tally, RunError>;
-
-    fn visit<M: Batched<N>, const N: usize>(self, mechanism: &M) -> Result<Tally, RunError> {
-        let plan = self.plan;
-        let precision = plan.precision.as_ref().expect("a run until precise has a precision target");
-        let engine = Engine::new(plan, mechanism, self.options);
+impl Stages {
+    /// A run of `plan`, which has a precision target, before its pilot.
+    pub fn new(plan: &Plan) -> Stages {
+        let precision = plan.precision.clone().expect("a run until precise has a precision target");
+        let grid = precision.grid(plan.samples);
+        let level = precision.level(grid.len());
         let total = plan.total_steps() as usize;
         let metrics = plan.metrics.len();
-        let mut held: Vec<Held> = plan
+        let held = plan
             .model
             .uncertain_series()
             .map(|series| Held {
@@ -141,38 +210,144 @@ impl Visit for Precise<'_> {
                 found: None,
                 going: true,
                 intervals: Vec::new(),
+                filled: 0,
             })
             .collect();
-        let frame = engine.pilot(self.pool, self.cancel, self.options, self.wants.pilot, &mut held, self.sink)?;
-        let mut traces = frame.traces;
-        let grid = precision.grid(plan.samples);
-        let level = precision.level(grid.len());
-        for (i, &n) in grid.iter().enumerate() {
-            for h in held.iter_mut().filter(|h| h.going) {
-                let (found, checked) = check(plan, precision, h, level, i, grid.len());
-                h.going = !found.reached && !found.budget_stopped;
-                h.found = Some(found);
-                h.intervals = checked.assessed;
-            }
-            let found = held.iter().map(|h| (h.series, h.found.clone().expect("every series is checked"))).collect();
-            (self.sink)(Update::Check(found));
-            let Some(&next) = grid.get(i + 1).filter(|_| held.iter().any(|h| h.going)) else { break };
-            engine.stage(self.pool, self.cancel, self.options, &mut held, n..next, &frame.sigmas, &mut traces)?;
+        Stages {
+            plan: plan.clone(),
+            precision,
+            grid,
+            level,
+            held,
+            checks: 0,
+            steps: Vec::new(),
+            sigmas: Vec::new(),
+            traces: Vec::new(),
         }
-        (self.sink)(Update::Intervals(held.iter_mut().map(|h| (h.series, std::mem::take(&mut h.intervals))).collect()));
-        if self.wants.influence {
-            (self.sink)(Update::Influence(influences(plan, &held)));
+    }
+
+    /// Opens the next stage: the pilot first, then, after each check, the
+    /// samples up to the next check point of the series still going;
+    /// `None` once every series has stopped (or the budget is spent).
+    pub fn open(&mut self) -> Option<Stage> {
+        let index = self.checks;
+        let end = *self.grid.get(index)?;
+        let start = if index == 0 { 0 } else { self.grid[index - 1] };
+        let mut series = Vec::new();
+        for h in self.held.iter_mut().filter(|h| h.going) {
+            debug_assert_eq!(h.samples, start, "a stage continues where the series stands");
+            h.samples = end;
+            h.filled = 0;
+            reserve(h, end - start);
+            series.push(h.series);
+        }
+        (!series.is_empty()).then_some(Stage { index, samples: start..end, series })
+    }
+
+    /// Checks every series still going over the samples it holds, and stops
+    /// those that reached the target (or the budget); what each series'
+    /// last check found.
+    pub fn check(&mut self, pool: &ThreadPool) -> Vec<(Series, SeriesPrecision)> {
+        let (i, checks) = (self.checks, self.grid.len());
+        for h in self.held.iter_mut().filter(|h| h.going) {
+            let (found, checked) = pool.install(|| check(&self.plan, &self.precision, h, self.level, i, checks));
+            h.going = !found.reached && !found.budget_stopped && i + 1 < checks;
+            h.found = Some(found);
+            h.intervals = checked.assessed;
+        }
+        self.checks += 1;
+        self.found()
+    }
+
+    fn found(&self) -> Vec<(Series, SeriesPrecision)> {
+        self.held.iter().map(|h| (h.series, h.found.clone().expect("every series is checked"))).collect()
+    }
+
+    /// Records one window of the pilot's parts (the nominal part first,
+    /// then each series' shards in sample order, as [`super::merge`] takes
+    /// them); the pilot's window over its samples, a preview of the study.
+    pub fn pilot_parts(&mut self, windows: &[PartWindow]) -> Result<Window, MergeError> {
+        let preview = super::merge(&self.plan, windows)?;
+        let nominal = &windows[0];
+        self.sigmas.extend(nominal.steps.iter().filter_map(|s| s.sigma));
+        self.steps.extend(preview.steps.iter().map(|s| StepStats { series: s.series[..1].to_vec(), ..s.clone() }));
+        self.traces.extend(windows.iter().flat_map(|w| w.traces.iter().cloned()));
+        self.record_parts(&windows[1..])?;
+        Ok(preview)
+    }
+
+    /// Records one window of a later stage's parts: each series' shards of
+    /// the stage in sample order, the steps of the stage's next window.
+    pub fn stage_parts(&mut self, windows: &[PartWindow]) -> Result<(), MergeError> {
+        self.traces.extend(windows.iter().flat_map(|w| w.traces.iter().cloned()));
+        self.record_parts(windows)
+    }
+
+    fn record_parts(&mut self, windows: &[PartWindow]) -> Result<(), MergeError> {
+        let index = self.checks;
+        let stage = if index == 0 { 0 } else { self.grid[index - 1] }..self.grid[index];
+        let values = self.plan.metrics.len() + 1;
+        let going = |series: Series| self.held.iter().any(|h| h.going && h.series == series);
+        if let Some(stray) = windows.iter().find(|w| shard(&w.part).is_none_or(|(series, _)| !going(series))) {
+            return Err(MergeError::Stray { part: stray.part.clone() });
+        }
+        for h in self.held.iter_mut().filter(|h| h.going) {
+            let mine: Vec<&PartWindow> =
+                windows.iter().filter(|w| shard(&w.part).is_some_and(|(s, _)| s == h.series)).collect();
+            let held: Vec<Range<usize>> = mine.iter().filter_map(|w| shard(&w.part)).map(|(_, r)| r).collect();
+            let tiles = held.first().is_some_and(|r| r.start == stage.start)
+                && held.windows(2).all(|p| p[0].end == p[1].start)
+                && held.last().is_some_and(|r| r.end == stage.end);
+            if !tiles {
+                return Err(MergeError::Samples { series: h.series.name(), held, samples: stage.end });
+            }
+            let end = (h.filled + mine[0].steps.len()).min(h.steps.len());
+            let expected: Vec<u64> = (h.filled as u64..end as u64).collect();
+            for w in &mine {
+                let found: Vec<u64> = w.steps.iter().map(|s| s.step).collect();
+                if found != expected {
+                    return Err(MergeError::Steps { part: w.part.clone(), found, expected });
+                }
+                if let Some(r) = w.steps.iter().flat_map(|s| &s.records).find(|r| r.columns.len() != values) {
+                    return Err(MergeError::Values { part: w.part.clone(), found: r.columns.len(), expected: values });
+                }
+            }
+            for (s, step) in h.steps[h.filled..end].iter_mut().enumerate() {
+                for record in mine.iter().flat_map(|w| &w.steps[s].records).filter(|r| r.series == h.series) {
+                    step.running += record.running;
+                    step.redraws += record.redraws;
+                    for (kept, column) in step.metrics.iter_mut().zip(&record.columns) {
+                        kept.extend_from_slice(column);
+                    }
+                    step.cond.add(&record.columns[values - 1]);
+                }
+            }
+            h.filled = end;
+        }
+        Ok(())
+    }
+
+    /// The last updates of the run, once every series has stopped: each
+    /// series' intervals, its samples' influence (with `influence`), and
+    /// the final windows; the tally of the whole run.
+    pub fn finish(mut self, pool: &ThreadPool, influence: bool, sink: &mut dyn FnMut(Update)) -> Tally {
+        let plan = &self.plan;
+        sink(Update::Intervals(self.held.iter_mut().map(|h| (h.series, std::mem::take(&mut h.intervals))).collect()));
+        if influence {
+            sink(Update::Influence(influences(plan, &self.held)));
         }
         let mut tally = Tally::new(plan);
-        tally.precise(held.iter().map(|h| (h.series, h.found.clone().expect("every series is checked"))).collect());
+        tally.precise(self.found());
+        let total = plan.total_steps() as usize;
+        let mut traces = std::mem::take(&mut self.traces);
         traces.sort_by_key(|t| (t.step, t.series, t.sample));
-        let mut steps = frame.steps.into_iter();
+        let mut steps = std::mem::take(&mut self.steps).into_iter();
         let mut traces = traces.into_iter().peekable();
         let mut start = 0;
         while start < total {
             let end = (start + plan.window_steps).min(total);
             let window_steps: Vec<StepStats> = steps.by_ref().take(end - start).collect();
-            let reduced = final_steps(self.pool, &mut held, start..end);
+            let reduced = final_steps(pool, &mut self.held, start..end);
             let steps = window_steps
                 .into_iter()
                 .zip(reduced)
@@ -187,10 +362,10 @@ impl Visit for Precise<'_> {
             }
             let window = Window { total_steps: total as u64, steps, traces: window_traces };
             tally.add(&window);
-            (self.sink)(Update::Final(window));
+            sink(Update::Final(window));
             start = end;
         }
-        Ok(tally)
+        tally
     }
 }
 
@@ -281,43 +456,40 @@ fn final_steps(pool: &ThreadPool, held: &mut [Held], steps: Range<usize>) -> Vec
 }
 
 impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
-    /// The pilot: the nominal sample and samples `[0, samples)` of every
-    /// uncertain series, run like a whole study; their values are kept in
-    /// `held`, and with `previews` each window goes to `sink`.
+    /// The pilot: the nominal sample and samples `pilot` of every uncertain
+    /// series, run like a whole study; their values are kept in `stages`,
+    /// and with `previews` each window goes to `sink`.
+    #[allow(clippy::too_many_arguments)]
     fn pilot(
         &self,
         pool: &ThreadPool,
         cancel: &AtomicBool,
         options: &RunOptions,
         previews: bool,
-        held: &mut [Held],
+        stages: &mut Stages,
+        pilot: Range<usize>,
         sink: &mut dyn FnMut(Update),
-    ) -> Result<Frame, RunError> {
+    ) -> Result<(), RunError> {
         let mut runs = vec![self.series_run(Series::Nominal, 0..1)];
-        for h in held.iter_mut() {
-            runs.push(self.series_run(h.series, 0..self.plan.samples));
-            h.samples = self.plan.samples;
-            reserve(h, self.plan.samples);
-        }
+        runs.extend(stages.held.iter().map(|h| self.series_run(h.series, pilot.clone())));
         let total = self.plan.total_steps();
         let untraced = RunOptions { trace: 0, ..options.clone() };
-        let mut frame = Frame { steps: Vec::new(), sigmas: Vec::new(), traces: Vec::new() };
         let empty = || Window { total_steps: total, steps: Vec::new(), traces: Vec::new() };
         let mut window = empty();
         self.windows(pool, cancel, &mut runs, None, &mut |event| match event {
             Event::Chunk { runs, steps, sigmas } => {
-                frame.sigmas.extend(sigmas.iter().flatten().copied());
+                stages.sigmas.extend(sigmas.iter().flatten().copied());
                 // The nominal series alone, unless the pilot's windows are wanted.
                 let reduced = if previews { runs } else { &runs[..1] };
                 let from = window.steps.len();
                 self.reduce_chunk(pool, reduced, steps.clone(), sigmas, &untraced, &mut window);
-                frame.steps.extend(
+                stages.steps.extend(
                     window.steps[from..].iter().map(|s| StepStats { series: s.series[..1].to_vec(), ..s.clone() }),
                 );
                 for (s, k) in steps.clone().enumerate() {
-                    self.trace(runs, s, k, options, &mut frame.traces);
+                    self.trace(runs, s, k, options, &mut stages.traces);
                 }
-                record(pool, &runs[1..], held, steps);
+                record(pool, &runs[1..], &mut stages.held, steps);
             }
             Event::WindowEnd => {
                 let done = std::mem::replace(&mut window, empty());
@@ -325,30 +497,22 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                     sink(Update::Pilot(done));
                 }
             }
-        })?;
-        Ok(frame)
+        })
     }
 
-    /// Samples `samples` of every held series still going, kept in `held`.
-    #[allow(clippy::too_many_arguments)]
+    /// Samples `samples` of every held series still going, kept in `stages`.
     fn stage(
         &self,
         pool: &ThreadPool,
         cancel: &AtomicBool,
         options: &RunOptions,
-        held: &mut [Held],
+        stages: &mut Stages,
         samples: Range<usize>,
-        sigmas: &[SigmaStep],
-        traces: &mut Vec<TracePoint>,
     ) -> Result<(), RunError> {
-        let mut runs = Vec::new();
-        for h in held.iter_mut().filter(|h| h.going) {
-            debug_assert_eq!(h.samples, samples.start, "a stage continues where the series stands");
-            runs.push(self.series_run(h.series, samples.clone()));
-            h.samples = samples.end;
-            reserve(h, samples.len());
-        }
-        let given = self.plan.model.runs_random_matrix().then_some(sigmas);
+        let mut runs: Vec<_> =
+            stages.held.iter().filter(|h| h.going).map(|h| self.series_run(h.series, samples.clone())).collect();
+        let given = self.plan.model.runs_random_matrix().then_some(stages.sigmas.as_slice());
+        let (held, traces) = (&mut stages.held, &mut stages.traces);
         self.windows(pool, cancel, &mut runs, given, &mut |event| {
             if let Event::Chunk { runs, steps, .. } = event {
                 for (s, k) in steps.clone().enumerate() {
@@ -357,6 +521,14 @@ impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
                 record(pool, runs, held, steps);
             }
         })
+    }
+}
+
+/// The series and samples of a shard; `None` for the nominal part.
+fn shard(part: &Part) -> Option<(Series, Range<usize>)> {
+    match part {
+        Part::Nominal => None,
+        Part::Samples { series, samples } => Some((*series, samples.clone())),
     }
 }
 

@@ -2,9 +2,12 @@
 //! bit, what a study of `n` samples reports; the decision is the same on
 //! any number of threads; the pilot's windows are those of a study of the
 //! pilot's samples; the budget stops a target out of reach and says so;
-//! and the final intervals hold the truth at least as often as promised.
+//! the run fed stage by stage with its parts' windows (as servers that
+//! split it run them) is the run in one process; and the final intervals
+//! hold the truth at least as often as promised.
 
-use rmuq::engine::{Update, Wants, run_precise};
+use rmuq::engine::{Part, PartWindow, Stages, Update, Wants, precise_parts, run_part, run_precise};
+use rmuq::precision::Influence;
 use rmuq::precision::SeriesPrecision;
 use rmuq::stats::{SeriesStep, StepStats};
 use rmuq::{Limits, Plan, RunOptions, RunSummary, Series, Simd, Study, Window};
@@ -106,6 +109,130 @@ fn a_series_that_stopped_at_n_reports_what_a_study_of_n_samples_reports() {
     }
     let precision = run.summary.series[1].precision.as_ref().expect("reported");
     assert!(precision.reached && !precision.budget_stopped, "{precision:?}");
+}
+
+/// What a run until precise reports, influence included.
+struct Reported {
+    run: Precise,
+    influence: Vec<(Series, Influence)>,
+}
+
+fn collect(updates: Vec<Update>, summary: RunSummary) -> Reported {
+    let mut run = Precise { pilot: Vec::new(), checks: Vec::new(), finals: Vec::new(), summary };
+    let mut influence = Vec::new();
+    for u in updates {
+        match u {
+            Update::Pilot(w) => run.pilot.push(w),
+            Update::Check(c) => run.checks.push(c),
+            Update::Final(w) => run.finals.push(w),
+            Update::Influence(i) => influence = i,
+            Update::Intervals(_) => {}
+        }
+    }
+    (run.summary.wall_seconds, run.summary.sample_steps_per_second) = (0.0, 0.0);
+    Reported { run, influence }
+}
+
+/// The run of `plan` in one process, influence included.
+fn in_process(plan: &Plan) -> Reported {
+    let mut updates = Vec::new();
+    let wants = Wants { pilot: true, influence: true };
+    let summary =
+        run_precise(plan, &rmuq::thread_pool(2), &Default::default(), &options(0), wants, &mut |u| updates.push(u))
+            .expect("runs");
+    collect(updates, summary)
+}
+
+/// The run of `plan` fed stage by stage with the windows of its parts
+/// (shards of `shard` samples), each part run on its own as a server of a
+/// shared database runs it: the nominal part first, whose dispersions the
+/// random-matrix parts are given.
+fn from_parts(plan: &Plan, shard: usize) -> Reported {
+    let pool = rmuq::thread_pool(2);
+    let parts = precise_parts(plan, shard);
+    let mut stages = Stages::new(plan);
+    let (mut updates, mut sigmas) = (Vec::new(), Vec::new());
+    while let Some(stage) = stages.open() {
+        let mut runs: Vec<Vec<PartWindow>> = Vec::new();
+        for i in stage.part_indices(&parts) {
+            let part = &parts[i as usize].1;
+            let mut windows = Vec::new();
+            run_part(plan, part, &sigmas, &pool, &Default::default(), &options(0), &mut |w| windows.push(w))
+                .expect("the part runs");
+            if *part == Part::Nominal {
+                sigmas = windows.iter().flat_map(|w| &w.steps).filter_map(|s| s.sigma).collect();
+            }
+            runs.push(windows);
+        }
+        for w in 0..runs[0].len() {
+            let windows: Vec<PartWindow> = runs.iter().map(|r| r[w].clone()).collect();
+            if stage.index == 0 {
+                updates.push(Update::Pilot(stages.pilot_parts(&windows).expect("the pilot's parts merge")));
+            } else {
+                stages.stage_parts(&windows).expect("the stage's parts merge");
+            }
+        }
+        updates.push(Update::Check(stages.check(&pool)));
+    }
+    let tally = stages.finish(&pool, true, &mut |u| updates.push(u));
+    collect(updates, tally.finish(0.0))
+}
+
+#[test]
+fn a_run_fed_stage_by_stage_with_its_parts_is_the_run_in_one_process() {
+    let plan = plan(&(prrr3(30, 0.1, COMPARE) + TARGET));
+    let whole = in_process(&plan);
+    let used: Vec<u64> = whole.run.summary.series[1..].iter().map(|s| s.samples).collect();
+    assert!(used.iter().all(|&n| n > 30), "both series took more than the pilot: {used:?}");
+    // Shards that divide neither the pilot nor the stages, and one shard per stage.
+    for shard in [7, 400] {
+        let split = from_parts(&plan, shard);
+        assert_eq!(split.run.pilot, whole.run.pilot, "shard {shard}: the pilot's windows");
+        assert_eq!(split.run.checks, whole.run.checks, "shard {shard}: every check");
+        assert_eq!(split.run.finals, whole.run.finals, "shard {shard}: the final windows");
+        assert_eq!(split.run.summary, whole.run.summary, "shard {shard}: the summary");
+        assert_eq!(split.influence, whole.influence, "shard {shard}: the samples' influence");
+    }
+    assert_eq!(whole.influence.len(), 2, "both series lost no sample");
+}
+
+#[test]
+fn a_stage_s_parts_out_of_order_or_of_a_stopped_series_are_refused() {
+    let plan = plan(&(prrr3(30, 0.1, COMPARE) + TARGET));
+    let pool = rmuq::thread_pool(1);
+    let parts = precise_parts(&plan, 10);
+    let mut stages = Stages::new(&plan);
+    let stage = stages.open().expect("the pilot");
+    let windows: Vec<PartWindow> = stage
+        .part_indices(&parts)
+        .into_iter()
+        .map(|i| {
+            let mut first = None;
+            let mut sigmas = Vec::new();
+            if let Part::Samples { series: Series::RandomMatrix, .. } = parts[i as usize].1 {
+                run_part(&plan, &Part::Nominal, &[], &pool, &Default::default(), &options(0), &mut |w| {
+                    sigmas.extend(w.steps.iter().filter_map(|s| s.sigma))
+                })
+                .unwrap();
+            }
+            run_part(&plan, &parts[i as usize].1, &sigmas, &pool, &Default::default(), &options(0), &mut |w| {
+                first.get_or_insert(w);
+            })
+            .unwrap();
+            first.unwrap()
+        })
+        .collect();
+    let mut swapped = windows.clone();
+    swapped.swap(1, 2);
+    let refused = stages.pilot_parts(&swapped).expect_err("shards out of sample order");
+    assert!(refused.to_string().contains("not 0..30 in order"), "{refused}");
+    stages.pilot_parts(&windows).expect("in order, they merge");
+    // A later stage's window must continue where the pilot's left off.
+    let again = stages.stage_parts(&windows[1..]).expect_err("the pilot's shards again, as a later stage's");
+    assert!(
+        matches!(again, rmuq::engine::MergeError::Samples { .. } | rmuq::engine::MergeError::Steps { .. }),
+        "{again}"
+    );
 }
 
 #[test]
@@ -421,4 +548,21 @@ fn designs_run_until_precise_stop_on_their_own_and_their_difference_has_an_inter
     let apart = a.difference(&loose, Series::Parametric, 1.0, 0.95).unwrap();
     eprintln!("difference {d:?}; out of step {apart:?}");
     assert!(d.half_width < apart.half_width / 3.0, "{d:?} against {apart:?}");
+}
+
+#[test]
+fn a_shard_size_that_splits_the_stages_past_max_shards_is_refused_naming_the_least_that_fits() {
+    // Stages of 30, 20, 30, 40, 60, 90 and 130 samples (checks at 30, 50,
+    // 80, 120, 180, 270, 400): in shards of 23, 2+1+2+2+3+4+6 = 20 per
+    // series; in shards of 22, 21.
+    let text = |shard: usize| format!("shard_samples = {shard}\n{}", prrr3(30, 0.1, COMPARE) + TARGET);
+    let limits = Limits { max_shards: 20, ..Limits::default() };
+    let study = |shard| Study::from_toml(&text(shard)).unwrap();
+    let refused = rmuq::validate(&study(22), &limits).expect_err("21 shards per series").to_string();
+    assert!(refused.contains("shard_samples"), "{refused}");
+    assert!(refused.contains("into 21 shards") && refused.contains("must be at least 23"), "{refused}");
+    rmuq::validate(&study(23), &limits).expect("20 shards per series fit");
+    let few = Limits { max_shards: 6, ..Limits::default() };
+    let refused = rmuq::validate(&study(400), &few).expect_err("7 stages").to_string();
+    assert!(refused.contains("even one shard per stage is 7 shards"), "{refused}");
 }

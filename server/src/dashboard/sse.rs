@@ -5,7 +5,10 @@
 //!
 //! Each window is folded into the page's buckets ([`super::columns`]) and
 //! sent as the buckets it touched, from the last one the page already has
-//! (which it replaces) on: the page appends, it never reloads. Every event
+//! (which it replaces) on: the page appends, it never reloads. Windows
+//! that come faster than [`BATCH`] apart are sent together: a person reads
+//! a few updates a second, and every event a page gets wakes the server
+//! and the browser, which on a shared machine takes time from the study. Every event
 //! carries the next step as its id, so a browser that reconnects on its
 //! own (EventSource does, with `Last-Event-ID`) resumes where it was,
 //! from the start of that step's bucket.
@@ -18,11 +21,13 @@
 use std::collections::HashMap;
 use std::time::Duration;
 
+use tokio::time::Instant;
+
 use http_body_util::{BodyExt, StreamBody};
 use hyper::body::{Bytes, Frame};
 use hyper::header::HeaderMap;
 use hyper::{Response, StatusCode};
-use rmuq_proto::v1::{State, watch_study_response::Event as Out};
+use rmuq_proto::v1::{self, State, watch_study_response::Event as Out};
 use serde::Serialize;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
@@ -38,6 +43,10 @@ use crate::watch;
 
 /// How often a quiet stream sends a comment.
 pub const PING: Duration = Duration::from_secs(15);
+
+/// Least time between two window events of one page; the windows between
+/// are folded into the next.
+pub const BATCH: Duration = Duration::from_millis(250);
 
 type Sink = mpsc::Sender<Result<Frame<Bytes>, reply::BodyError>>;
 
@@ -108,6 +117,10 @@ async fn send(sink: &Sink, bytes: Bytes) -> Result<(), Gone> {
 async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns: Columns) {
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;
+    // Buckets folded in but not sent yet wait until `due`.
+    let mut due: Option<Instant> = None;
+    let mut sent: Option<Instant> = None;
+    let mut through = 0;
     loop {
         let item = tokio::select! {
             item = items.recv() => item,
@@ -115,15 +128,38 @@ async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns
                 Ok(()) => continue,
                 Err(Gone) => return,
             },
+            () = wait_until(due) => {
+                due = None;
+                sent = Some(Instant::now());
+                match send_columns(&sink, &mut columns, &mut through).await {
+                    Ok(()) => continue,
+                    Err(Gone) => return,
+                }
+            }
             () = sink.closed() => return,
         };
         let ended = match item {
             None => true,
             Some(Ok(message)) => match message.event {
-                Some(out) => match relay(&sink, out, &mut columns).await {
-                    Ok(ended) => ended,
+                Some(Out::Window(window)) => match fold(&sink, window, &mut columns).await {
+                    Ok(true) => true,
+                    Ok(false) => {
+                        due = due.or_else(|| Some(sent.map_or_else(Instant::now, |at| at + BATCH)));
+                        false
+                    }
                     Err(Gone) => return,
                 },
+                Some(out) => {
+                    // Whatever else comes is sent after the buckets before it.
+                    due = None;
+                    if send_columns(&sink, &mut columns, &mut through).await.is_err() {
+                        return;
+                    }
+                    match relay(&sink, out).await {
+                        Ok(ended) => ended,
+                        Err(Gone) => return,
+                    }
+                }
                 None => false,
             },
             Some(Err(status)) => {
@@ -132,14 +168,49 @@ async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns
             }
         };
         if ended {
+            let _ = send_columns(&sink, &mut columns, &mut through).await;
             let _ = send(&sink, event("end", None, &serde_json::json!({}))).await;
             return;
         }
     }
 }
 
+/// Waits until `due`, or forever when nothing waits to be sent.
+async fn wait_until(due: Option<Instant>) {
+    match due {
+        Some(at) => tokio::time::sleep_until(at).await,
+        None => std::future::pending().await,
+    }
+}
+
+/// Folds a window into the page's buckets; true if it could not be read
+/// (the error is sent, and the stream ends).
+async fn fold(sink: &Sink, window: v1::Window, columns: &mut Columns) -> Result<bool, Gone> {
+    match stored::from_pb(window) {
+        Ok(window) => {
+            window.steps.iter().for_each(|s| columns.push(s));
+            Ok(false)
+        }
+        Err(status) => {
+            send(sink, event("error", None, &serde_json::json!({ "error": status.message() }))).await?;
+            Ok(true)
+        }
+    }
+}
+
+/// Sends the buckets folded in since the last window event, if steps came
+/// after `through` (the next step of the last one sent).
+async fn send_columns(sink: &Sink, columns: &mut Columns, through: &mut u64) -> Result<(), Gone> {
+    if !columns.is_empty() && columns.next_step > *through {
+        send(sink, event("window", Some(columns.next_step), columns)).await?;
+        *through = columns.next_step;
+        columns.keep_last();
+    }
+    Ok(())
+}
+
 /// Sends one watch event; true once it was the study's last.
-async fn relay(sink: &Sink, out: Out, columns: &mut Columns) -> Result<bool, Gone> {
+async fn relay(sink: &Sink, out: Out) -> Result<bool, Gone> {
     let state = |s: i32| state_name(State::try_from(s).unwrap_or(State::Unspecified));
     match out {
         Out::Snapshot(record) => {
@@ -153,20 +224,8 @@ async fn relay(sink: &Sink, out: Out, columns: &mut Columns) -> Result<bool, Gon
             let data = serde_json::json!({ "steps_done": p.steps_done, "total_steps": p.total_steps });
             send(sink, event("progress", None, &data)).await?;
         }
-        Out::Window(window) => {
-            let window = match stored::from_pb(window) {
-                Ok(window) => window,
-                Err(status) => {
-                    send(sink, event("error", None, &serde_json::json!({ "error": status.message() }))).await?;
-                    return Ok(true);
-                }
-            };
-            window.steps.iter().for_each(|s| columns.push(s));
-            if !columns.is_empty() {
-                send(sink, event("window", Some(columns.next_step), columns)).await?;
-                columns.keep_last();
-            }
-        }
+        // Folded into the buckets by the caller.
+        Out::Window(_) => {}
         Out::Summary(summary) => {
             let summary = rmuq::RunSummary::try_from(summary).ok();
             send(sink, event("summary", None, &summary)).await?;

@@ -448,17 +448,17 @@ impl Claims for PgStore {
 }
 
 impl Shards for PgStore {
-    fn split<'a>(&'a self, id: StudyId, needs_nominal: &'a [bool]) -> StoreFuture<'a, ()> {
+    fn split<'a>(&'a self, id: StudyId, parts: &'a [(u32, bool)]) -> StoreFuture<'a, ()> {
         Box::pin(async move {
-            let parts: Vec<i32> = (0..needs_nominal.len() as i32).collect();
+            let (indices, needs): (Vec<i32>, Vec<bool>) = parts.iter().map(|&(i, n)| (i as i32, n)).unzip();
             sqlx::query(
                 "INSERT INTO parts (study_id, part, needs_nominal) \
                  SELECT $1, part, needs FROM unnest($2::INTEGER[], $3::BOOLEAN[]) AS p (part, needs) \
                  ON CONFLICT DO NOTHING",
             )
             .bind(id)
-            .bind(&parts)
-            .bind(needs_nominal)
+            .bind(&indices)
+            .bind(&needs)
             .execute(&self.pool)
             .await?;
             Ok(())
@@ -585,25 +585,29 @@ impl Shards for PgStore {
         })
     }
 
-    fn part_windows_stored(&self, id: StudyId, index: u32) -> StoreFuture<'_, u32> {
+    fn part_windows_stored<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, u32> {
         Box::pin(async move {
-            let n: i64 =
-                sqlx::query_scalar("SELECT count(*) FROM part_windows WHERE study_id = $1 AND window_index = $2")
-                    .bind(id)
-                    .bind(index as i32)
-                    .fetch_one(&self.pool)
-                    .await?;
+            let n: i64 = sqlx::query_scalar(
+                "SELECT count(*) FROM part_windows WHERE study_id = $1 AND window_index = $2 AND part = ANY($3)",
+            )
+            .bind(id)
+            .bind(index as i32)
+            .bind(parts.iter().map(|&p| p as i32).collect::<Vec<i32>>())
+            .fetch_one(&self.pool)
+            .await?;
             Ok(n as u32)
         })
     }
 
-    fn part_windows(&self, id: StudyId, index: u32) -> StoreFuture<'_, Vec<(u32, Vec<u8>)>> {
+    fn part_windows<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, Vec<(u32, Vec<u8>)>> {
         Box::pin(async move {
             let rows = sqlx::query(
-                "SELECT part, body FROM part_windows WHERE study_id = $1 AND window_index = $2 ORDER BY part",
+                "SELECT part, body FROM part_windows WHERE study_id = $1 AND window_index = $2 AND part = ANY($3) \
+                 ORDER BY part",
             )
             .bind(id)
             .bind(index as i32)
+            .bind(parts.iter().map(|&p| p as i32).collect::<Vec<i32>>())
             .fetch_all(&self.pool)
             .await?;
             rows.iter().map(|r| Ok((r.try_get::<i32, _>("part")? as u32, r.try_get("body")?))).collect()

@@ -30,11 +30,11 @@ pub struct PartClaim {
 
 /// The parts of the studies that servers split between them.
 pub trait Shards: Send + Sync {
-    /// Records the `parts` parts of study `id` (part 0 first, the nominal
-    /// part); `needs_nominal[i]`: part `i` waits for part 0's dispersions.
-    /// A study split before (by a holder that has since gone) keeps its
-    /// parts as they are.
-    fn split<'a>(&'a self, id: StudyId, needs_nominal: &'a [bool]) -> StoreFuture<'a, ()>;
+    /// Records `parts` of study `id`, each an index in the study's split
+    /// (part 0 is the nominal part) and whether it waits for part 0's
+    /// dispersions. Parts recorded before (by a holder that has since gone,
+    /// or an earlier stage of a study run until precise) stay as they are.
+    fn split<'a>(&'a self, id: StudyId, parts: &'a [(u32, bool)]) -> StoreFuture<'a, ()>;
     /// Claims the next part to run, of an unfinished study (the highest
     /// priority, then the oldest, then the lowest index): one nobody holds,
     /// or whose holder's lease has run out; `None` when there is none.
@@ -50,8 +50,8 @@ pub trait Shards: Send + Sync {
     fn finish_part(&self, id: StudyId, part: u32, attempt: u32, sigmas: Option<Vec<u8>>) -> StoreFuture<'_, ()>;
     /// Gives a part back to be claimed at once (its server stops); fenced.
     fn release_part(&self, id: StudyId, part: u32, attempt: u32) -> StoreFuture<'_, ()>;
-    /// How many parts of study `id` have stored window `index`.
-    fn part_windows_stored(&self, id: StudyId, index: u32) -> StoreFuture<'_, u32>;
-    /// Window `index` of every part of study `id` that has stored it, in part order.
-    fn part_windows(&self, id: StudyId, index: u32) -> StoreFuture<'_, Vec<(u32, Vec<u8>)>>;
+    /// How many of `parts` of study `id` have stored window `index`.
+    fn part_windows_stored<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, u32>;
+    /// Window `index` of each of `parts` of study `id` that has stored it, in part order.
+    fn part_windows<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, Vec<(u32, Vec<u8>)>>;
 }

@@ -448,8 +448,9 @@ async fn a_part_s_lease_that_runs_out_hands_it_over_and_the_study_s_end_fences_e
     assert_eq!(claim(&a, &request("a", Duration::from_secs(60), 0)).await, Some((id, 1)));
     let (sa, sb) = (a.shards().unwrap(), b.shards().unwrap());
     // The nominal part, a parametric part and a random-matrix part.
-    sa.split(id, &[false, false, true]).await.unwrap();
-    sb.split(id, &[false, false, true]).await.unwrap(); // a second split (a new holder) changes nothing
+    const ALL: [u32; 3] = [0, 1, 2];
+    sa.split(id, &[(0, false), (1, false), (2, true)]).await.unwrap();
+    sb.split(id, &[(0, false), (1, false), (2, true)]).await.unwrap(); // a second split (a new holder) changes nothing
     let lease = Duration::from_millis(400);
     let first = sa.claim_part("a", lease).await.unwrap().unwrap();
     assert_eq!((first.study, first.part, first.attempt, first.sigmas.as_deref()), (id, 0, 1, None));
@@ -468,17 +469,24 @@ async fn a_part_s_lease_that_runs_out_hands_it_over_and_the_study_s_end_fences_e
     assert!(fenced(sa.finish_part(id, 0, 1, Some(vec![1])).await), "so is its end");
     // The rerun's window 0 is the one already stored; its end hands part 2 its dispersions.
     sb.put_part_window(id, 0, 2, 0, vec![7]).await.unwrap();
-    assert_eq!(sb.part_windows(id, 0).await.unwrap(), vec![(0, vec![7])]);
+    assert_eq!(sb.part_windows(id, 0, &ALL).await.unwrap(), vec![(0, vec![7])]);
     sb.finish_part(id, 0, 2, Some(vec![9, 9])).await.unwrap();
     let third = sb.claim_part("b", lease).await.unwrap().unwrap();
     assert_eq!((third.part, third.sigmas), (2, Some(vec![9, 9])));
     sb.put_part_window(id, 2, 1, 0, vec![5]).await.unwrap();
-    assert_eq!(sa.part_windows_stored(id, 0).await.unwrap(), 2);
+    assert_eq!(sa.part_windows_stored(id, 0, &ALL).await.unwrap(), 2);
+    // The reads count and return only the parts asked for (a stage of a study run until precise).
+    assert_eq!(sa.part_windows_stored(id, 0, &[1, 2]).await.unwrap(), 1);
+    assert_eq!(sa.part_windows(id, 0, &[2]).await.unwrap(), vec![(2, vec![5])]);
+    // A later stage's part joins the split and is claimed like the others.
+    sa.split(id, &[(3, true)]).await.unwrap();
+    let fourth = sa.claim_part("a", Duration::from_secs(60)).await.unwrap().unwrap();
+    assert_eq!((fourth.part, fourth.sigmas), (3, Some(vec![9, 9])));
     // The study's end removes its parts: every part still running is fenced.
     a.finish(id, Fence::Attempt(1), Outcome::Cancelled(vec![]), 9).await.unwrap();
     assert!(fenced(sb.put_part_window(id, 1, 1, 0, vec![6]).await));
     assert!(fenced(sb.renew_part(id, 2, 1, lease).await));
-    assert_eq!(sa.part_windows_stored(id, 0).await.unwrap(), 0);
+    assert_eq!(sa.part_windows_stored(id, 0, &ALL).await.unwrap(), 0);
     assert!(sa.claim_part("a", lease).await.unwrap().is_none());
     a.close().await.unwrap();
     b.close().await.unwrap();
@@ -595,4 +603,111 @@ async fn a_split_study_whose_postgresql_goes_away_mid_run_ends_with_a_single_run
     let watched = watch(&mut client, &name, 0).await;
     assert_eq!(csv(&watched.windows), csv(&direct(&study).0), "one server's bytes on one thread, across the outage");
     server.handle.shutdown().await;
+}
+
+/// The paper's robot on a short task, run until `e_x` is precise: both
+/// uncertain series take more samples than the pilot's 30, in shards of 7
+/// that divide neither the pilot nor most stages.
+fn precise_study() -> String {
+    "name = \"precise\"\nsamples = 30\nshard_samples = 7\nseed = 11\nwindow_steps = 7\n[mechanism]\nkind = \"prrr3\"\n\
+     [task]\nz0 = [0.3, 0.3, 0.0, 0.05]\nz_end = [0.4, 0.4, 0.0, 0.05]\nt_end = 0.1\ndt = 0.005\n\
+     trajectory = \"quintic\"\nduration = 0.4\nkp = [15, 15, 15, 15]\nkd = [5, 5, 5, 5]\n\
+     [uncertainty]\nmodel = \"compare\"\n[uncertainty.random_matrix]\nsigma_m = \"calibrated\"\n\
+     sigma_c = \"calibrated\"\nsigma_e = \"calibrated\"\n[uncertainty.calibration]\nsamples = 23\n\
+     [precision]\nmetric = \"e_x\"\nstatistic = [\"mean\", \"p95\"]\nabsolute = 4e-5\nrelative = 0.05\n\
+     t = [0.05, 0.1]\nblock = 10\nmax_samples = 400\n"
+        .to_string()
+}
+
+/// The highest part index of study `id` in the database (`None`: no part).
+async fn last_part(cluster: &Cluster, id: i64) -> Option<i32> {
+    let pool = sqlx::PgPool::connect(&cluster.url).await.unwrap();
+    let row = sqlx::query_scalar("SELECT max(part) FROM parts WHERE study_id = $1").bind(id).fetch_one(&pool).await;
+    pool.close().await;
+    row.unwrap()
+}
+
+#[tokio::test]
+async fn three_servers_run_a_study_until_precise_stage_by_stage_to_the_bytes_of_one_process() {
+    let _turn = heavy().await;
+    let cluster = Cluster::start();
+    let three = Three::start(&cluster).await;
+    let study = precise_study();
+    let plan = rmuq::validate(&rmuq::Study::from_toml(&study).unwrap(), &rmuq::Limits::default()).unwrap();
+    let mut first = three.client(0).await;
+    let name = create(&mut first, "ann", &study).await.name;
+    let id = id_of(&name);
+    // Watch from every server, counting the live events of the stages:
+    // only the server that holds the study has them (they are never
+    // stored), and every server has its stored windows.
+    let mut streams = Vec::new();
+    for k in 0..3 {
+        let mut client = three.client(k).await;
+        let request = v1::WatchStudyRequest { name: name.clone(), from_step: 0 };
+        streams.push(client.watch_study(from("ann", request)).await.unwrap().into_inner());
+    }
+    let highest = std::sync::Mutex::new(None);
+    let read = |mut stream: tonic::Streaming<v1::WatchStudyResponse>| {
+        let (cluster, highest) = (&cluster, &highest);
+        async move {
+            let (mut watched, mut pilot_windows, mut checks) = (Watched::default(), 0, Vec::new());
+            while let Some(message) = stream.message().await.unwrap() {
+                let seen = last_part(cluster, id).await;
+                let mut highest = highest.lock().unwrap();
+                *highest = (*highest).max(seen);
+                drop(highest);
+                match message.event.unwrap() {
+                    v1::watch_study_response::Event::PilotWindow(_) => pilot_windows += 1,
+                    v1::watch_study_response::Event::PrecisionCheck(c) => checks.push(c),
+                    event => record(&mut watched, event),
+                }
+            }
+            (watched, pilot_windows, checks)
+        }
+    };
+    let [s0, s1, s2] = <[_; 3]>::try_from(streams).ok().unwrap();
+    let all = async { tokio::join!(read(s0), read(s1), read(s2)) };
+    let (w0, w1, w2) = tokio::time::timeout(Duration::from_secs(180), all).await.expect("the servers finish the study");
+    let mut watches = vec![w0, w1, w2];
+    let highest = highest.into_inner().unwrap();
+    let holder = (0..3).max_by_key(|&k| watches[k].1).unwrap();
+    let others = watches.iter().enumerate().filter(|(k, _)| *k != holder).map(|(_, w)| w.1 + w.2.len()).sum::<usize>();
+    assert_eq!(others, 0, "the live events of a stage are the holder's alone");
+    let (watched, pilot_windows, checks) = watches.swap_remove(holder);
+    assert!(watched.summary.is_some(), "{:?} {:?}", watched.status, watched.error);
+    // The run in one process: its final windows, checks and influence.
+    let (mut finals, mut found, mut influence) = (Vec::new(), Vec::new(), Vec::new());
+    let wants = rmuq::engine::Wants { pilot: false, influence: true };
+    let pool = rmuq::thread_pool(1);
+    let summary =
+        rmuq::engine::run_precise(&plan, &pool, &Default::default(), &Default::default(), wants, &mut |u| match u {
+            rmuq::engine::Update::Final(w) => finals.push(w),
+            rmuq::engine::Update::Check(c) => found.push(c),
+            rmuq::engine::Update::Influence(i) => influence = i,
+            _ => {}
+        })
+        .unwrap();
+    assert_eq!(csv(&watched.windows), csv(&finals), "the holder's watch: byte for byte the run in one process");
+    for (w, _, _) in &watches {
+        assert_eq!(csv(&w.windows), csv(&finals), "another server's watch: the same bytes");
+    }
+    assert_eq!(pilot_windows, finals.len(), "the holder shows the pilot's windows live, one per window");
+    let checked: Vec<_> = found.iter().map(|c| rmuq_proto::convert::precision_check_to_pb(c)).collect();
+    assert_eq!(checks, checked, "the same checks, found in the same order");
+    let got = watched.summary();
+    for (s, expected) in got.series.iter().zip(&summary.series) {
+        assert_eq!((s.series, s.samples, &s.precision), (expected.series, expected.samples, &expected.precision));
+    }
+    let used: Vec<u64> = got.series[1..].iter().map(|s| s.samples).collect();
+    assert!(used.iter().all(|&n| n > 30), "both series went past the pilot: {used:?}");
+    // The stages were split: parts beyond the pilot's were made (the pilot
+    // holds the nominal part and 5 shards of each series).
+    assert!(highest.is_some_and(|p| p > 10), "later stages joined the split: highest part {highest:?}");
+    // The summary keeps each series' influence, the one a run in one process finds.
+    for (series, i) in &influence {
+        let kept = got.series.iter().find(|s| s.series == *series).unwrap().influence.as_ref();
+        assert_eq!(kept, Some(i), "{series:?}: the samples' influence is kept");
+    }
+    assert_eq!(influence.len(), 2);
+    assert_eq!(last_part(&cluster, id).await, None, "the study's end removed its parts");
 }

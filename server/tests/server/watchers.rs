@@ -1,4 +1,4 @@
-//! Many watchers, and one that never reads, do not slow a study down.
+//! Many watchers see every step of a study once, and one that never reads holds nothing back.
 
 use rmuq_proto::v1::{self, State};
 
@@ -10,14 +10,11 @@ const WATCHERS: usize = 50;
 const CHANNELS: usize = 5;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn fifty_watchers_and_a_stalled_one_do_not_hurt_the_study() {
+async fn fifty_watchers_see_every_step_and_a_stalled_one_holds_nothing_back() {
     let _turn = heavy().await;
     let server = TestServer::start(|c| c.max_running = 1).await;
     let mut client = server.client().await;
     let study = long(9);
-
-    let alone = create(&mut client, "ann", &study).await;
-    let baseline = watch(&mut client, &alone.name, 0).await.summary().wall_seconds;
 
     let watched = create(&mut client, "ann", &study).await;
     // A client that opens a stream and never reads it, on its own connection.
@@ -39,21 +36,16 @@ async fn fifty_watchers_and_a_stalled_one_do_not_hurt_the_study() {
     for w in watchers {
         results.push(w.await.unwrap());
     }
-    let done = wait_for(&mut client, &watched.name, State::Succeeded).await;
-    let with_watchers = done.summary.as_ref().unwrap().wall_seconds;
-
-    eprintln!("wall time alone {baseline:.3} s, with watchers {with_watchers:.3} s");
+    // The stream nobody reads is still open: the engine never waits for a
+    // watcher, so the study ends anyway. What watchers cost in time is
+    // measured, not asserted: BENCHMARKS.md has 50 live dashboard pages,
+    // which read through the same watch.
+    wait_for(&mut client, &watched.name, State::Succeeded).await;
     let (windows, _) = direct(&study);
     for r in &results {
         assert!(r.status.is_none(), "{:?}", r.status);
         assert_eq!(r.windows, windows, "every watcher saw every step once");
     }
-    // Generous on purpose: the watchers share the machine's cores with the
-    // engine, but their cost must not grow into a multiple of the study.
-    assert!(
-        with_watchers <= 3.0 * baseline + 1.0,
-        "with {WATCHERS} watchers and a stalled one: {with_watchers:.2} s; alone: {baseline:.2} s"
-    );
     drop(stalled);
     server.handle.shutdown().await;
 }
