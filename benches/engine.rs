@@ -51,7 +51,7 @@ fn main() {
     }
     let quick = args.iter().any(|a| a == "quick");
     if args.iter().any(|a| a == "precision") {
-        precision(if quick { 1 } else { 3 }, quick);
+        precision(if quick { 1 } else { 5 }, quick);
         return;
     }
     let sizes = if quick {
@@ -173,7 +173,7 @@ fn precision(runs: usize, quick: bool) {
     use std::sync::atomic::AtomicBool;
     use std::time::Instant;
     println!(
-        "| paper study, e_x mean precise | samples used | checks | fixed run of those samples (s) | until precise, no previews (s) | with previews (s) | overhead |"
+        "| paper study, e_x mean precise | samples used | checks | fixed run of those samples (s) | until precise, no previews (s) | as a server runs it: previews and influence (s) | overhead |"
     );
     println!("|---|---|---|---|---|---|---|");
     for model in ["parametric", "random_matrix"] {
@@ -197,9 +197,15 @@ fn precision(runs: usize, quick: bool) {
         let mut fixed = plan.clone();
         fixed.samples = precision.samples as usize;
         fixed.precision = None;
-        let fixed_s = median_wall(&fixed, 2, runs);
-        let bare = median((0..runs).map(|_| timed(Wants::default()).0).collect());
-        let previews = median((0..runs).map(|_| timed(Wants { pilot: true, influence: false }).0).collect());
+        // The three arms alternate, so that a drift of the machine falls on all.
+        let server = Wants { pilot: true, influence: true };
+        let (mut fixed_runs, mut bare_runs, mut server_runs) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..runs {
+            fixed_runs.push(wall(&fixed, 2));
+            bare_runs.push(timed(Wants::default()).0);
+            server_runs.push(timed(server).0);
+        }
+        let (fixed_s, bare, previews) = (median(fixed_runs), median(bare_runs), median(server_runs));
         println!(
             "| {model} ({}) | {} | {} | {fixed_s:.3} | {bare:.3} | {previews:.3} | {:+.1} % / {:+.1} % |",
             if precision.reached { "reached" } else { "budget" },

@@ -525,3 +525,13 @@ proptest! {
         prop_assert_eq!(rmuq::report::summary_json(&again), rmuq::report::summary_json(&core));
     }
 }
+
+#[test]
+fn an_influence_with_unequal_halves_is_refused_naming_its_field() {
+    let influence = v1::SampleInfluence { mean: vec![1.0, 2.0], std: vec![0.5] };
+    let series = v1::SeriesSummary { series: 3, influence: Some(influence), ..Default::default() };
+    let pb = v1::Summary { series: vec![series], ..v1::Summary::default() };
+    let refused = rmuq::RunSummary::try_from(pb).expect_err("two means, one std");
+    assert_eq!(refused.field, "summary.series[0].influence", "{refused:?}");
+    assert!(refused.message.contains("2 means and 1 stds"), "{refused:?}");
+}

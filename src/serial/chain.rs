@@ -149,7 +149,7 @@ pub struct Chain {
 
 impl Chain {
     /// Parses URDF text and extracts the chain from `base_link` (default:
-    /// the root link) to `tip_link` (default: the single leaf), every moving
+    /// the root link) to `tip_link` (default: the single leaf a joint moves), every moving
     /// joint off it locked at its default position.
     pub fn from_urdf(text: &str, base_link: Option<&str>, tip_link: Option<&str>) -> Result<Chain, SerialError> {
         Chain::from_urdf_locking(text, base_link, tip_link, &BTreeMap::new())
@@ -281,14 +281,25 @@ impl<'a> Tree<'a> {
         let mut leaves: Vec<&str> =
             self.below(base).into_iter().filter(|&link| link != base && self.children(link).is_empty()).collect();
         leaves.sort_unstable();
-        match leaves.as_slice() {
-            [leaf] => Ok(self.links[leaf].name.as_str()),
-            [] => Err(SerialError::Structure(format!("no link hangs below base link '{base}'"))),
+        // A frame fixed to the base itself (a vendor's `base` or `world`
+        // frame beside the arm) is no tool tip: only a leaf that some joint
+        // moves is one.
+        let moved: Vec<&str> = leaves.iter().copied().filter(|leaf| self.moves(base, leaf)).collect();
+        let name = |leaf: &str| self.links[leaf].name.as_str();
+        match (moved.as_slice(), leaves.as_slice()) {
+            ([leaf], _) | (_, [leaf]) => Ok(name(leaf)),
+            (_, []) => Err(SerialError::Structure(format!("no link hangs below base link '{base}'"))),
             _ => Err(SerialError::Structure(format!(
                 "the tree below '{base}' has several leaves ({}): choose one with tip_link",
-                leaves.join(", ")
+                if moved.is_empty() { leaves.join(", ") } else { moved.join(", ") }
             ))),
         }
+    }
+
+    /// Whether a joint that is not fixed lies between `base` and `leaf`.
+    fn moves(&self, base: &str, leaf: &str) -> bool {
+        self.path(base, leaf)
+            .is_ok_and(|path| path.iter().any(|&j| !matches!(self.joints[j].joint_type, urdf_rs::JointType::Fixed)))
     }
 
     /// The joints from `base` down to `tip`, in order.

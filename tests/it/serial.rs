@@ -649,6 +649,30 @@ fn several_leaves_need_a_tip_link() {
 }
 
 #[test]
+fn a_frame_fixed_to_the_base_is_not_a_tip() {
+    // As vendors ship arms: a `base` frame fixed beside the chain, and the
+    // tool frame at its end.
+    let framed = planar_with(
+        "<link name=\"tool\"/>",
+        "<link name=\"tool\"/>\n  <joint name=\"frame\" type=\"fixed\"><parent link=\"base\"/>\
+         <child link=\"base_frame\"/></joint><link name=\"base_frame\"/>",
+    );
+    let c = Chain::from_urdf(&framed, None, None).expect("the one leaf a joint moves is the tip");
+    assert_eq!(c.tip_link, "tool");
+    // A second moved leaf beside it is the user's choice again; the frame is not offered.
+    let two = framed.replace(
+        "<link name=\"base_frame\"/>",
+        "<link name=\"base_frame\"/><joint name=\"cam\" type=\"fixed\"><parent link=\"link1\"/>\
+         <child link=\"camera\"/></joint><link name=\"camera\"/>",
+    );
+    assert_eq!(refusal(&two), "the tree below 'base' has several leaves (camera, tool): choose one with tip_link");
+    // The 6-joint arm shaped like a vendor's file: `base_link` carries a
+    // fixed `base` frame beside the chain that ends in `flange` and `tool0`.
+    let arm6 = Chain::from_urdf(include_str!("robots/arm6.urdf"), None, None).expect("its tip is found");
+    assert_eq!((arm6.tip_link.as_str(), arm6.bodies.len()), ("tool0", 6));
+}
+
+#[test]
 fn a_front_end_names_the_link_choices_its_own_way() {
     let flags = |text: &str, tip: Option<&str>| match Chain::from_urdf(text, None, tip) {
         Ok(_) => panic!("accepted:\n{text}"),
