@@ -238,7 +238,9 @@ impl Stages {
             debug_assert_eq!(h.samples, start, "a stage continues where the series stands");
             h.samples = end;
             h.filled = 0;
-            reserve(h, end - start);
+            if index == 0 {
+                reserve(h, self.precision.max_samples);
+            }
             series.push(h.series);
         }
         (!series.is_empty()).then_some(Stage { index, samples: start..end, series })
@@ -533,7 +535,12 @@ fn shard(part: &Part) -> Option<(Series, Range<usize>)> {
 }
 
 /// Room for `more` samples' values at every step of `held`, so that the
-/// kept values grow without copies.
+/// kept values grow without copies. The pilot reserves the whole budget:
+/// growing stage by stage copied every value kept so far at each stage,
+/// onto freshly faulted pages, which made the checks cost a tenth of the
+/// run (BENCHMARKS.md). The room is address space until a value is
+/// written there (the operating system gives pages on first touch), and
+/// validation bounds it by the same cap as the values themselves.
 fn reserve(held: &mut Held, more: usize) {
     for step in &mut held.steps {
         for values in &mut step.metrics {
