@@ -92,7 +92,7 @@ pub fn record(row: &StudyRow) -> v1::StudyRecord {
         total_steps: row.total_steps,
         attempts: row.attempts,
         error: row.error.as_deref().and_then(|e| RpcStatus::decode(e).ok()),
-        summary: row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()),
+        summary: row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()).map(without_influence),
         sample_steps: sample_steps(row),
         // Told by the calls that queue a study (crate::service), which know the server's rate.
         estimated_seconds: None,
@@ -132,4 +132,15 @@ mod tests {
         let t = timestamp(1_700_000_000_123_456_789);
         assert_eq!((t.seconds, t.nanos), (1_700_000_000, 123_456_789));
     }
+}
+
+/// A summary without its samples' influence (16 bytes per sample and
+/// series): a record is listed by the page, and only a client that gives
+/// two designs' difference its interval reads them, from the summary its
+/// watch ends with.
+fn without_influence(mut summary: v1::Summary) -> v1::Summary {
+    for series in &mut summary.series {
+        series.influence = None;
+    }
+    summary
 }

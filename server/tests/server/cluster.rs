@@ -709,5 +709,7 @@ async fn three_servers_run_a_study_until_precise_stage_by_stage_to_the_bytes_of_
         assert_eq!(kept, Some(i), "{series:?}: the samples' influence is kept");
     }
     assert_eq!(influence.len(), 2);
+    let listed = get(&mut first, &name).await.summary.expect("the record has the summary");
+    assert!(listed.series.iter().all(|s| s.influence.is_none()), "a record leaves the influence out");
     assert_eq!(last_part(&cluster, id).await, None, "the study's end removed its parts");
 }
