@@ -107,6 +107,17 @@ fn metric_names(study: &v1::Study) -> Vec<String> {
     rmuq::validate(&rmuq::Study::from(study.clone()), &unlimited).map(|plan| plan.metrics).unwrap_or_default()
 }
 
+/// A summary without its samples' influence (16 bytes per sample and
+/// series): a record is listed by the page, and only a client that gives
+/// two designs' difference its interval reads them, from the summary its
+/// watch ends with.
+fn without_influence(mut summary: v1::Summary) -> v1::Summary {
+    for series in &mut summary.series {
+        series.influence = None;
+    }
+    summary
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,15 +143,4 @@ mod tests {
         let t = timestamp(1_700_000_000_123_456_789);
         assert_eq!((t.seconds, t.nanos), (1_700_000_000, 123_456_789));
     }
-}
-
-/// A summary without its samples' influence (16 bytes per sample and
-/// series): a record is listed by the page, and only a client that gives
-/// two designs' difference its interval reads them, from the summary its
-/// watch ends with.
-fn without_influence(mut summary: v1::Summary) -> v1::Summary {
-    for series in &mut summary.series {
-        series.influence = None;
-    }
-    summary
 }

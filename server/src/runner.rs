@@ -196,7 +196,12 @@ async fn follow(
                 continue;
             }
             FromEngine::Check(check) => {
-                let _ = run.events.send(Event::Check(Arc::new(convert::precision_check_to_pb(&check))));
+                let pb = convert::precision_check_to_pb(&check);
+                // Another server's watchers follow the study through the store.
+                if let (Some(_), Some(shards)) = (&run.shared.cluster, store.shards()) {
+                    shards.put_check(run.id, fence, pb.encode_to_vec()).await?;
+                }
+                let _ = run.events.send(Event::Check(Arc::new(pb)));
                 continue;
             }
             FromEngine::Influence(found) => {

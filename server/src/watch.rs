@@ -15,7 +15,10 @@
 //! On a store that several servers share, a study may run on another
 //! server, with no broadcast here: the watcher then reads the store again
 //! every [`POLL`], so a window computed elsewhere reaches it at most that
-//! long (plus a query) after it is stored, by the same replay rule.
+//! long (plus a query) after it is stored, by the same replay rule. A study
+//! run until precise there also has its last check point in the store,
+//! which the watcher sends when it is new; the pilot's previews are the
+//! holder's alone.
 
 use std::sync::Arc;
 
@@ -150,6 +153,8 @@ impl Stream {
         self.send(Out::Snapshot(record::record(&row))).await?;
         let mut next = self.w.from_step;
         let mut state = row.state;
+        // The last check point sent from the store (a study run until precise on another server).
+        let mut checked = 0;
         loop {
             next = self.replay(next).await?;
             if row.is_final() {
@@ -172,12 +177,32 @@ impl Stream {
                 .await
                 .map_err(|e| Stop::Fail(store_failed(e)))?
                 .ok_or_else(|| Stop::Fail(not_found(self.w.id)))?;
+            if live.is_none() && state == State::Running {
+                self.stored_check(&mut checked).await?;
+            }
             if row.state != state {
                 state = row.state;
                 let time = row.end_time.or(row.start_time).map(timestamp);
                 self.send(Out::StateChange(v1::StateChange { state: state as i32, time })).await?;
             }
         }
+    }
+
+    /// Sends the check point that the holder on another server recorded,
+    /// if it is later than check `checked` (after a takeover the new holder
+    /// records the same checks again from the first).
+    async fn stored_check(&mut self, checked: &mut u64) -> Result<(), Stop> {
+        let Some(shards) = self.w.store.shards() else { return Ok(()) };
+        let Some(body) = shards.last_check(self.w.id).await.map_err(|e| Stop::Fail(store_failed(e)))? else {
+            return Ok(());
+        };
+        let Ok(check) = v1::PrecisionCheck::decode(body.as_slice()) else { return Ok(()) };
+        let index = check.series.iter().map(|s| s.check).max().unwrap_or(0);
+        if index > *checked {
+            *checked = index;
+            self.send(Out::PrecisionCheck(check)).await?;
+        }
+        Ok(())
     }
 
     /// Waits `period`, unless the server stops or the client leaves first.

@@ -585,6 +585,27 @@ impl Shards for PgStore {
         })
     }
 
+    fn put_check(&self, id: StudyId, fence: Fence, body: Vec<u8>) -> StoreFuture<'_, ()> {
+        Box::pin(async move {
+            let sql = sqlx::AssertSqlSafe(format!(
+                "UPDATE studies SET last_check = $2 WHERE id = $1 AND {}",
+                fence_condition("$3::BIGINT")
+            ));
+            let done = sqlx::query(sql).bind(id).bind(&body).bind(fence.code()).execute(&self.pool).await?;
+            fenced(id, done.rows_affected())
+        })
+    }
+
+    fn last_check(&self, id: StudyId) -> StoreFuture<'_, Option<Vec<u8>>> {
+        Box::pin(async move {
+            let found: Option<Option<Vec<u8>>> = sqlx::query_scalar("SELECT last_check FROM studies WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+            Ok(found.flatten())
+        })
+    }
+
     fn part_windows_stored<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, u32> {
         Box::pin(async move {
             let n: i64 = sqlx::query_scalar(

@@ -12,7 +12,7 @@
 
 use std::time::Duration;
 
-use super::{StoreFuture, StudyId};
+use super::{Fence, StoreFuture, StudyId};
 
 /// A part claimed to run.
 #[derive(Clone, Debug)]
@@ -52,6 +52,12 @@ pub trait Shards: Send + Sync {
     fn release_part(&self, id: StudyId, part: u32, attempt: u32) -> StoreFuture<'_, ()>;
     /// How many of `parts` of study `id` have stored window `index`.
     fn part_windows_stored<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, u32>;
+    /// Records the last check point of study `id`, run until precise (an
+    /// encoded `rmuq.v1.PrecisionCheck`), fenced by its run: the other
+    /// servers' watchers read it ([`Shards::last_check`]).
+    fn put_check(&self, id: StudyId, fence: Fence, body: Vec<u8>) -> StoreFuture<'_, ()>;
+    /// The last check point its holder recorded for study `id`, if any.
+    fn last_check(&self, id: StudyId) -> StoreFuture<'_, Option<Vec<u8>>>;
     /// Window `index` of each of `parts` of study `id` that has stored it, in part order.
     fn part_windows<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, Vec<(u32, Vec<u8>)>>;
 }

@@ -86,6 +86,24 @@ async fn a_per_owner_running_limit_holds_across_servers() {
 }
 
 #[tokio::test]
+async fn a_check_point_is_recorded_by_the_holder_alone_and_read_by_every_server() {
+    let cluster = Cluster::start();
+    let (a, b) = (open(&cluster).await, open(&cluster).await);
+    let id = queue(&a, "ann", 0).await;
+    let (sa, sb) = (a.shards().unwrap(), b.shards().unwrap());
+    assert_eq!(sb.last_check(id).await.unwrap(), None, "nothing before the first check");
+    let fenced = |r: Result<(), StoreError>| matches!(r, Err(StoreError::Fenced(f)) if f == id);
+    assert!(fenced(sa.put_check(id, Fence::Attempt(1), vec![1]).await), "no run holds the study yet");
+    assert_eq!(claim(&a, &request("a", Duration::from_secs(60), 0)).await, Some((id, 1)));
+    sa.put_check(id, Fence::Attempt(1), vec![1]).await.unwrap();
+    sa.put_check(id, Fence::Attempt(1), vec![2]).await.unwrap();
+    assert_eq!(sb.last_check(id).await.unwrap(), Some(vec![2]), "the other server reads the last one");
+    assert!(fenced(sb.put_check(id, Fence::Attempt(2), vec![3]).await), "another attempt may not write");
+    a.close().await.unwrap();
+    b.close().await.unwrap();
+}
+
+#[tokio::test]
 async fn a_lease_that_runs_out_hands_the_study_over_and_fences_the_old_holder() {
     let cluster = Cluster::start();
     let (a, b) = (open(&cluster).await, open(&cluster).await);
@@ -638,8 +656,8 @@ async fn three_servers_run_a_study_until_precise_stage_by_stage_to_the_bytes_of_
     let name = create(&mut first, "ann", &study).await.name;
     let id = id_of(&name);
     // Watch from every server, counting the live events of the stages:
-    // only the server that holds the study has them (they are never
-    // stored), and every server has its stored windows.
+    // the server that holds the study has every one; the others read the
+    // windows and the checks from the store.
     let mut streams = Vec::new();
     for k in 0..3 {
         let mut client = three.client(k).await;
@@ -671,9 +689,15 @@ async fn three_servers_run_a_study_until_precise_stage_by_stage_to_the_bytes_of_
     let mut watches = vec![w0, w1, w2];
     let highest = highest.into_inner().unwrap();
     let holder = (0..3).max_by_key(|&k| watches[k].1).unwrap();
-    let others = watches.iter().enumerate().filter(|(k, _)| *k != holder).map(|(_, w)| w.1 + w.2.len()).sum::<usize>();
-    assert_eq!(others, 0, "the live events of a stage are the holder's alone");
     let (watched, pilot_windows, checks) = watches.swap_remove(holder);
+    // The other servers' watchers read the checks from the store: some of
+    // the holder's, in order, always its last; the previews are the holder's.
+    for (_, previews, seen) in &watches {
+        assert_eq!(*previews, 0, "the pilot's previews are the holder's alone");
+        let mut rest = checks.iter();
+        assert!(seen.iter().all(|c| rest.any(|h| h == c)), "another server's checks are the holder's, in order");
+        assert_eq!(seen.last(), checks.last(), "another server's watcher sees the last check");
+    }
     assert!(watched.summary.is_some(), "{:?} {:?}", watched.status, watched.error);
     // The run in one process: its final windows, checks and influence.
     let (mut finals, mut found, mut influence) = (Vec::new(), Vec::new(), Vec::new());
