@@ -728,17 +728,8 @@ fn check_precision(
 /// check grid in shards of its own): the shards of a series that runs to
 /// its budget must stay within the server's `max_shards`.
 fn check_precise_shards(ck: &mut Checker, precision: &Precision, samples: u64, shard_samples: u64, limits: &Limits) {
-    let grid = precision.grid(samples as usize);
-    let shards = |x: u64| {
-        let mut start = 0;
-        grid.iter()
-            .map(|&end| {
-                let n = (end - start) as u64;
-                start = end;
-                n.div_ceil(x)
-            })
-            .sum::<u64>()
-    };
+    let stages = precision.stages(samples as usize);
+    let shards = |x: u64| stages.iter().map(|stage| (stage.len() as u64).div_ceil(x)).sum::<u64>();
     let found = shards(shard_samples);
     if found <= limits.max_shards {
         return;
@@ -747,7 +738,7 @@ fn check_precise_shards(ck: &mut Checker, precision: &Precision, samples: u64, s
     let allowed = if shards(most) > limits.max_shards {
         format!(
             "even one shard per stage is {} shards: raise precision.block or lower precision.max_samples",
-            grid.len()
+            stages.len()
         )
     } else {
         // The fewest samples per shard that fit: shards fall as shards grow.

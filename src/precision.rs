@@ -124,6 +124,14 @@ impl Precision {
         grid
     }
 
+    /// The samples each stage adds: the pilot `[0, grid[0])`, then
+    /// `[grid[i-1], grid[i])` up to each later check point of [`Self::grid`].
+    pub fn stages(&self, pilot: usize) -> Vec<Range<usize>> {
+        let grid = self.grid(pilot);
+        let starts = std::iter::once(0).chain(grid.iter().copied());
+        starts.zip(grid.iter().copied()).map(|(start, end)| start..end).collect()
+    }
+
     /// The confidence of each check's intervals: the error the study allows,
     /// split evenly over the `checks` check points.
     pub fn level(&self, checks: usize) -> f64 {
@@ -570,6 +578,8 @@ mod tests {
         };
         assert_eq!(p.grid(100), [100, 200, 300, 500, 800, 1200, 1800, 2000]);
         assert_eq!(p.grid(2000), [2000]);
+        assert_eq!(p.stages(100)[..3], [0..100, 100..200, 200..300]);
+        assert_eq!(p.stages(100).last(), Some(&(1800..2000)));
         assert!((p.level(8) - (1.0 - 0.05 / 8.0)).abs() < 1e-15);
     }
 }

@@ -46,11 +46,7 @@ pub fn parts(plan: &Plan, shard_samples: usize) -> Vec<Part> {
     assert!(shard_samples > 0, "validation keeps shard_samples positive");
     let mut parts = vec![Part::Nominal];
     for series in plan.model.uncertain_series() {
-        parts.extend(
-            (0..plan.samples)
-                .step_by(shard_samples)
-                .map(|a| Part::Samples { series, samples: a..(a + shard_samples).min(plan.samples) }),
-        );
+        parts.extend(shards(0..plan.samples, shard_samples).map(|samples| Part::Samples { series, samples }));
     }
     parts
 }
@@ -67,18 +63,28 @@ pub fn precise_parts(plan: &Plan, shard_samples: usize) -> Vec<(usize, Part)> {
     assert!(shard_samples > 0, "validation keeps shard_samples positive");
     let precision = plan.precision.as_ref().expect("a run until precise has a precision target");
     let mut parts = vec![(0, Part::Nominal)];
-    let mut start = 0;
-    for (stage, end) in precision.grid(plan.samples).into_iter().enumerate() {
+    for (stage, samples) in precision.stages(plan.samples).into_iter().enumerate() {
         for series in plan.model.uncertain_series() {
             parts.extend(
-                (start..end)
-                    .step_by(shard_samples)
-                    .map(|a| (stage, Part::Samples { series, samples: a..(a + shard_samples).min(end) })),
+                shards(samples.clone(), shard_samples).map(|samples| (stage, Part::Samples { series, samples })),
             );
         }
-        start = end;
     }
     parts
+}
+
+/// `samples` in consecutive shards of at most `size`.
+fn shards(samples: Range<usize>, size: usize) -> impl Iterator<Item = Range<usize>> {
+    let end = samples.end;
+    samples.step_by(size).map(move |a| a..(a + size).min(end))
+}
+
+/// Whether `held`, in order, covers `whole` exactly, each range starting
+/// where the one before ended.
+pub(super) fn tiles(held: &[Range<usize>], whole: &Range<usize>) -> bool {
+    held.first().is_some_and(|r| r.start == whole.start)
+        && held.windows(2).all(|p| p[0].end == p[1].start)
+        && held.last().is_some_and(|r| r.end == whole.end)
 }
 
 /// What one series of a part recorded at one step, unreduced.
@@ -256,10 +262,8 @@ fn check_parts(plan: &Plan, windows: &[PartWindow]) -> Result<Vec<Series>, Merge
                 _ => None,
             })
             .collect();
-        let tiles = held.first().is_some_and(|r| r.start == 0)
-            && held.windows(2).all(|p| p[0].end == p[1].start)
-            && held.last().is_some_and(|r| r.end == plan.samples);
-        if runs != tiles || (!runs && !held.is_empty()) {
+        let tiled = tiles(&held, &(0..plan.samples));
+        if runs != tiled || (!runs && !held.is_empty()) {
             return Err(MergeError::Samples { series: series.name(), held, samples: plan.samples });
         }
         if runs {

@@ -32,7 +32,7 @@ use std::time::Instant;
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
-use super::part::{MergeError, Part, PartWindow};
+use super::part::{MergeError, Part, PartWindow, tiles};
 use super::reduce::{Column, series_step};
 use super::{Engine, Event, RunError, RunOptions, SeriesRun};
 use crate::mechanism::{Batched, Visit};
@@ -177,7 +177,8 @@ impl Stage {
 pub struct Stages {
     plan: Plan,
     precision: Precision,
-    grid: Vec<usize>,
+    /// The samples each stage adds ([`Precision::stages`]).
+    stages: Vec<Range<usize>>,
     level: f64,
     held: Vec<Held>,
     /// Checks made so far; the stage open is the one of check `checks`.
@@ -194,8 +195,8 @@ impl Stages {
     /// A run of `plan`, which has a precision target, before its pilot.
     pub fn new(plan: &Plan) -> Stages {
         let precision = plan.precision.clone().expect("a run until precise has a precision target");
-        let grid = precision.grid(plan.samples);
-        let level = precision.level(grid.len());
+        let stages = precision.stages(plan.samples);
+        let level = precision.level(stages.len());
         let total = plan.total_steps() as usize;
         let metrics = plan.metrics.len();
         let held = plan
@@ -216,7 +217,7 @@ impl Stages {
         Stages {
             plan: plan.clone(),
             precision,
-            grid,
+            stages,
             level,
             held,
             checks: 0,
@@ -231,26 +232,25 @@ impl Stages {
     /// `None` once every series has stopped (or the budget is spent).
     pub fn open(&mut self) -> Option<Stage> {
         let index = self.checks;
-        let end = *self.grid.get(index)?;
-        let start = if index == 0 { 0 } else { self.grid[index - 1] };
+        let samples = self.stages.get(index)?.clone();
         let mut series = Vec::new();
         for h in self.held.iter_mut().filter(|h| h.going) {
-            debug_assert_eq!(h.samples, start, "a stage continues where the series stands");
-            h.samples = end;
+            debug_assert_eq!(h.samples, samples.start, "a stage continues where the series stands");
+            h.samples = samples.end;
             h.filled = 0;
             if index == 0 {
                 reserve(h, self.precision.max_samples);
             }
             series.push(h.series);
         }
-        (!series.is_empty()).then_some(Stage { index, samples: start..end, series })
+        (!series.is_empty()).then_some(Stage { index, samples, series })
     }
 
     /// Checks every series still going over the samples it holds, and stops
     /// those that reached the target (or the budget); what each series'
     /// last check found.
     pub fn check(&mut self, pool: &ThreadPool) -> Vec<(Series, SeriesPrecision)> {
-        let (i, checks) = (self.checks, self.grid.len());
+        let (i, checks) = (self.checks, self.stages.len());
         for h in self.held.iter_mut().filter(|h| h.going) {
             let (found, checked) = pool.install(|| check(&self.plan, &self.precision, h, self.level, i, checks));
             h.going = !found.reached && !found.budget_stopped && i + 1 < checks;
@@ -286,8 +286,7 @@ impl Stages {
     }
 
     fn record_parts(&mut self, windows: &[PartWindow]) -> Result<(), MergeError> {
-        let index = self.checks;
-        let stage = if index == 0 { 0 } else { self.grid[index - 1] }..self.grid[index];
+        let stage = self.stages[self.checks].clone();
         let values = self.plan.metrics.len() + 1;
         let going = |series: Series| self.held.iter().any(|h| h.going && h.series == series);
         if let Some(stray) = windows.iter().find(|w| shard(&w.part).is_none_or(|(series, _)| !going(series))) {
@@ -297,10 +296,7 @@ impl Stages {
             let mine: Vec<&PartWindow> =
                 windows.iter().filter(|w| shard(&w.part).is_some_and(|(s, _)| s == h.series)).collect();
             let held: Vec<Range<usize>> = mine.iter().filter_map(|w| shard(&w.part)).map(|(_, r)| r).collect();
-            let tiles = held.first().is_some_and(|r| r.start == stage.start)
-                && held.windows(2).all(|p| p[0].end == p[1].start)
-                && held.last().is_some_and(|r| r.end == stage.end);
-            if !tiles {
+            if !tiles(&held, &stage) {
                 return Err(MergeError::Samples { series: h.series.name(), held, samples: stage.end });
             }
             let end = (h.filled + mine[0].steps.len()).min(h.steps.len());

@@ -8,10 +8,10 @@
 //! (which it replaces) on: the page appends, it never reloads. Windows
 //! that come faster than [`BATCH`] apart are sent together: a person reads
 //! a few updates a second, and every event a page gets wakes the server
-//! and the browser, which on a shared machine takes time from the study. Every event
-//! carries the next step as its id, so a browser that reconnects on its
-//! own (EventSource does, with `Last-Event-ID`) resumes where it was,
-//! from the start of that step's bucket.
+//! and the browser, which on a shared machine takes time from the study.
+//! Every event carries the next step as its id, so a browser that
+//! reconnects on its own (EventSource does, with `Last-Event-ID`) resumes
+//! where it was, from the start of that step's bucket.
 //!
 //! Events: `state` (`{state}`), `window` (columns), `progress`
 //! (`{steps_done, total_steps}`), then `summary` (`summary.json`) or
