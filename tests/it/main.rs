@@ -22,6 +22,7 @@ mod serial;
 mod simd;
 mod stats;
 mod study;
+mod two_commands;
 mod urdf;
 mod validation;
 mod vendor;

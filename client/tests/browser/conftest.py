@@ -10,7 +10,8 @@ import subprocess
 
 import pytest
 
-CHROMIUM = "/usr/bin/chromium"
+# Debian's browser, or the one $CHROMIUM names (as ./tests/run checks).
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
 # What a root container needs (no sandbox, no GPU), and no network of its own.
 ARGS = [
     "--no-sandbox",
@@ -61,7 +62,7 @@ def setting():
 def browser():
     if not os.path.exists(CHROMIUM):
         pytest.fail(f"{CHROMIUM} is missing: the browser tests need Debian's chromium (apt-get install -y chromium; "
-                    ".ci/run installs it)", pytrace=False)
+                    "./tests/run installs it)", pytrace=False)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:

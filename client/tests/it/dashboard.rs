@@ -3,8 +3,8 @@
 //! against a server started here (its gRPC on a socket and loopback TCP,
 //! its dashboard on loopback port 0, each owner's studies visible to that
 //! owner only), and sign in the way a user does, with `rmuq ui --no-open`.
-//! The browser must be installed (`apt-get install -y chromium`; .ci/run
-//! does): without it the test fails and says so.
+//! The browser must be installed (`./tests/run`, the README's test command,
+//! installs it): without it the test fails and says so.
 
 use std::time::Duration;
 
