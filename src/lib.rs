@@ -35,6 +35,7 @@ pub mod plan;
 pub mod precision;
 pub mod report;
 pub mod rng;
+pub mod sensitivity;
 pub mod serial;
 pub mod stats;
 pub mod study;

@@ -18,6 +18,7 @@ mod precision;
 mod rng;
 mod robust;
 mod saturation;
+mod sensitivity;
 mod serial;
 mod simd;
 mod stats;

@@ -58,11 +58,7 @@ fn the_test_command_fails_naming_the_package_it_cannot_install() {
     } else {
         Command::new(&script)
     };
-    let out = command
-        .arg("--setup-only")
-        .env("CHROMIUM", "/nonexistent/chromium")
-        .output()
-        .expect("tests/run starts");
+    let out = command.arg("--setup-only").env("CHROMIUM", "/nonexistent/chromium").output().expect("tests/run starts");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "stderr: {stderr}");
     assert!(stderr.contains("Debian's chromium is missing (the dashboard's browser tests"), "{stderr}");
