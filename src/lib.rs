@@ -26,6 +26,7 @@
 pub mod control;
 pub mod design;
 pub mod engine;
+pub mod exact;
 pub mod factor;
 pub mod lanes;
 pub mod mechanism;

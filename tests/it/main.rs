@@ -6,6 +6,7 @@ mod control;
 mod design;
 mod docs;
 mod engine;
+mod exact;
 mod factor;
 mod gravity_germ;
 mod integrator;
