@@ -11,6 +11,7 @@ mod manage;
 mod model;
 mod plot;
 mod run;
+mod sink;
 mod ui;
 mod watch;
 

@@ -1,21 +1,16 @@
 //! `rmuq run`: a study to the end, into an output directory, in-process or on a server.
 
-use std::path::Path;
-
 use rmuq::engine::Update;
-use rmuq::{Plan, RunSummary, Study, Window};
+use rmuq::{Plan, Study, Window};
 
 use super::connect::connect_or_embed;
+use super::sink::RunSink;
 use super::watch::{Follower, follow};
 use super::{Global, RunArgs};
 use crate::client::CreateOptions;
 use crate::error::{Error, Result};
-use crate::figures;
 use crate::local;
-use crate::losses;
-use crate::output::OutputDir;
 use crate::progress::{Mode, Progress};
-use crate::results::Results;
 use crate::study_file;
 
 pub fn run(global: &Global, args: &RunArgs) -> Result<()> {
@@ -70,59 +65,6 @@ async fn remote(global: &Global, args: &RunArgs, study: &Study, plan: &Plan, pro
 impl Follower for RunSink {
     fn window(&mut self, progress: &mut Progress, window: &Window) -> Result<()> {
         progress.window(window);
-        self.out.write(window)
-    }
-}
-
-/// Where the windows of a run go.
-pub struct RunSink {
-    out: OutputDir,
-}
-
-impl RunSink {
-    pub fn create(dir: &Path, plan: &Plan, trace: bool) -> Result<RunSink> {
-        Ok(RunSink { out: OutputDir::create(dir, plan, trace)? })
-    }
-
-    pub fn window(&mut self, window: &Window) -> Result<()> {
-        self.out.write(window)
-    }
-
-    /// Writes `summary.json` and the figures, and tells the user what came
-    /// out, the samples each series lost last; fails when a series lost
-    /// every sample (the files are written first).
-    pub fn finish(self, summary: &RunSummary, draw: bool, progress: &Progress) -> Result<()> {
-        progress.finish();
-        let dir = self.out.dir().to_path_buf();
-        self.out.finish(summary)?;
-        let mut files: Vec<String> = vec!["stats.csv".into(), "summary.json".into()];
-        for optional in ["schedule.csv", "paths.csv"] {
-            if dir.join(optional).exists() {
-                files.push(optional.into());
-            }
-        }
-        if draw {
-            let figures = figures::write_all(&Results::from_dir(&dir)?, &dir)?;
-            files.extend(figures.iter().filter_map(|f| f.file_name()).map(|f| f.to_string_lossy().into_owned()));
-        }
-        for s in summary.series.iter().filter(|s| s.precision.is_some()) {
-            let p = s.precision.as_ref().expect("filtered");
-            progress.note(&format!("{:>13}: {}", s.series.name(), crate::progress::precision_line(p)));
-        }
-        for s in &summary.series {
-            let final_e_x = match (s.final_e_x_mean, s.final_e_x_std) {
-                (Some(m), Some(sd)) => format!("{m:.3e} ± {sd:.2e} m"),
-                _ => "no sample left".into(),
-            };
-            progress.note(&format!(
-                "{:>13}: final e_x {final_e_x}, integral of mean e_x {}, {}",
-                s.series.name(),
-                losses::figure(s.e_x_mean_integral, |v| format!("{v:.4e} m s")),
-                losses::lost(s)
-            ));
-        }
-        progress.note(&format!("{} sample-steps in {:.2} s", summary.sample_steps, summary.wall_seconds));
-        progress.note(&format!("wrote {}: {}", dir.display(), files.join(", ")));
-        losses::report(summary)
+        RunSink::window(self, window)
     }
 }

@@ -7,7 +7,7 @@ use rmuq::{Limits, Plan, RunSummary, Window};
 
 use super::Global;
 use super::connect::connect;
-use super::run::RunSink;
+use super::sink::RunSink;
 use crate::client::{Client, Event};
 use crate::error::{Error, Result};
 use crate::progress::{Mode, Progress};
