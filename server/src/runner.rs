@@ -213,7 +213,7 @@ async fn follow(
         match done {
             Ok(Ok(mut summary)) => {
                 attach(&mut summary, std::mem::take(&mut influence));
-                run.shared.throughput.record(record::sample_steps(row), summary.wall_seconds);
+                run.shared.throughput.record(crate::throughput::work_of_run(row, &summary), summary.wall_seconds);
                 return succeed(run, fence, &summary).await;
             }
             Ok(Err(RunError::Cancelled(step))) if run.shared.stopping.load(Ordering::Relaxed) => {

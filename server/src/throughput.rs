@@ -9,7 +9,9 @@
 //! are the best sample of all four. It is the total work of the last few
 //! runs over their total wall time, so a tiny study whose start-up cost
 //! dominates its time counts for little. A server starts from the studies
-//! its database holds, so a restart does not forget what it measured.
+//! its database holds, so a restart does not forget what it measured. A
+//! study run until precise counts the work of the samples it used, not of
+//! its pilot alone: its time is that of every check's samples.
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
@@ -37,8 +39,9 @@ impl Throughput {
         let throughput = Throughput::default();
         // Newest first from the store; the window keeps the newest.
         for row in store.list(query).await?.iter().rev() {
-            if let Some(seconds) = wall_seconds(row) {
-                throughput.record(record::sample_steps(row), seconds);
+            if let Some(summary) = row.summary.as_deref().and_then(|s| v1::Summary::decode(s).ok()) {
+                let precise = summary.series.iter().filter(|s| s.precision.is_some()).map(|s| s.samples);
+                throughput.record(work_done(row, precise), summary.wall_seconds);
             }
         }
         Ok(throughput)
@@ -70,10 +73,22 @@ impl Throughput {
     }
 }
 
-/// The wall time of a succeeded study's run, from its stored summary.
-fn wall_seconds(row: &StudyRow) -> Option<f64> {
-    let summary = v1::Summary::decode(row.summary.as_deref()?).ok()?;
-    Some(summary.wall_seconds)
+/// The work a succeeded study's run did, in the rate's unit: its
+/// [`record::sample_steps`], but for a study run until precise the work of
+/// the samples its series used (`precise`, one count per series, averaged
+/// over them): a pilot's work over the whole run's time would make the
+/// rate too slow by every sample the checks added.
+pub fn work_done(row: &StudyRow, precise: impl Iterator<Item = u64>) -> u64 {
+    let (sum, series) = precise.fold((0u64, 0u64), |(sum, n), samples| (sum.saturating_add(samples), n + 1));
+    match series {
+        0 => record::sample_steps(row),
+        n => record::work(sum.div_ceil(n), row.total_steps),
+    }
+}
+
+/// [`work_done`] of a run that ended with `summary`.
+pub fn work_of_run(row: &StudyRow, summary: &rmuq::RunSummary) -> u64 {
+    work_done(row, summary.series.iter().filter_map(|s| s.precision.as_ref().map(|p| p.samples)))
 }
 
 #[cfg(test)]
@@ -98,5 +113,28 @@ mod tests {
             throughput.record(10, 1.0);
         }
         assert_eq!(throughput.rate(), Some(10.0));
+    }
+
+    #[test]
+    fn a_run_until_precise_counts_the_samples_its_series_used() {
+        let spec = v1::Study::from(rmuq::Study { samples: Some(20), ..Default::default() });
+        let row = StudyRow {
+            id: 1,
+            owner: "ann".into(),
+            state: State::Succeeded,
+            priority: 0,
+            request_id: String::new(),
+            spec: spec.encode_to_vec(),
+            create_time: 0,
+            start_time: None,
+            end_time: None,
+            steps_done: 11,
+            total_steps: 11,
+            attempts: 1,
+            error: None,
+            summary: None,
+        };
+        assert_eq!(work_done(&row, std::iter::empty()), 20 * 11, "a plain study: its samples");
+        assert_eq!(work_done(&row, [80, 410].into_iter()), 245 * 11, "the mean of the samples its series used");
     }
 }
