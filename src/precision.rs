@@ -443,6 +443,29 @@ pub struct SeriesPrecision {
     pub target: f64,
 }
 
+impl SeriesPrecision {
+    /// The study's confidence that [`Self::level`] spends over the
+    /// `checks` check points ([`Precision::level`] read backwards), to the
+    /// twelfth decimal: a study gives it to a few digits.
+    pub fn confidence(&self) -> f64 {
+        let spent = 1.0 - (1.0 - self.level) * self.checks.max(1) as f64;
+        (spent * 1e12).round() / 1e12
+    }
+
+    /// Why the level is not the study's confidence, in words: `each
+    /// check's intervals at level 0.9944: the confidence 0.95 spent over 9
+    /// checks`.
+    pub fn level_spent(&self) -> String {
+        let level = format!("{:.4}", self.level);
+        format!(
+            "each check's intervals at level {}: the confidence {} spent over {} checks",
+            level.trim_end_matches('0').trim_end_matches('.'),
+            self.confidence(),
+            self.checks
+        )
+    }
+}
+
 /// Each sample's share in a series' robust tracking objective, `integral
 /// of mean e_x + weight * integral of std e_x` (docs/model.md, "The
 /// difference of two designs"): to first order the objective's error is the
@@ -523,6 +546,41 @@ pub fn difference(a: (&Influence, f64), b: (&Influence, f64), weight: f64, confi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_checks_level_says_it_is_the_confidence_spent_over_the_checks() {
+        let precision = Precision {
+            metrics: vec!["e_x".into()],
+            statistics: vec![Statistic::Mean],
+            absolute: 1e-5,
+            relative: None,
+            confidence: 0.95,
+            t: [0.0, 1.0],
+            steps: 0..10,
+            block: 10,
+            max_samples: 1000,
+        };
+        let found = SeriesPrecision {
+            samples: 30,
+            reached: false,
+            budget_stopped: false,
+            check: 1,
+            checks: 9,
+            level: precision.level(9),
+            worst_step: 0,
+            worst_t: 0.0,
+            metric: "e_x".into(),
+            statistic: Statistic::Mean,
+            estimate: None,
+            half_width: None,
+            target: 1e-5,
+        };
+        assert_eq!(found.confidence(), 0.95);
+        assert_eq!(
+            found.level_spent(),
+            "each check's intervals at level 0.9944: the confidence 0.95 spent over 9 checks"
+        );
+    }
 
     #[test]
     fn the_normal_quantile_matches_its_tables() {

@@ -195,9 +195,25 @@ impl Serialize for SeriesSummary {
             out.serialize_field("metrics", &ByName(&self.metrics))?;
         }
         if let Some(precision) = &self.precision {
-            out.serialize_field("precision", precision)?;
+            out.serialize_field("precision", &Explained::from(precision))?;
         }
         out.end()
+    }
+}
+
+/// A series' precision as `summary.json` writes it: with the study's
+/// `confidence` and, in words, why each check's `level` is above it.
+#[derive(Serialize)]
+struct Explained<'a> {
+    #[serde(flatten)]
+    found: &'a SeriesPrecision,
+    confidence: f64,
+    level_spent: String,
+}
+
+impl<'a> From<&'a SeriesPrecision> for Explained<'a> {
+    fn from(found: &'a SeriesPrecision) -> Explained<'a> {
+        Explained { found, confidence: found.confidence(), level_spent: found.level_spent() }
     }
 }
 

@@ -12,6 +12,8 @@
 //! - [`output`] writes the files of a run window by window, [`results`] reads
 //!   them back and [`figures`] draws the paper's figures from them;
 //! - [`losses`]: how lost samples are reported, and when they fail a run;
+//! - [`progress`] shows a run as it goes, on stderr, and [`eta`] estimates
+//!   the time it has left;
 //! - [`embedded`]: the server started in-process when `rmuq run` finds none;
 //! - [`cli`]: argument parsing and the thin commands over all of the above.
 
@@ -20,6 +22,7 @@ pub mod cli;
 pub mod client;
 pub mod embedded;
 pub mod error;
+pub mod eta;
 pub mod figures;
 pub mod local;
 pub mod losses;

@@ -1,17 +1,23 @@
-//! Progress of a running study: bars on a terminal, plain lines in logs.
+//! Progress of a running study: bars on a terminal, plain lines in logs,
+//! both on stderr.
 //!
 //! All series advance in lockstep, so every bar moves together; each still
 //! gets its own line because the series differ in samples running and in
-//! throughput, which is what a user watches for. When stdout is not a
-//! terminal (CI logs, pipes) redrawn bars would be noise, so one line per
-//! window is printed instead.
+//! throughput, which is what a user watches for. Progress, check points
+//! and notes go to stderr, so that stdout carries only a command's results
+//! (what docs/cli.md says each command prints) and a script can read it.
+//! When stderr is not a terminal (CI logs, pipes) redrawn bars would be
+//! noise, so plain lines are printed instead, at most one every tenth of
+//! the steps or every ten seconds ([`Throttle`]).
 
 use std::io::IsTerminal;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rmuq::precision::SeriesPrecision;
-use rmuq::{Series, Window};
+use rmuq::{Plan, Series, Window};
+
+use crate::eta::{Outlook, Throttle};
 
 /// How progress is shown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -22,11 +28,11 @@ pub enum Mode {
 }
 
 impl Mode {
-    /// Bars on a terminal, lines otherwise, nothing with `--quiet`.
+    /// Bars when stderr is a terminal, lines otherwise, nothing with `--quiet`.
     pub fn detect(quiet: bool) -> Mode {
         if quiet {
             Mode::Quiet
-        } else if std::io::stdout().is_terminal() {
+        } else if std::io::stderr().is_terminal() {
             Mode::Bars
         } else {
             Mode::Lines
@@ -53,11 +59,15 @@ pub struct Progress {
     finished: std::cell::Cell<bool>,
     /// The bars followed the pilot of a study run until precise.
     pilot_seen: bool,
+    /// What the run will do, for its time estimates.
+    outlook: Outlook,
+    /// When the next plain line is due.
+    throttle: Throttle,
 }
 
 impl Progress {
     pub fn new(mode: Mode) -> Progress {
-        let multi = (mode == Mode::Bars).then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stdout()));
+        let multi = (mode == Mode::Bars).then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stderr()));
         Progress {
             mode,
             multi,
@@ -66,17 +76,32 @@ impl Progress {
             tracks: Vec::new(),
             finished: std::cell::Cell::new(false),
             pilot_seen: false,
+            outlook: Outlook::default(),
+            throttle: Throttle::new(),
         }
     }
 
-    /// A message that does not tear the bars.
+    /// What the study will run, for the time estimates: a study run until
+    /// precise is estimated over its check grid, not over its pilot alone.
+    pub fn expect(&mut self, plan: &Plan) {
+        self.outlook = Outlook::of(plan);
+    }
+
+    /// A message about the run, on stderr, that does not tear the bars.
     pub fn note(&self, line: &str) {
         match (&self.mode, &self.multi) {
             (Mode::Quiet, _) => {}
             (_, Some(multi)) if !self.finished.get() => {
                 let _ = multi.println(line);
             }
-            _ => println!("{line}"),
+            _ => eprintln!("{line}"),
+        }
+    }
+
+    /// A line of the command's results, on stdout (none with `--quiet`).
+    pub fn result(&self, line: &str) {
+        if self.mode != Mode::Quiet {
+            println!("{line}");
         }
     }
 
@@ -93,11 +118,21 @@ impl Progress {
     }
 
     /// What a check point of a study run until precise found: the samples
-    /// of each series and its worst half-width against the target.
+    /// of each series and its worst half-width against the target, what the
+    /// check's level is, and the time left from the next check to the budget.
     pub fn check(&self, check: &[(Series, SeriesPrecision)]) {
         let Some(latest) = check.iter().map(|(_, p)| p).max_by_key(|p| p.check) else { return };
         let series: Vec<String> = check.iter().map(|(s, p)| format!("{} {}", s.name(), precision_line(p))).collect();
-        self.note(&format!("check {}/{}: {}", latest.check, latest.checks, series.join("; ")));
+        let found: Vec<&SeriesPrecision> = check.iter().map(|(_, p)| p).collect();
+        let eta = self.outlook.after_check(&found, self.started.elapsed().as_secs_f64());
+        let eta = eta.map_or_else(String::new, |eta| format!("; {eta}"));
+        self.note(&format!(
+            "check {}/{} ({}): {}{eta}",
+            latest.check,
+            latest.checks,
+            latest.level_spent(),
+            series.join("; ")
+        ));
     }
 
     pub fn window(&mut self, window: &Window) {
@@ -120,18 +155,19 @@ impl Progress {
         }
         let elapsed = self.started.elapsed().as_secs_f64().max(1e-9);
         let done = window.end_step();
+        let eta = self.outlook.steps(elapsed, self.fraction(done, window.total_steps));
         for track in &self.tracks {
             if let Some(bar) = &track.bar {
                 bar.set_position(done);
                 bar.set_message(format!(
-                    "{} running  {} sample-steps/s",
+                    "{} running  {} sample-steps/s  {eta}",
                     track.running,
                     si(track.sample_steps as f64 / elapsed)
                 ));
             }
         }
-        if self.mode == Mode::Lines {
-            println!("{}", self.line(done, window.total_steps, elapsed));
+        if self.mode == Mode::Lines && self.throttle.due(self.fraction(done, window.total_steps)) {
+            eprintln!("{}", self.line(done, window.total_steps, elapsed));
         }
     }
 
@@ -139,7 +175,7 @@ impl Progress {
         let bar = self.multi.as_ref().map(|multi| {
             let bar = multi.add(ProgressBar::new(total));
             bar.set_style(
-                ProgressStyle::with_template("{prefix:>13} {bar:30.cyan/blue} {pos:>6}/{len} steps  {msg}  ETA {eta}")
+                ProgressStyle::with_template("{prefix:>13} {bar:30.cyan/blue} {pos:>6}/{len} steps  {msg}")
                     .expect("the template is valid")
                     .progress_chars("=> "),
             );
@@ -149,10 +185,13 @@ impl Progress {
         Track { series, sample_steps: 0, running: 0, bar }
     }
 
-    fn line(&self, done: u64, total: u64, elapsed: f64) -> String {
+    /// The share of the steps this progress follows that are done.
+    fn fraction(&self, done: u64, total: u64) -> f64 {
         let first = self.first_step.unwrap_or(0);
-        let fraction = (done - first) as f64 / (total - first).max(1) as f64;
-        let eta = if fraction > 0.0 { elapsed * (1.0 - fraction) / fraction } else { 0.0 };
+        done.saturating_sub(first) as f64 / total.saturating_sub(first).max(1) as f64
+    }
+
+    fn line(&self, done: u64, total: u64, elapsed: f64) -> String {
         let series: Vec<String> = self
             .tracks
             .iter()
@@ -166,10 +205,11 @@ impl Progress {
             })
             .collect();
         format!(
-            "step {done}/{total} ({:.0}%)  {}  ETA {}",
+            "{}step {done}/{total} ({:.0}%)  {}  {}",
+            if self.outlook.precise() { "pilot " } else { "" },
             100.0 * done as f64 / total.max(1) as f64,
             series.join("  "),
-            indicatif::HumanDuration(Duration::from_secs_f64(eta))
+            self.outlook.steps(elapsed, self.fraction(done, total))
         )
     }
 

@@ -112,13 +112,40 @@ impl StudyInfo {
 }
 
 /// The work of a study as a submission tells it: `"123 sample-steps, about
-/// 2.5 s at the server's measured rate"`.
+/// 2.5 s at the server's measured rate"`; for a study run until precise a
+/// range, from its pilot to its budget (which check stops it is not known
+/// before it runs): `"123 sample-steps for the pilot to 12300 at the
+/// budget, about 2.5 s to 4 min 10 s at the server's measured rate"`.
 pub fn work(info: &StudyInfo) -> String {
-    let time = match info.estimated_seconds {
-        Some(seconds) => format!("about {} at the server's measured rate", duration(seconds)),
-        None => "no run time estimate yet (the server has measured no run)".into(),
+    let Some((pilot, budget)) = precise_work(info) else {
+        let time = match info.estimated_seconds {
+            Some(seconds) => format!("about {} at the server's measured rate", duration(seconds)),
+            None => NO_ESTIMATE.into(),
+        };
+        return format!("{} sample-steps, {time}", info.sample_steps);
     };
-    format!("{} sample-steps, {time}", info.sample_steps)
+    // The server's rate, in sample-steps per second, from its estimate of the work it counted.
+    let rate = info.estimated_seconds.filter(|s| *s > 0.0).map(|s| info.sample_steps as f64 / s);
+    let time = match rate {
+        Some(rate) => format!(
+            "about {} to {} at the server's measured rate",
+            duration(pilot as f64 / rate),
+            duration(budget as f64 / rate)
+        ),
+        None => NO_ESTIMATE.into(),
+    };
+    format!("{pilot} sample-steps for the pilot to {budget} at the budget, {time}")
+}
+
+const NO_ESTIMATE: &str = "no run time estimate yet (the server has measured no run)";
+
+/// The work of a study run until precise, in the server's unit (samples ×
+/// reported steps), at its pilot and at its budget; `None` for a plain study.
+fn precise_work(info: &StudyInfo) -> Option<(u64, u64)> {
+    let plan = rmuq::validate(&info.study, &rmuq::Limits::UNLIMITED).ok()?;
+    let precision = plan.precision.as_ref()?;
+    let work = |samples: usize| rmuq_server::record::work(samples as u64, plan.total_steps());
+    Some((work(plan.samples), work(precision.max_samples)))
 }
 
 /// `seconds` for people: `0.42 s`, `12 s`, `3 min 20 s`, `2 h 05 min`.
@@ -179,6 +206,22 @@ mod tests {
         assert!(work(&info).starts_with("123 sample-steps, no run time estimate yet"), "{}", work(&info));
         info.estimated_seconds = Some(2.5);
         assert_eq!(work(&info), "123 sample-steps, about 2.50 s at the server's measured rate");
+    }
+
+    #[test]
+    fn the_work_of_a_run_until_precise_is_a_range_from_its_pilot_to_its_budget() {
+        let text = "samples = 20\n[task]\nt_end = 0.1\ndt = 0.01\n[uncertainty]\nmodel = \"parametric\"\n\
+                    [precision]\nabsolute = 1e-5\nmax_samples = 200\n";
+        let study = Study::from_toml(text).unwrap();
+        let record = v1::StudyRecord { name: "studies/4".into(), sample_steps: 20 * 11, ..Default::default() };
+        let mut info = StudyInfo { study, ..StudyInfo::from_pb(record).unwrap() };
+        assert!(work(&info).starts_with("220 sample-steps for the pilot to 2200 at the budget, no run time"));
+        // A server that runs 100 sample-steps a second.
+        info.estimated_seconds = Some(2.2);
+        assert_eq!(
+            work(&info),
+            "220 sample-steps for the pilot to 2200 at the budget, about 2.20 s to 22 s at the server's measured rate"
+        );
     }
 
     #[test]

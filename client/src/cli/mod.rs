@@ -40,8 +40,8 @@ pub struct Cli {
 #[derive(Debug, Args)]
 pub struct Global {
     /// Server address: unix:///PATH, https://HOST:PORT or http://127.0.0.1:PORT (default: the local
-    /// socket, $XDG_RUNTIME_DIR/rmuq/rmuq.sock then /run/rmuq/rmuq.sock; `run` starts an embedded
-    /// server when nothing answers there).
+    /// socket, the first that exists of $XDG_RUNTIME_DIR/rmuq/rmuq.sock (else /tmp/rmuq-UID/rmuq.sock)
+    /// and /run/rmuq/rmuq.sock; `run` starts an embedded server when nothing answers there).
     #[arg(long, global = true, env = "RMUQ_SERVER")]
     pub server: Option<String>,
     /// File holding the bearer token for a TCP server (else the RMUQ_TOKEN variable is used).
@@ -54,7 +54,7 @@ pub struct Global {
     /// --owner names someone else (default: your login name).
     #[arg(long, global = true, env = "RMUQ_OWNER")]
     pub owner: Option<String>,
-    /// No progress output.
+    /// No progress and no notes on stderr (nor `run`'s and `watch`'s closing lines on stdout).
     #[arg(long, short, global = true)]
     pub quiet: bool,
 }

@@ -16,6 +16,7 @@ use crate::study_file;
 pub fn run(global: &Global, args: &RunArgs) -> Result<()> {
     let (study, plan) = study_file::load(&args.study)?;
     let mut progress = Progress::new(Mode::detect(global.quiet));
+    progress.expect(&plan);
     if args.local {
         let mut sink = RunSink::create(&args.out, &plan, args.trace > 0)?;
         let summary = local::run_updates(&plan, args.threads, args.trace, &mut |update| match update {

@@ -31,8 +31,9 @@ impl RunSink {
     }
 
     /// Writes `summary.json` and the figures, and tells the user what came
-    /// out, the samples each series lost last; fails when a series lost
-    /// every sample (the files are written first).
+    /// out on stdout (the lines docs/cli.md lists), the samples each series
+    /// lost last on stderr; fails when a series lost every sample (the
+    /// files are written first).
     pub fn finish(self, summary: &RunSummary, draw: bool, progress: &Progress) -> Result<()> {
         progress.finish();
         let dir = self.out.dir().to_path_buf();
@@ -47,24 +48,27 @@ impl RunSink {
             let figures = figures::write_all(&Results::from_dir(&dir)?, &dir)?;
             files.extend(figures.iter().filter_map(|f| f.file_name()).map(|f| f.to_string_lossy().into_owned()));
         }
+        if let Some(p) = summary.series.iter().find_map(|s| s.precision.as_ref()) {
+            progress.result(&format!("{:>13}: {}", "precision", p.level_spent()));
+        }
         for s in summary.series.iter().filter(|s| s.precision.is_some()) {
             let p = s.precision.as_ref().expect("filtered");
-            progress.note(&format!("{:>13}: {}", s.series.name(), crate::progress::precision_line(p)));
+            progress.result(&format!("{:>13}: {}", s.series.name(), crate::progress::precision_line(p)));
         }
         for s in &summary.series {
             let final_e_x = match (s.final_e_x_mean, s.final_e_x_std) {
                 (Some(m), Some(sd)) => format!("{m:.3e} ± {sd:.2e} m"),
                 _ => "no sample left".into(),
             };
-            progress.note(&format!(
+            progress.result(&format!(
                 "{:>13}: final e_x {final_e_x}, integral of mean e_x {}, {}",
                 s.series.name(),
                 losses::figure(s.e_x_mean_integral, |v| format!("{v:.4e} m s")),
                 losses::lost(s)
             ));
         }
-        progress.note(&format!("{} sample-steps in {:.2} s", summary.sample_steps, summary.wall_seconds));
-        progress.note(&format!("wrote {}: {}", dir.display(), files.join(", ")));
+        progress.result(&format!("{} sample-steps in {:.2} s", summary.sample_steps, summary.wall_seconds));
+        progress.result(&format!("wrote {}: {}", dir.display(), files.join(", ")));
         losses::report(summary)
     }
 }

@@ -39,6 +39,11 @@ pub async fn follow(client: &Client, id: &str, progress: &mut Progress, to: &mut
                 if info.state == State::Queued {
                     progress.note(&format!("study {} is queued", info.id));
                 }
+                // Only for the estimates: a study the server holds that this
+                // client cannot plan is still followed.
+                if let Ok(plan) = plan_of(&info) {
+                    progress.expect(&plan);
+                }
                 to.start(&info)?;
             }
             Event::State(State::Running) => progress.restart_clock(),
@@ -115,7 +120,7 @@ pub async fn watch(global: &Global, id: &str, out: Option<&Path>) -> Result<()> 
         None => {
             let summary = follow(&client, id, &mut progress, &mut Show).await?;
             progress.finish();
-            progress.note(&format!(
+            progress.result(&format!(
                 "study {id} succeeded: {} sample-steps in {:.2} s",
                 summary.sample_steps, summary.wall_seconds
             ));

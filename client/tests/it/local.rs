@@ -34,10 +34,9 @@ fn a_local_run_writes_statistics_schedule_summary_and_figures() {
         assert_eq!(svg_size(&out.join(format!("{fig}.svg"))), (1200, 800), "{fig}");
     }
     assert!(!out.join("paths.csv").exists());
-    // Not a terminal here: plain progress lines, and the files named at the end.
-    let text = stdout(&o);
-    assert!(text.contains("step 61/61 (100%)"), "{text}");
-    assert!(text.contains("stats.csv"), "{text}");
+    // Not a terminal here: plain progress lines on stderr, and the files named at the end on stdout.
+    assert!(stderr(&o).contains("step 61/61 (100%)"), "{}", stderr(&o));
+    assert!(stdout(&o).contains("stats.csv"), "{}", stdout(&o));
 }
 
 #[test]

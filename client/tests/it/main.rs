@@ -17,5 +17,6 @@ mod plot;
 mod precision;
 mod python_package;
 mod server;
+mod streams;
 mod urdf;
 mod users;

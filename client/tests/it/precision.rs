@@ -62,9 +62,17 @@ fn a_run_until_precise_is_the_fixed_run_of_the_samples_it_took_on_any_threads_an
     };
     let o = rmuq().args(args("1", &out("one"))).output().unwrap();
     ok(&o);
-    let text = stdout(&o);
-    assert!(text.contains("check 1/"), "the checks are shown: {text}");
+    let (text, checks) = (stdout(&o), stderr(&o));
+    assert!(checks.contains("check 1/"), "the checks are shown: {checks}");
+    assert!(!text.contains("check 1/"), "on stderr, not among the results: {text}");
+    // Each check says what its level is, and how long the run may still take: to the next check, to the budget.
+    let first = checks.lines().find(|l| l.starts_with("check 1/")).unwrap();
+    assert!(first.contains("each check's intervals at level 0.9"), "{first}");
+    assert!(first.contains("the confidence 0.95 spent over"), "{first}");
+    assert!(first.contains("to the next check (n 30), up to ") && first.ends_with("to the budget (n 2000)"), "{first}");
+    assert!(checks.contains("pilot step 31/31 (100%)") && checks.contains("for the pilot, up to "), "{checks}");
     assert!(text.contains("reached"), "{text}");
+    assert!(text.contains("precision: each check's intervals at level"), "{text}");
     ok(&rmuq().args(args("2", &out("two"))).output().unwrap());
     let found = summary(&out("one"));
     let parametric = &found["series"][1];
@@ -73,6 +81,12 @@ fn a_run_until_precise_is_the_fixed_run_of_the_samples_it_took_on_any_threads_an
     assert!(n > 20 && n < 2000, "the target takes more than the pilot: {n}");
     assert_eq!(parametric["precision"]["reached"], true, "{parametric}");
     assert_eq!(parametric["precision"]["budget_stopped"], false);
+    // summary.json says why the level is not the confidence asked for.
+    let (checks, level) = (&parametric["precision"]["checks"], parametric["precision"]["level"].as_f64().unwrap());
+    assert_eq!(parametric["precision"]["confidence"], 0.95);
+    assert!((level - (1.0 - 0.05 / checks.as_f64().unwrap())).abs() < 1e-12, "{parametric}");
+    let spent = format!("the confidence 0.95 spent over {checks} checks");
+    assert!(parametric["precision"]["level_spent"].as_str().unwrap().ends_with(&spent), "{parametric}");
     assert!(
         parametric["precision"]["half_width"].as_f64().unwrap() <= parametric["precision"]["target"].as_f64().unwrap()
     );
@@ -105,7 +119,7 @@ fn a_run_until_precise_is_the_fixed_run_of_the_samples_it_took_on_any_threads_an
         .output()
         .unwrap();
     ok(&o);
-    assert!(stdout(&o).contains("check 1/"), "the server's checks are shown: {}", stdout(&o));
+    assert!(stderr(&o).contains("check 1/"), "the server's checks are shown: {}", stderr(&o));
     for run in ["one", "two", "served"] {
         same_bytes(&out(run).join("stats.csv"), &out("fixed").join("stats.csv"));
     }

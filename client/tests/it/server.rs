@@ -62,7 +62,7 @@ fn run_via_the_server_writes_the_same_bytes_as_a_local_run() {
     let (remote, local) = (dir.path().join("remote"), dir.path().join("local"));
     let o = at(&server.address, &["run", study.to_str().unwrap(), "--out", remote.to_str().unwrap()]);
     ok(&o);
-    assert!(stdout(&o).contains(&format!("created on {}", server.address)), "{}", stdout(&o));
+    assert!(stderr(&o).contains(&format!("created on {}", server.address)), "{}", stderr(&o));
     ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q"]));
     for file in ["stats.csv", "schedule.csv"] {
         let (a, b) = (std::fs::read(remote.join(file)).unwrap(), std::fs::read(local.join(file)).unwrap());
@@ -96,7 +96,7 @@ fn submit_watch_status_list_export_plot_cancel_delete() {
     let watched = dir.path().join("watched");
     let o = at(s, &["watch", &id, "--out", watched.to_str().unwrap()]);
     ok(&o);
-    assert!(stdout(&o).contains("step 61/61"), "{}", stdout(&o));
+    assert!(stderr(&o).contains("step 61/61"), "{}", stderr(&o));
     let local = dir.path().join("local");
     ok(&run(&["run", "--local", tiny.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));
     assert!(std::fs::read(watched.join("stats.csv")).unwrap() == std::fs::read(local.join("stats.csv")).unwrap());
@@ -208,8 +208,8 @@ fn a_watch_cut_mid_stream_resumes_without_gap_or_duplicate() {
         .unwrap();
     ok(&o);
     assert_eq!(proxy.cut.load(std::sync::atomic::Ordering::SeqCst), 2, "the proxy cut both connections");
-    let resumed = stdout(&o).matches("resumed at step").count();
-    assert_eq!(resumed, 2, "{}", stdout(&o));
+    let resumed = stderr(&o).matches("resumed at step").count();
+    assert_eq!(resumed, 2, "{}", stderr(&o));
     let local = dir.path().join("local");
     ok(&run(&["run", "--local", study.to_str().unwrap(), "--out", local.to_str().unwrap(), "-q", "--no-figures"]));
     let (a, b) = (std::fs::read(watched.join("stats.csv")).unwrap(), std::fs::read(local.join("stats.csv")).unwrap());
@@ -234,7 +234,7 @@ fn run_with_no_server_starts_an_embedded_one() {
         .output()
         .unwrap();
     ok(&o);
-    let text = stdout(&o);
+    let text = stderr(&o);
     let socket = runtime.join("rmuq/rmuq.sock");
     let note = format!("no server answers at unix://{}: started an embedded server at unix://", socket.display());
     assert!(text.contains(&note), "{text}");
@@ -267,7 +267,7 @@ fn a_diverging_study_run_on_a_server_reports_its_loss_as_a_local_run_does() {
         assert!(stderr(output).contains(&format!("warning: random_matrix: {loss}")), "{}", stderr(output));
     }
     // The record shows it too.
-    let id = stdout(&o).lines().find_map(|l| l.split("study ").nth(1)?.split(' ').next().map(str::to_string)).unwrap();
+    let id = stderr(&o).lines().find_map(|l| l.split("study ").nth(1)?.split(' ').next().map(str::to_string)).unwrap();
     let status = stdout(&at(&server.address, &["status", &id]));
     assert!(status.contains(&format!("integral of mean e_x n/a, {loss}")), "{status}");
 }
