@@ -42,7 +42,26 @@ pub fn find(path: &str) -> Option<&'static Asset> {
 
 /// The login page with `message` (escaped) shown above the form.
 pub fn login_page(message: &str) -> String {
-    LOGIN.replace("{message}", &escape(message))
+    LOGIN.replace("{message}", &code_spans(&escape(message)))
+}
+
+/// `` `rmuq ui` `` as `<code>rmuq ui</code>`: the server's messages quote
+/// commands in backticks, as a terminal shows them, and a page should show
+/// the command, not the quotes. An unpaired backtick stays as it is.
+fn code_spans(escaped: &str) -> String {
+    let parts: Vec<&str> = escaped.split('`').collect();
+    let paired = parts.len() - 1 - (parts.len() - 1) % 2;
+    let mut out = String::with_capacity(escaped.len() + 8 * paired);
+    for (i, part) in parts.iter().enumerate() {
+        match i {
+            0 => {}
+            i if i > paired => out.push('`'),
+            i if i % 2 == 1 => out.push_str("<code>"),
+            _ => out.push_str("</code>"),
+        }
+        out.push_str(part);
+    }
+    out
 }
 
 /// `text` safe inside HTML text and attribute values.
@@ -91,6 +110,8 @@ mod tests {
         assert!(find("/etc/passwd").is_none());
         let page = login_page("<script>x</script>");
         assert!(page.contains("&lt;script&gt;x&lt;/script&gt;") && !page.contains("<script>x"));
+        let page = login_page("run `rmuq ui` again, or `<b>`; one ` left");
+        assert!(page.contains("run <code>rmuq ui</code> again, or <code>&lt;b&gt;</code>; one ` left"), "{page}");
         assert!(APP.contains("/assets/app.js") && APP.contains("/assets/uPlot.iife.min.js"));
     }
 }

@@ -192,6 +192,7 @@ async fn a_login_link_opens_one_strict_httponly_session_and_nothing_else_is_serv
     assert_eq!(again.status, 401);
     assert!(again.header("set-cookie").is_none());
     assert!(again.body.contains("expired or was used"), "{}", again.body);
+    assert!(again.body.contains("run <code>rmuq ui</code> again") && !again.body.contains('`'), "{}", again.body);
 
     // Signed out, the cookie opens nothing.
     assert_eq!(browser.post("/logout").await.status, 303);
