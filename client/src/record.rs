@@ -210,12 +210,16 @@ mod tests {
 
     #[test]
     fn the_work_of_a_run_until_precise_is_a_range_from_its_pilot_to_its_budget() {
-        let text = "samples = 20\n[task]\nt_end = 0.1\ndt = 0.01\n[uncertainty]\nmodel = \"parametric\"\n\
+        let text = "samples = 20\n[task]\nt_end = 0.05\ndt = 0.005\n[uncertainty]\nmodel = \"parametric\"\n\
                     [precision]\nabsolute = 1e-5\nmax_samples = 200\n";
         let study = Study::from_toml(text).unwrap();
         let record = v1::StudyRecord { name: "studies/4".into(), sample_steps: 20 * 11, ..Default::default() };
         let mut info = StudyInfo { study, ..StudyInfo::from_pb(record).unwrap() };
-        assert!(work(&info).starts_with("220 sample-steps for the pilot to 2200 at the budget, no run time"));
+        assert!(
+            work(&info).starts_with("220 sample-steps for the pilot to 2200 at the budget, no run time"),
+            "{}",
+            work(&info)
+        );
         // A server that runs 100 sample-steps a second.
         info.estimated_seconds = Some(2.2);
         assert_eq!(
