@@ -92,6 +92,12 @@ pub fn reason_of(status: &tonic::Status) -> Option<String> {
     status.get_details_error_info().filter(|info| info.domain == DOMAIN).map(|info| info.reason)
 }
 
+/// The delay a refusal asks its client to wait before it sends the request
+/// again (its `google.rpc.RetryInfo`), if it carries one.
+pub fn retry_delay(status: &tonic::Status) -> Option<std::time::Duration> {
+    status.get_details_retry_info().and_then(|info| info.retry_delay)
+}
+
 /// The refused fields of an `INVALID_ARGUMENT` status (empty if none).
 pub fn field_errors(status: &tonic::Status) -> Vec<rmuq::FieldError> {
     status.get_details_bad_request().map(|b| convert::field_errors(&b).0).unwrap_or_default()

@@ -246,10 +246,10 @@ pub async fn start_with_store(config: Config, store: Arc<dyn Store>) -> Result<S
         config: &config,
         access: access.clone(),
         watchers: watchers.clone(),
-        rate: Arc::new(RateLimit::new(
-            config.transport.requests_per_second_per_owner,
-            config.transport.request_burst_per_owner,
-        )),
+        rate: Arc::new(
+            RateLimit::new(config.transport.requests_per_second_per_owner, config.transport.request_burst_per_owner)
+                .counted(metrics.clone()),
+        ),
         concurrency: GlobalConcurrencyLimitLayer::new(config.transport.max_concurrent_requests),
         throughput,
         stopped: stopped.clone(),

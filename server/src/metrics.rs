@@ -36,6 +36,12 @@ struct StateLabel {
     state: String,
 }
 
+/// Whether the per-owner rate limit admitted a request (`admitted`) or refused it (`rate_limited`).
+#[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
+struct OutcomeLabel {
+    outcome: &'static str,
+}
+
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 struct OperationLabel {
     operation: &'static str,
@@ -54,6 +60,7 @@ pub struct Metrics {
     renewals: Counter,
     takeovers: Counter,
     lost: Counter,
+    requests: Family<OutcomeLabel, Counter>,
 }
 
 impl Default for Metrics {
@@ -73,6 +80,7 @@ impl Default for Metrics {
             renewals: Counter::default(),
             takeovers: Counter::default(),
             lost: Counter::default(),
+            requests: Family::default(),
         };
         let r = &mut metrics.registry;
         r.register(
@@ -107,6 +115,11 @@ impl Default for Metrics {
             "lost_claims",
             "Runs on this server stopped because another server took their study over",
             metrics.lost.clone(),
+        );
+        r.register(
+            "requests",
+            "Requests (gRPC and dashboard) charged to the per-owner rate limit, by outcome (admitted, rate_limited)",
+            metrics.requests.clone(),
         );
         metrics
     }
@@ -152,6 +165,12 @@ impl Metrics {
 
     pub fn lost_claim(&self) {
         self.lost.inc();
+    }
+
+    /// One request through the rate limit, `admitted` or refused.
+    pub fn request(&self, admitted: bool) {
+        let outcome = if admitted { "admitted" } else { "rate_limited" };
+        self.requests.get_or_create(&OutcomeLabel { outcome }).inc();
     }
 
     /// The text Prometheus scrapes, with the shared state read now.

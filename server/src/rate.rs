@@ -4,21 +4,28 @@
 //! not every other user's calls. Each owner's bucket holds up to `burst`
 //! requests and refills at `rate` per second; a request finding it empty is
 //! refused with RESOURCE_EXHAUSTED naming the rate, and costs the server one
-//! map lookup. The map forgets full buckets now and then, so owners who
-//! stopped calling take no memory.
+//! map lookup. The refusal carries a `google.rpc.RetryInfo` detail, the time
+//! until the bucket holds a request again, so that a client waits that long
+//! rather than guess. The map forgets full buckets now and then, so owners
+//! who stopped calling take no memory.
 
 use std::collections::HashMap;
-use std::sync::Mutex;
-use std::time::Instant;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
-use rmuq_proto::error::{self, reason};
+use rmuq_proto::error::{DOMAIN, reason};
 use tonic::{Code, Status};
+use tonic_types::{ErrorDetails, StatusExt};
+
+use crate::metrics::Metrics;
 
 pub struct RateLimit {
     /// Requests per second (0: no limit).
     rate: f64,
     burst: f64,
     buckets: Mutex<HashMap<String, Bucket>>,
+    /// Where admitted and refused requests are counted (`/metrics`).
+    metrics: Option<Arc<Metrics>>,
 }
 
 #[derive(Clone, Copy)]
@@ -32,12 +39,21 @@ const SWEEP_AT: usize = 4_096;
 
 impl RateLimit {
     pub fn new(rate: f64, burst: f64) -> RateLimit {
-        RateLimit { rate, burst, buckets: Mutex::new(HashMap::new()) }
+        RateLimit { rate, burst, buckets: Mutex::new(HashMap::new()), metrics: None }
+    }
+
+    /// The same limit, counting its admitted and refused requests in `metrics`.
+    pub fn counted(self, metrics: Arc<Metrics>) -> RateLimit {
+        RateLimit { metrics: Some(metrics), ..self }
     }
 
     /// Takes one request from `owner`'s bucket, or refuses it.
     pub fn admit(&self, owner: &str) -> Result<(), Status> {
-        self.admit_at(owner, Instant::now())
+        let admitted = self.admit_at(owner, Instant::now());
+        if let Some(metrics) = &self.metrics {
+            metrics.request(admitted.is_ok());
+        }
+        admitted
     }
 
     fn admit_at(&self, owner: &str, now: Instant) -> Result<(), Status> {
@@ -53,18 +69,26 @@ impl RateLimit {
         bucket.tokens = (bucket.tokens + now.duration_since(bucket.at).as_secs_f64() * self.rate).min(self.burst);
         bucket.at = now;
         if bucket.tokens < 1.0 {
-            return Err(error::status(
-                Code::ResourceExhausted,
-                reason::RATE_LIMITED,
-                format!(
-                    "{owner:?} sends more than {} requests per second (requests_per_second_per_owner, burst {}); \
-                     slow down and retry",
-                    self.rate, self.burst
-                ),
-            ));
+            let refill = Duration::from_secs_f64((1.0 - bucket.tokens) / self.rate);
+            return Err(self.refusal(owner, refill));
         }
         bucket.tokens -= 1.0;
         Ok(())
+    }
+
+    /// RESOURCE_EXHAUSTED (`RATE_LIMITED`) naming the limit, with the time
+    /// until `owner`'s bucket holds a request again as its `RetryInfo`.
+    fn refusal(&self, owner: &str, refill: Duration) -> Status {
+        let mut details = ErrorDetails::with_error_info(reason::RATE_LIMITED, DOMAIN, HashMap::new());
+        details.set_retry_info(Some(refill));
+        let message = format!(
+            "{owner:?} sends more than {} requests per second (requests_per_second_per_owner, burst {}); \
+             slow down and retry in {:.3} s",
+            self.rate,
+            self.burst,
+            refill.as_secs_f64()
+        );
+        Status::with_error_details(Code::ResourceExhausted, message, details)
     }
 }
 
@@ -84,6 +108,10 @@ mod tests {
         let refused = limit.admit_at("ann", t0).unwrap_err();
         assert_eq!(refused.code(), Code::ResourceExhausted);
         assert!(refused.message().contains("requests_per_second_per_owner"), "{}", refused.message());
+        assert_eq!(rmuq_proto::error::reason_of(&refused).as_deref(), Some(reason::RATE_LIMITED));
+        // The bucket is empty: one request frees in a tenth of a second.
+        let retry = refused.get_details_retry_info().and_then(|r| r.retry_delay);
+        assert_eq!(retry, Some(Duration::from_millis(100)), "{}", refused.message());
         limit.admit_at("bob", t0).expect("another owner has a bucket of their own");
         // 10 per second: one more after a tenth of a second, not two.
         let later = t0 + Duration::from_millis(100);
