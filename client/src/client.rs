@@ -5,6 +5,8 @@
 //! never touches a generated message. Unary calls carry a deadline; a watch
 //! survives a dropped connection by reopening the stream from the step after
 //! the last one it delivered, so its consumer sees every step exactly once.
+//! A request the server's rate limit refuses is sent again after a backoff
+//! ([`crate::rate_limit`]), the watch's opening included.
 //!
 //! Addresses name the transport: `unix:///run/rmuq/rmuq.sock` (a local
 //! server, which knows the caller by the kernel's peer credentials: no
@@ -12,6 +14,7 @@
 //! `http://127.0.0.1:port` (plaintext TCP, loopback only, so that a token is
 //! never sent in the clear over a network).
 
+use std::future::Future;
 use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -24,6 +27,7 @@ use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
 use tonic::{Code, Request};
 
 use crate::error::{Error, Result};
+use crate::rate_limit::{self, Backoff, Notice};
 use crate::record::{State, StudyInfo};
 
 /// The local servers `rmuq` looks for when none is named, in order: the
@@ -59,6 +63,11 @@ pub struct Options {
     pub connect_timeout: Duration,
     /// Reconnection attempts in a row before a watch gives up.
     pub watch_retries: u32,
+    /// How long one request may wait out the server's rate limit before its
+    /// refusal is returned (zero: at once); see [`crate::rate_limit`].
+    pub rate_limit_wait: Duration,
+    /// Told of every such wait.
+    pub on_wait: Notice,
 }
 
 impl Default for Options {
@@ -70,6 +79,8 @@ impl Default for Options {
             deadline: Duration::from_secs(30),
             connect_timeout: Duration::from_secs(3),
             watch_retries: 8,
+            rate_limit_wait: rate_limit::DEFAULT_WAIT,
+            on_wait: Notice::default(),
         }
     }
 }
@@ -263,6 +274,31 @@ impl Client {
         request
     }
 
+    /// Sends `message` through `call` until it is answered, waiting out the
+    /// server's rate limit within [`Options::rate_limit_wait`].
+    async fn unary<M: Clone, T, F>(
+        &self,
+        message: M,
+        call: impl Fn(StudiesClient<Channel>, Request<M>) -> F,
+    ) -> Result<T>
+    where
+        F: Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+    {
+        let mut backoff = Backoff::new(self.options.rate_limit_wait);
+        loop {
+            match call(self.inner.clone(), self.request(message.clone(), true)).await {
+                Ok(response) => return Ok(response.into_inner()),
+                Err(status) => match backoff.next(&status) {
+                    Some(wait) => {
+                        self.options.on_wait.tell(&wait);
+                        tokio::time::sleep(wait.delay).await;
+                    }
+                    None => return Err(self.fail(status)),
+                },
+            }
+        }
+    }
+
     /// A failed unary call; a call cut by its deadline says which.
     fn fail(&self, status: tonic::Status) -> Error {
         let timed_out = matches!(status.code(), Code::Cancelled | Code::DeadlineExceeded)
@@ -283,14 +319,14 @@ impl Client {
             priority: options.priority,
             request_id: options.request_id.clone(),
         };
-        let record = self.inner.clone().create_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
-        StudyInfo::from_pb(record.into_inner())
+        let record = self.unary(message, |mut c, r| async move { c.create_study(r).await }).await?;
+        StudyInfo::from_pb(record)
     }
 
     pub async fn get(&self, id: &str) -> Result<StudyInfo> {
         let message = v1::GetStudyRequest { name: study_name(id) };
-        let record = self.inner.clone().get_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
-        StudyInfo::from_pb(record.into_inner())
+        let record = self.unary(message, |mut c, r| async move { c.get_study(r).await }).await?;
+        StudyInfo::from_pb(record)
     }
 
     /// Every study that passes `filter`, newest first (all pages).
@@ -304,13 +340,7 @@ impl Client {
                 state: filter.state.map_or(v1::State::Unspecified, State::to_pb) as i32,
                 owner: filter.owner.clone().unwrap_or_default(),
             };
-            let page = self
-                .inner
-                .clone()
-                .list_studies(self.request(message, true))
-                .await
-                .map_err(|s| self.fail(s))?
-                .into_inner();
+            let page = self.unary(message, |mut c, r| async move { c.list_studies(r).await }).await?;
             for record in page.studies {
                 studies.push(StudyInfo::from_pb(record)?);
             }
@@ -323,21 +353,21 @@ impl Client {
 
     pub async fn cancel(&self, id: &str) -> Result<StudyInfo> {
         let message = v1::CancelStudyRequest { name: study_name(id) };
-        let record = self.inner.clone().cancel_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
-        StudyInfo::from_pb(record.into_inner())
+        let record = self.unary(message, |mut c, r| async move { c.cancel_study(r).await }).await?;
+        StudyInfo::from_pb(record)
     }
 
     pub async fn delete(&self, id: &str) -> Result<()> {
         let message = v1::DeleteStudyRequest { name: study_name(id) };
-        self.inner.clone().delete_study(self.request(message, true)).await.map_err(|s| self.fail(s))?;
+        self.unary(message, |mut c, r| async move { c.delete_study(r).await }).await?;
         Ok(())
     }
 
     /// A one-time link that signs a browser into the server's dashboard as
     /// this client's caller (`rmuq ui`).
     pub async fn login_link(&self) -> Result<LoginLink> {
-        let request = self.request(v1::CreateLoginLinkRequest {}, true);
-        let link = self.inner.clone().create_login_link(request).await.map_err(|s| self.fail(s))?.into_inner();
+        let message = v1::CreateLoginLinkRequest {};
+        let link = self.unary(message, |mut c, r| async move { c.create_login_link(r).await }).await?;
         let seconds = link.expire_time.map(|t| t.seconds);
         Ok(LoginLink { url: link.url, owner: link.owner, expires: seconds })
     }
@@ -351,6 +381,7 @@ impl Client {
             stream: None,
             snapshot_sent: false,
             failures: 0,
+            rate_limited: Backoff::new(self.options.rate_limit_wait),
             done: false,
         }
     }
@@ -396,9 +427,8 @@ impl Client {
             priority: options.priority,
             request_id: options.request_id.clone(),
         };
-        let response =
-            self.inner.clone().create_evaluation(self.request(message, true)).await.map_err(|s| self.fail(s))?;
-        response.into_inner().studies.into_iter().map(StudyInfo::from_pb).collect()
+        let response = self.unary(message, |mut c, r| async move { c.create_evaluation(r).await }).await?;
+        response.studies.into_iter().map(StudyInfo::from_pb).collect()
     }
 
     /// [`Client::create_evaluation`], then every design's result in order
@@ -437,6 +467,8 @@ pub struct Watch {
     snapshot_sent: bool,
     /// Failed attempts since the last event received.
     failures: u32,
+    /// The rate limit's backoff of the stream's opening (since it last opened).
+    rate_limited: Backoff,
     done: bool,
 }
 
@@ -457,12 +489,16 @@ impl Watch {
                 match self.client.inner.clone().watch_study(self.client.request(message, false)).await {
                     Ok(response) => {
                         self.stream = Some(response.into_inner());
+                        self.rate_limited = Backoff::new(self.client.options.rate_limit_wait);
                         if self.snapshot_sent {
                             return Some(Ok(Event::Resumed { from_step: self.next_step }));
                         }
                     }
                     Err(status) => {
-                        if let Err(e) = self.retry(status).await {
+                        if let Some(wait) = self.rate_limited.next(&status) {
+                            self.client.options.on_wait.tell(&wait);
+                            tokio::time::sleep(wait.delay).await;
+                        } else if let Err(e) = self.retry(status).await {
                             return Some(Err(e));
                         }
                     }

@@ -6,7 +6,8 @@
 //!
 //! - [`client`]: the async client of the `rmuq.v1.Studies` service (deadlines
 //!   on unary calls, a watch that resumes after a dropped connection), and
-//!   [`blocking`], the same for plain loops: `client.run(&study)?`;
+//!   [`blocking`], the same for plain loops: `client.run(&study)?`, with
+//!   [`rate_limit`], how a request refused by the server's rate limit waits;
 //! - [`local`]: a study run in this process, the reference a server run is
 //!   compared against byte for byte;
 //! - [`output`] writes the files of a run window by window, [`results`] reads
@@ -25,6 +26,7 @@ pub mod local;
 pub mod losses;
 pub mod output;
 pub mod progress;
+pub mod rate_limit;
 pub mod record;
 pub mod results;
 pub mod study_file;

@@ -1,6 +1,6 @@
 //! Finding a server: the one named, the local socket, or an embedded one;
 //! and the caller's credentials for a TCP server (a token from `RMUQ_TOKEN`
-//! or a file).
+//! or a file) and how long a request waits out its rate limit.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -10,6 +10,7 @@ use crate::client::{self, Client, Options};
 use crate::embedded::Embedded;
 use crate::error::{Error, Result};
 use crate::progress::Progress;
+use crate::rate_limit::Notice;
 
 /// Client options from the global flags: the token from `--token-file`
 /// (`RMUQ_TOKEN_FILE`) or else `RMUQ_TOKEN`.
@@ -22,6 +23,10 @@ pub fn options(global: &Global) -> Result<Options> {
         owner: global.owner.clone().unwrap_or_default(),
         token,
         tls_ca: global.tls_ca.clone(),
+        rate_limit_wait: Duration::from_secs_f64(global.rate_limit_wait),
+        // A wait is said even with --quiet: without it a rate-limited run
+        // looks stuck. It goes to stderr, never among the results.
+        on_wait: Notice::new(|wait| eprintln!("rmuq: {wait}")),
         ..Options::default()
     })
 }

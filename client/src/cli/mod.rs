@@ -56,6 +56,20 @@ pub struct Global {
     /// No progress output.
     #[arg(long, short, global = true)]
     pub quiet: bool,
+    /// Seconds one request may wait out the server's rate limit (RATE_LIMITED), retried with a
+    /// jittered exponential backoff, before the refusal ends the command (0: never retried).
+    #[arg(long, global = true, env = "RMUQ_RATE_LIMIT_WAIT", value_name = "SECONDS")]
+    #[arg(default_value_t = 60.0, value_parser = rate_limit_wait)]
+    pub rate_limit_wait: f64,
+}
+
+/// `--rate-limit-wait`: seconds in [0, 3600].
+fn rate_limit_wait(text: &str) -> std::result::Result<f64, String> {
+    let seconds: f64 = text.parse().map_err(|_| format!("must be a number of seconds in [0, 3600] (got {text:?})"))?;
+    if !(0.0..=3600.0).contains(&seconds) {
+        return Err(format!("must be a number of seconds in [0, 3600] (got {seconds})"));
+    }
+    Ok(seconds)
 }
 
 #[derive(Debug, Subcommand)]

@@ -16,6 +16,7 @@ mod model;
 mod plot;
 mod precision;
 mod python_package;
+mod rate_limit;
 mod server;
 mod urdf;
 mod users;

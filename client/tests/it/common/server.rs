@@ -1,7 +1,8 @@
 //! A real rmuq server for one test: on a Unix socket in the test's own
 //! directory (what the CLI and the Python package use, as local users do),
 //! and on a loopback port chosen by the system, with one bearer token (for
-//! the tests that go through TCP, such as the cutting proxy).
+//! the tests that go through TCP, such as the cutting proxy), with its
+//! `/metrics` on another loopback port.
 
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
@@ -22,6 +23,8 @@ pub struct TestServer {
     pub tcp: String,
     /// A token of owner `tester` for `tcp`.
     pub token: String,
+    /// `http://127.0.0.1:PORT/metrics`
+    pub metrics: String,
     pub dir: tempfile::TempDir,
 }
 
@@ -31,19 +34,25 @@ impl TestServer {
     }
 
     pub fn with_limits(limits: Limits) -> TestServer {
+        TestServer::configured(|config| config.limits = limits)
+    }
+
+    /// A server whose settings `configure` changes from the tests' own.
+    pub fn configured(configure: impl FnOnce(&mut Config)) -> TestServer {
         let dir = tempfile::tempdir().unwrap();
         let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
         let socket = dir.path().join("rmuq.sock");
-        let config = Config {
+        let mut config = Config {
             socket: Some(socket.clone()),
             listen: Some("127.0.0.1:0".parse().unwrap()),
+            metrics: Some("127.0.0.1:0".parse().unwrap()),
             db: dir.path().join("server.db"),
             threads: 2,
             max_running: 1,
-            limits,
             shutdown_grace: Duration::from_secs(2),
             ..Config::default()
         };
+        configure(&mut config);
         let token = rmuq_server::token::generate().unwrap();
         let handle = runtime.block_on(async {
             let store = SqliteStore::open(&config.db).await.unwrap();
@@ -58,12 +67,26 @@ impl TestServer {
             rmuq_server::start(config).await.unwrap()
         });
         let tcp = format!("http://{}", handle.tcp_addr().unwrap());
-        TestServer { runtime, handle: Some(handle), address: format!("unix://{}", socket.display()), tcp, token, dir }
+        let metrics = format!("http://{}/metrics", handle.metrics_addr().unwrap());
+        let address = format!("unix://{}", socket.display());
+        TestServer { runtime, handle: Some(handle), address, tcp, token, metrics, dir }
     }
 
     /// `host:port`, for the proxy.
     pub fn socket(&self) -> String {
         self.tcp.trim_start_matches("http://").to_string()
+    }
+
+    /// The value of the counter `name` (with its labels, as the text format
+    /// writes them: `rmuq_requests_total{outcome="admitted"}`) now; 0 before it counted.
+    pub fn counter(&self, name: &str) -> f64 {
+        let addr = self.metrics.trim_start_matches("http://").trim_end_matches("/metrics");
+        let mut stream = TcpStream::connect(addr).unwrap();
+        stream.write_all(b"GET /metrics HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n").unwrap();
+        let mut text = String::new();
+        stream.read_to_string(&mut text).unwrap();
+        let line = text.lines().find(|l| l.split_once(' ').is_some_and(|(n, _)| n == name));
+        line.map_or(0.0, |l| l.rsplit(' ').next().unwrap().parse().unwrap())
     }
 
     /// Client options that carry this server's token.
