@@ -19,6 +19,11 @@ operating-system user: no token), ``https://host:port`` (TLS) and
 ``http://host:port`` or ``host:port`` (plaintext TCP, loopback only when a
 token is sent). A TCP server needs a bearer token, sent as ``authorization:
 Bearer <token>`` on every call (see :class:`Client` for where it is read).
+
+A call the server's rate limit refuses (``RATE_LIMITED``) is sent again
+after a jittered exponential backoff, never sooner than the delay the server
+asks for, for at most ``rate_limit_wait`` seconds (60 by default); each wait
+is a warning on the ``rmuq`` logger (``rmuq._rate_limit``).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import grpc
 
 from . import _native
 from ._proto import StudiesStub, enum_name, message
+from ._rate_limit import DEFAULT_WAIT, Backoff
 from .errors import EngineError, InvalidStudy, StudyError
 from .local import Evaluation, encode_designs, evaluation, failed
 from .record import StudyInfo, state_number
@@ -175,7 +181,9 @@ class Client:
     and must name the caller (the server refuses anyone else). ``timeout``:
     the deadline of each unary call, seconds. ``tls_ca`` (else
     ``$RMUQ_TLS_CA``): a PEM file of the CA that signed an https server's
-    certificate, trusted instead of the system's roots.
+    certificate, trusted instead of the system's roots. ``rate_limit_wait``:
+    the seconds one call may wait out the server's rate limit before its
+    refusal is raised (0: raised at once).
     """
 
     def __init__(
@@ -186,9 +194,13 @@ class Client:
         timeout: float = 30.0,
         token_file: Optional[str] = None,
         tls_ca: Optional[str] = None,
+        rate_limit_wait: float = DEFAULT_WAIT,
     ) -> None:
+        if not 0 <= rate_limit_wait <= 3600:
+            raise ValueError(f"rate_limit_wait: must be in [0, 3600] seconds (got {rate_limit_wait})")
         self.address = address or default_server()
         self.timeout = timeout
+        self.rate_limit_wait = rate_limit_wait
         token = token or _read_token(token_file or os.environ.get("RMUQ_TOKEN_FILE")) or os.environ.get("RMUQ_TOKEN")
         self._channel, metadata = _channel(self.address, token, tls_ca or os.environ.get("RMUQ_TLS_CA"))
         if owner:
@@ -207,10 +219,13 @@ class Client:
         self.close()
 
     def _call(self, method, request, timeout: Optional[float] = None):
-        try:
-            return method(request, timeout=timeout or self.timeout, metadata=self._metadata)
-        except grpc.RpcError as e:
-            raise _error(e) from None
+        backoff = Backoff(self.rate_limit_wait)
+        while True:
+            try:
+                return method(request, timeout=timeout or self.timeout, metadata=self._metadata)
+            except grpc.RpcError as e:
+                if not backoff.wait(e):
+                    raise _error(e) from None
 
     def create(self, study: StudyLike, priority: int = 0, request_id: str = "") -> StudyInfo:
         """Queues ``study``; returns its :class:`StudyInfo` (state ``"queued"``), whose
@@ -255,6 +270,7 @@ class Client:
         A dropped connection is reopened from the next step."""
         deadline = None if timeout is None else time.monotonic() + timeout
         next_step, failures, snapshot_seen = from_step, 0, False
+        backoff = Backoff(self.rate_limit_wait)
         Request = message("rmuq.v1.WatchStudyRequest")
         while True:
             remaining = None if deadline is None else max(deadline - time.monotonic(), 0.001)
@@ -262,6 +278,7 @@ class Client:
             try:
                 for event in self._stub.WatchStudy(request, timeout=remaining, metadata=self._metadata):
                     failures = 0
+                    backoff = Backoff(self.rate_limit_wait)
                     kind = event.WhichOneof("event")
                     if kind == "snapshot":
                         if snapshot_seen:
@@ -283,6 +300,8 @@ class Client:
                         return
                 failure = StudyError("UNAVAILABLE", "the stream ended early")
             except grpc.RpcError as e:
+                if backoff.wait(e):
+                    continue
                 if not _retryable(e):
                     raise _error(e) from None
                 failure = _error(e)

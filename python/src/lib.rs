@@ -305,6 +305,14 @@ fn error_reason(status: &[u8]) -> Option<String> {
     rmuq_proto::error::reason_of(&status)
 }
 
+/// The seconds a refusal asks its client to wait before sending again
+/// (`google.rpc.RetryInfo` in its `grpc-status-details-bin` bytes), if any.
+#[pyfunction]
+fn retry_delay(details: &[u8]) -> Option<f64> {
+    let status = tonic::Status::with_details(tonic::Code::Unknown, "", details.to_vec().into());
+    rmuq_proto::error::retry_delay(&status).map(|d| d.as_secs_f64())
+}
+
 /// The `rmuq.v1.Study` bytes of a study (its JSON text), refusals named.
 #[pyfunction]
 fn study_to_proto<'py>(py: Python<'py>, study_json: &str) -> PyResult<Bound<'py, PyBytes>> {
@@ -363,5 +371,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(summary_from_proto, m)?)?;
     m.add_function(wrap_pyfunction!(field_errors, m)?)?;
     m.add_function(wrap_pyfunction!(error_reason, m)?)?;
+    m.add_function(wrap_pyfunction!(retry_delay, m)?)?;
     Ok(())
 }

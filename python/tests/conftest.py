@@ -21,9 +21,10 @@ TOKEN_OWNER = "python-tests"
 
 
 class Server:
-    """``address``: ``unix:///...``; ``tcp``: ``http://127.0.0.1:PORT``; ``token``: a bearer token for ``tcp``."""
+    """``address``: ``unix:///...``; ``tcp``: ``http://127.0.0.1:PORT``; ``token``: a bearer token for ``tcp``;
+    ``metrics``: ``http://127.0.0.1:PORT/metrics`` when ``args`` ask for it (``--metrics``), else None."""
 
-    def __init__(self, binary, directory, env=None):
+    def __init__(self, binary, directory, env=None, args=()):
         db = str(directory / "server.db")
         made = subprocess.run(
             [binary, "token", "create", "--owner", TOKEN_OWNER, "--db", db], capture_output=True, text=True, timeout=60
@@ -32,7 +33,8 @@ class Server:
             raise RuntimeError(f"rmuq-server token create failed: {made.stderr}")
         self.token = made.stdout.strip()
         self.process = subprocess.Popen(
-            [binary, "--socket", str(directory / "rmuq.sock"), "--listen", "127.0.0.1:0", "--db", db, "--threads", "2"],
+            [binary, "--socket", str(directory / "rmuq.sock"), "--listen", "127.0.0.1:0", "--db", db, "--threads", "2"]
+            + list(args),
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
@@ -42,6 +44,7 @@ class Server:
         if not all("listening on" in line for line in lines):
             self.process.kill()
             raise RuntimeError(f"rmuq-server did not start: {lines!r}")
+        self.metrics = self.process.stdout.readline().strip().rsplit(" ", 1)[-1] if "--metrics" in args else None
         addresses = [line.strip().rsplit(" ", 1)[-1] for line in lines]
         self.address = next(a for a in addresses if a.startswith("unix://"))
         self.tcp = next(a for a in addresses if a.startswith("http://"))
