@@ -8,9 +8,17 @@ of the engine itself, in this process or on a server, is an
 left to hang or crash the interpreter. Anything else that stops a run (a
 server's refusal, a cancelled study) is a :class:`StudyError` with the gRPC
 code's name.
+
+A server's refusal reads ``CODE: message``, as gRPC names it. The two
+errors that the core itself raises, in this process as on a server, read as
+the core writes them instead: ``invalid study: task.dt: must be > 0 s (got
+-1)`` and ``the engine failed: ...``; their ``code`` is kept for a program
+that tells errors apart.
 """
 
 from __future__ import annotations
+
+from typing import Optional
 
 
 class StudyError(Exception):
@@ -21,8 +29,9 @@ class StudyError(Exception):
     stopped) and ``message`` the explanation.
     """
 
-    def __init__(self, code: str, message: str) -> None:
-        super().__init__(f"{code}: {message}")
+    def __init__(self, code: str, message: str, text: Optional[str] = None) -> None:
+        # ``text``: how the error reads, when not as a server's status.
+        super().__init__(f"{code}: {message}" if text is None else text)
         self.code = code
         self.message = message
 
@@ -36,7 +45,10 @@ class InvalidStudy(StudyError, ValueError):
 
     def __init__(self, fields: list[tuple[str, str]]) -> None:
         self.fields = [(str(f), str(m)) for f, m in fields]
-        super().__init__("INVALID_ARGUMENT", "; ".join(f"{f}: {m}" for f, m in self.fields) or "invalid study")
+        message = "; ".join(f"{f}: {m}" for f, m in self.fields)
+        # The core's words (rmuq::InvalidStudy), as `rmuq run` prints them.
+        text = f"invalid study: {message}" if message else "invalid study"
+        super().__init__("INVALID_ARGUMENT", message or "invalid study", text)
 
 
 class EngineError(StudyError, RuntimeError):
@@ -49,4 +61,4 @@ class EngineError(StudyError, RuntimeError):
     """
 
     def __init__(self, message: str) -> None:
-        super().__init__("INTERNAL", message)
+        super().__init__("INTERNAL", message, message)

@@ -195,6 +195,22 @@ def _lost(lost: int, first: Optional[int]) -> str:
     return f"{lost} lost (first at step {first})"
 
 
+def _stopped(precision: Mapping[str, Any]) -> str:
+    """How a series run until precise stopped (summary.json's ``precision``)."""
+    where = f"{precision['metric']} {precision['statistic']} at t = {precision['worst_t']:g} s"
+    half = precision.get("half_width")
+    half = "unbounded" if half is None else f"{half:.3g}"
+    if precision.get("budget_stopped"):
+        return (
+            f"stopped at its budget of {_samples(precision['samples'])}, short of the target: "
+            f"half-width {half} > {precision['target']:.3g} ({where})"
+        )
+    at = f"check {precision['check']} of {precision['checks']}"
+    if precision.get("reached"):
+        return f"precise at {at} (half-width {half} <= {precision['target']:.3g})"
+    return f"not yet precise at {at} (half-width {half}, {where})"
+
+
 @dataclass(repr=False)
 class SeriesResult:
     """Per-step statistics of one series (``nominal``, ``parametric`` or ``random_matrix``).
@@ -231,10 +247,14 @@ class SeriesResult:
         return self.stats[metric]["std"]
 
     def line(self) -> str:
-        """One line: ``random_matrix: 50 samples, 0 lost, final e_x 1.2e-04 ± 3.1e-06, e_phi ...``."""
+        """One line: ``random_matrix: 50 samples, 0 lost, final e_x 1.2e-04 ± 3.1e-06, e_phi ...``;
+        for a run until precise, how it stopped: ``precise at check 3 of 12`` or
+        ``stopped at its budget of 1000 samples, short of the target: ...``."""
         samples = int(self.n[0] + self.lost[0]) if len(self.n) else 0
         lost = int(self.lost[-1]) if len(self.lost) else 0
         line = f"{self.name}: {_samples(samples)}, {_lost(lost, self.first_lost_step)}"
+        if self.precision is not None:
+            line = f"{line}, {_stopped(self.precision)}"
         return line if self.figures is None else f"{line}, {_finals(self.figures)}"
 
     def __repr__(self) -> str:

@@ -172,6 +172,9 @@ def test_a_range_is_refused_with_its_field_and_bounds():
         rmuq.run({"uncertainty": {"model": "random_matrix", "random_matrix": {"sigma_m": 1.5}}})
     assert e.value.fields[0][0] == "uncertainty.random_matrix.sigma_m"
     assert "0 <= sigma < 1" in e.value.fields[0][1]
+    # It reads as the core's error, not as a server's status.
+    assert str(e.value) == f"invalid study: uncertainty.random_matrix.sigma_m: {e.value.fields[0][1]}", str(e.value)
+    assert "INVALID_ARGUMENT" not in str(e.value)
 
 
 def test_a_bad_toml_file_names_the_field(tmp_path):
@@ -285,7 +288,7 @@ def with_injected_panic(script, timeout=60):
 def test_an_engine_panic_raises_engine_error_promptly():
     outcome, took = with_injected_panic(PANICKING_RUN)
     assert outcome["raised"] == "EngineError", outcome
-    assert "the engine failed: injected panic at step 3" in outcome["message"], outcome
+    assert outcome["message"].startswith("the engine failed: injected panic at step 3"), outcome
     assert outcome["is"] == [True, True, True]
     assert took < 30, took
 
@@ -327,3 +330,15 @@ def test_a_study_run_until_precise_reports_its_samples_and_is_the_fixed_run_of_t
         remote = client.run(PRECISE, timeout=120)
     assert_same_result(result, remote)
     assert remote.series["random_matrix"].precision == found
+
+
+def test_a_printed_result_says_how_each_series_run_until_precise_stopped():
+    precise = rmuq.run(PRECISE, threads=2)
+    assert "precise at check" in precise.series["random_matrix"].line(), precise.series["random_matrix"].line()
+    # A target too small for the budget: the series stops at its budget, and says so.
+    short = {**PRECISE, "precision": {**PRECISE["precision"], "absolute": 1e-12, "max_samples": 50}}
+    result = rmuq.run(short, threads=2)
+    assert result.series["random_matrix"].precision["budget_stopped"]
+    printed = str(result)
+    assert "random_matrix: 50 samples, 0 lost, stopped at its budget of 50 samples, short of the target" in printed
+    assert "stopped at its budget" in repr(result.series["random_matrix"])
