@@ -9,25 +9,33 @@ one design over the same base study, so all of them run on the same seed
 and random streams (common random numbers) and J is a deterministic
 function of the gains, which a simplex method needs. An optimiser can learn
 the noise of fixed random numbers, so the best design is re-checked on a
-fresh seed at the end. kd is kept below the limit where the semi-implicit
-Euler step of the light platform rotation becomes unstable at dt = 0.005 s;
-a design that loses a sample costs infinity.
+fresh seed at the end.
+
+Every design runs the linear-implicit Euler step (`task.integrator`), which
+holds the light platform rotation at any gain within the bounds. With the
+paper's semi-implicit step the search ends on the kd bound, at the edge of
+that step's stability: on a fresh seed a random-matrix sample then diverges,
+is lost, and the design the search chose scores J = inf. A design that
+loses a sample costs infinity, and the example says which series lost how
+many samples from which step, and why (`Evaluation.why_inf`).
 
 No sample count is guessed: each design runs until the mean and the std of
 e_x are precise at every step (a confidence-interval half-width of at most
 `--relative` of the estimate, with `--floor` m as the floor where e_x is
 near 0), from a pilot of `--pilot` samples up to `--max-samples`, and each
 stops at its own count. At the end the start and the best design run as one
-batch, and the interval of their difference says whether the improvement is
-real (common random numbers make it far narrower than either objective's).
+batch on the fresh seed, and the interval of their difference says whether
+the improvement is real (common random numbers make it far narrower than
+either objective's). The last line before `--json`'s is that interval.
 
     pip install ./python scipy
     python examples/optimise_gains.py            # about a minute on two cores
-    python examples/optimise_gains.py --toy      # seconds
+    python examples/optimise_gains.py --toy      # the quick mode: seconds
 """
 
 import argparse
 import json
+import math
 
 import numpy as np
 from scipy.optimize import minimize
@@ -43,7 +51,7 @@ def base_study(args, seed):
         "samples": args.pilot,
         "seed": seed,
         "window_steps": 200,
-        "task": {"t_end": args.t_end, "dt": 0.005},
+        "task": {"t_end": args.t_end, "dt": 0.005, "integrator": "linear_implicit_euler"},
         "uncertainty": {
             "model": "random_matrix",
             "random_matrix": {"sigma_m": 0.1, "sigma_c": 0.3, "sigma_e": 0.1},
@@ -66,7 +74,10 @@ def design(x):
 
 def objective(study, x, args):
     [evaluation] = rmuq.evaluate(study, [design(x)], threads=args.threads)
-    return evaluation.objective(weight=args.weight), samples(evaluation)
+    value = evaluation.objective(weight=args.weight)
+    if math.isinf(value):
+        print(f"  J is inf: {evaluation.why_inf()}")
+    return value, samples(evaluation)
 
 
 def samples(evaluation):
@@ -120,11 +131,16 @@ def main():
     difference = best.difference(first, weight=args.weight)
     print(f"best       kp={kp:.4f}  kd={kd:.4f}  J={found.fun:.6e} (from {evaluations[0]:.6e})")
     print(f"fresh seed J={recheck:.6e} (the start: {recheck_start:.6e})")
+    for which, evaluation in (("best", best), ("start", first)):
+        if math.isinf(evaluation.objective(weight=args.weight)):
+            print(f"  {which}'s J is inf: {evaluation.why_inf()}")
     if difference is not None:
         print(
             f"best - start on the fresh seed: {difference.estimate:.6e} +- {difference.half_width:.2e} "
             f"({difference.confidence:.0%}, {difference.common_samples} shared samples)"
         )
+    else:
+        print("best - start on the fresh seed: no interval, since a design lost samples (above)")
     if args.json:
         outcome = {
             "kp": kp,

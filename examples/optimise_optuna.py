@@ -9,13 +9,21 @@ design, queued and run by the server side by side) and every value is told
 back. All designs run on the base study's seed and random streams (common
 random numbers), so the comparison between designs carries no Monte Carlo
 noise; because a search can learn the noise of fixed random numbers, the
-best design is re-checked on a fresh seed at the end. A design that loses a
-sample costs infinity (told to Optuna as a failed trial).
+best design is re-checked on a fresh seed at the end, and that re-check is
+the last line (before `--json`'s).
+
+Every design runs the linear-implicit Euler step (`task.integrator`), which
+holds the light platform rotation at any gain within the bounds: with the
+paper's semi-implicit step the best designs sit at the edge of its
+stability, and on the fresh seed a random-matrix sample diverges and the
+best design scores inf. A design that loses a sample costs infinity (told
+to Optuna as a failed trial), and the example says which series lost how
+many samples from which step, and why (`Evaluation.why_inf`).
 
     pip install ./python optuna
     rmuq-server &                                   # the local socket
     python examples/optimise_optuna.py              # or --server unix:///PATH, https://HOST:PORT
-    python examples/optimise_optuna.py --toy        # seconds
+    python examples/optimise_optuna.py --toy        # the quick mode: seconds
 """
 
 import argparse
@@ -35,7 +43,7 @@ def base_study(args, seed):
         "samples": args.samples,
         "seed": seed,
         "window_steps": 200,
-        "task": {"t_end": args.t_end, "dt": 0.005},
+        "task": {"t_end": args.t_end, "dt": 0.005, "integrator": "linear_implicit_euler"},
         "uncertainty": {
             "model": "random_matrix",
             "random_matrix": {"sigma_m": 0.1, "sigma_c": 0.3, "sigma_e": 0.1},
@@ -74,6 +82,7 @@ def main():
             for trial, evaluation in zip(trials, batch):
                 value = evaluation.objective(weight=args.weight)
                 if math.isinf(value):
+                    print(f"  J is inf at {trial.params}: {evaluation.why_inf()}")
                     search.tell(trial, state=optuna.trial.TrialState.FAIL)
                 else:
                     search.tell(trial, value)
@@ -82,9 +91,11 @@ def main():
             print(f"batch {generation + 1}: {len(designs)} designs, best J={best.value:.6e} at {best.params}")
         kp, kd = search.best_params["kp"], search.best_params["kd"]
         # The same design on a seed the search never saw: the honest estimate.
-        [recheck] = client.evaluate(base_study(args, args.seed + 1), [design(kp, kd)], timeout=600)
-    recheck = recheck.objective(weight=args.weight)
+        [fresh] = client.evaluate(base_study(args, args.seed + 1), [design(kp, kd)], timeout=600)
+    recheck = fresh.objective(weight=args.weight)
     print(f"best       kp={kp:.4f}  kd={kd:.4f}  J={search.best_value:.6e}")
+    if math.isinf(recheck):
+        print(f"  J is inf on the fresh seed: {fresh.why_inf()}")
     print(f"fresh seed J={recheck:.6e}")
     if args.json:
         outcome = {

@@ -19,6 +19,16 @@ from . import _native
 from .result import OVER, Result, SeriesFigures, figures_of, from_columns
 from .study import StudyLike, to_json, value_json
 
+LOST_CAUSE = (
+    "a sample is lost when it diverges (its state or a metric is not finite, a rate passes task.max_rate, "
+    "a URDF joint passes its limit far) or its step cannot be solved (loops that do not close, a singular "
+    'matrix); at the edge of the explicit step\'s stability, task.integrator = "linear_implicit_euler" or '
+    "smaller gains hold it"
+)
+"""Why a sample is lost (docs/model.md, "Lost samples"): a summary keeps how
+many and from which step, and these are the only ways it happens. The
+command line says the same (``client/src/losses.rs``, ``CAUSE``)."""
+
 
 def run(study: StudyLike, threads: Optional[int] = None) -> Result:
     """Runs ``study`` (a dict shaped like the TOML study file, or a file's path)
@@ -89,13 +99,33 @@ class Evaluation:
             return math.inf
         return value + weight * std
 
+    def why_inf(self, series: str = "random_matrix") -> Optional[str]:
+        """Why :meth:`objective` of ``series`` is ``inf``: the design's failure, or
+        how many samples the series lost from which step and why
+        (:data:`LOST_CAUSE`); None where it is finite."""
+        if self.error is not None:
+            return f"the design failed: {self.error}"
+        figures = self.series[series]
+        if figures.lost == 0:
+            return None
+        return (
+            f"{series}: objective inf: {_lost(figures.lost, self._samples(series), figures.first_lost_step)}: "
+            f"{LOST_CAUSE}; an objective over the samples left would reward losing them"
+        )
+
+    def _samples(self, series: str) -> Optional[int]:
+        found = (s.get("samples") for s in (self.summary or {}).get("series", []) if s["series"] == series)
+        return next(found, None)
+
     def __repr__(self) -> str:
         lines = [f"<Evaluation of {self.design!r}" + (f": failed: {self.error}" if self.error else "")]
         for name, figures in self.series.items():
             lost = "0 lost" if figures.lost == 0 else f"{figures.lost} lost (first at step {figures.first_lost_step})"
-            samples = next((s.get("samples") for s in (self.summary or {}).get("series", []) if s["series"] == name), None)
+            samples = self._samples(name)
             counted = f"{samples} sample{'' if samples == 1 else 's'}, " if samples is not None else ""
             lines.append(f"  {name}: {counted}{lost}, {figures.finals()}")
+            if figures.lost > 0:
+                lines.append(f"    objective inf: {LOST_CAUSE}")
         return "\n".join(lines) + ">"
 
     __str__ = __repr__
@@ -193,6 +223,12 @@ def evaluation(
 def failed(design: dict[str, Any], error: str) -> Evaluation:
     """The Evaluation of a design whose run failed with ``error``."""
     return Evaluation(design=design, series={}, summary=None, result=None, error=error)
+
+
+def _lost(lost: int, samples: Optional[int], first: Optional[int]) -> str:
+    """``3 of 20 lost from step 17``, as the command line writes it."""
+    of = "" if samples is None else f" of {samples}"
+    return f"{lost}{of} lost from step {first}"
 
 
 def _threads(threads: Optional[int]) -> Optional[int]:

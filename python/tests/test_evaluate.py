@@ -173,6 +173,11 @@ def test_a_design_that_loses_its_samples_scores_inf_and_the_others_complete():
     assert lost.e_x_mean_integral is None and lost.e_x_std_integral is None and lost.final_e_x_mean is None
     assert batch[1].objective() == math.inf and math.isfinite(batch[1].objective(series="nominal"))
     assert batch[1].error is None, "losing samples is the design's result, not a failure"
+    # The inf says which series lost how many samples from which step, and why.
+    why = batch[1].why_inf()
+    assert why.startswith(f"random_matrix: objective inf: 4 of 4 lost from step {lost.first_lost_step}: "), why
+    assert rmuq.local.LOST_CAUSE in why and "objective inf" in repr(batch[1])
+    assert batch[1].why_inf("nominal") is None and batch[0].why_inf() is None
     for kept in (batch[0], batch[2]):
         figures = kept.series["random_matrix"]
         assert figures.lost == 0 and figures.first_lost_step is None
@@ -210,6 +215,7 @@ def test_a_server_batch_reports_a_design_that_fails_in_the_engine(start_server):
     assert nominal.error is None and math.isfinite(nominal.objective(series="nominal"))
     assert "the engine failed: injected panic at step 3" in failed.error
     assert failed.objective() == math.inf and failed.series == {} and failed.summary is None
+    assert failed.why_inf() == f"the design failed: {failed.error}"
 
 
 def test_designs_run_until_precise_stop_on_their_own_and_their_difference_has_an_interval():

@@ -33,6 +33,7 @@ use rmuq::{Design, Limits, Plan, RunSummary, Series};
 use super::connect::connect_or_embed;
 use super::{EvaluateArgs, Global};
 use crate::error::{Error, Result};
+use crate::losses;
 use crate::progress::{Mode, Progress};
 use crate::study_file;
 
@@ -65,6 +66,14 @@ pub fn evaluate(global: &Global, args: &EvaluateArgs) -> Result<()> {
     };
     let table = figures_csv(&plans, &outcomes, &objective);
     print!("{table}");
+    // An `inf` in the table says why on stderr, even with --quiet: a loss is
+    // a result, and the table's lost and first_lost_step columns do not say
+    // what it means.
+    for (k, outcome) in outcomes.iter().enumerate() {
+        for line in outcome.as_ref().map(losses::infinite).unwrap_or_default() {
+            eprintln!("design {k}: {line}");
+        }
+    }
     if let Some(dir) = &args.out {
         write_out(dir, &table, &outcomes)?;
         progress.note(&format!("wrote {}: evaluation.csv, design-K/summary.json", dir.display()));

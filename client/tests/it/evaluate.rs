@@ -107,6 +107,17 @@ fn a_design_that_loses_its_samples_scores_inf_and_the_others_complete() {
     ok(&remote);
     assert_eq!(stdout(&remote), stdout(&local), "the same table on a server");
     assert!(stdout(&local).starts_with("design,series,e_x_mean_integral,"), "{}", stdout(&local));
+    // The inf says which series lost how many samples from which step, and why.
+    for o in [&local, &remote] {
+        let said = stderr(o);
+        let why: Vec<&str> = said.lines().filter(|l| l.contains("objective inf")).collect();
+        assert_eq!(why.len(), 1, "{said}");
+        assert!(why[0].starts_with("design 1: random_matrix: objective inf: 4 of 4 lost from step "), "{said}");
+        assert!(
+            why[0].contains("a sample is lost when it diverges") && why[0].contains("linear_implicit_euler"),
+            "{said}"
+        );
+    }
     let table = rows(&stdout(&local));
     assert_eq!(table.len(), 3 * 3);
     for row in &table {
