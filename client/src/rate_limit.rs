@@ -53,9 +53,12 @@ impl fmt::Display for Wait {
     }
 }
 
+/// What hears of a wait.
+type Tell = dyn Fn(&Wait) + Send + Sync;
+
 /// Who is told of each wait (the CLI prints it on stderr); cloned with the options.
 #[derive(Clone, Default)]
-pub struct Notice(Option<Arc<dyn Fn(&Wait) + Send + Sync>>);
+pub struct Notice(Option<Arc<Tell>>);
 
 impl Notice {
     pub fn new(tell: impl Fn(&Wait) + Send + Sync + 'static) -> Notice {
