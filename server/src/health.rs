@@ -7,11 +7,9 @@
 //! (`""`) and `rmuq.v1.Studies` report NOT_SERVING; they report SERVING again
 //! once a probe write succeeds. A shutdown reports NOT_SERVING for good.
 
-use rmuq_proto::StudiesServer;
+use rmuq_proto::v1::studies_server::SERVICE_NAME;
 use tonic_health::ServingStatus;
 use tonic_health::server::HealthReporter;
-
-use crate::service::StudiesService;
 
 #[derive(Clone)]
 pub struct Health {
@@ -27,8 +25,6 @@ impl Health {
     pub async fn set(&self, serving: bool) {
         let status = if serving { ServingStatus::Serving } else { ServingStatus::NotServing };
         self.reporter.set_service_status("", status).await;
-        self.reporter
-            .set_service_status(<StudiesServer<StudiesService> as tonic::server::NamedService>::NAME, status)
-            .await;
+        self.reporter.set_service_status(SERVICE_NAME, status).await;
     }
 }
