@@ -18,10 +18,12 @@ use rmuq_proto::error::{self, reason};
 use serde::Deserialize;
 use tonic::transport::server::UdsConnectInfo;
 use tonic::{Code, Request, Status};
+use tracing::info;
 
 use crate::os_user;
-use crate::status::store_failed;
-use crate::store::Store;
+use crate::record;
+use crate::status::{not_found, store_failed};
+use crate::store::{Store, StudyId, StudyRow};
 use crate::token;
 
 /// The authenticated caller of one request.
@@ -88,6 +90,36 @@ impl Access {
 /// A listing of another owner's studies, which the caller may not see.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Invisible;
+
+/// The study `id` if `caller` may read it (another owner's study is "not
+/// found" under owner visibility): the rule of every front end.
+pub async fn readable(store: &dyn Store, access: &Access, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
+    let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
+    if !access.may_read(caller, &row.owner) {
+        return Err(not_found(id));
+    }
+    Ok(row)
+}
+
+/// The study `id` if `caller` may `verb` it (cancel, delete): its owner or an admin.
+pub async fn changeable(
+    store: &dyn Store,
+    access: &Access,
+    caller: &Caller,
+    id: StudyId,
+    verb: &str,
+) -> Result<StudyRow, Status> {
+    let row = readable(store, access, caller, id).await?;
+    if !caller.may_change(&row.owner) {
+        info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
+        return Err(error::status(
+            Code::PermissionDenied,
+            reason::NOT_OWNER,
+            format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
+        ));
+    }
+    Ok(row)
+}
 
 /// The listener a request arrived on: it decides how the caller is known.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

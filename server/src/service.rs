@@ -22,12 +22,12 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Code, Request, Response, Status};
 use tracing::info;
 
-use crate::identity::{Access, Caller, Identify};
+use crate::identity::{Access, Caller, Identify, changeable, readable};
 use crate::limits::Limits;
 use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record::{self, now, record};
-use crate::status::{not_found, store_failed};
+use crate::status::store_failed;
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
 use crate::throughput::Throughput;
 use crate::watch;
@@ -127,36 +127,6 @@ impl StudiesService {
     async fn changeable(&self, caller: &Caller, id: StudyId, verb: &str) -> Result<StudyRow, Status> {
         changeable(self.store.as_ref(), &self.access, caller, id, verb).await
     }
-}
-
-/// The study `id` if `caller` may read it (another owner's study is "not
-/// found" under owner visibility): the rule of every front end.
-pub async fn readable(store: &dyn Store, access: &Access, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
-    let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
-    if !access.may_read(caller, &row.owner) {
-        return Err(not_found(id));
-    }
-    Ok(row)
-}
-
-/// The study `id` if `caller` may `verb` it (cancel, delete): its owner or an admin.
-pub async fn changeable(
-    store: &dyn Store,
-    access: &Access,
-    caller: &Caller,
-    id: StudyId,
-    verb: &str,
-) -> Result<StudyRow, Status> {
-    let row = readable(store, access, caller, id).await?;
-    if !caller.may_change(&row.owner) {
-        info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
-        return Err(error::status(
-            Code::PermissionDenied,
-            reason::NOT_OWNER,
-            format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
-        ));
-    }
-    Ok(row)
 }
 
 fn study_id(name: &str) -> Result<StudyId, Status> {

@@ -1,7 +1,7 @@
 //! The dashboard's JSON: who is signed in, the queue, one study, its
 //! statistic columns, and cancel and delete. Each handler is a thin layer
 //! over the rules every front end shares: readability and the owner rule
-//! ([`crate::service::readable`], [`crate::service::changeable`]), the
+//! ([`crate::identity::readable`], [`crate::identity::changeable`]), the
 //! listing's owner filter ([`crate::identity::Access::listing_owner`]), and
 //! the queue task for every change.
 
@@ -20,8 +20,8 @@ use super::reply::{self, Reply};
 use super::session::Who;
 use super::{Dashboard, stored};
 use crate::identity::{Caller, Proof, Visibility};
+use crate::identity::{changeable, readable};
 use crate::record::now;
-use crate::service::{changeable, readable};
 use crate::status::store_failed;
 use crate::store::{ListQuery, StudyId, StudyRow};
 use hyper::StatusCode;

@@ -15,9 +15,8 @@ use tokio_stream::wrappers::ReceiverStream;
 
 use super::reply::{self, Reply};
 use super::{Dashboard, stored};
-use crate::identity::Caller;
+use crate::identity::{Caller, readable};
 use crate::record;
-use crate::service::readable;
 use crate::store::{Store, StudyId};
 
 type Chunks = mpsc::Sender<Result<Frame<Bytes>, reply::BodyError>>;

@@ -36,8 +36,7 @@ use super::api::{self, state_name};
 use super::columns::Columns;
 use super::reply::{self, Reply};
 use super::{Dashboard, stored};
-use crate::identity::Caller;
-use crate::service::readable;
+use crate::identity::{Caller, readable};
 use crate::store::StudyId;
 use crate::watch;
 
