@@ -75,7 +75,7 @@ pub fn page(status: StatusCode, message: &str) -> Reply {
 /// `GET /login?code=CODE`: a one-time link from `rmuq ui`.
 pub fn exchange(dashboard: &Dashboard, headers: &HeaderMap, code: &str) -> Reply {
     if let Err(refusal) = dashboard.names.direct(headers) {
-        return super::routes::refusal(refusal);
+        return reply::refusal(refusal);
     }
     match dashboard.sessions.redeem_code(code) {
         Some(who) => signed_in(dashboard, who),
@@ -93,7 +93,7 @@ pub async fn with_token(dashboard: &Dashboard, request: Request<Incoming>) -> Re
         Err(_) => return page(StatusCode::PAYLOAD_TOO_LARGE, "The form is too large."),
     };
     let form = String::from_utf8_lossy(&body);
-    let token = super::routes::form_value(&form, "token").unwrap_or_default();
+    let token = super::form::form_value(&form, "token").unwrap_or_default();
     match identity::token_caller(dashboard.store.as_ref(), token.trim()).await {
         Ok(caller) => {
             let proof = Proof::Token(crate::token::hash(token.trim()));

@@ -21,6 +21,7 @@ pub mod api;
 pub mod assets;
 pub mod columns;
 pub mod download;
+pub mod form;
 pub mod guard;
 pub mod login;
 pub mod reply;

@@ -16,6 +16,8 @@ use rmuq_proto::error;
 use serde::Serialize;
 use tonic::Code;
 
+use super::guard::Refusal;
+
 /// Why a streamed body stopped early: hyper then cuts the connection, so a
 /// download that failed half way never looks complete.
 pub type BodyError = Box<dyn std::error::Error + Send + Sync>;
@@ -111,4 +113,12 @@ pub fn refused(status: &tonic::Status) -> Reply {
 /// A JSON refusal of the dashboard's own (no gRPC status behind it).
 pub fn refused_with(code: StatusCode, message: &str) -> Reply {
     json(code, &Refused { error: message, reason: None })
+}
+
+/// A refusal of the guard, as an answer.
+pub fn refusal(refusal: Refusal) -> Reply {
+    match refusal {
+        Refusal::Host(message) => text(StatusCode::MISDIRECTED_REQUEST, message),
+        Refusal::CrossSite(message) => text(StatusCode::FORBIDDEN, message),
+    }
 }

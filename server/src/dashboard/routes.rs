@@ -11,7 +11,7 @@ use std::sync::Arc;
 use hyper::body::Incoming;
 use hyper::{Method, Request, StatusCode};
 
-use super::guard::Refusal;
+use super::form::query;
 use super::reply::{self, Reply};
 use super::session::Who;
 use super::{Dashboard, api, assets, download, login, sse};
@@ -21,25 +21,17 @@ pub async fn handle(dashboard: Arc<Dashboard>, request: Request<Incoming>) -> Re
     Ok(route(&dashboard, request).await)
 }
 
-/// A refusal of the guard, as an answer.
-pub fn refusal(refusal: Refusal) -> Reply {
-    match refusal {
-        Refusal::Host(message) => reply::text(StatusCode::MISDIRECTED_REQUEST, message),
-        Refusal::CrossSite(message) => reply::text(StatusCode::FORBIDDEN, message),
-    }
-}
-
 async fn route(dashboard: &Dashboard, request: Request<Incoming>) -> Reply {
     let headers = request.headers();
     let host = match dashboard.names.host(headers) {
         Ok(host) => host.to_owned(),
-        Err(r) => return refusal(r),
+        Err(r) => return reply::refusal(r),
     };
     let reads = matches!(*request.method(), Method::GET | Method::HEAD);
     let checked =
         if reads { dashboard.names.not_cross_site(headers) } else { dashboard.names.same_origin(headers, &host) };
     if let Err(r) = checked {
-        return refusal(r);
+        return reply::refusal(r);
     }
     let path = request.uri().path().to_owned();
     let query = query(request.uri().query().unwrap_or(""));
@@ -132,49 +124,10 @@ fn study_id(text: &str) -> Option<StudyId> {
     text.parse::<StudyId>().ok().filter(|id| *id > 0 && text.bytes().all(|b| b.is_ascii_digit()))
 }
 
-/// A query string's pairs, decoded (the last of a repeated name wins).
-pub fn query(text: &str) -> HashMap<String, String> {
-    text.split('&')
-        .filter(|p| !p.is_empty())
-        .map(|pair| {
-            let (name, value) = pair.split_once('=').unwrap_or((pair, ""));
-            (decode(name), decode(value))
-        })
-        .collect()
-}
-
-/// The value of `name` in an `application/x-www-form-urlencoded` body.
-pub fn form_value(form: &str, name: &str) -> Option<String> {
-    query(form).remove(name)
-}
-
-/// Percent-decoding, with `+` as a space.
-fn decode(text: &str) -> String {
-    let bytes = text.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        match bytes[i] {
-            b'+' => out.push(b' '),
-            b'%' if i + 2 < bytes.len() => {
-                match std::str::from_utf8(&bytes[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok()) {
-                    Some(b) => {
-                        out.push(b);
-                        i += 2;
-                    }
-                    None => out.push(b'%'),
-                }
-            }
-            b => out.push(b),
-        }
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dashboard::form::form_value;
 
     #[test]
     fn queries_and_forms_decode() {
