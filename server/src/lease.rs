@@ -19,14 +19,18 @@ use tokio::task::JoinHandle;
 use tokio::time::Instant;
 use tracing::{Instrument, info, warn};
 
-use crate::Shared;
-use crate::store::{StoreError, StudyId};
+use crate::metrics::Metrics;
+use crate::store::{Store, StoreError, StudyId};
 
 /// How long a claim lasts unless renewed, by default.
 pub const DEFAULT_LEASE: Duration = Duration::from_secs(15);
 /// The shortest lease a server takes: renewals every third of it must fit
 /// a round trip to the database with room to spare.
 pub const MIN_LEASE: Duration = Duration::from_millis(300);
+
+/// On a shared store: how often a server with a free slot looks for work
+/// (studies, and parts of split studies) created on other servers.
+pub const CLAIM_POLL: Duration = Duration::from_millis(500);
 
 /// What a server sharing its store with others needs.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,19 +79,34 @@ impl Drop for Keeper {
 }
 
 /// Renews the lease of the run of `attempt` of study `id`, the first time at once.
-pub fn keep(shared: Arc<Shared>, id: StudyId, attempt: u32, lease: Duration, signals: Signals) -> Keeper {
+/// The renewals go to `store` and are counted in `metrics`.
+pub fn keep(
+    store: Arc<dyn Store>,
+    metrics: Arc<Metrics>,
+    id: StudyId,
+    attempt: u32,
+    lease: Duration,
+    signals: Signals,
+) -> Keeper {
     let span = tracing::Span::current();
-    Keeper(tokio::spawn(async move { renew(shared, id, attempt, lease, signals).await }.instrument(span)))
+    Keeper(tokio::spawn(async move { renew(store, metrics, id, attempt, lease, signals).await }.instrument(span)))
 }
 
-async fn renew(shared: Arc<Shared>, id: StudyId, attempt: u32, lease: Duration, signals: Signals) {
-    let Some(claims) = shared.store.claims() else { return };
+async fn renew(
+    store: Arc<dyn Store>,
+    metrics: Arc<Metrics>,
+    id: StudyId,
+    attempt: u32,
+    lease: Duration,
+    signals: Signals,
+) {
+    let Some(claims) = store.claims() else { return };
     let mut renewed = Instant::now();
     let mut cancel_heard = false;
     loop {
-        match shared.metrics.timed("renew", claims.renew(id, attempt, lease)).await {
+        match metrics.timed("renew", claims.renew(id, attempt, lease)).await {
             Ok(renewal) => {
-                shared.metrics.renewed();
+                metrics.renewed();
                 renewed = Instant::now();
                 if renewal.cancel_requested && !cancel_heard {
                     info!("a cancel was asked for (on any server): stopping at the end of the window");

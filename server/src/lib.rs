@@ -4,12 +4,13 @@
 //!
 //! The parts, one file each:
 //! - [`service`]: the thin `rmuq.v1.Studies` handlers;
-//! - [`queue`]: the one task that owns the queue state (what waits, what
-//!   runs, who listens), with the ordering rule in [`scheduler`];
-//! - [`runner`]: one study on the engine, storing each window before it is
-//!   broadcast ([`live`]);
-//! - [`watch`]: one task per WatchStudy stream, replaying from the store and
-//!   following the broadcast;
+//! - [`run`]: the run path, in a folder of its own: the queue task that
+//!   owns the queue state (what waits, what runs, who listens), with the
+//!   ordering rule in [`scheduler`]; the runner of one study, storing each
+//!   window before it is broadcast ([`live`]); the engine bridge; the merge
+//!   and the part worker of a study split over several servers;
+//! - [`watch`]: one task per WatchStudy stream (or dashboard page),
+//!   replaying from the store and following the broadcast;
 //! - [`store`]: persistence behind a small trait ([`store::sqlite`] is the
 //!   embedded default);
 //! - [`lease`]: holding a study claimed from a store several servers share
@@ -17,7 +18,8 @@
 //! - [`retry`]: how the queue lives through a failing store, and
 //!   [`health`], which tells clients while it does;
 //! - [`identity`]: who is calling (socket peer credentials, bearer
-//!   [`token`]s, the [`os_user`] database), with the per-owner [`rate`] limit;
+//!   [`token`]s, the [`os_user`] database) and what a caller may read and
+//!   change (the rule of every front end), with the per-owner [`rate`] limit;
 //! - [`transport`]: the Unix socket and TCP listeners and their limits;
 //! - [`metrics`]: the Prometheus endpoint, and [`throughput`], the measured
 //!   rate a submission's expected run time is told from;
@@ -39,14 +41,12 @@ pub mod limits;
 pub mod live;
 pub mod metrics;
 pub mod os_user;
-pub mod queue;
 pub mod rate;
 pub mod record;
 pub mod retry;
-pub mod runner;
+pub mod run;
 pub mod scheduler;
 pub mod service;
-pub mod shards;
 pub mod shutdown;
 pub mod status;
 pub mod store;
@@ -76,26 +76,11 @@ pub use limits::Limits;
 
 use crate::health::Health;
 use crate::identity::{Access, Identify, Via};
-use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
+use crate::run::Shared;
+use crate::run::queue::{self, QueueHandle};
 use crate::service::StudiesService;
 use crate::store::{Store, StoreError};
-
-/// What the queue and the runners share.
-pub struct Shared {
-    pub store: Arc<dyn Store>,
-    /// The engine's workers, shared by every running study.
-    pub pool: Arc<rayon::ThreadPool>,
-    pub limits: Limits,
-    /// Set once a shutdown began: a cancelled engine then means "requeue".
-    pub stopping: AtomicBool,
-    /// Set when the store is shared with other servers: studies are then
-    /// claimed from it with leases.
-    pub cluster: Option<lease::Cluster>,
-    pub metrics: Arc<metrics::Metrics>,
-    /// Sample-steps per second of the runs that succeeded last.
-    pub throughput: Arc<throughput::Throughput>,
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {

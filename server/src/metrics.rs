@@ -121,11 +121,11 @@ impl Metrics {
         self.running.dec();
     }
 
-    pub fn shard_started(&self) {
+    pub fn part_started(&self) {
         self.running_shards.inc();
     }
 
-    pub fn shard_stopped(&self) {
+    pub fn part_stopped(&self) {
         self.running_shards.dec();
     }
 

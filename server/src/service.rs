@@ -24,7 +24,7 @@ use tracing::info;
 
 use crate::identity::{Access, Caller, Identify, changeable, readable};
 use crate::limits::Limits;
-use crate::queue::QueueHandle;
+use crate::run::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record::{self, now, record};
 use crate::status::store_failed;

@@ -10,7 +10,7 @@
 
 pub mod claims;
 pub mod postgres;
-pub mod shards;
+pub mod parts;
 pub mod sqlite;
 
 use std::future::Future;
@@ -365,7 +365,7 @@ pub trait Store: Send + Sync + 'static {
         None
     }
     /// The parts of studies split over the servers of a shared store.
-    fn shards(&self) -> Option<&dyn shards::Shards> {
+    fn parts(&self) -> Option<&dyn parts::Parts> {
         None
     }
 }

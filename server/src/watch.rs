@@ -80,7 +80,7 @@ enum Stop {
 /// broadcast afterwards is received and whatever was before is in the
 /// store (every front end that follows a study starts it here).
 pub async fn open(
-    queue: &crate::queue::QueueHandle,
+    queue: &crate::run::queue::QueueHandle,
     store: Arc<dyn Store>,
     id: StudyId,
     from_step: u64,
@@ -192,8 +192,8 @@ impl Stream {
     /// if it is later than check `checked` (after a takeover the new holder
     /// records the same checks again from the first).
     async fn stored_check(&mut self, checked: &mut u64) -> Result<(), Stop> {
-        let Some(shards) = self.w.store.shards() else { return Ok(()) };
-        let Some(body) = shards.last_check(self.w.id).await.map_err(|e| Stop::Fail(store_failed(e)))? else {
+        let Some(parts) = self.w.store.parts() else { return Ok(()) };
+        let Some(body) = parts.last_check(self.w.id).await.map_err(|e| Stop::Fail(store_failed(e)))? else {
             return Ok(());
         };
         let Ok(check) = v1::PrecisionCheck::decode(body.as_slice()) else { return Ok(()) };

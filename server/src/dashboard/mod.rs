@@ -48,9 +48,9 @@ use tracing::{debug, warn};
 
 use crate::identity::Access;
 use crate::limits::Limits;
-use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record;
+use crate::run::queue::QueueHandle;
 use crate::store::Store;
 use crate::transport::TlsFiles;
 

@@ -23,7 +23,7 @@ use sqlx::Row;
 use sqlx::postgres::{PgConnectOptions, PgPool, PgPoolOptions, PgRow};
 
 use super::claims::{ClaimRequest, Claimed, Claims, Renewal};
-use super::shards::{PartClaim, Shards};
+use super::parts::{PartClaim, Parts};
 use super::{
     Fence, ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId,
     StudyRow, TokenRow, counts_of, fence_condition, fenced, study_row, window_row,
@@ -332,7 +332,7 @@ impl Store for PgStore {
         Some(self)
     }
 
-    fn shards(&self) -> Option<&dyn Shards> {
+    fn parts(&self) -> Option<&dyn Parts> {
         Some(self)
     }
 }
@@ -447,7 +447,7 @@ impl Claims for PgStore {
     }
 }
 
-impl Shards for PgStore {
+impl Parts for PgStore {
     fn split<'a>(&'a self, id: StudyId, parts: &'a [(u32, bool)]) -> StoreFuture<'a, ()> {
         Box::pin(async move {
             let (indices, needs): (Vec<i32>, Vec<bool>) = parts.iter().map(|&(i, n)| (i as i32, n)).unzip();

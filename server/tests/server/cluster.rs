@@ -90,7 +90,7 @@ async fn a_check_point_is_recorded_by_the_holder_alone_and_read_by_every_server(
     let cluster = Cluster::start();
     let (a, b) = (open(&cluster).await, open(&cluster).await);
     let id = queue(&a, "ann", 0).await;
-    let (sa, sb) = (a.shards().unwrap(), b.shards().unwrap());
+    let (sa, sb) = (a.parts().unwrap(), b.parts().unwrap());
     assert_eq!(sb.last_check(id).await.unwrap(), None, "nothing before the first check");
     let fenced = |r: Result<(), StoreError>| matches!(r, Err(StoreError::Fenced(f)) if f == id);
     assert!(fenced(sa.put_check(id, Fence::Attempt(1), vec![1]).await), "no run holds the study yet");
@@ -464,7 +464,7 @@ async fn a_part_s_lease_that_runs_out_hands_it_over_and_the_study_s_end_fences_e
     let (a, b) = (open(&cluster).await, open(&cluster).await);
     let id = queue(&a, "ann", 0).await;
     assert_eq!(claim(&a, &request("a", Duration::from_secs(60), 0)).await, Some((id, 1)));
-    let (sa, sb) = (a.shards().unwrap(), b.shards().unwrap());
+    let (sa, sb) = (a.parts().unwrap(), b.parts().unwrap());
     // The nominal part, a parametric part and a random-matrix part.
     const ALL: [u32; 3] = [0, 1, 2];
     sa.split(id, &[(0, false), (1, false), (2, true)]).await.unwrap();

@@ -1,11 +1,11 @@
-//! One study on the engine.
+//! The runner: one study's run, from its start to how it ends ([`Ended`]).
 //!
-//! The engine is synchronous and CPU-bound, so it runs on a thread of its
-//! own (which hands the heavy work to the server's rayon pool) and never on
-//! the tokio runtime. Its windows come back through a small bounded channel
-//! to this task, which stores each one and only then broadcasts it: the
-//! engine may wait for the database (a window must be stored before anyone
-//! sees it), but never for a watcher.
+//! The engine runs on a thread of its own ([`super::engine`]), or, for a
+//! study split over several servers, the merge of its parts stands in for
+//! it ([`super::merge`]). Its windows come back to this task, which stores
+//! each one and only then broadcasts it: the engine may wait for the
+//! database (a window must be stored before anyone sees it), but never for
+//! a watcher.
 //!
 //! A rerun after a restart recomputes the study from step 0. The engine is
 //! deterministic, so the windows already stored come out identical; they are
@@ -23,13 +23,12 @@
 //! next one) and reports [`Ended::StoreFailed`]; the queue holds the study
 //! and reruns it once the store heals.
 
-use std::panic::AssertUnwindSafe;
+use std::future::Future;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use prost::Message;
-use rmuq::engine::{Update, Wants};
-use rmuq::{RunError, RunOptions, RunSummary, Window};
+use rmuq::{RunError, RunSummary, Window};
 use rmuq_proto::convert;
 use rmuq_proto::error::{self, reason};
 use rmuq_proto::v1::{self, State};
@@ -37,12 +36,12 @@ use tokio::sync::mpsc;
 use tonic::Code;
 use tracing::{Instrument, error, info, info_span, warn};
 
-use crate::Shared;
+use super::Shared;
+use super::engine::{self, FromEngine, engine_failed, undecodable};
+use super::{merge, split};
 use crate::lease::{self, Signals};
 use crate::live::{self, Event};
-use crate::queue::{Command, Ended};
 use crate::record::{self, now};
-use crate::shards;
 use crate::store::{Fence, Nanos, Outcome, StoreError, StoredWindow, StudyId, StudyRow};
 
 /// A study the queue has started.
@@ -57,32 +56,34 @@ pub struct Run {
     /// Set once the claim on the study is lost: nothing more is written.
     pub lost: Arc<AtomicBool>,
     pub events: live::Sender,
-    /// Tells the queue when the study has stopped.
-    pub done: mpsc::Sender<Command>,
 }
 
-/// What the engine thread (or the merge of a split study) sends back.
-pub(crate) enum FromEngine {
-    /// A window, and when the engine finished it.
-    Window(Window, Nanos),
-    /// A study run until precise: a window of its pilot (a preview, never stored).
-    Pilot(Window),
-    /// A study run until precise: what a check point found (never stored).
-    Check(Vec<(rmuq::Series, rmuq::precision::SeriesPrecision)>),
-    /// A study run until precise: its samples' influence on the objective,
-    /// kept in its summary (see [`attach`]).
-    Influence(Vec<(rmuq::Series, rmuq::precision::Influence)>),
-    Done(Box<Result<Result<RunSummary, RunError>, String>>),
+/// How a run stopped, as its runner reports it.
+#[derive(Debug)]
+pub enum Ended {
+    /// In a final state, stored.
+    Final,
+    /// Stopped for a shutdown and stored as QUEUED, to rerun at the next start.
+    Requeued,
+    /// The store failed: the study is held and retried (see [`crate::retry`]);
+    /// the fence is the run's, for the writes that put it back.
+    StoreFailed(StoreError, Fence),
+    /// The run lost its claim (another server holds the study now); it wrote nothing more.
+    Lost,
 }
 
-pub fn spawn(run: Run) {
+/// Runs the study on a task of its own; `done` is told how the run ended.
+pub fn spawn<F>(run: Run, done: impl FnOnce(Ended) -> F + Send + 'static)
+where
+    F: Future<Output = ()> + Send,
+{
     let span = info_span!("study", study = run.id);
     tokio::spawn(
         async move {
             run.shared.metrics.study_started();
             // Until the run has started the study, the study is queued.
             let mut fence = Fence::Queued;
-            let ended = match drive(&run, &mut fence, spawn_thread).await {
+            let ended = match drive(&run, &mut fence, engine::spawn_thread).await {
                 Ok(ended) => ended,
                 Err(StoreError::Fenced(_)) => lost(&run),
                 Err(e) => {
@@ -91,7 +92,7 @@ pub fn spawn(run: Run) {
                 }
             };
             run.shared.metrics.study_stopped();
-            let _ = run.done.send(Command::Finished { id: run.id, ended }).await;
+            done(ended).await;
         }
         .instrument(span),
     );
@@ -107,7 +108,7 @@ fn lost(run: &Run) -> Ended {
 async fn drive(
     run: &Run,
     fence: &mut Fence,
-    spawn: impl FnOnce(String, Body) -> std::io::Result<()>,
+    spawn: impl FnOnce(String, engine::Body) -> std::io::Result<()>,
 ) -> Result<Ended, StoreError> {
     let store = &run.shared.store;
     let row = match &run.claimed {
@@ -118,7 +119,8 @@ async fn drive(
     let fence = *fence;
     let _keeper = run.shared.cluster.as_ref().map(|cluster| {
         let signals = Signals { cancel: run.cancel.clone(), lost: run.lost.clone() };
-        lease::keep(run.shared.clone(), run.id, row.attempts, cluster.lease, signals)
+        let (store, metrics) = (run.shared.store.clone(), run.shared.metrics.clone());
+        lease::keep(store, metrics, run.id, row.attempts, cluster.lease, signals)
     });
     send_state(run, State::Running, row.start_time.unwrap_or_else(now));
     info!(attempt = row.attempts, steps_stored = row.steps_done, "running");
@@ -134,12 +136,12 @@ async fn drive(
     };
     // Counted as the per-owner work limit counts them; a split study's
     // parts count their own, wherever they run.
-    let split = shards::splits(&run.shared, &plan);
+    let split = split::splits(&run.shared, &plan);
     let samples = if split { 0 } else { (plan.samples as u64).max(1) };
     let mut from_engine = if split {
-        shards::merge(run.shared.clone(), run.id, plan, run.cancel.clone())
+        merge::merge(run.shared.clone(), run.id, plan, run.cancel.clone())
     } else {
-        match start_engine(run, plan, spawn) {
+        match engine::start(run.id, plan, run.shared.pool.clone(), run.cancel.clone(), spawn) {
             Ok(rx) => rx,
             Err(e) => {
                 let message = format!("cannot start the study's engine thread: {e}");
@@ -152,18 +154,6 @@ async fn drive(
     run.cancel.store(true, Ordering::Relaxed);
     while from_engine.recv().await.is_some() {}
     ended
-}
-
-/// A study's failure inside the engine, with its cause: `the engine
-/// failed: ...`, the words of every front end.
-pub(crate) fn engine_failed(failed: &RunError) -> tonic::Status {
-    error::status(Code::Internal, reason::ENGINE_FAILED, failed.to_string())
-}
-
-/// The refusal of a stored spec that is not an `rmuq.v1.Study`.
-pub fn undecodable(e: &prost::DecodeError) -> tonic::Status {
-    let message = format!("the stored study does not decode ({e}): the database is damaged or from another program");
-    error::status(Code::Internal, reason::ENGINE_FAILED, message)
 }
 
 /// Records the engine's windows (of `samples` samples) and its result,
@@ -198,8 +188,8 @@ async fn follow(
             FromEngine::Check(check) => {
                 let pb = convert::precision_check_to_pb(&check);
                 // Another server's watchers follow the study through the store.
-                if let (Some(_), Some(shards)) = (&run.shared.cluster, store.shards()) {
-                    shards.put_check(run.id, fence, pb.encode_to_vec()).await?;
+                if let (Some(_), Some(parts)) = (&run.shared.cluster, store.parts()) {
+                    parts.put_check(run.id, fence, pb.encode_to_vec()).await?;
                 }
                 let _ = run.events.send(Event::Check(Arc::new(pb)));
                 continue;
@@ -242,60 +232,6 @@ fn attach(summary: &mut RunSummary, influence: Vec<(rmuq::Series, rmuq::precisio
             s.influence = Some(found);
         }
     }
-}
-
-type Body = Box<dyn FnOnce() + Send + 'static>;
-
-/// Starts a named thread; a parameter of [`drive`] so that a test can make
-/// it fail as the operating system may (no memory, a thread limit).
-fn spawn_thread(name: String, body: Body) -> std::io::Result<()> {
-    std::thread::Builder::new().name(name).spawn(body).map(drop)
-}
-
-/// Runs the engine on its own thread; its windows and result come back on the channel.
-fn start_engine(
-    run: &Run,
-    plan: rmuq::Plan,
-    spawn: impl FnOnce(String, Body) -> std::io::Result<()>,
-) -> std::io::Result<mpsc::Receiver<FromEngine>> {
-    let (tx, rx) = mpsc::channel(2);
-    let pool = run.shared.pool.clone();
-    let cancel = run.cancel.clone();
-    let span = tracing::Span::current();
-    let body = move || {
-        let _span = span.enter();
-        // The engine returns its own panics as `RunError::Failed`; one
-        // outside it must still end the thread with a result, never silence.
-        let result =
-            std::panic::catch_unwind(AssertUnwindSafe(|| {
-                let send = |message: FromEngine| {
-                    if tx.blocking_send(message).is_err() {
-                        // Nobody is recording: computing on is wasted work.
-                        cancel.store(true, Ordering::Relaxed);
-                    }
-                };
-                if plan.precision.is_none() {
-                    return rmuq::run(&plan, &pool, &cancel, &RunOptions::default(), &mut |w| {
-                        send(FromEngine::Window(w, now()))
-                    });
-                }
-                // A run until precise stores its final windows only; its
-                // pilot and checks are shown live, its influence kept in its summary.
-                let wants = Wants { pilot: true, influence: true };
-                rmuq::engine::run_precise(&plan, &pool, &cancel, &RunOptions::default(), wants, &mut |update| {
-                    match update {
-                        Update::Pilot(w) => send(FromEngine::Pilot(w)),
-                        Update::Check(check) => send(FromEngine::Check(check)),
-                        Update::Influence(influence) => send(FromEngine::Influence(influence)),
-                        Update::Intervals(_) => {}
-                        Update::Final(w) => send(FromEngine::Window(w, now())),
-                    }
-                })
-            }));
-        let _ = tx.blocking_send(FromEngine::Done(Box::new(result.map_err(|p| rmuq::engine::panic_message(&*p)))));
-    };
-    spawn(format!("rmuq-study-{}", run.id), Box::new(body))?;
-    Ok(rx)
 }
 
 /// Stores and broadcasts a new window, or checks a recomputed one against
@@ -382,7 +318,6 @@ mod tests {
             create_time: 1,
         };
         let row = store.insert(new).await.unwrap();
-        let (done, _queue) = mpsc::channel(1);
         let shared = Shared {
             store: store.clone(),
             pool: Arc::new(rmuq::thread_pool(1)),
@@ -399,9 +334,8 @@ mod tests {
             cancel: Arc::new(AtomicBool::new(false)),
             lost: Arc::new(AtomicBool::new(false)),
             events: live::channel(),
-            done,
         };
-        let no_threads = |_: String, _: Body| Err(std::io::Error::other("thread limit reached"));
+        let no_threads = |_: String, _: engine::Body| Err(std::io::Error::other("thread limit reached"));
         // Final, not held: the queue frees the slot and runs the next study.
         let mut fence = Fence::Queued;
         assert!(matches!(drive(&run, &mut fence, no_threads).await, Ok(Ended::Final)));

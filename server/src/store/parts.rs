@@ -29,7 +29,7 @@ pub struct PartClaim {
 }
 
 /// The parts of the studies that servers split between them.
-pub trait Shards: Send + Sync {
+pub trait Parts: Send + Sync {
     /// Records `parts` of study `id`, each an index in the study's split
     /// (part 0 is the nominal part) and whether it waits for part 0's
     /// dispersions. Parts recorded before (by a holder that has since gone,
@@ -54,7 +54,7 @@ pub trait Shards: Send + Sync {
     fn part_windows_stored<'a>(&'a self, id: StudyId, index: u32, parts: &'a [u32]) -> StoreFuture<'a, u32>;
     /// Records the last check point of study `id`, run until precise (an
     /// encoded `rmuq.v1.PrecisionCheck`), fenced by its run: the other
-    /// servers' watchers read it ([`Shards::last_check`]).
+    /// servers' watchers read it ([`Parts::last_check`]).
     fn put_check(&self, id: StudyId, fence: Fence, body: Vec<u8>) -> StoreFuture<'_, ()>;
     /// The last check point its holder recorded for study `id`, if any.
     fn last_check(&self, id: StudyId) -> StoreFuture<'_, Option<Vec<u8>>>;
