@@ -9,7 +9,7 @@
 //!   ordering rule in [`scheduler`]; the runner of one study, storing each
 //!   window before it is broadcast ([`live`]); the engine bridge; the merge
 //!   and the part worker of a study split over several servers;
-//! - [`watch`]: one task per WatchStudy stream (or dashboard page),
+//! - [`follow`]: one task per WatchStudy stream (or dashboard page),
 //!   replaying from the store and following the broadcast;
 //! - [`store`]: persistence behind a small trait ([`store::sqlite`] is the
 //!   embedded default);
@@ -33,6 +33,7 @@
 
 pub mod config;
 pub mod dashboard;
+pub mod follow;
 pub mod health;
 pub mod identity;
 pub mod idle;
@@ -54,7 +55,6 @@ pub mod telemetry;
 pub mod throughput;
 pub mod token;
 pub mod transport;
-pub mod watch;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};

@@ -3,7 +3,7 @@
 //! Each unfinished study has one broadcast channel. Its runner sends every
 //! event only after the store has it, and never waits for a receiver: a
 //! watcher that falls behind is told it lagged and catches up from the store
-//! (see [`crate::watch`]), so a slow or vanished client never slows a study.
+//! (see [`crate::follow`]), so a slow or vanished client never slows a study.
 //! Payloads are behind `Arc` because every receiver gets its own clone.
 
 use std::sync::Arc;

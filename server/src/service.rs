@@ -22,15 +22,15 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Code, Request, Response, Status};
 use tracing::info;
 
+use crate::follow;
 use crate::identity::{Access, Caller, Identify, changeable, readable};
 use crate::limits::Limits;
-use crate::run::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record::{self, now, record};
+use crate::run::queue::QueueHandle;
 use crate::status::store_failed;
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
 use crate::throughput::Throughput;
-use crate::watch;
 
 /// Longest accepted `request_id` and owner filter.
 const MAX_ID_LEN: usize = 128;
@@ -330,7 +330,7 @@ impl rmuq_proto::Studies for StudiesService {
         Ok(Response::new(()))
     }
 
-    type WatchStudyStream = ReceiverStream<watch::Item>;
+    type WatchStudyStream = ReceiverStream<follow::Item>;
 
     async fn watch_study(
         &self,
@@ -340,10 +340,10 @@ impl rmuq_proto::Studies for StudiesService {
         let request = request.into_inner();
         let id = study_id(&request.name)?;
         self.readable(&caller, id).await?;
-        let permit = watch::permit(&self.watchers, self.limits.max_watchers)?;
+        let permit = follow::permit(&self.watchers, self.limits.max_watchers)?;
         let settings =
-            watch::Settings { shutdown: self.shutdown.clone(), max_message_bytes: self.limits.max_message_bytes };
-        let stream = watch::open(&self.queue, self.store.clone(), id, request.from_step, settings, permit).await?;
+            follow::Settings { shutdown: self.shutdown.clone(), max_message_bytes: self.limits.max_message_bytes };
+        let stream = follow::open(&self.queue, self.store.clone(), id, request.from_step, settings, permit).await?;
         Ok(Response::new(ReceiverStream::new(stream)))
     }
 

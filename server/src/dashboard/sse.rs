@@ -1,5 +1,5 @@
 //! A running study, live in the browser: Server-Sent Events fed by the
-//! same watch as a gRPC `WatchStudy` ([`crate::watch::open`]), so the page
+//! same watch as a gRPC `WatchStudy` ([`crate::follow::open`]), so the page
 //! gets every step once, in order, from the store and then from the
 //! study's broadcast, and a slow page costs only itself.
 //!
@@ -36,9 +36,9 @@ use super::api::{self, state_name};
 use super::columns::Columns;
 use super::reply::{self, Reply};
 use super::{Dashboard, stored};
+use crate::follow;
 use crate::identity::{Caller, readable};
 use crate::store::StudyId;
-use crate::watch;
 
 /// How often a quiet stream sends a comment.
 pub const PING: Duration = Duration::from_secs(15);
@@ -79,12 +79,12 @@ pub async fn events(
         Some(Err(_)) => return reply::refused_with(StatusCode::BAD_REQUEST, "from must be a step number"),
     };
     let opened = async {
-        let permit = watch::permit(&dashboard.watchers, dashboard.limits.max_watchers)?;
-        let settings = watch::Settings {
+        let permit = follow::permit(&dashboard.watchers, dashboard.limits.max_watchers)?;
+        let settings = follow::Settings {
             shutdown: dashboard.shutdown.clone(),
             max_message_bytes: dashboard.limits.max_message_bytes,
         };
-        watch::open(&dashboard.queue, dashboard.store.clone(), id, from, settings, permit).await
+        follow::open(&dashboard.queue, dashboard.store.clone(), id, from, settings, permit).await
     };
     let items = match opened.await {
         Ok(items) => items,
@@ -113,7 +113,7 @@ async fn send(sink: &Sink, bytes: Bytes) -> Result<(), Gone> {
 }
 
 /// Turns the watch's items into events until the study ends or the page goes.
-async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns: Columns) {
+async fn forward(mut items: mpsc::Receiver<follow::Item>, sink: Sink, mut columns: Columns) {
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;
     // Buckets folded in but not sent yet wait until `due`.

@@ -1,4 +1,5 @@
-//! WatchStudy: one task per stream, reading at its client's pace.
+//! Following a study for a watcher (a gRPC WatchStudy stream, a dashboard
+//! page): one task per watcher, reading at its client's pace.
 //!
 //! A watcher subscribes to the study's broadcast *before* it reads the
 //! store, so every window is either already stored when it looks or arrives
