@@ -8,9 +8,11 @@
 //! ([`postgres`]) is one more file beside [`sqlite`]; it is object-safe (boxed futures) so the server
 //! holds an `Arc<dyn Store>` without making every type generic.
 
+#[macro_use]
+mod statements;
 pub mod claims;
-pub mod postgres;
 pub mod parts;
+pub mod postgres;
 pub mod sqlite;
 
 use std::future::Future;

@@ -4,6 +4,8 @@
 //! committed window survive a power cut, not only a killed process, because
 //! a window is streamed (and so seen) right after its commit. The schema is
 //! in `server/migrations/`, applied on open, so a new file needs no set-up.
+//! The statements it shares with PostgreSQL are written once
+//! (`statements.rs`); this file holds the file, its lock and its limit.
 //!
 //! One server per file: each requeues the studies it finds running, so two
 //! servers on one file would rerun each other's work. [`SqliteStore::open`]
@@ -23,14 +25,12 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rmuq_proto::v1::State;
-use sqlx::Row;
-use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteRow, SqliteSynchronous,
-};
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous};
 
+use super::statements::Backend;
 use super::{
     Fence, ListQuery, Nanos, NewStudy, NewToken, Outcome, Store, StoreError, StoreFuture, StoredWindow, StudyId,
-    StudyRow, TokenRow, counts_of, fence_condition, fenced, study_row, window_row,
+    StudyRow, TokenRow,
 };
 
 /// A [`Store`] in a SQLite database file.
@@ -47,9 +47,6 @@ pub struct SqliteStore {
 const MAX_CONNECTIONS: u32 = 4;
 /// SQLite's largest `max_page_count` (it clamps larger values to its build's own).
 const NO_PAGE_LIMIT: u64 = 4_294_967_294;
-
-const COLUMNS: &str = "id, owner, state, priority, request_id, spec, create_time, start_time, end_time, \
-                       steps_done, total_steps, attempts, error, summary";
 
 impl SqliteStore {
     /// Opens (creating if needed) the database at `path` and brings its schema up to date.
@@ -155,194 +152,14 @@ async fn lock(db: &Path) -> Result<File, StoreError> {
     }
 }
 
-const TOKEN_COLUMNS: &str = "id, owner, admin, create_time, revoke_time";
-
-fn token_of(r: &SqliteRow) -> Result<TokenRow, StoreError> {
-    Ok(TokenRow {
-        id: r.try_get("id")?,
-        owner: r.try_get("owner")?,
-        admin: r.try_get::<i64, _>("admin")? != 0,
-        create_time: r.try_get("create_time")?,
-        revoke_time: r.try_get("revoke_time")?,
-    })
-}
-
 impl SqliteStore {
-    async fn get_row(&self, id: StudyId) -> Result<Option<StudyRow>, StoreError> {
-        let sql = sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE id = ?1"));
-        sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?.as_ref().map(study_row).transpose()
-    }
-
-    async fn existing(&self, id: StudyId) -> Result<StudyRow, StoreError> {
-        self.get_row(id).await?.ok_or(StoreError::Missing(id))
+    fn backend(&self) -> Backend<'_> {
+        Backend::Sqlite(&self.pool)
     }
 }
 
 impl Store for SqliteStore {
-    fn insert(&self, new: NewStudy) -> StoreFuture<'_, StudyRow> {
-        Box::pin(async move {
-            // One statement: once it commits, the acknowledgement cannot fail.
-            let sql = sqlx::AssertSqlSafe(format!(
-                "INSERT INTO studies (owner, state, priority, request_id, spec, create_time, total_steps) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) RETURNING {COLUMNS}"
-            ));
-            let row = sqlx::query(sql)
-                .bind(&new.owner)
-                .bind(State::Queued as i32)
-                .bind(new.priority)
-                .bind(&new.request_id)
-                .bind(&new.spec)
-                .bind(new.create_time)
-                .bind(new.total_steps as i64)
-                .fetch_one(&self.pool)
-                .await?;
-            study_row(&row)
-        })
-    }
-
-    fn get(&self, id: StudyId) -> StoreFuture<'_, Option<StudyRow>> {
-        Box::pin(self.get_row(id))
-    }
-
-    fn by_request_id<'a>(&'a self, owner: &'a str, request_id: &'a str) -> StoreFuture<'a, Option<StudyRow>> {
-        Box::pin(async move {
-            let sql =
-                sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE owner = ?1 AND request_id = ?2"));
-            let row = sqlx::query(sql).bind(owner).bind(request_id).fetch_optional(&self.pool).await?;
-            row.as_ref().map(study_row).transpose()
-        })
-    }
-
-    fn list(&self, q: ListQuery) -> StoreFuture<'_, Vec<StudyRow>> {
-        Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!(
-                "SELECT {COLUMNS} FROM studies \
-                 WHERE (?1 IS NULL OR id < ?1) AND (?2 IS NULL OR state = ?2) AND (?3 IS NULL OR owner = ?3) \
-                 ORDER BY id DESC LIMIT ?4"
-            ));
-            let rows = sqlx::query(sql)
-                .bind(q.before)
-                .bind(q.state.map(|s| s as i32))
-                .bind(q.owner)
-                .bind(i64::from(q.limit))
-                .fetch_all(&self.pool)
-                .await?;
-            rows.iter().map(study_row).collect()
-        })
-    }
-
-    fn unfinished(&self) -> StoreFuture<'_, Vec<StudyRow>> {
-        Box::pin(async move {
-            let sql =
-                sqlx::AssertSqlSafe(format!("SELECT {COLUMNS} FROM studies WHERE state IN (?1, ?2) ORDER BY id ASC"));
-            let rows =
-                sqlx::query(sql).bind(State::Queued as i32).bind(State::Running as i32).fetch_all(&self.pool).await?;
-            rows.iter().map(study_row).collect()
-        })
-    }
-
-    fn start(&self, id: StudyId, time: Nanos) -> StoreFuture<'_, StudyRow> {
-        Box::pin(async move {
-            sqlx::query("UPDATE studies SET state = ?2, start_time = ?3, attempts = attempts + 1 WHERE id = ?1")
-                .bind(id)
-                .bind(State::Running as i32)
-                .bind(time)
-                .execute(&self.pool)
-                .await?;
-            self.existing(id).await
-        })
-    }
-
-    fn requeue(&self, id: StudyId, fence: Fence) -> StoreFuture<'_, ()> {
-        Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!(
-                "UPDATE studies SET state = ?2 WHERE id = ?1 AND {}",
-                fence_condition("?3")
-            ));
-            let done =
-                sqlx::query(sql).bind(id).bind(State::Queued as i32).bind(fence.code()).execute(&self.pool).await?;
-            fenced(id, done.rows_affected())
-        })
-    }
-
-    fn put_window(&self, id: StudyId, fence: Fence, w: StoredWindow) -> StoreFuture<'_, ()> {
-        Box::pin(async move {
-            let mut tx = self.pool.begin().await?;
-            let sql = sqlx::AssertSqlSafe(format!(
-                "UPDATE studies SET steps_done = ?2 WHERE id = ?1 AND {}",
-                fence_condition("?3")
-            ));
-            let done = sqlx::query(sql).bind(id).bind(w.end_step as i64).bind(fence.code()).execute(&mut *tx).await?;
-            fenced(id, done.rows_affected())?;
-            sqlx::query("INSERT INTO windows (study_id, first_step, end_step, body) VALUES (?1, ?2, ?3, ?4)")
-                .bind(id)
-                .bind(w.first_step as i64)
-                .bind(w.end_step as i64)
-                .bind(&w.body)
-                .execute(&mut *tx)
-                .await?;
-            tx.commit().await?;
-            Ok(())
-        })
-    }
-
-    fn windows(&self, id: StudyId, from_step: u64, limit: u32) -> StoreFuture<'_, Vec<StoredWindow>> {
-        Box::pin(async move {
-            let rows = sqlx::query(
-                "SELECT first_step, end_step, body FROM windows WHERE study_id = ?1 AND end_step > ?2 \
-                 ORDER BY first_step LIMIT ?3",
-            )
-            .bind(id)
-            .bind(from_step as i64)
-            .bind(i64::from(limit))
-            .fetch_all(&self.pool)
-            .await?;
-            rows.iter().map(window_row).collect()
-        })
-    }
-
-    fn window_at(&self, id: StudyId, first_step: u64) -> StoreFuture<'_, Option<StoredWindow>> {
-        Box::pin(async move {
-            let row =
-                sqlx::query("SELECT first_step, end_step, body FROM windows WHERE study_id = ?1 AND first_step = ?2")
-                    .bind(id)
-                    .bind(first_step as i64)
-                    .fetch_optional(&self.pool)
-                    .await?;
-            row.as_ref().map(window_row).transpose()
-        })
-    }
-
-    fn finish(&self, id: StudyId, fence: Fence, outcome: Outcome, time: Nanos) -> StoreFuture<'_, ()> {
-        Box::pin(async move {
-            let state = outcome.state() as i32;
-            let (error, summary) = match outcome {
-                Outcome::Succeeded(s) => (None, Some(s)),
-                Outcome::Failed(e) | Outcome::Cancelled(e) => (Some(e), None),
-            };
-            let sql = sqlx::AssertSqlSafe(format!(
-                "UPDATE studies SET state = ?2, end_time = ?3, error = ?4, summary = ?5 WHERE id = ?1 AND {}",
-                fence_condition("?6")
-            ));
-            let done = sqlx::query(sql)
-                .bind(id)
-                .bind(state)
-                .bind(time)
-                .bind(error)
-                .bind(summary)
-                .bind(fence.code())
-                .execute(&self.pool)
-                .await?;
-            fenced(id, done.rows_affected())
-        })
-    }
-
-    fn delete(&self, id: StudyId) -> StoreFuture<'_, bool> {
-        Box::pin(async move {
-            let done = sqlx::query("DELETE FROM studies WHERE id = ?1").bind(id).execute(&self.pool).await?;
-            Ok(done.rows_affected() > 0)
-        })
-    }
+    shared_statements!();
 
     fn probe(&self) -> StoreFuture<'_, ()> {
         Box::pin(async move {
@@ -357,55 +174,6 @@ impl Store for SqliteStore {
             .await?;
             tx.rollback().await?;
             Ok(())
-        })
-    }
-
-    fn insert_token(&self, new: NewToken) -> StoreFuture<'_, TokenRow> {
-        Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!(
-                "INSERT INTO tokens (hash, owner, admin, create_time) VALUES (?1, ?2, ?3, ?4) RETURNING {TOKEN_COLUMNS}"
-            ));
-            let row = sqlx::query(sql)
-                .bind(&new.hash[..])
-                .bind(&new.owner)
-                .bind(i64::from(new.admin))
-                .bind(new.create_time)
-                .fetch_one(&self.pool)
-                .await?;
-            token_of(&row)
-        })
-    }
-
-    fn token_by_hash<'a>(&'a self, hash: &'a [u8; 32]) -> StoreFuture<'a, Option<TokenRow>> {
-        Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!("SELECT {TOKEN_COLUMNS} FROM tokens WHERE hash = ?1"));
-            sqlx::query(sql).bind(&hash[..]).fetch_optional(&self.pool).await?.as_ref().map(token_of).transpose()
-        })
-    }
-
-    fn tokens(&self) -> StoreFuture<'_, Vec<TokenRow>> {
-        Box::pin(async move {
-            let sql = sqlx::AssertSqlSafe(format!("SELECT {TOKEN_COLUMNS} FROM tokens ORDER BY id"));
-            sqlx::query(sql).fetch_all(&self.pool).await?.iter().map(token_of).collect()
-        })
-    }
-
-    fn revoke_token(&self, id: i64, time: Nanos) -> StoreFuture<'_, bool> {
-        Box::pin(async move {
-            let done = sqlx::query("UPDATE tokens SET revoke_time = ?2 WHERE id = ?1 AND revoke_time IS NULL")
-                .bind(id)
-                .bind(time)
-                .execute(&self.pool)
-                .await?;
-            Ok(done.rows_affected() > 0)
-        })
-    }
-
-    fn counts(&self) -> StoreFuture<'_, Vec<(State, u64)>> {
-        Box::pin(async move {
-            let rows =
-                sqlx::query("SELECT state, count(*) AS n FROM studies GROUP BY state").fetch_all(&self.pool).await?;
-            counts_of(rows.iter().map(|r| Ok((r.try_get::<i32, _>("state")?, r.try_get::<i64, _>("n")?))))
         })
     }
 
