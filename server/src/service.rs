@@ -22,15 +22,15 @@ use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Code, Request, Response, Status};
 use tracing::info;
 
-use crate::identity::{Access, Caller, Identify};
+use crate::follow;
+use crate::identity::{Access, Caller, Identify, changeable, readable};
 use crate::limits::Limits;
-use crate::queue::QueueHandle;
 use crate::rate::RateLimit;
 use crate::record::{self, now, record};
-use crate::status::{not_found, store_failed};
+use crate::run::queue::QueueHandle;
+use crate::status::store_failed;
 use crate::store::{ListQuery, NewStudy, Store, StudyId, StudyRow};
 use crate::throughput::Throughput;
-use crate::watch;
 
 /// Longest accepted `request_id` and owner filter.
 const MAX_ID_LEN: usize = 128;
@@ -127,36 +127,6 @@ impl StudiesService {
     async fn changeable(&self, caller: &Caller, id: StudyId, verb: &str) -> Result<StudyRow, Status> {
         changeable(self.store.as_ref(), &self.access, caller, id, verb).await
     }
-}
-
-/// The study `id` if `caller` may read it (another owner's study is "not
-/// found" under owner visibility): the rule of every front end.
-pub async fn readable(store: &dyn Store, access: &Access, caller: &Caller, id: StudyId) -> Result<StudyRow, Status> {
-    let row = store.get(id).await.map_err(store_failed)?.ok_or_else(|| not_found(id))?;
-    if !access.may_read(caller, &row.owner) {
-        return Err(not_found(id));
-    }
-    Ok(row)
-}
-
-/// The study `id` if `caller` may `verb` it (cancel, delete): its owner or an admin.
-pub async fn changeable(
-    store: &dyn Store,
-    access: &Access,
-    caller: &Caller,
-    id: StudyId,
-    verb: &str,
-) -> Result<StudyRow, Status> {
-    let row = readable(store, access, caller, id).await?;
-    if !caller.may_change(&row.owner) {
-        info!(study = id, by = %caller.owner, owner = %row.owner, verb, "refused: not the owner");
-        return Err(error::status(
-            Code::PermissionDenied,
-            reason::NOT_OWNER,
-            format!("only the owner ({}) or an admin may {verb} {}", row.owner, record::name(id)),
-        ));
-    }
-    Ok(row)
 }
 
 fn study_id(name: &str) -> Result<StudyId, Status> {
@@ -360,7 +330,7 @@ impl rmuq_proto::Studies for StudiesService {
         Ok(Response::new(()))
     }
 
-    type WatchStudyStream = ReceiverStream<watch::Item>;
+    type WatchStudyStream = ReceiverStream<follow::Item>;
 
     async fn watch_study(
         &self,
@@ -370,10 +340,10 @@ impl rmuq_proto::Studies for StudiesService {
         let request = request.into_inner();
         let id = study_id(&request.name)?;
         self.readable(&caller, id).await?;
-        let permit = watch::permit(&self.watchers, self.limits.max_watchers)?;
+        let permit = follow::permit(&self.watchers, self.limits.max_watchers)?;
         let settings =
-            watch::Settings { shutdown: self.shutdown.clone(), max_message_bytes: self.limits.max_message_bytes };
-        let stream = watch::open(&self.queue, self.store.clone(), id, request.from_step, settings, permit).await?;
+            follow::Settings { shutdown: self.shutdown.clone(), max_message_bytes: self.limits.max_message_bytes };
+        let stream = follow::open(&self.queue, self.store.clone(), id, request.from_step, settings, permit).await?;
         Ok(Response::new(ReceiverStream::new(stream)))
     }
 

@@ -8,9 +8,11 @@
 //! ([`postgres`]) is one more file beside [`sqlite`]; it is object-safe (boxed futures) so the server
 //! holds an `Arc<dyn Store>` without making every type generic.
 
+#[macro_use]
+mod statements;
 pub mod claims;
+pub mod parts;
 pub mod postgres;
-pub mod shards;
 pub mod sqlite;
 
 use std::future::Future;
@@ -365,7 +367,7 @@ pub trait Store: Send + Sync + 'static {
         None
     }
     /// The parts of studies split over the servers of a shared store.
-    fn shards(&self) -> Option<&dyn shards::Shards> {
+    fn parts(&self) -> Option<&dyn parts::Parts> {
         None
     }
 }

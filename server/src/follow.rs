@@ -1,4 +1,5 @@
-//! WatchStudy: one task per stream, reading at its client's pace.
+//! Following a study for a watcher (a gRPC WatchStudy stream, a dashboard
+//! page): one task per watcher, reading at its client's pace.
 //!
 //! A watcher subscribes to the study's broadcast *before* it reads the
 //! store, so every window is either already stored when it looks or arrives
@@ -80,7 +81,7 @@ enum Stop {
 /// broadcast afterwards is received and whatever was before is in the
 /// store (every front end that follows a study starts it here).
 pub async fn open(
-    queue: &crate::queue::QueueHandle,
+    queue: &crate::run::queue::QueueHandle,
     store: Arc<dyn Store>,
     id: StudyId,
     from_step: u64,
@@ -192,8 +193,8 @@ impl Stream {
     /// if it is later than check `checked` (after a takeover the new holder
     /// records the same checks again from the first).
     async fn stored_check(&mut self, checked: &mut u64) -> Result<(), Stop> {
-        let Some(shards) = self.w.store.shards() else { return Ok(()) };
-        let Some(body) = shards.last_check(self.w.id).await.map_err(|e| Stop::Fail(store_failed(e)))? else {
+        let Some(parts) = self.w.store.parts() else { return Ok(()) };
+        let Some(body) = parts.last_check(self.w.id).await.map_err(|e| Stop::Fail(store_failed(e)))? else {
             return Ok(());
         };
         let Ok(check) = v1::PrecisionCheck::decode(body.as_slice()) else { return Ok(()) };
