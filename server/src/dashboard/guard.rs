@@ -11,8 +11,11 @@
 //!   (`--http-host`); a rebinding site's name is none of them;
 //! - a request that changes state (POST, the code exchange) must be
 //!   same-origin: its `Origin` equal to the dashboard's own, or, from a
-//!   browser that sends no `Origin`, `Sec-Fetch-Site: same-origin`; a
-//!   request with neither is refused too;
+//!   browser that sends no `Origin` or withholds it (`Origin: null`, what
+//!   Chromium sends for a form posted under a `no-referrer` policy),
+//!   `Sec-Fetch-Site: same-origin`, which only the browser sets; a request
+//!   with neither is refused too, and so is `null` from anywhere else (a
+//!   sandboxed frame, a redirect from another site);
 //! - any other request a browser marks `Sec-Fetch-Site: cross-site` or
 //!   `same-site` is refused unless it is a top-level navigation (a link
 //!   from elsewhere lands on a page, which has no session there, as the
@@ -76,6 +79,8 @@ impl Names {
         let own = format!("{}://{host}", self.scheme);
         match (text(headers.get(ORIGIN)), text(headers.get("sec-fetch-site"))) {
             (Some(origin), _) if origin.eq_ignore_ascii_case(&own) => Ok(()),
+            // The browser withheld the origin but says it is this one.
+            (Some("null"), Some("same-origin")) => Ok(()),
             (Some(origin), _) => {
                 Err(Refusal::CrossSite(format!("refused: the request comes from {origin}, not from this dashboard")))
             }
@@ -166,10 +171,14 @@ mod tests {
         let host = "127.0.0.1:8780";
         assert!(n.same_origin(&headers(&[("origin", "http://127.0.0.1:8780")]), host).is_ok());
         assert!(n.same_origin(&headers(&[("sec-fetch-site", "same-origin")]), host).is_ok());
+        let withheld = headers(&[("origin", "null"), ("sec-fetch-site", "same-origin")]);
+        assert!(n.same_origin(&withheld, host).is_ok(), "a form posted by a page whose policy hides its origin");
         for refused in [
             headers(&[("origin", "http://127.0.0.1:9999")]),
             headers(&[("origin", "https://127.0.0.1:8780")]),
             headers(&[("origin", "null")]),
+            headers(&[("origin", "null"), ("sec-fetch-site", "cross-site")]),
+            headers(&[("origin", "null"), ("sec-fetch-site", "same-site")]),
             headers(&[("origin", "http://evil.example"), ("sec-fetch-site", "same-origin")]),
             headers(&[("sec-fetch-site", "same-site")]),
             headers(&[("sec-fetch-site", "none")]),

@@ -1,9 +1,12 @@
 //! Building the dashboard's responses, each with the headers every answer
 //! carries: a content security policy that runs only the dashboard's own
 //! scripts (so that a study's name, shown on a page, can never run as
-//! script), no framing (no clickjacking of the cancel button), no referrer
-//! (a login link's code never leaves in a `Referer`), and no caching (the
-//! pages show live state, and an answer for one owner must not be kept).
+//! script), no framing (no clickjacking of the cancel button), a referrer
+//! for the dashboard's own requests only (`same-origin`: a login link's
+//! code never leaves in a `Referer`, and the browser still sends the real
+//! `Origin` with a form the dashboard posts to itself, which the guard
+//! checks), and no caching (the pages show live state, and an answer for
+//! one owner must not be kept).
 
 use std::convert::Infallible;
 
@@ -25,6 +28,11 @@ pub type Reply = Response<Body>;
 const POLICY: &str = "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; \
                       connect-src 'self'; form-action 'self'; frame-ancestors 'none'; base-uri 'none'";
 
+/// Under `no-referrer` Chromium sends `Origin: null` with a form POST, even
+/// to the page's own origin; `same-origin` keeps the referrer (and its
+/// query, a login code) within the dashboard and the `Origin` real.
+pub const REFERRER_POLICY: &str = "same-origin";
+
 /// A body of `bytes`, whole.
 pub fn full(bytes: impl Into<Bytes>) -> Body {
     Full::new(bytes.into()).map_err(|never: Infallible| match never {}).boxed()
@@ -43,7 +51,7 @@ pub fn secure(mut response: Reply) -> Reply {
     set(&mut response, header::CONTENT_SECURITY_POLICY, POLICY);
     set(&mut response, header::X_CONTENT_TYPE_OPTIONS, "nosniff");
     set(&mut response, header::X_FRAME_OPTIONS, "DENY");
-    set(&mut response, header::REFERRER_POLICY, "no-referrer");
+    set(&mut response, header::REFERRER_POLICY, REFERRER_POLICY);
     set(&mut response, header::CACHE_CONTROL, "no-store");
     response
 }

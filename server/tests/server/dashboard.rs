@@ -167,7 +167,7 @@ async fn a_login_link_opens_one_strict_httponly_session_and_nothing_else_is_serv
     assert!(login.body.contains("rmuq ui") && login.body.contains("name=\"token\""), "{}", login.body);
     let policy = login.header("content-security-policy").unwrap();
     assert!(policy.contains("script-src 'self'") && policy.contains("frame-ancestors 'none'"), "{policy}");
-    assert_eq!(login.header("referrer-policy"), Some("no-referrer"));
+    assert_eq!(login.header("referrer-policy"), Some("same-origin"), "no-referrer makes Chromium post Origin: null");
     assert_eq!(anonymous.get("/assets/style.css").await.status, 200, "the login page's stylesheet");
 
     let mut browser = Browser::of(&server);
@@ -196,6 +196,49 @@ async fn a_login_link_opens_one_strict_httponly_session_and_nothing_else_is_serv
     // Signed out, the cookie opens nothing.
     assert_eq!(browser.post("/logout").await.status, 303);
     assert_eq!(browser.get("/api/me").await.status, 401);
+    server.handle.shutdown().await;
+}
+
+/// The headers Chromium sends with a form a dashboard page posts to
+/// itself: the real origin under a `same-origin` referrer policy, `null`
+/// under `no-referrer` (which a page loaded before that policy may still use).
+fn form_post(origin: &str) -> Vec<(&'static str, String)> {
+    vec![
+        ("Origin", origin.to_string()),
+        ("Sec-Fetch-Site", "same-origin".into()),
+        ("Sec-Fetch-Mode", "navigate".into()),
+        ("Content-Type", "application/x-www-form-urlencoded".into()),
+    ]
+}
+
+#[tokio::test]
+async fn forms_posted_as_a_browser_posts_them_sign_in_and_out_and_sign_out_ends_the_session() {
+    let server = dashboard(|_| {}).await;
+    let mut browser = Browser::of(&server);
+    let token = format!("token={}", token_of("ann"));
+    for origin in [browser.origin(), "null".to_string()] {
+        let signed = browser.send("POST", "/login", &form_post(&origin), &token).await;
+        assert_eq!((signed.status, signed.header("location")), (303, Some("/")), "Origin {origin}: {}", signed.body);
+    }
+    let mut cross = form_post("null");
+    cross[1].1 = "cross-site".into();
+    let refused = browser.send("POST", "/login", &cross, &token).await;
+    assert_eq!(refused.status, 403, "a form another site posts, its origin withheld");
+    let mut elsewhere = form_post("http://evil.example");
+    elsewhere[1].1 = "cross-site".into();
+    assert_eq!(browser.send("POST", "/login", &elsewhere, &token).await.status, 403);
+
+    let signed = browser.send("POST", "/login", &form_post("null"), &token).await;
+    let cookie = signed.header("set-cookie").unwrap().split(';').next().unwrap().to_string();
+    browser.cookie = Some(cookie.clone());
+    let other_tab = Browser { addr: browser.addr, cookie: Some(cookie) };
+    assert_eq!(other_tab.get("/api/me").await.status, 200);
+    let out = browser.send("POST", "/logout", &form_post("null"), "").await;
+    assert_eq!((out.status, out.header("location")), (303, Some("/login")), "{}", out.body);
+    assert!(out.header("set-cookie").unwrap().contains("Max-Age=0"), "the browser forgets the cookie");
+    // The server forgot the session: the same cookie, as another tab still sends it, opens nothing.
+    assert_eq!(other_tab.get("/api/me").await.status, 401);
+    assert_eq!(other_tab.get("/").await.header("location"), Some("/login"));
     server.handle.shutdown().await;
 }
 
