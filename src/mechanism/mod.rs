@@ -25,6 +25,7 @@
 //! engine its fixed-size view.
 
 mod arm2r;
+pub mod labels;
 mod prrr3;
 pub mod urdf;
 

@@ -1,131 +1,23 @@
-//! What a metric is and how an axis names it.
+//! What a metric is and how an axis names it, for the results at hand.
 //!
-//! `stats.csv` carries only metric names, so everything a reader needs on an
-//! axis (what the quantity measures, its unit, which joint a `q_i` is) is
-//! derived from the name here, with the study's coordinates for a URDF
-//! robot's joints. A metric this table does not know keeps its own name and
-//! no unit rather than a guessed one.
+//! The table itself is the core's ([`rmuq::mechanism::labels`]), which the
+//! dashboard's charts read too, so that a figure and a chart label an axis
+//! alike; here it is read with what the results tell of their study (the
+//! mechanism, and a URDF robot's coordinates).
 
 use crate::results::About;
 
-/// What a metric measures, which decides the figures it belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// `e_...`: the distance to the task's final target.
-    Target,
-    /// `track_...`: the error against the reference trajectory at that step.
-    Tracking,
-    /// `dev_...`: the deviation from the nominal sample at that step.
-    Deviation,
-    /// `tau`, `tau_max`: the commanded torques.
-    Effort,
-    /// Anything else: the mechanism's response (coordinates, joint angles).
-    Response,
-}
-
-impl Kind {
-    pub fn of(metric: &str) -> Kind {
-        if metric.starts_with("e_") {
-            Kind::Target
-        } else if metric.starts_with("track_") {
-            Kind::Tracking
-        } else if metric.starts_with("dev_") {
-            Kind::Deviation
-        } else if metric == "tau" || metric.starts_with("tau_") {
-            Kind::Effort
-        } else {
-            Kind::Response
-        }
-    }
-
-    /// The words a figure's title uses for metrics of this kind.
-    pub fn describe(self) -> &'static str {
-        match self {
-            Kind::Target => "distance to the final target",
-            Kind::Tracking => "error against the reference trajectory",
-            Kind::Deviation => "deviation from the nominal sample",
-            Kind::Effort => "commanded torque",
-            Kind::Response => "response",
-        }
-    }
-}
+pub use rmuq::mechanism::labels::Kind;
 
 /// How a figure names a metric: in the paper's notation, with the joint's
 /// name for a `q_i` of a URDF robot.
 pub fn quantity(metric: &str, about: &About) -> String {
-    let greek = |base: &str| match base {
-        "phi" => "φ".to_string(),
-        other => other.to_string(),
-    };
-    if let Some(i) = joint_index(metric)
-        && let Some((joint, _)) = about.coordinates.get(i).and_then(|c| split_unit(c))
-    {
-        return format!("{metric} ({joint})");
-    }
-    match metric {
-        "x_e" => "x_E".into(),
-        "y_e" => "y_E".into(),
-        "phi_e" => "φ_E".into(),
-        "delta" => "δ".into(),
-        "tau" => "τ".into(),
-        "tau_max" => "τ_max".into(),
-        _ => match metric.split_once('_') {
-            Some((prefix @ ("e" | "track" | "dev"), base)) => format!("{prefix}_{}", greek(base)),
-            _ => metric.to_string(),
-        },
-    }
+    rmuq::mechanism::labels::quantity(metric, &about.coordinates)
 }
 
 /// The unit of a metric, `None` where the name does not tell it.
 pub fn unit(metric: &str, about: &About) -> Option<String> {
-    if let Some(i) = joint_index(metric) {
-        // A URDF robot's joint: its own unit; a revolute joint without the study at hand.
-        let own = about.coordinates.get(i).and_then(|c| split_unit(c)).map(|(_, u)| u.to_string());
-        return Some(own.unwrap_or_else(|| "rad".into()));
-    }
-    let unit = match metric {
-        "x_e" | "y_e" | "delta" => "m",
-        "phi_e" => "rad",
-        "tau" | "tau_max" => return Some(torque_unit(about).into()),
-        _ => match metric.split_once('_') {
-            Some(("e" | "track" | "dev", "x")) => "m",
-            Some(("e" | "track" | "dev", "phi" | "q")) => "rad",
-            _ => return None,
-        },
-    };
-    Some(unit.into())
-}
-
-/// The unit of a torque norm: N m for revolute actuators, N for prismatic
-/// ones, both where a mechanism has both (the 3-(P)RRR: three revolute
-/// joints and the prismatic δ, docs/model.md section 1).
-fn torque_unit(about: &About) -> &'static str {
-    match about.mechanism.as_str() {
-        "arm2r" => "N m",
-        "urdf" => {
-            let units: Vec<&str> = about.coordinates.iter().filter_map(|c| split_unit(c)).map(|(_, u)| u).collect();
-            if units.iter().all(|u| *u == "rad") {
-                "N m"
-            } else if units.iter().all(|u| *u == "m") {
-                "N"
-            } else {
-                "N m or N"
-            }
-        }
-        _ => "N m or N",
-    }
-}
-
-/// `Some(i)` for the joint metric `q_{i+1}`.
-fn joint_index(metric: &str) -> Option<usize> {
-    let n: usize = metric.strip_prefix("q_")?.parse().ok()?;
-    n.checked_sub(1)
-}
-
-/// `("shoulder", "rad")` from a coordinate `shoulder (rad)`.
-fn split_unit(coordinate: &str) -> Option<(&str, &str)> {
-    let (name, rest) = coordinate.rsplit_once(" (")?;
-    Some((name, rest.strip_suffix(')')?))
+    rmuq::mechanism::labels::unit(metric, &about.mechanism, &about.coordinates)
 }
 
 #[cfg(test)]

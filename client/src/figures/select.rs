@@ -76,8 +76,7 @@ pub fn of_kinds(available: &[String], kinds: &[Kind]) -> Vec<String> {
 /// neither (a study that left them out, or results older than them), the
 /// other non-response metrics, with a note saying so.
 pub fn spread_metrics(available: &[String], notes: &mut Vec<String>) -> Vec<String> {
-    let mut chosen = of_kinds(available, &[Kind::Deviation]);
-    chosen.extend(of_kinds(available, &[Kind::Tracking]));
+    let chosen = rmuq::mechanism::labels::spread(available);
     if !chosen.is_empty() {
         return chosen;
     }
