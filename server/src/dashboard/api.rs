@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use prost::Message;
 use rmuq::Mechanism;
+use rmuq::mechanism::labels;
 use rmuq_proto::v1::{self, State};
 use serde::Serialize;
 use serde_json::Value;
@@ -42,6 +43,12 @@ pub struct Label {
     pub samples: u64,
     /// The metrics the study reports, in the order of its windows.
     pub metrics: Vec<String>,
+    /// Each metric's axis label with its unit (`dev_x [m]`), in that
+    /// order: the labels the command line's figures use.
+    pub axes: Vec<String>,
+    /// The metric a page opens on: the first that shows the spread of the
+    /// uncertain series, as the command line's `uncertainty` figure chooses.
+    pub default_metric: Option<String>,
 }
 
 /// Labels by study (its id and creation time: a study that replaced a
@@ -71,14 +78,30 @@ fn label_of(row: &StudyRow) -> Label {
     let study = v1::Study::decode(row.spec.as_slice()).ok().map(rmuq::Study::from);
     let name = study.as_ref().and_then(|s| s.name.clone()).unwrap_or_default();
     match study.as_ref().map(|s| rmuq::validate(s, &rmuq::Limits::UNLIMITED)) {
-        Some(Ok(plan)) => Label {
+        Some(Ok(plan)) => {
+            let (mechanism, coordinates) = (plan.mechanism.name(), plan.mechanism.coordinates());
+            let axes = plan.metrics.iter().map(|m| labels::axis(m, mechanism, &coordinates)).collect();
+            let default_metric =
+                labels::spread(&plan.metrics).into_iter().next().or_else(|| plan.metrics.first().cloned());
+            Label {
+                name,
+                mechanism: mechanism.to_owned(),
+                model: plan.model.name().to_owned(),
+                samples: plan.samples as u64,
+                metrics: plan.metrics,
+                axes,
+                default_metric,
+            }
+        }
+        _ => Label {
             name,
-            mechanism: plan.mechanism.name().to_owned(),
-            model: plan.model.name().to_owned(),
-            samples: plan.samples as u64,
-            metrics: plan.metrics,
+            mechanism: "?".into(),
+            model: "?".into(),
+            samples: 0,
+            metrics: Vec::new(),
+            axes: Vec::new(),
+            default_metric: None,
         },
-        _ => Label { name, mechanism: "?".into(), model: "?".into(), samples: 0, metrics: Vec::new() },
     }
 }
 
@@ -215,6 +238,9 @@ struct Detail {
     #[serde(flatten)]
     line: Line,
     metrics: Vec<String>,
+    /// Each metric's axis label, in the order of `metrics`.
+    axes: Vec<String>,
+    default_metric: Option<String>,
     attempts: u32,
     /// The study as submitted (a URDF document shown by its size only).
     study: Value,
@@ -247,9 +273,12 @@ pub async fn detail(dashboard: &Dashboard, caller: &Caller, id: StudyId) -> Repl
         Err(status) => return reply::refused(&status),
     };
     let error = row.error.as_deref().and_then(|e| tonic_types::pb::Status::decode(e).ok()).map(|s| s.message);
+    let label = dashboard.labels.of(&row);
     let detail = Detail {
         line: line(dashboard, caller, &row),
-        metrics: dashboard.labels.of(&row).metrics.clone(),
+        metrics: label.metrics.clone(),
+        axes: label.axes.clone(),
+        default_metric: label.default_metric.clone(),
         attempts: row.attempts,
         study: shown_study(&row),
         summary: summary_of(&row).and_then(|s| serde_json::to_value(s).ok()),

@@ -17,6 +17,10 @@
 //! (`{steps_done, total_steps}`), then `summary` (`summary.json`) or
 //! `error` (`{error}`) and `end`; a comment every [`PING`] keeps proxies
 //! from closing a quiet stream and tells the server when a page has gone.
+//! A study run until precise adds `pilot` (its pilot's columns, folded and
+//! batched as the windows are: a live preview, never stored, so a page
+//! opened after the pilot has none) and `precision` (what each check point
+//! found, per series), before its final windows.
 
 use std::collections::HashMap;
 use std::time::Duration;
@@ -92,7 +96,9 @@ pub async fn events(
         Err(status) => return reply::refused(&status),
     };
     let (sink, frames) = mpsc::channel(8);
-    tokio::spawn(forward(items, sink, Columns::new(&label.metrics[index], index, every)));
+    let metric = &label.metrics[index];
+    let live = Live::new(Columns::new(metric, index, every), Columns::new(metric, index, every));
+    tokio::spawn(forward(items, sink, live));
     let body = StreamBody::new(ReceiverStream::new(frames)).boxed();
     let mut response = Response::new(body);
     reply::set(&mut response, hyper::header::CONTENT_TYPE, "text/event-stream");
@@ -113,14 +119,40 @@ async fn send(sink: &Sink, bytes: Bytes) -> Result<(), Gone> {
     sink.send(Ok(Frame::data(bytes))).await.map_err(|_| Gone)
 }
 
+/// The buckets a page is sent: the study's own and, for a study run until
+/// precise, its pilot's; each with the next step of the last event sent.
+struct Live {
+    columns: Columns,
+    pilot: Columns,
+    through: u64,
+    pilot_through: u64,
+}
+
+impl Live {
+    fn new(columns: Columns, pilot: Columns) -> Live {
+        Live { columns, pilot, through: 0, pilot_through: 0 }
+    }
+
+    /// Whether buckets were folded in that no event has carried yet.
+    fn waiting(&self) -> bool {
+        let fresh = |c: &Columns, through: u64| !c.is_empty() && c.next_step > through;
+        fresh(&self.columns, self.through) || fresh(&self.pilot, self.pilot_through)
+    }
+
+    /// Sends whatever was folded in since the last events.
+    async fn flush(&mut self, sink: &Sink) -> Result<(), Gone> {
+        send_columns(sink, "pilot", &mut self.pilot, &mut self.pilot_through).await?;
+        send_columns(sink, "window", &mut self.columns, &mut self.through).await
+    }
+}
+
 /// Turns the watch's items into events until the study ends or the page goes.
-async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns: Columns) {
+async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut live: Live) {
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;
     // Buckets folded in but not sent yet wait until `due`.
     let mut due: Option<Instant> = None;
     let mut sent: Option<Instant> = None;
-    let mut through = 0;
     loop {
         let item = tokio::select! {
             item = items.recv() => item,
@@ -131,7 +163,7 @@ async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns
             () = wait_until(due) => {
                 due = None;
                 sent = Some(Instant::now());
-                match send_columns(&sink, &mut columns, &mut through).await {
+                match live.flush(&sink).await {
                     Ok(()) => continue,
                     Err(Gone) => return,
                 }
@@ -141,18 +173,18 @@ async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns
         let ended = match item {
             None => true,
             Some(Ok(message)) => match message.event {
-                Some(Out::Window(window)) => match fold(&sink, window, &mut columns).await {
-                    Ok(true) => true,
-                    Ok(false) => {
-                        due = due.or_else(|| Some(sent.map_or_else(Instant::now, |at| at + BATCH)));
-                        false
-                    }
+                Some(Out::Window(window)) => match fold(&sink, window, &mut live.columns).await {
+                    Ok(ended) => ended,
+                    Err(Gone) => return,
+                },
+                Some(Out::PilotWindow(window)) => match fold(&sink, window, &mut live.pilot).await {
+                    Ok(ended) => ended,
                     Err(Gone) => return,
                 },
                 Some(out) => {
                     // Whatever else comes is sent after the buckets before it.
                     due = None;
-                    if send_columns(&sink, &mut columns, &mut through).await.is_err() {
+                    if live.flush(&sink).await.is_err() {
                         return;
                     }
                     match relay(&sink, out).await {
@@ -167,8 +199,11 @@ async fn forward(mut items: mpsc::Receiver<watch::Item>, sink: Sink, mut columns
                 true
             }
         };
+        if !ended && live.waiting() {
+            due = due.or_else(|| Some(sent.map_or_else(Instant::now, |at| at + BATCH)));
+        }
         if ended {
-            let _ = send_columns(&sink, &mut columns, &mut through).await;
+            let _ = live.flush(&sink).await;
             let _ = send(&sink, event("end", None, &serde_json::json!({}))).await;
             return;
         }
@@ -198,11 +233,13 @@ async fn fold(sink: &Sink, window: v1::Window, columns: &mut Columns) -> Result<
     }
 }
 
-/// Sends the buckets folded in since the last window event, if steps came
-/// after `through` (the next step of the last one sent).
-async fn send_columns(sink: &Sink, columns: &mut Columns, through: &mut u64) -> Result<(), Gone> {
+/// Sends the buckets folded in since the last `name` event, if steps came
+/// after `through` (the next step of the last one sent). Only the study's
+/// own windows give the event its id: a pilot's steps are no place to resume.
+async fn send_columns(sink: &Sink, name: &str, columns: &mut Columns, through: &mut u64) -> Result<(), Gone> {
     if !columns.is_empty() && columns.next_step > *through {
-        send(sink, event("window", Some(columns.next_step), columns)).await?;
+        let id = (name == "window").then_some(columns.next_step);
+        send(sink, event(name, id, columns)).await?;
         *through = columns.next_step;
         columns.keep_last();
     }
@@ -235,22 +272,33 @@ async fn relay(sink: &Sink, out: Out) -> Result<bool, Gone> {
             send(sink, event("error", None, &serde_json::json!({ "error": status.message }))).await?;
             return Ok(true);
         }
-        // A study run until precise previews its pilot; the page draws only
-        // the final statistics, which the window events carry afterwards.
+        // Folded into the pilot's buckets by the caller.
         Out::PilotWindow(_) => {}
         Out::PrecisionCheck(check) => {
-            let series: Vec<_> = check
-                .series
-                .iter()
-                .map(|s| {
-                    serde_json::json!({
-                        "samples": s.samples, "reached": s.reached, "budget_stopped": s.budget_stopped,
-                        "half_width": s.half_width, "target": s.target, "worst_t": s.worst_t,
-                    })
-                })
-                .collect();
-            send(sink, event("precision", None, &serde_json::json!({ "series": series }))).await?;
+            send(sink, event("precision", None, &serde_json::json!({ "series": check_series(&check) }))).await?;
         }
     }
     Ok(false)
+}
+
+/// A check point's findings per series, as the page shows them: `level` is
+/// the confidence of each check's intervals, the study's confidence spent
+/// over the `checks` of the grid (docs/model.md, "Run until precise").
+fn check_series(check: &v1::PrecisionCheck) -> Vec<serde_json::Value> {
+    let name = |s: i32| {
+        let series = v1::Series::try_from(s).unwrap_or(v1::Series::Unspecified);
+        series.as_str_name().trim_start_matches("SERIES_").to_ascii_lowercase()
+    };
+    check
+        .series
+        .iter()
+        .map(|s| {
+            serde_json::json!({
+                "series": name(s.series), "samples": s.samples, "reached": s.reached,
+                "budget_stopped": s.budget_stopped, "check": s.check, "checks": s.checks, "level": s.level,
+                "worst_step": s.worst_step, "worst_t": s.worst_t, "metric": s.metric, "statistic": s.statistic,
+                "estimate": s.estimate, "half_width": s.half_width, "target": s.target,
+            })
+        })
+        .collect()
 }

@@ -566,3 +566,97 @@ async fn a_live_page_appends_buckets_that_add_up_to_a_reload() {
     assert_eq!(bad.status, 400);
     server.handle.shutdown().await;
 }
+
+/// The paper's robot on a short task, run until `e_x` is precise: both
+/// uncertain series take more samples than the pilot's 30.
+const PRECISE: &str = "name = \"precise\"\nsamples = 30\nseed = 11\nwindow_steps = 7\n[mechanism]\nkind = \"prrr3\"\n\
+     [task]\nz0 = [0.3, 0.3, 0.0, 0.05]\nz_end = [0.4, 0.4, 0.0, 0.05]\nt_end = 0.1\ndt = 0.005\n\
+     trajectory = \"quintic\"\nduration = 0.4\nkp = [15, 15, 15, 15]\nkd = [5, 5, 5, 5]\n\
+     [uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 23\n\
+     [precision]\nmetric = \"e_x\"\nabsolute = 4e-5\nrelative = 0.05\nt = [0.05, 0.1]\nblock = 10\nmax_samples = 400\n";
+
+#[tokio::test]
+async fn a_study_run_until_precise_shows_its_pilot_and_checks_live_and_every_axis_its_unit() {
+    let server = dashboard(|_| {}).await;
+    let mut client = server.client().await;
+    let ahead = create(&mut client, "ann", &long(5)).await;
+    let study = create(&mut client, "ann", PRECISE).await;
+    let id = study.name.trim_start_matches("studies/");
+    let ann = signed_in(&server, "ann").await;
+    let detail = ann.get(&format!("/api/studies/{id}")).await.json();
+    let metrics: Vec<&str> = detail["metrics"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    let axes: Vec<&str> = detail["axes"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    assert_eq!(axes.len(), metrics.len());
+    let axis = |m: &str| axes[metrics.iter().position(|x| *x == m).unwrap()];
+    assert_eq!((axis("dev_x"), axis("e_phi"), axis("tau")), ("dev_x [m]", "e_φ [rad]", "τ [N m or N]"));
+    assert_eq!(detail["default_metric"], "dev_x", "the spread, as `rmuq plot --figure uncertainty` shows it");
+
+    // Opened while it waits, so that its pilot and checks arrive live.
+    let path = format!("/api/studies/{id}/events?metric=e_x&every=1&from=0");
+    let reader = live_events(&ann, &path, "");
+    let cancel = async {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        ann.post(&format!("/api/studies/{}/cancel", ahead.name.trim_start_matches("studies/"))).await
+    };
+    let ((windows, names), _) = tokio::join!(reader, cancel);
+    let pilot = names.iter().position(|n| n == "pilot").expect("the pilot's columns");
+    let check = names.iter().position(|n| n == "precision").expect("a check point");
+    let first_window = names.iter().position(|n| n == "window").expect("the final columns");
+    assert!(pilot < check && check < first_window, "pilot, checks, then the final windows: {names:?}");
+    assert!(!windows.is_empty());
+    let record = finished(&mut client, &study.name).await;
+    let summary = record.summary.unwrap();
+    for s in &summary.series[1..] {
+        let precision = s.precision.as_ref().expect("each uncertain series says how it stopped");
+        assert_eq!(precision.samples, s.samples, "the samples the series used");
+        assert!(s.samples >= 30 && (precision.reached || precision.budget_stopped));
+    }
+    server.handle.shutdown().await;
+}
+
+#[tokio::test]
+async fn a_precise_studys_check_events_say_the_level_and_the_samples_of_each_series() {
+    let server = dashboard(|_| {}).await;
+    let mut client = server.client().await;
+    let ahead = create(&mut client, "ann", &long(6)).await;
+    let study = create(&mut client, "ann", PRECISE).await;
+    let id = study.name.trim_start_matches("studies/");
+    let ann = signed_in(&server, "ann").await;
+    let mut stream = TcpStream::connect(ann.addr).await.unwrap();
+    let request = format!(
+        "GET /api/studies/{id}/events?metric=e_x HTTP/1.1\r\nHost: {}\r\nCookie: {}\r\n\r\n",
+        ann.host(),
+        ann.cookie.as_deref().unwrap()
+    );
+    stream.write_all(request.as_bytes()).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    ann.post(&format!("/api/studies/{}/cancel", ahead.name.trim_start_matches("studies/"))).await;
+    let mut raw = Vec::new();
+    let mut buffer = [0u8; 1 << 16];
+    while !String::from_utf8_lossy(&raw).contains("event: end") {
+        let n = tokio::time::timeout(Duration::from_secs(60), stream.read(&mut buffer)).await.unwrap().unwrap();
+        assert!(n > 0);
+        raw.extend_from_slice(&buffer[..n]);
+    }
+    let text = String::from_utf8_lossy(&raw);
+    let checks: Vec<Value> = text
+        .split("\n\n")
+        .filter(|b| b.contains("event: precision"))
+        .map(|b| serde_json::from_str(b.lines().find_map(|l| l.strip_prefix("data: ")).unwrap()).unwrap())
+        .collect();
+    assert!(!checks.is_empty());
+    for check in &checks {
+        let names: Vec<&str> =
+            check["series"].as_array().unwrap().iter().map(|s| s["series"].as_str().unwrap()).collect();
+        assert_eq!(names, ["parametric", "random_matrix"]);
+        let s = &check["series"][0];
+        let level = s["level"].as_f64().unwrap();
+        assert!(level > 0.95 && level < 1.0, "the confidence spent over the checks: {level}");
+        assert!(s["check"].as_u64().unwrap() >= 1 && s["check"].as_u64() <= s["checks"].as_u64());
+        assert!(s["samples"].as_u64().unwrap() >= 30 && s["target"].as_f64().unwrap() > 0.0);
+        assert_eq!((s["metric"].as_str(), s["statistic"].as_str()), (Some("e_x"), Some("mean")));
+    }
+    let last = checks.last().unwrap();
+    assert!(last["series"].as_array().unwrap().iter().all(|s| s["reached"] == true || s["budget_stopped"] == true));
+    server.handle.shutdown().await;
+}
