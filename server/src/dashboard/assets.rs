@@ -25,6 +25,13 @@ macro_rules! asset {
 
 pub const ASSETS: &[Asset] = &[
     asset!("/assets/style.css", "style.css", "text/css; charset=utf-8", true),
+    asset!("/assets/common.js", "common.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/chart.js", "chart.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/queue.js", "queue.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/summary.js", "summary.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/precise.js", "precise.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/study.js", "study.js", "text/javascript; charset=utf-8", false),
+    asset!("/assets/compare.js", "compare.js", "text/javascript; charset=utf-8", false),
     asset!("/assets/app.js", "app.js", "text/javascript; charset=utf-8", false),
     asset!("/assets/uPlot.iife.min.js", "vendor/uplot/uPlot.iife.min.js", "text/javascript; charset=utf-8", false),
     asset!("/assets/uPlot.min.css", "vendor/uplot/uPlot.min.css", "text/css; charset=utf-8", false),
@@ -91,6 +98,9 @@ mod tests {
         assert!(find("/etc/passwd").is_none());
         let page = login_page("<script>x</script>");
         assert!(page.contains("&lt;script&gt;x&lt;/script&gt;") && !page.contains("<script>x"));
-        assert!(APP.contains("/assets/app.js") && APP.contains("/assets/uPlot.iife.min.js"));
+        assert!(APP.contains("/assets/uPlot.iife.min.js"));
+        for asset in ASSETS.iter().filter(|a| a.path.ends_with(".js") && !a.path.contains("uPlot")) {
+            assert!(APP.contains(&format!("src=\"{}\"", asset.path)), "the page loads {}", asset.path);
+        }
     }
 }
