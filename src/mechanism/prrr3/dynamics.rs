@@ -4,15 +4,10 @@
 
 use super::Prrr3;
 use super::batch::PreparedOf;
-use super::kinematics::{Angles, Limb};
+use super::kinematics::{Angles, Limb, dot4};
 use super::params::*;
 use crate::lanes::{Real, V2};
 use crate::mechanism::chain_blocks;
-
-#[inline(always)]
-pub(super) fn dot4<T: Real>(a: &[T; 4], b: &[T; 4]) -> T {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
-}
 
 /// Adds one block's share to `M~ += Rbᵀ Mb Rb` and `C~ += Rbᵀ (Mb Rbdot + Cb Rb)`.
 /// Only the first `W` columns of `Rb` and `Rbdot` may be non-zero (limbs 2 and

@@ -5,11 +5,17 @@
 use nalgebra::{SMatrix, Vector2, Vector4};
 
 use super::batch::{PreparedOf, prepare};
-use super::dynamics::dot4;
 use super::params::*;
 use super::{FOLD_MARGIN, Prrr3, arr};
 use crate::lanes::{Real, V2};
 use crate::mechanism::u;
+
+/// The product of a row of a velocity map with the four rates, written
+/// out: the kinematics' rates and the dynamics' blocks are made of it.
+#[inline(always)]
+pub(super) fn dot4<T: Real>(a: &[T; 4], b: &[T; 4]) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+}
 
 /// Kinematics of one limb at a state. Angles travel as unit vectors: the
 /// closed-form inverse kinematics gives `cos psi` directly, and the rest
