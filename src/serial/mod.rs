@@ -12,16 +12,17 @@
 
 mod angle;
 mod chain;
+mod inertia;
 pub(crate) mod kernel;
 pub mod params;
 mod robot;
 pub mod spatial;
 
-pub use chain::{
-    Body, Chain, Joint, JointKind, LockedJoint, MAX_JOINTS, Placement, unphysical_inertia, unphysical_link_inertia,
-};
+pub use chain::{Chain, Joint, JointKind, LockedJoint, MAX_JOINTS};
+pub use inertia::{Body, unphysical_inertia, unphysical_link_inertia};
 pub use params::{Dispersions, Param, ParamKind, Unphysical};
 pub use robot::{DEFAULT_GRAVITY, Dynamics, SerialRobot};
+pub use spatial::Placement;
 
 use nalgebra::{DMatrix, DVector, SVector, Vector3};
 

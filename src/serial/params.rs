@@ -26,7 +26,8 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 
 use super::SerialError;
-use super::chain::{Chain, unphysical_inertia};
+use super::chain::Chain;
+use super::inertia::unphysical_inertia;
 
 /// What one entry of the table perturbs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

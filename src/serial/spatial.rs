@@ -181,3 +181,26 @@ mod tests {
         assert!((ab.motion(&m).dot(&f) - m.dot(&ab.force_back(&f))).abs() < 1e-15);
     }
 }
+
+/// A rigid placement of a child frame in its parent: position (m) and the
+/// rotation taking child coordinates to parent coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub position: Vector3<f64>,
+    pub rotation: Matrix3<f64>,
+}
+
+impl Placement {
+    pub fn identity() -> Placement {
+        Placement { position: Vector3::zeros(), rotation: Matrix3::identity() }
+    }
+
+    pub(super) fn of(pose: &urdf_rs::Pose) -> Placement {
+        Placement { position: Vector3::from(pose.xyz.0), rotation: rpy_rotation(&Vector3::from(pose.rpy.0)) }
+    }
+
+    /// `self` followed by `child` (the child's placement given in `self`'s frame).
+    pub fn then(&self, child: &Placement) -> Placement {
+        Placement { position: self.position + self.rotation * child.position, rotation: self.rotation * child.rotation }
+    }
+}
