@@ -1,48 +1,47 @@
 //! The engine end to end (`rmuq::validate` then `rmuq::run`) on small
 //! studies: the models agree where they must, the output is deterministic,
-//! the paper's nominal response, the dispersion schedules, lost samples and
-//! cancellation.
+//! the paper's nominal response, windows and cancellation. The dispersions
+//! of a run are tested in `dispersions.rs`, lost samples in `lost_samples.rs`,
+//! with the helpers here.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use nalgebra::{Matrix4, Vector4};
-use rand_distr::{Distribution, StandardNormal};
+use nalgebra::Vector4;
 use rmuq::mechanism::{Dynamics, Mechanism, PLANAR_METRICS as METRICS, Prrr3, TORQUE_METRICS};
 use rmuq::report::{STATS_HEADER, write_schedule, write_stats, write_traces};
-use rmuq::rng::{self, Purpose};
-use rmuq::stats::{SeriesStep, SigmaStep, StepStats, Summary, TracePoint};
+use rmuq::stats::{SeriesStep, SigmaStep, StepStats, TracePoint};
 use rmuq::{Limits, Plan, RunError, RunOptions, RunSummary, Series, Study, Window};
 
-fn plan(text: &str) -> Plan {
+pub(crate) fn plan(text: &str) -> Plan {
     let study = Study::from_toml(text).unwrap_or_else(|e| panic!("parses: {e}\n{text}"));
     rmuq::validate(&study, &Limits::default()).unwrap_or_else(|e| panic!("valid: {e}\n{text}"))
 }
 
 /// Index of `e_x` among the built-ins' metrics.
-const E_X: usize = 0;
+pub(crate) const E_X: usize = 0;
 
-struct Outcome {
-    summary: RunSummary,
-    windows: Vec<Window>,
+pub(crate) struct Outcome {
+    pub(crate) summary: RunSummary,
+    pub(crate) windows: Vec<Window>,
     /// The plan's metric names.
-    metrics: Vec<String>,
+    pub(crate) metrics: Vec<String>,
 }
 
 impl Outcome {
-    fn steps(&self) -> impl Iterator<Item = &StepStats> {
+    pub(crate) fn steps(&self) -> impl Iterator<Item = &StepStats> {
         self.windows.iter().flat_map(|w| &w.steps)
     }
 
-    fn series(&self, series: Series) -> Vec<&SeriesStep> {
+    pub(crate) fn series(&self, series: Series) -> Vec<&SeriesStep> {
         self.steps().map(|s| s.series.iter().find(|x| x.series == series).expect("series runs")).collect()
     }
 
-    fn sigmas(&self) -> Vec<SigmaStep> {
+    pub(crate) fn sigmas(&self) -> Vec<SigmaStep> {
         self.steps().map(|s| s.sigma.expect("the random-matrix series runs")).collect()
     }
 
     /// Traced sample `j` of `series`, step by step.
-    fn trace(&self, series: Series, j: u64) -> Vec<Option<Vec<f64>>> {
+    pub(crate) fn trace(&self, series: Series, j: u64) -> Vec<Option<Vec<f64>>> {
         let points: Vec<&TracePoint> =
             self.windows.iter().flat_map(|w| &w.traces).filter(|p| p.series == series && p.sample == j).collect();
         for (k, p) in points.iter().enumerate() {
@@ -51,7 +50,7 @@ impl Outcome {
         points.iter().map(|p| p.values.clone()).collect()
     }
 
-    fn stats_csv(&self) -> Vec<u8> {
+    pub(crate) fn stats_csv(&self) -> Vec<u8> {
         let mut out = format!("{STATS_HEADER}\n").into_bytes();
         for w in &self.windows {
             write_stats(&mut out, &self.metrics, w).expect("writes to a Vec");
@@ -59,7 +58,7 @@ impl Outcome {
         out
     }
 
-    fn schedule_csv(&self) -> Vec<u8> {
+    pub(crate) fn schedule_csv(&self) -> Vec<u8> {
         let mut out = Vec::new();
         for w in &self.windows {
             write_schedule(&mut out, w).expect("writes to a Vec");
@@ -68,7 +67,7 @@ impl Outcome {
     }
 }
 
-fn run_traced(plan: &Plan, threads: usize, trace: usize) -> Outcome {
+pub(crate) fn run_traced(plan: &Plan, threads: usize, trace: usize) -> Outcome {
     let pool = rmuq::thread_pool(threads);
     let mut windows = Vec::new();
     let summary =
@@ -79,12 +78,12 @@ fn run_traced(plan: &Plan, threads: usize, trace: usize) -> Outcome {
     Outcome { summary, windows, metrics: plan.metrics.clone() }
 }
 
-fn run(plan: &Plan) -> Outcome {
+pub(crate) fn run(plan: &Plan) -> Outcome {
     run_traced(plan, 2, 0)
 }
 
 /// Every parameter of the 3-(P)RRR with a zero standard deviation.
-fn zero_stds() -> String {
+pub(crate) fn zero_stds() -> String {
     let mut text = String::from("[uncertainty.parametric.std]\n");
     for def in Prrr3::new().table() {
         text += &format!("{} = 0\n", def.name);
@@ -92,7 +91,7 @@ fn zero_stds() -> String {
     text
 }
 
-fn bits(values: &[Option<Vec<f64>>]) -> Vec<Option<Vec<u64>>> {
+pub(crate) fn bits(values: &[Option<Vec<f64>>]) -> Vec<Option<Vec<u64>>> {
     values.iter().map(|v| v.as_ref().map(|v| v.iter().map(|x| x.to_bits()).collect())).collect()
 }
 
@@ -317,258 +316,6 @@ fn the_arm_reaches_its_target_under_both_models() {
 }
 
 #[test]
-fn calibrated_dispersions_stay_within_sigma_max_and_clamps_are_counted() {
-    let text = |sigma_max: f64| {
-        format!(
-            "samples = 5\nseed = 21\n[task]\nt_end = 1.0\n[uncertainty]\nmodel = \"random_matrix\"\n\
-             [uncertainty.calibration]\nsamples = 40\nsigma_max = {sigma_max}\n"
-        )
-    };
-    for sigma_max in [0.9, 0.2, 0.01] {
-        let out = run(&plan(&text(sigma_max)));
-        let sigmas = out.sigmas();
-        assert_eq!(sigmas.len(), 201);
-        let mut clamps = 0;
-        for s in &sigmas {
-            let values = [s.sigma_m, s.sigma_c, s.sigma_e];
-            assert!(values.iter().all(|x| (0.0..=sigma_max).contains(x)), "{s:?} outside [0, {sigma_max}]");
-            // A raw estimate never lands exactly on sigma_max: the clamped ones are those equal to it.
-            assert_eq!(s.clamped as usize, values.iter().filter(|x| **x == sigma_max).count(), "{s:?}");
-            clamps += u64::from(s.clamped);
-        }
-        assert_eq!(out.summary.clamped, clamps);
-        // At rest C~ = 0: its mean is zero and its dispersion is defined as 0.
-        assert_eq!(sigmas[0].sigma_c, 0.0);
-        if sigma_max == 0.01 {
-            // The parameter STDs spread M~ and E~ by a few per cent: every step clamps both.
-            assert!(sigmas.iter().all(|s| s.sigma_m == 0.01 && s.sigma_e == 0.01), "{:?}", sigmas[100]);
-            assert!(clamps >= 2 * 201, "{clamps} clamps");
-        }
-        if sigma_max == 0.9 {
-            assert!(sigmas.iter().all(|s| s.sigma_m > 0.0 && s.sigma_m < 0.2 && s.sigma_e > 0.0 && s.sigma_e < 0.2));
-        }
-    }
-}
-
-#[test]
-fn dispersion_is_normalized_by_the_mean_and_zero_for_a_zero_mean() {
-    use rmuq::engine::dispersion;
-    let i = Matrix4::<f64>::identity();
-    // Mean 2I; squared deviations ||I||² = 4 each; ||2I||² = 16: sigma² = 1/4.
-    let pair = [i, i * 3.0];
-    assert!((dispersion(pair.iter()) - 0.5).abs() < 1e-15);
-    assert_eq!(dispersion([i, i, i].iter()), 0.0);
-    assert_eq!(dispersion([i, -i].iter()), 0.0, "a zero mean gives 0, not NaN");
-    assert_eq!(dispersion(std::iter::empty::<&Matrix4<f64>>()), 0.0);
-}
-
-/// Normalized dispersion of matrices about their sample mean (docs/model.md section 5).
-fn dispersion(matrices: &[Matrix4<f64>]) -> (f64, f64) {
-    let n = matrices.len() as f64;
-    let mean = matrices.iter().fold(Matrix4::zeros(), |a, m| a + m) / n;
-    let xs: Vec<f64> = matrices.iter().map(|m| (m - mean).norm_squared() / mean.norm_squared()).collect();
-    let mean_x = xs.iter().sum::<f64>() / n;
-    let sd_x = (xs.iter().map(|x| (x - mean_x).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    (mean_x, sd_x)
-}
-
-#[test]
-fn calibration_estimates_the_parametric_dispersion() {
-    // An independent estimate at z0 (step 0, at rest): 20000 truncated
-    // Gaussian draws of the 20 parameters with the paper's STDs.
-    let nominal = Prrr3::new().nominal_values();
-    let stds = Prrr3::new().std_values();
-    let z0 = Vector4::new(0.3, 0.3, 0.0, 0.05);
-    let mut rng = rng::stream(&rng::key(99, Purpose::Parametric), 0, 0);
-    let (mut m, mut e) = (Vec::new(), Vec::new());
-    while m.len() < 20_000 {
-        let values: Vec<f64> = nominal
-            .iter()
-            .zip(&stds)
-            .map(|(x, s)| {
-                let normal: f64 = StandardNormal.sample(&mut rng);
-                x + s * normal
-            })
-            .collect();
-        if let Some(r) = Prrr3::new().reduced(&Prrr3::new().params(&values), &z0, &Vector4::zeros()) {
-            m.push(r.m);
-            e.push(r.e);
-        }
-    }
-    let draws = 4000;
-    let out = run(&plan(&format!(
-        "samples = 1\n[task]\nt_end = 0.005\n[uncertainty]\nmodel = \"random_matrix\"\n\
-         [uncertainty.calibration]\nsamples = {draws}\n"
-    )));
-    let got = out.sigmas()[0];
-    for (what, mine, engine) in [("M~", dispersion(&m), got.sigma_m), ("E~", dispersion(&e), got.sigma_e)] {
-        // sigma² is a mean of X = ||A - mean||² / ||mean||²: the engine's
-        // estimate over `draws` draws has standard error sd(X)/sqrt(draws),
-        // ours over 20000 draws; 5 of the combined errors. (Centering on
-        // the sample mean biases by a factor 1 - 1/draws, far below that.)
-        let (x, sd) = mine;
-        let tol = 5.0 * sd * (1.0 / draws as f64 + 1.0 / 20_000.0).sqrt();
-        assert!((engine * engine - x).abs() < tol, "{what}: sigma² {} vs {x} (tol {tol})", engine * engine);
-        assert!(x > 5.0 * tol, "{what}: the test resolves the dispersion to 20 % ({x} vs {tol})");
-    }
-}
-
-#[test]
-fn random_matrix_plants_have_the_ensembles_mean() {
-    // One step from rest towards a step reference: z_1 - z_0 = dt² M⁻¹ E tau,
-    // linear in the perturbed E = (P L) A_E U and in M⁻¹ = L⁻ᵀ A_M⁻¹ L⁻¹. So
-    // the mean displacement is the nominal one times E[A] (germ on E) or
-    // E[A⁻¹] (germ on M): 1/sqrt(1 - sigma²) for both in the optimal
-    // ensemble; 1 and p / (p - n - 1) in the mean-matched one.
-    let sigma: f64 = 0.5;
-    let optimal = 1.0 / (1.0 - sigma * sigma).sqrt();
-    let p = 5.0 / (sigma * sigma);
-    let samples = 4000;
-    for (ensemble, germ, factor) in [
-        ("optimal", "sigma_m", optimal),
-        ("optimal", "sigma_e", optimal),
-        ("mean_matched", "sigma_m", p / (p - 5.0)),
-        ("mean_matched", "sigma_e", 1.0),
-    ] {
-        let text = format!(
-            "samples = {samples}\nseed = 31\n[task]\nt_end = 0.005\ntrajectory = \"step\"\n[uncertainty]\n\
-             model = \"random_matrix\"\n[uncertainty.random_matrix]\nensemble = \"{ensemble}\"\n\
-             sigma_m = 0\nsigma_c = 0\nsigma_e = 0\n{germ} = {sigma}\n"
-        )
-        .replace(&format!("{germ} = 0\n"), "");
-        let out = run(&plan(&text));
-        let start = out.series(Series::Nominal)[0].stats.clone().expect("running").metrics;
-        let nominal = out.series(Series::Nominal)[1].stats.clone().expect("running").metrics;
-        let step = out.series(Series::RandomMatrix)[1];
-        assert_eq!(step.n, samples);
-        let perturbed = step.stats.clone().expect("running").metrics;
-        // x_E, y_E, phi_E, delta: the sample mean is within 5 standard errors.
-        for m in 2..6 {
-            let want = factor * (nominal[m].mean - start[m].mean);
-            let got = perturbed[m].mean - start[m].mean;
-            let se = perturbed[m].std / (samples as f64).sqrt();
-            let what = format!("{ensemble} {germ}: {}", METRICS[m]);
-            assert!((got - want).abs() < 5.0 * se, "{what}: mean step {got:e}, want {want:e} (se {se:e})");
-            // x_E and y_E carry the reference step; phi_E and delta move only by coupling.
-            if factor != 1.0 && m < 4 {
-                assert!((factor - 1.0) * (want / factor).abs() > 5.0 * se, "{what}: the test resolves the factor");
-            }
-        }
-    }
-}
-
-#[test]
-fn table_schedules_interpolate_and_hold() {
-    let out = run(&plan(
-        "samples = 3\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n\
-         [uncertainty.random_matrix]\nsigma_m = [[0.1, 0.1], [0.3, 0.3]]\nsigma_c = 0.25\nsigma_e = [[0.2, 0.05]]\n",
-    ));
-    assert!(!out.schedule_csv().is_empty(), "the dispersions are reported even when not calibrated");
-    for (s, sigma) in out.steps().zip(out.sigmas()) {
-        let want = if s.t <= 0.1 {
-            0.1
-        } else if s.t >= 0.3 {
-            0.3
-        } else {
-            0.1 + (s.t - 0.1)
-        };
-        assert!((sigma.sigma_m - want).abs() < 1e-12, "t = {}: {} vs {want}", s.t, sigma.sigma_m);
-        assert_eq!((sigma.sigma_c, sigma.sigma_e, sigma.clamped), (0.25, 0.05, 0));
-    }
-    assert_eq!(out.summary.clamped, 0);
-}
-
-/// n + lost is the sample count, lost never falls, and stats.csv carries no NaN.
-fn assert_lost_accounting(out: &Outcome, series: Series, samples: u64) {
-    let steps = out.series(series);
-    let mut lost = 0;
-    for s in &steps {
-        assert_eq!(s.n + s.lost, samples);
-        assert!(s.lost >= lost, "lost samples do not come back");
-        lost = s.lost;
-        assert_eq!(s.stats.is_none(), s.n == 0);
-    }
-    let csv = String::from_utf8(out.stats_csv()).expect("UTF-8");
-    assert!(!csv.to_lowercase().contains("nan") && !csv.contains("inf"), "stats.csv has non-finite numbers");
-    let summary = out.summary.series.iter().find(|s| s.series == series).expect("series");
-    assert_eq!(summary.lost, lost);
-    assert_eq!(summary.final_e_x_mean.is_none(), steps.last().expect("steps").n == 0);
-}
-
-#[test]
-fn samples_that_cannot_close_are_lost_without_nan_or_panic() {
-    // The slider origin drawn with a 0.5 m STD and no redraws: limb 1 often
-    // cannot close, and such a sample is stopped at that step. About one
-    // draw in six fails at the start and one in six at each later step, so
-    // some of the 40 samples fail at once, some run, and the chance that any
-    // is still running at step 100 is below 10^-6.
-    let samples = 40;
-    let text = format!(
-        "samples = {samples}\nseed = 1\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"parametric\"\n\
-         [uncertainty.parametric]\nmax_redraws = 0\n[uncertainty.parametric.std]\ngp = 0.5\n"
-    );
-    let out = run_traced(&plan(&text), 2, samples as usize);
-    assert_lost_accounting(&out, Series::Parametric, samples);
-    let steps = out.series(Series::Parametric);
-    assert!(steps[0].lost > 0 && steps[0].n > 0, "some samples fail at once, some run: {:?}", steps[0].lost);
-    assert_eq!(steps.last().expect("steps").n, 0, "sooner or later every sample fails");
-    assert_eq!(out.summary.series[1].redraws, 0, "no redraws allowed");
-    // A lost sample's trace ends, and the CSV rows keep n with empty fields.
-    for j in 0..samples {
-        let path = out.trace(Series::Parametric, j);
-        let first_lost = path.iter().position(Option::is_none).expect("every sample is lost");
-        assert!(path[first_lost..].iter().all(Option::is_none), "sample {j} comes back");
-    }
-    let csv = String::from_utf8(out.stats_csv()).expect("UTF-8");
-    assert!(csv.lines().any(|l| l.starts_with("parametric,100,0.5,e_x,,,,,,,,0")), "{}", &csv[csv.len() - 300..]);
-    // The statistics are those of the samples still running, in sample order.
-    let paths: Vec<Vec<Option<Vec<f64>>>> = (0..samples).map(|j| out.trace(Series::Parametric, j)).collect();
-    for (k, step) in steps.iter().enumerate() {
-        for m in 0..METRICS.len() {
-            let mut running: Vec<f64> = paths.iter().filter_map(|p| p[k].as_ref().map(|v| v[m])).collect();
-            assert_eq!(running.len() as u64, step.n);
-            assert_eq!(Summary::of(&mut running), step.stats.as_ref().map(|s| s.metrics[m]), "step {k} {}", METRICS[m]);
-        }
-    }
-}
-
-#[test]
-fn truncated_redraws_are_counted() {
-    let samples = 30;
-    let text = format!(
-        "samples = {samples}\nseed = 2\n[task]\nt_end = 0.2\n[uncertainty]\nmodel = \"parametric\"\n\
-         [uncertainty.parametric]\nmax_redraws = 1000\n[uncertainty.parametric.std]\ngp = 0.2\n"
-    );
-    let out = run(&plan(&text));
-    assert_lost_accounting(&out, Series::Parametric, samples);
-    let per_step: u64 = out.series(Series::Parametric).iter().map(|s| s.redraws).sum();
-    assert!(per_step > 0, "redraws happen");
-    assert_eq!(out.summary.series[1].redraws, per_step);
-    assert_eq!(out.summary.series[1].lost, 0, "redraws keep every sample");
-}
-
-#[test]
-fn random_matrix_samples_driven_out_of_reach_are_lost_without_nan_or_panic() {
-    // sigma_M = 0.9 (p = 6.2 < n + 3: A⁻¹ has no variance) now and then
-    // draws a nearly singular mass matrix; the kick sends the sample where
-    // the nominal model cannot close a limb, and it is stopped there.
-    let samples = 60;
-    let text = format!(
-        "samples = {samples}\nseed = 9\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n\
-         [uncertainty.random_matrix]\nsigma_m = 0.9\nsigma_c = 0\nsigma_e = 0\n"
-    );
-    let out = run(&plan(&text));
-    assert_lost_accounting(&out, Series::RandomMatrix, samples);
-    let steps = out.series(Series::RandomMatrix);
-    assert_eq!(steps[0].lost, 0, "every sample starts feasible");
-    let last = steps.last().copied().expect("steps");
-    assert!(last.lost > 0 && last.lost < samples, "some samples are lost, some survive: {}", last.lost);
-    let mut levels: Vec<u64> = steps.iter().map(|s| s.lost).collect();
-    levels.dedup();
-    assert!(levels.len() > 3, "samples are lost one after another: {levels:?}");
-}
-
-#[test]
 fn cancellation_stops_between_windows() {
     let plan = plan("samples = 10\n[uncertainty]\nmodel = \"parametric\"\n");
     let pool = rmuq::thread_pool(2);
@@ -610,29 +357,6 @@ fn windows_cover_every_step_once_in_order() {
     assert_eq!(out.schedule_csv().iter().filter(|b| **b == b'\n').count(), 201);
     // Sample evaluations: 1 nominal + 2 x 4 samples + 500 calibration draws, at every step.
     assert_eq!(out.summary.sample_steps, (1 + 2 * 4 + 500) * 201);
-}
-
-#[test]
-fn once_per_sample_redraws_are_counted() {
-    // The first attempt of sample j's robot uses the same numbers whatever
-    // max_redraws is: the samples lost at step 0 with no redraw allowed are
-    // exactly those whose robot needs at least one redraw.
-    let text = |max_redraws: u64| {
-        format!(
-            "samples = 30\nseed = 2\n[task]\nt_end = 0.2\n[uncertainty]\nmodel = \"parametric\"\n\
-             [uncertainty.parametric]\nresample = \"once_per_sample\"\nmax_redraws = {max_redraws}\n\
-             [uncertainty.parametric.std]\ngp = 0.2\n"
-        )
-    };
-    let strict = run(&plan(&text(0)));
-    let needing_redraws = strict.series(Series::Parametric)[0].lost;
-    assert!(needing_redraws > 0, "the test needs samples whose first draw fails");
-    let out = run(&plan(&text(1000)));
-    let steps = out.series(Series::Parametric);
-    assert_eq!(steps.last().copied().expect("steps").lost, 0, "redraws keep every sample");
-    assert!(steps[0].redraws >= needing_redraws, "step 0 reports {} redraws", steps[0].redraws);
-    assert!(steps[1..].iter().all(|s| s.redraws == 0), "a robot drawn once is not redrawn");
-    assert_eq!(out.summary.series[1].redraws, steps[0].redraws);
 }
 
 #[test]
@@ -699,35 +423,4 @@ fn the_summary_is_rebuilt_from_the_windows_alone() {
         }
     }
     assert_eq!(series[2]["series"], "random_matrix");
-}
-
-/// A dispersion below machine epsilon is a zero dispersion (src/wishart.rs):
-/// before, `sigma = 1e-200` made every germ NaN and lost every sample. The
-/// constant, the table and the calibrated (clamped to `sigma_max`) paths all
-/// give the statistics of `sigma = 0`, bit for bit, with no sample lost.
-#[test]
-fn negligible_dispersions_are_zero_for_constants_tables_and_calibrated_values() {
-    let task = "samples = 6\nseed = 4\n[task]\nt_end = 0.5\n[uncertainty]\nmodel = \"random_matrix\"\n";
-    let zero = run(&plan(&format!("{task}[uncertainty.random_matrix]\nsigma_m = 0\nsigma_c = 0\nsigma_e = 0\n")));
-    let reference = zero.series(Series::RandomMatrix);
-    let tiny = [
-        "[uncertainty.random_matrix]\nsigma_m = 1e-200\nsigma_c = 1e-300\nsigma_e = 2e-16\n".to_string(),
-        "[uncertainty.random_matrix]\nsigma_m = [[0, 1e-200], [1, 1e-100]]\nsigma_c = 0\nsigma_e = [[0, 1e-80]]\n"
-            .to_string(),
-        "[uncertainty.calibration]\nsamples = 10\nsigma_max = 1e-200\n".to_string(),
-    ];
-    for extra in tiny {
-        let out = run(&plan(&format!("{task}{extra}")));
-        for (got, want) in out.series(Series::RandomMatrix).iter().zip(&reference) {
-            assert_eq!(got.lost, 0, "{extra}: no sample lost");
-            let (g, w) = (got.stats.as_ref().expect("running"), want.stats.as_ref().expect("running"));
-            for m in 0..METRICS.len() {
-                assert_eq!(g.metrics[m].mean.to_bits(), w.metrics[m].mean.to_bits(), "{extra}");
-                assert_eq!(g.metrics[m].max.to_bits(), w.metrics[m].max.to_bits(), "{extra}");
-            }
-        }
-    }
-    // Just above the boundary a germ is sampled, and finite.
-    let out = run(&plan(&format!("{task}[uncertainty.random_matrix]\nsigma_m = 1e-15\nsigma_c = 0\nsigma_e = 0\n")));
-    assert!(out.series(Series::RandomMatrix).iter().all(|s| s.lost == 0));
 }
