@@ -3,6 +3,8 @@
 //! server and their dependencies instead of one per file.
 
 mod common;
+#[path = "../../../tests/support/fixtures.rs"]
+mod fixtures;
 #[path = "../../../tests/support/python.rs"]
 mod python;
 

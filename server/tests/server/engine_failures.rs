@@ -13,28 +13,9 @@ use rmuq::engine::Fault;
 use rmuq_proto::error::{from_rpc, reason, reason_of};
 use rmuq_proto::v1::State;
 
+use crate::fixtures::{INJECTED_PANIC, LOSSY};
 use crate::postgres::Cluster;
 use crate::support::*;
-
-/// The 3-(P)RRR at a step just inside the explicit step's stability limit
-/// for the nominal robot, with a large constant dispersion of M~: samples
-/// drawn with a lighter platform go unstable and are lost within a few
-/// tenths of a second, the others track. Some, not all, are lost.
-const LOSSY: &str = r#"
-name = "lossy"
-samples = 24
-seed = 3
-window_steps = 20
-[task]
-t_end = 0.5
-dt = 0.0055
-[uncertainty]
-model = "random_matrix"
-[uncertainty.random_matrix]
-sigma_m = 0.7
-sigma_c = 0.1
-sigma_e = 0.05
-"#;
 
 /// A small study with uncertain series: the injected panic fires in their first window.
 const PANICS: &str = "name = \"panics\"\nsamples = 8\nwindow_steps = 5\n[task]\nt_end = 0.2\n\
@@ -76,10 +57,10 @@ fn failed_by_the_injected_panic(watched: &Watched) {
     assert_eq!(last, Some(State::Failed), "{:?} after {snapshot:?}", watched.states);
 }
 
-/// `rmuq-server` on `db` with the engine's panic injected at step 3.
+/// `rmuq-server` on `db` with the engine's panic injected at step 3 ([`INJECTED_PANIC`]).
 async fn faulty_server(db: &Path, socket: &Path, args: &[&str]) -> ServerProcess {
     let mut command = ServerProcess::command(db, socket, args).await;
-    ServerProcess::spawn(command.env(Fault::VARIABLE, "3"))
+    ServerProcess::spawn(command.env(INJECTED_PANIC.0, INJECTED_PANIC.1))
 }
 
 #[tokio::test]

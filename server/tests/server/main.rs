@@ -5,6 +5,8 @@
 mod postgres;
 mod support;
 
+#[path = "../../../tests/support/fixtures.rs"]
+mod fixtures;
 #[path = "../../../tests/support/python.rs"]
 mod python;
 
