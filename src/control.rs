@@ -1,6 +1,8 @@
-//! The closed loop of docs/model.md section 4: reference, PD law, integrator.
+//! The control side of the closed loop (docs/model.md section 4): the
+//! reference the robot tracks and the PD law on the nominal model; the
+//! integrators that advance it are the engine's (`engine::integrator`).
 //!
-//! The law and the integrator are written over [`Real`], for one sample or
+//! The law is written over [`Real`], for one sample or
 //! a batch; [`pd_torque`] is the same law for one `nalgebra` matrix.
 
 use nalgebra::SVector;
@@ -127,13 +129,4 @@ pub fn pd_torque<const N: usize>(
     let (tau, cond, regular) =
         pd_law(e_nominal, &rows(e_matrix), &array(kp), &array(kd), &array(error), &array(error_rate));
     regular.then(|| (SVector::from_column_slice(&tau), cond))
-}
-
-/// One semi-implicit Euler step: rates first, then coordinates with the new rates.
-#[inline(always)]
-pub fn semi_implicit_euler<T: Real, const N: usize>(z: &mut [T; N], zd: &mut [T; N], zdd: &[T; N], dt: f64) {
-    for i in 0..N {
-        zd[i] += zdd[i] * dt;
-        z[i] += zd[i] * dt;
-    }
 }

@@ -564,9 +564,7 @@ pub fn validate(study: &Study, limits: &Limits) -> Result<Plan, InvalidStudy> {
         precision,
     };
     // Last, on an otherwise valid study: it runs the nominal closed loop.
-    if plan.task.integrator == Integrator::SemiImplicitEuler
-        && let Some(reason) = crate::engine::explicit_step_refusal(&plan)
-    {
+    if let Some(reason) = crate::engine::integrator_refusal(&plan) {
         return Err(InvalidStudy(vec![FieldError { field: "task.dt".into(), message: reason }]));
     }
     Ok(plan)

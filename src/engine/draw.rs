@@ -1,6 +1,7 @@
 //! Drawing robots and germs: the parametric model's truncated-Gaussian
 //! robots (docs/model.md section 5), written straight into their lanes, and
-//! the random-matrix germs of a batch, each sample from its own stream.
+//! the random-matrix germs of a batch, each sample from its own stream, and
+//! the plants of a batch that the closed loop steps.
 
 use std::ops::RangeInclusive;
 
@@ -9,12 +10,12 @@ use rand::Rng;
 use rayon::ThreadPool;
 use rayon::prelude::*;
 
-use super::step::{GermFactors, Germs};
+use super::step::{GermFactors, Germs, Plants};
 use super::{Engine, SeriesRun};
 use crate::lanes::{LANES, Lanes};
 use crate::mechanism::{Batched, Reduced, ReducedBatch};
 use crate::normal::Normal;
-use crate::plan::Resample;
+use crate::plan::{Controller, Resample};
 use crate::rng;
 use crate::stats::{Series, SigmaStep};
 use crate::wishart::{Germ, GermFactor, GravityGerm};
@@ -203,6 +204,49 @@ fn draw_germs<const N: usize>(
         if let Some(batch) = batch {
             germ.draw_lanes(streams, batch);
         }
+    }
+}
+
+impl<M: Batched<N>, const N: usize> Engine<'_, M, N> {
+    /// The plants of a batch of `series` at step `k`, at the states given
+    /// both sample by sample and as lanes. Inlined into
+    /// [`Engine::advance_group`]'s wide region.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn plants(
+        &self,
+        series: Series,
+        first: usize,
+        k: u64,
+        each: (&[SVector<f64, N>; LANES], &[SVector<f64, N>; LANES]),
+        (z, zd): (&[Lanes; N], &[Lanes; N]),
+        live: [bool; LANES],
+        once: &[(M::Prepared, u32)],
+    ) -> Plants<N> {
+        let m = self.mechanism;
+        if series != Series::Parametric {
+            let plant = m.reduced_batch(&self.nominal_batch, z, zd);
+            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES], control: None };
+        }
+        // A law beyond PD needs the whole nominal model at the state, not only `E~`.
+        let (e, e_closes, control) = if self.plan.task.controller == Controller::Pd {
+            let (e, e_closes) = m.input_matrix_batch(&self.nominal_batch, z);
+            (e, e_closes, None)
+        } else {
+            let nominal = m.reduced_batch(&self.nominal_batch, z, zd);
+            (nominal.e, nominal.closes, Some(nominal))
+        };
+        let (plant, redraws) = if once.is_empty() {
+            let index = std::array::from_fn(|l| (first + l) as u64);
+            self.draw_plants(&self.parametric_key, index, k, each, (z, zd), live)
+        } else {
+            let sets = std::array::from_fn(|l| once.get(l).map_or(&self.prepared, |(p, _)| p));
+            // A robot drawn once reports its redraws at step 0, when it was drawn.
+            let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
+            let batch = m.batch(sets);
+            (m.reduced_batch(&batch, z, zd), redraws)
+        };
+        Plants { e, e_closes, plant, redraws, control }
     }
 }
 

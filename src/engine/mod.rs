@@ -10,7 +10,8 @@
 //! number of samples, not to samples x steps.
 //!
 //! One concern per file: this one orchestrates windows and chunks;
-//! [`step`] is the closed loop of a batch; [`draw`] draws robots and germs;
+//! [`step`] is the closed loop of a batch, advanced by one of the
+//! [`integrator`]s; [`draw`] draws robots and germs and builds the plants;
 //! [`calibration`] computes the dispersions; [`buffer`] holds the recorded
 //! values and owns their index layout. The engine is generic over a
 //! [`Batched<N>`] mechanism, reached once per run through
@@ -19,10 +20,12 @@
 mod buffer;
 mod calibration;
 mod draw;
+pub mod integrator;
+mod options;
 mod part;
-mod precision;
 mod reduce;
 mod stability;
+mod stages;
 mod step;
 
 use std::ops::Range;
@@ -37,21 +40,24 @@ use crate::control::{NominalInput, reference, reference_acceleration};
 use crate::factor::Lu;
 use crate::lanes::{LANES, Lanes, Real, Simd};
 use crate::mechanism::{Batched, Domain, MAX_METRICS, TORQUE_METRICS, Targets, Visit};
-use crate::plan::{Controller, Integrator, Plan};
+use crate::plan::{Controller, Plan};
 use crate::rng::{self, Purpose};
 use crate::stats::{Series, SigmaStep, StepStats, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
 use buffer::SampleBuffer;
 use draw::Perturbed;
 use reduce::{Column, series_step};
-use step::{Germs, Law, Plants, closed_loop};
+use step::{Germs, Law, closed_loop};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
+pub use integrator::refusal as integrator_refusal;
+pub(crate) use options::guarded;
+pub use options::{Fault, RunError, RunOptions, panic_message};
 pub use part::{
     MergeError, Part, PartError, PartStep, PartWindow, SeriesRecord, merge, parts, precise_parts, run_part,
 };
-pub use precision::{Stage, Stages, Update, Wants, run_precise};
 pub use stability::explicit_step_refusal;
+pub use stages::{Stage, Stages, Update, Wants, run_precise};
 
 /// Samples per parallel task. Fixed, so that nothing depends on the pool
 /// size; small enough that a few hundred samples still split evenly over
@@ -71,76 +77,6 @@ struct StepTargets<T> {
 /// Upper bound on the per-window sample buffer, bytes; larger studies are
 /// advanced in shorter chunks inside a window.
 const BUFFER_BYTES: usize = 64 << 20;
-
-/// Knobs that change what is reported or how fast, never a number.
-#[derive(Clone, Debug)]
-pub struct RunOptions {
-    /// Report the per-step metrics of the first `trace` samples of each series.
-    pub trace: usize,
-    /// Which build of the batched code runs; the default is the
-    /// environment's choice ([`Simd::from_env`], `RMUQ_SIMD=scalar`).
-    pub simd: Simd,
-    /// A fault to inject, for the tests of every front end's failure path
-    /// (see [`Fault`]); the default is the environment's choice.
-    pub fault: Option<Fault>,
-}
-
-impl Default for RunOptions {
-    fn default() -> RunOptions {
-        RunOptions { trace: 0, simd: Simd::from_env(), fault: Fault::from_env() }
-    }
-}
-
-/// A panic injected inside the engine: the one way to prove, end to end,
-/// that a failure deep in a worker thread reaches the CLI, the server and
-/// Python as an error with its cause, since no input that validation
-/// accepts is meant to make the engine panic.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Fault {
-    /// The step at which every uncertain series' first block panics.
-    pub panic_at_step: u64,
-}
-
-impl Fault {
-    /// The variable that asks for a fault: `RMUQ_INJECT_PANIC_AT_STEP=K`.
-    pub const VARIABLE: &'static str = "RMUQ_INJECT_PANIC_AT_STEP";
-    /// The panic's message, so that tests can look for it.
-    pub const MESSAGE: &'static str = "injected panic";
-
-    /// The fault named by [`Fault::VARIABLE`], if it holds a step number.
-    pub fn from_env() -> Option<Fault> {
-        let step = std::env::var(Fault::VARIABLE).ok()?.trim().parse().ok()?;
-        Some(Fault { panic_at_step: step })
-    }
-}
-
-/// Why a run stopped early.
-#[derive(Debug, thiserror::Error, PartialEq, Eq)]
-pub enum RunError {
-    #[error("cancelled before step {0}")]
-    Cancelled(u64),
-    /// The engine itself failed (a panic in it or in one of its workers),
-    /// with the panic's message: a bug, reported instead of unwinding
-    /// through the caller.
-    #[error("the engine failed: {0}")]
-    Failed(String),
-}
-
-/// Runs `work`, turning a panic inside it (on this thread or, through
-/// rayon, on any worker it waited for) into [`RunError::Failed`].
-pub(crate) fn guarded<T>(work: impl FnOnce() -> Result<T, RunError>) -> Result<T, RunError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(work))
-        .unwrap_or_else(|panic| Err(RunError::Failed(panic_message(&*panic))))
-}
-
-/// The message a panic was raised with.
-pub fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic without a message".into())
-}
 
 /// Runs `plan` on `pool`, handing each window of statistics to `sink` as soon
 /// as it is done. `cancel` is checked between windows.
@@ -629,12 +565,7 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
                 let plants = self.plants(series, first, k, (&z_each, &zd_each), (&z, &zd), live, once);
                 let factors = germs.filter(|_| series == Series::RandomMatrix).map(|g| self.germ_factors(g, first, k));
                 let dt = self.plan.task.dt;
-                // The implicit step's gains act at the end of the step: it
-                // tracks the reference there, instead of lagging it by a step.
-                let t_law = match self.plan.task.integrator {
-                    Integrator::SemiImplicitEuler => k as f64 * dt,
-                    Integrator::LinearImplicitEuler => (k + 1) as f64 * dt,
-                };
+                let t_law = integrator::law_time(self.plan.task.integrator, k, dt);
                 let (z_ref, zd_ref) = reference(&self.plan.task, &self.z0, &self.z_end, t_law);
                 let error = std::array::from_fn(|i| Lanes::splat(z_ref[i]) - z[i]);
                 let error_rate = std::array::from_fn(|i| Lanes::splat(zd_ref[i]) - zd[i]);
@@ -710,47 +641,6 @@ impl<'a, M: Batched<N>, const N: usize> Engine<'a, M, N> {
             values[self.state_metrics + 1] = largest;
         }
         all
-    }
-
-    /// The plants of a batch of `series` at step `k`, at the states given
-    /// both sample by sample and as lanes. Inlined into
-    /// [`Engine::advance_group`]'s wide region.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn plants(
-        &self,
-        series: Series,
-        first: usize,
-        k: u64,
-        each: (&[SVector<f64, N>; LANES], &[SVector<f64, N>; LANES]),
-        (z, zd): (&[Lanes; N], &[Lanes; N]),
-        live: [bool; LANES],
-        once: &[(M::Prepared, u32)],
-    ) -> Plants<N> {
-        let m = self.mechanism;
-        if series != Series::Parametric {
-            let plant = m.reduced_batch(&self.nominal_batch, z, zd);
-            return Plants { e: plant.e, e_closes: plant.closes, plant, redraws: [0; LANES], control: None };
-        }
-        // A law beyond PD needs the whole nominal model at the state, not only `E~`.
-        let (e, e_closes, control) = if self.plan.task.controller == Controller::Pd {
-            let (e, e_closes) = m.input_matrix_batch(&self.nominal_batch, z);
-            (e, e_closes, None)
-        } else {
-            let nominal = m.reduced_batch(&self.nominal_batch, z, zd);
-            (nominal.e, nominal.closes, Some(nominal))
-        };
-        let (plant, redraws) = if once.is_empty() {
-            let index = std::array::from_fn(|l| (first + l) as u64);
-            self.draw_plants(&self.parametric_key, index, k, each, (z, zd), live)
-        } else {
-            let sets = std::array::from_fn(|l| once.get(l).map_or(&self.prepared, |(p, _)| p));
-            // A robot drawn once reports its redraws at step 0, when it was drawn.
-            let redraws = std::array::from_fn(|l| if k == 0 { once.get(l).map_or(0, |o| o.1) } else { 0 });
-            let batch = m.batch(sets);
-            (m.reduced_batch(&batch, z, zd), redraws)
-        };
-        Plants { e, e_closes, plant, redraws, control }
     }
 }
 

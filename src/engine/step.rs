@@ -1,9 +1,11 @@
 //! One step of the closed loop for a batch of samples (docs/model.md
-//! section 4): the control law on the nominal model, the plant's load
-//! (nominal, drawn, or perturbed by factored germs), and the integrator.
+//! section 4): the control law on the nominal model and the plant's load
+//! (nominal, drawn, or perturbed by factored germs), which the step's
+//! integrator ([`super::integrator`]) advances.
 
-use crate::control::{NominalInput, pd_demand, semi_implicit_euler};
-use crate::factor::{Lu, Square, cholesky_rows, cholesky_solve_rows, mul_rows};
+use super::integrator;
+use crate::control::{NominalInput, pd_demand};
+use crate::factor::{Lu, Square, cholesky_rows, mul_rows};
 use crate::lanes::{LANES, Lanes, Real};
 use crate::mechanism::ReducedBatch;
 use crate::plan::{Controller, Integrator};
@@ -77,7 +79,7 @@ pub(super) struct Stepped<const N: usize> {
 }
 
 /// One step of the closed loop for a batch: the law on the nominal model,
-/// the plant's load, and the integrator.
+/// the plant's load, and the task's integrator.
 #[inline(always)]
 pub(super) fn closed_loop<const N: usize>(
     plants: &Plants<N>,
@@ -98,64 +100,22 @@ pub(super) fn closed_loop<const N: usize>(
     };
     let plant = PlantMaps::of(&plants.plant, &input.lu, factors);
     let (cond, regular) = (input.cond, input.regular);
-    let (mut z_next, mut zd_next) = (z, zd);
-    let (zdd, solved, tau) = match law.integrator {
-        Integrator::SemiImplicitEuler => {
-            let tau = law.saturated(input.torques(&law.demand(plants, &error, &error_rate, &zd)));
-            (cholesky_solve_rows(&plant.mass, &plant.force(&tau, &zd)), Lanes::all(), tau)
-        }
-        Integrator::LinearImplicitEuler => {
-            // The law's Kp acts on the coordinates the step reaches (z + dt zd + dt^2 zdd): its
-            // explicit part sees the error after dt zd, its implicit part is in the system matrix.
-            let ahead: [Lanes; N] = std::array::from_fn(|i| error[i] - zd[i] * dt);
-            let tau = input.torques(&law.demand(plants, &ahead, &error_rate, &zd));
-            // A saturated torque no longer depends on the step's end: its gains leave the system.
-            let active = law.unsaturated(&tau);
-            let gain_matrix = law.gain_matrix(plants);
-            let system = implicit_system(&plant, input, gain_matrix, active.as_ref(), law, dt);
-            let saturated = law.saturated(tau);
-            let (zdd, solved) = Lu::of(&system).solve_rows(&plant.force(&saturated, &zd));
-            let commanded = implicit_torques(input, gain_matrix, active.as_ref(), law, dt, &saturated, &zdd);
-            (zdd, solved, commanded)
-        }
-    };
-    semi_implicit_euler(&mut z_next, &mut zd_next, &zdd, dt);
-    Stepped { z: z_next, zd: zd_next, tau, cond, regular: Lanes::and(Lanes::and(regular, plant.positive), solved) }
-}
-
-/// The torques the implicit step commanded: the law at the step's end,
-/// `tau - D E~^-1 W diag(dt (Kd + dt Kp)) zdd`, which is what the system
-/// matrix's law columns add to the explicit part `tau` (the saturated
-/// torques, whose `D` entry is 0, stay as they are).
-#[inline(always)]
-fn implicit_torques<const N: usize>(
-    input: &NominalInput<N, Lanes>,
-    w: Option<&Square<Lanes, N>>,
-    active: Option<&[Lanes; N]>,
-    law: &Law<N>,
-    dt: f64,
-    tau: &[Lanes; N],
-    zdd: &[Lanes; N],
-) -> [Lanes; N] {
-    let scaled: [Lanes; N] = std::array::from_fn(|j| zdd[j] * (dt * (law.kd[j] + dt * law.kp[j])));
-    let demand = match w {
-        None => scaled,
-        Some(w) => mul_rows(w, &scaled),
-    };
-    let mut back = input.torques(&demand);
-    if let Some(active) = active {
-        for (x, a) in back.iter_mut().zip(active) {
-            *x = *x * *a;
-        }
-    }
-    std::array::from_fn(|i| tau[i] - back[i])
+    let stepped = integrator::step(law.integrator, plants, &plant, input, law, (z, zd), (error, error_rate), dt);
+    let regular = Lanes::and(Lanes::and(regular, plant.positive), stepped.solved);
+    Stepped { z: stepped.z, zd: stepped.zd, tau: stepped.tau, cond, regular }
 }
 
 impl<const N: usize> Law<'_, N> {
     /// What the law asks of the nominal input matrix, `E~ tau`, for the
     /// errors `error` (of the coordinates) and `error_rate`.
     #[inline(always)]
-    fn demand(&self, plants: &Plants<N>, error: &[Lanes; N], error_rate: &[Lanes; N], zd: &[Lanes; N]) -> [Lanes; N] {
+    pub(super) fn demand(
+        &self,
+        plants: &Plants<N>,
+        error: &[Lanes; N],
+        error_rate: &[Lanes; N],
+        zd: &[Lanes; N],
+    ) -> [Lanes; N] {
         let pd = pd_demand(self.kp, self.kd, error, error_rate);
         match self.controller {
             Controller::Pd => pd,
@@ -174,7 +134,7 @@ impl<const N: usize> Law<'_, N> {
 
     /// The torques `tau` within the task's limits (as the law asks, without limits).
     #[inline(always)]
-    fn saturated(&self, tau: [Lanes; N]) -> [Lanes; N] {
+    pub(super) fn saturated(&self, tau: [Lanes; N]) -> [Lanes; N] {
         let Some(limit) = self.torque_limit else { return tau };
         std::array::from_fn(|i| Lanes(tau[i].0.map(|x| x.clamp(-limit[i], limit[i]))))
     }
@@ -182,7 +142,7 @@ impl<const N: usize> Law<'_, N> {
     /// A lane's 1 where a torque of `tau` is below its limit and 0 where it
     /// is held at it (`None`: no limits, every torque free).
     #[inline(always)]
-    fn unsaturated(&self, tau: &[Lanes; N]) -> Option<[Lanes; N]> {
+    pub(super) fn unsaturated(&self, tau: &[Lanes; N]) -> Option<[Lanes; N]> {
         let limit = self.torque_limit?;
         Some(std::array::from_fn(|i| Lanes(tau[i].0.map(|x| if x.abs() < limit[i] { 1.0 } else { 0.0 }))))
     }
@@ -190,51 +150,9 @@ impl<const N: usize> Law<'_, N> {
     /// The matrix `W` through which the PD gains reach the demand: the
     /// identity for the PD laws, the nominal `M~` for computed torque.
     #[inline(always)]
-    fn gain_matrix<'p>(&self, plants: &'p Plants<N>) -> Option<&'p Square<Lanes, N>> {
+    pub(super) fn gain_matrix<'p>(&self, plants: &'p Plants<N>) -> Option<&'p Square<Lanes, N>> {
         (self.controller == Controller::ComputedTorque).then(|| &plants.nominal().m)
     }
-}
-
-/// The matrix of the linear implicit step (docs/model.md, "The linear
-/// implicit step"), `S = M + dt C + dt E D E_nom^-1 W diag(Kd + dt Kp)`,
-/// built column by column from the plant's linear maps, so that the
-/// random-matrix plant is used in its factored form as the explicit step
-/// uses it. `D` is diagonal, `active`: 1 for a torque below its limit, 0
-/// for one held at it (the identity without limits).
-#[inline(always)]
-fn implicit_system<const N: usize>(
-    plant: &PlantMaps<N>,
-    input: &NominalInput<N, Lanes>,
-    w: Option<&Square<Lanes, N>>,
-    active: Option<&[Lanes; N]>,
-    law: &Law<N>,
-    dt: f64,
-) -> Square<Lanes, N> {
-    let mut system = [[Lanes::zero(); N]; N];
-    for j in 0..N {
-        let gain = dt * (law.kd[j] + dt * law.kp[j]);
-        // E~^-1 W e_j: for the PD laws (W = I) a column of the inverse the law already has.
-        let through = match w {
-            None => input.inverse_column(j),
-            Some(w) => input.torques(&std::array::from_fn(|i| w[i][j])),
-        };
-        let mut torques = through.map(|x| x * gain);
-        if let Some(active) = active {
-            for (x, a) in torques.iter_mut().zip(active) {
-                *x = *x * *a;
-            }
-        }
-        // With a diagonal E~ and W = I, the torques of a unit demand on j act on j alone.
-        let law_column = match (w, law.diagonal_input) {
-            (None, true) => plant.e_times_diagonal(&torques, j),
-            _ => plant.e_times(&torques),
-        };
-        let (inertia, rates) = (plant.mass_column(j), plant.c_column(j));
-        for i in 0..N {
-            system[i][j] = inertia[i] + rates[i] * dt + law_column[i];
-        }
-    }
-    system
 }
 
 /// The germ factors of a batch: `A_M`, `A_C`, `A_E`, then the gravity
@@ -251,11 +169,11 @@ pub(super) struct GermFactors<const N: usize> {
 /// `E x` are products of triangular factors with vectors, and the Cholesky
 /// factor of `M` is `sqrt(s) L T`, so no perturbed matrix is ever formed or
 /// factorized again. An identity germ leaves its matrix exactly nominal.
-struct PlantMaps<'a, const N: usize> {
+pub(super) struct PlantMaps<'a, const N: usize> {
     plant: &'a ReducedBatch<N>,
     /// The Cholesky factor of the plant's `M`, and whether `M` is positive definite.
-    mass: Square<Lanes, N>,
-    positive: [bool; LANES],
+    pub(super) mass: Square<Lanes, N>,
+    pub(super) positive: [bool; LANES],
     /// `C~`'s factors and its germ, where it has one.
     c: Option<(Lu<N, Lanes>, &'a GermFactor<N, Lanes>)>,
     /// The nominal `E~`'s factors and its germ, where it has one.
@@ -267,7 +185,7 @@ struct PlantMaps<'a, const N: usize> {
 
 impl<'a, const N: usize> PlantMaps<'a, N> {
     #[inline(always)]
-    fn of(plant: &'a ReducedBatch<N>, e_lu: &'a Lu<N, Lanes>, factors: Option<&'a GermFactors<N>>) -> Self {
+    pub(super) fn of(plant: &'a ReducedBatch<N>, e_lu: &'a Lu<N, Lanes>, factors: Option<&'a GermFactors<N>>) -> Self {
         let (l, positive) = cholesky_rows(&plant.m);
         let [a_m, a_c, a_e] = factors.map_or([None, None, None], |f| f.matrices.each_ref().map(Option::as_ref));
         let (mass, positive) = match a_m {
@@ -286,7 +204,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
 
     /// `C v`.
     #[inline(always)]
-    fn c_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+    pub(super) fn c_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
         match &self.c {
             None => mul_rows(&self.plant.c, v),
             Some((lu, a)) => perturbed(lu, a, v),
@@ -295,7 +213,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
 
     /// `E v`.
     #[inline(always)]
-    fn e_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
+    pub(super) fn e_times(&self, v: &[Lanes; N]) -> [Lanes; N] {
         match &self.e {
             None => mul_rows(&self.plant.e, v),
             Some((lu, a)) => perturbed(lu, a, v),
@@ -306,7 +224,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
     /// diagonal ([`Law::diagonal_input`]): the bits of [`Self::e_times`],
     /// whose other terms are products with zeros (`P L` is the identity).
     #[inline(always)]
-    fn e_times_diagonal(&self, v: &[Lanes; N], j: usize) -> [Lanes; N] {
+    pub(super) fn e_times_diagonal(&self, v: &[Lanes; N], j: usize) -> [Lanes; N] {
         match &self.e {
             None => std::array::from_fn(|i| if i == j { self.plant.e[j][j] * v[j] } else { Lanes::zero() }),
             Some((lu, a)) => a.apply_to_upper(&lu.diagonal_u_times(v, j), j),
@@ -315,7 +233,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
 
     /// Column `j` of `M`, from its Cholesky factor: `(L Lᵀ)_ij`.
     #[inline(always)]
-    fn mass_column(&self, j: usize) -> [Lanes; N] {
+    pub(super) fn mass_column(&self, j: usize) -> [Lanes; N] {
         let l = &self.mass;
         std::array::from_fn(|i| {
             let mut x = Lanes::zero();
@@ -329,7 +247,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
     /// Column `j` of `C`: read off the plant, or `(P L) A_C (U e_j)` for a perturbed one,
     /// with the bits of `c_times` of the unit vector.
     #[inline(always)]
-    fn c_column(&self, j: usize) -> [Lanes; N] {
+    pub(super) fn c_column(&self, j: usize) -> [Lanes; N] {
         match &self.c {
             None => std::array::from_fn(|i| self.plant.c[i][j]),
             // U e_j is zero below row j: the germ's products skip those zeros.
@@ -339,7 +257,7 @@ impl<'a, const N: usize> PlantMaps<'a, N> {
 
     /// The force `E tau - C zd - g` that accelerates the plant.
     #[inline(always)]
-    fn force(&self, tau: &[Lanes; N], zd: &[Lanes; N]) -> [Lanes; N] {
+    pub(super) fn force(&self, tau: &[Lanes; N], zd: &[Lanes; N]) -> [Lanes; N] {
         let (e_tau, c_zd) = (self.e_times(tau), self.c_times(zd));
         std::array::from_fn(|i| e_tau[i] - c_zd[i] - self.g[i])
     }

@@ -2,7 +2,8 @@
 //! on the nominal model, and the semi-implicit Euler step.
 
 use nalgebra::{Matrix4, Vector2, Vector4};
-use rmuq::control::{pd_torque, reference, semi_implicit_euler};
+use rmuq::control::{pd_torque, reference};
+use rmuq::engine::integrator::semi_implicit_euler;
 use rmuq::factor::{Lu, norm1};
 use rmuq::mechanism::{Dynamics, Mechanism, Prrr3};
 use rmuq::plan::Task;

@@ -1,6 +1,6 @@
-//! A study run until precise (docs/model.md, "Run until precise"): the
-//! pilot, then more samples at each check point of the grid, then the
-//! statistics of every series over the samples it used.
+//! The stages of a study run until precise (docs/model.md, "Run until
+//! precise"): the pilot, then more samples at each check point of the grid,
+//! then the statistics of every series over the samples it used.
 //!
 //! The pilot runs like a whole study of `samples` samples (its windows can
 //! be shown as they come), and every later stage runs samples `[n_i,
