@@ -23,12 +23,13 @@ use serde::Serialize;
 use serde_json::Value;
 
 use crate::engine::{RunError, RunOptions, Update, Wants, run, run_precise};
-use crate::plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+use crate::plan::Plan;
 use crate::precision::{self, Difference, Influence};
 use crate::stats::{E_PHI, E_Q, E_X};
 use crate::stats::{Series, Window};
 use crate::study::Study;
 use crate::summary::{RunSummary, SeriesSummary, Statistic};
+use crate::validate::{FieldError, InvalidStudy, Limits, validate};
 
 /// One design point: values for some fields of the base study.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -3,22 +3,30 @@
 //! random physical parameters.
 //!
 //! This crate is the numeric core: no network, no files, no global thread
-//! pool. A study goes through three stages, each in its own module:
+//! pool. A study goes through four stages, each in its own module:
 //!
 //! 1. [`study`]: the study file as written (TOML, or the server's protobuf);
 //!    [`parse`] reads its text with every bad key named at once.
-//! 2. [`plan`]: validation, the single place where study rules live; it
-//!    yields a [`Plan`] with every default filled in.
-//! 3. [`engine`]: the lockstep Monte Carlo run on a rayon pool the caller
+//! 2. [`validate`]: the single place where study rules live; it yields a
+//!    [`Plan`] with every default filled in, or every refusal at once. It
+//!    stands above the engine, whose nominal closed loop it runs where an
+//!    integrator needs its stability judged.
+//! 3. [`plan`]: the resolved study, all the engine reads; it imports
+//!    neither the checker nor the engine.
+//! 4. [`engine`]: the lockstep Monte Carlo run on a rayon pool the caller
 //!    owns, handing out [`Window`]s of per-step statistics.
 //!
+//! The imports run one way: the plan takes from the study, the engine from
+//! the plan, and the checker from all three, so nothing below it reaches
+//! back up to the rules.
+//!
 //! The science is in [`mechanism`] (equations of motion), [`serial`]
-//! (serial robots read from URDF), [`control`]
-//! (reference, PD law, integrator), [`wishart`] and [`factor`] (the
-//! random-matrix model), and [`stats`] (what is reported). [`report`]
-//! formats the output files into any writer. [`design`] runs batches of
-//! design points (one base study, a few fields changed per design) with
-//! common random numbers, for optimisation loops.
+//! (serial robots read from URDF), [`control`] (reference and PD law; the
+//! integrators are [`engine::integrator`]), [`wishart`] and [`factor`] (the
+//! random-matrix model), [`stats`] (what is reported) and [`precision`] (the precision target of a run until precise). [`summary`]
+//! and [`report`] turn windows into `summary.json` and the output files.
+//! [`design`] runs batches of design points (one base study, a few fields
+//! changed per design) with common random numbers, for optimisation loops.
 
 // Range checks are written `!(x > 0.0)` on purpose: NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -39,16 +47,18 @@ pub mod serial;
 pub mod stats;
 pub mod study;
 pub mod summary;
+pub mod validate;
 pub mod wishart;
 
 pub use design::{Design, Evaluation, evaluate};
 pub use engine::{RunError, RunOptions, run};
 pub use lanes::Simd;
 pub use mechanism::{AnyMechanism, Mechanism};
-pub use plan::{FieldError, InvalidStudy, Limits, Plan, validate};
+pub use plan::Plan;
 pub use stats::{Series, Window};
 pub use study::Study;
 pub use summary::RunSummary;
+pub use validate::{FieldError, InvalidStudy, Limits, validate};
 
 /// Runs `plan` to the end on `pool` and keeps every window: the one call for
 /// a caller that wants all the numbers at once (memory then grows with the

@@ -42,7 +42,7 @@ def resolve(study: StudyLike) -> dict[str, Any]:
     raise TypeError(f"a study is a dict or the path of a TOML file, not {type(study).__name__}")
 
 
-# The largest URDF document a study may carry (src/plan.rs, bounds::MAX_URDF_BYTES).
+# The largest URDF document a study may carry (src/plan/bounds.rs, MAX_URDF_BYTES).
 MAX_URDF_BYTES = 128 << 10
 
 

@@ -256,8 +256,9 @@ mod tests {
     use crate::engine::RunOptions;
     use crate::lanes::{Real, Simd};
     use crate::mechanism::{AnyMechanism, Visit};
-    use crate::plan::{Limits, Plan, validate};
+    use crate::plan::Plan;
     use crate::study::Study;
+    use crate::validate::{Limits, validate};
 
     const SIGMA: f64 = 0.3;
     const SAMPLES: usize = 20_000;
