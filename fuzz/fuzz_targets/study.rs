@@ -1,6 +1,6 @@
 //! The path a study takes into a server, for long fuzzing runs: the input
 //! is tried as protobuf (`v1::Study`) and as TOML text, and whatever parses
-//! goes through the conversion (proto/src/convert.rs) and `rmuq::validate`.
+//! goes through the conversion (proto/src/convert/) and `rmuq::validate`.
 //! A panic is a bug; so is a refusal that names no field. The same
 //! properties run briefly in `cargo test` (proto/tests/properties.rs).
 
