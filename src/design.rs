@@ -25,10 +25,11 @@ use serde_json::Value;
 use crate::engine::{RunError, RunOptions, Update, Wants, run, run_precise};
 use crate::plan::Plan;
 use crate::precision::{self, Difference, Influence};
+use crate::statistic::Statistic;
 use crate::stats::{E_PHI, E_Q, E_X};
 use crate::stats::{Series, Window};
 use crate::study::Study;
-use crate::summary::{RunSummary, SeriesSummary, Statistic};
+use crate::summary::{RunSummary, SeriesSummary};
 use crate::validate::{FieldError, InvalidStudy, Limits, validate};
 
 /// One design point: values for some fields of the base study.

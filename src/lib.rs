@@ -23,7 +23,8 @@
 //! The science is in [`mechanism`] (equations of motion), [`serial`]
 //! (serial robots read from URDF), [`control`] (reference and PD law; the
 //! integrators are [`engine::integrator`]), [`wishart`] and [`factor`] (the
-//! random-matrix model), [`stats`] (what is reported) and [`precision`] (the precision target of a run until precise). [`summary`]
+//! random-matrix model), [`stats`] and [`statistic`] (what is reported) and
+//! [`precision`] (the precision target of a run until precise). [`summary`]
 //! and [`report`] turn windows into `summary.json` and the output files.
 //! [`design`] runs batches of design points (one base study, a few fields
 //! changed per design) with common random numbers, for optimisation loops.
@@ -44,6 +45,7 @@ pub mod precision;
 pub mod report;
 pub mod rng;
 pub mod serial;
+pub mod statistic;
 pub mod stats;
 pub mod study;
 pub mod summary;
@@ -55,6 +57,7 @@ pub use engine::{RunError, RunOptions, run};
 pub use lanes::Simd;
 pub use mechanism::{AnyMechanism, Mechanism};
 pub use plan::Plan;
+pub use statistic::Statistic;
 pub use stats::{Series, Window};
 pub use study::Study;
 pub use summary::RunSummary;

@@ -1,5 +1,6 @@
-//! Run until precise: the confidence intervals of a study's statistics and
-//! the rule that stops adding samples (docs/model.md, "Run until precise").
+//! The precision target of a study run until precise: the confidence
+//! intervals of its statistics and the rule that stops adding samples
+//! (docs/model.md, "Run until precise"); the engine's stages run it.
 //!
 //! A study with a `[precision]` table runs its `samples` as a pilot, then
 //! adds samples until, at every step of the target's time range, each chosen
@@ -30,53 +31,8 @@ use std::ops::Range;
 
 use serde::Serialize;
 
+use crate::statistic::Statistic;
 use crate::stats::{Summary, quantiles};
-
-/// A statistic whose precision a study can ask for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Statistic {
-    Mean,
-    Std,
-    P05,
-    P50,
-    P95,
-}
-
-impl Statistic {
-    pub const ALL: [Statistic; 5] = [Statistic::Mean, Statistic::Std, Statistic::P05, Statistic::P50, Statistic::P95];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Statistic::Mean => "mean",
-            Statistic::Std => "std",
-            Statistic::P05 => "p05",
-            Statistic::P50 => "p50",
-            Statistic::P95 => "p95",
-        }
-    }
-
-    /// The probability of a quantile; `None` for the moments.
-    fn probability(self) -> Option<f64> {
-        match self {
-            Statistic::P05 => Some(0.05),
-            Statistic::P50 => Some(0.50),
-            Statistic::P95 => Some(0.95),
-            Statistic::Mean | Statistic::Std => None,
-        }
-    }
-
-    /// The statistic's estimate, as `stats.csv` reports it.
-    fn of(self, e: &Estimates) -> f64 {
-        match self {
-            Statistic::Mean => e.mean,
-            Statistic::Std => e.std,
-            Statistic::P05 => e.quantiles[0],
-            Statistic::P50 => e.quantiles[1],
-            Statistic::P95 => e.quantiles[2],
-        }
-    }
-}
 
 /// What a check estimates at one step, by the functions of a [`crate::stats::Summary`]
 /// (so with its bits): the quantiles only where one is asked for, since
@@ -86,6 +42,22 @@ struct Estimates {
     std: f64,
     /// NaN unless a quantile is asked for.
     quantiles: [f64; 3],
+}
+
+impl Estimates {
+    /// The estimate of `statistic`, as `stats.csv` reports it.
+    fn of(&self, statistic: Statistic) -> f64 {
+        match statistic {
+            Statistic::Mean => self.mean,
+            Statistic::Std => self.std,
+            Statistic::P05 => self.quantiles[0],
+            Statistic::P50 => self.quantiles[1],
+            Statistic::P95 => self.quantiles[2],
+            Statistic::Min | Statistic::Max => {
+                unreachable!("validation admits only the statistics with an interval ({})", statistic.name())
+            }
+        }
+    }
 }
 
 /// A study's precision target, resolved ([`crate::plan`] checks it).
@@ -216,7 +188,7 @@ pub fn assess_step(precision: &Precision, level: f64, step: u64, columns: &[&[f6
             quantiles: if ordered { quantiles(&mut sorted, [0.05, 0.50, 0.95]) } else { [f64::NAN; 3] },
         });
         for &statistic in &precision.statistics {
-            let estimate = estimates.as_ref().map(|e| statistic.of(e));
+            let estimate = estimates.as_ref().map(|e| e.of(statistic));
             let interval = estimates.as_ref().and_then(|e| interval(values, &mut sorted, e, statistic, z, level));
             let target = precision.target(estimate.unwrap_or(0.0));
             out.push(Assessed { step, metric, statistic, estimate, interval, target });

@@ -15,6 +15,7 @@ use serde::ser::{SerializeMap, SerializeStruct, Serializer};
 
 use crate::plan::Plan;
 use crate::precision::{Influence, SeriesPrecision};
+use crate::statistic::Statistic;
 use crate::stats::{E_PHI, E_Q, E_X, Series, Summary, Window};
 use crate::study::Study;
 
@@ -94,61 +95,6 @@ pub struct MetricFigures {
     /// metric's unit times s): `integral.std` is the integral of the std.
     /// `None` where the series lost a sample, as for the e_x integrals.
     pub integral: Option<Summary>,
-}
-
-/// A statistic of a metric at one step, by name: what an objective names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Statistic {
-    Mean,
-    Std,
-    Min,
-    Max,
-    P05,
-    P50,
-    P95,
-}
-
-impl Statistic {
-    /// Every statistic, in the order of `stats.csv`'s columns.
-    pub const ALL: [Statistic; 7] = [
-        Statistic::Mean,
-        Statistic::Std,
-        Statistic::Min,
-        Statistic::Max,
-        Statistic::P05,
-        Statistic::P50,
-        Statistic::P95,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Statistic::Mean => "mean",
-            Statistic::Std => "std",
-            Statistic::Min => "min",
-            Statistic::Max => "max",
-            Statistic::P05 => "p05",
-            Statistic::P50 => "p50",
-            Statistic::P95 => "p95",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Statistic> {
-        Self::ALL.into_iter().find(|s| s.name() == name)
-    }
-
-    /// This statistic of `summary`.
-    pub fn of(self, summary: &Summary) -> f64 {
-        match self {
-            Statistic::Mean => summary.mean,
-            Statistic::Std => summary.std,
-            Statistic::Min => summary.min,
-            Statistic::Max => summary.max,
-            Statistic::P05 => summary.p05,
-            Statistic::P50 => summary.p50,
-            Statistic::P95 => summary.p95,
-        }
-    }
 }
 
 impl SeriesSummary {

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::output::{SCHEDULE, STATS, SUMMARY};
 
 /// The statistics `stats.csv` gives of a metric at each step, in its column order.
-pub use rmuq::summary::Statistic;
+pub use rmuq::Statistic;
 
 /// Every statistic of one metric over time (steps with no sample running are left out).
 #[derive(Clone, Debug, Default, PartialEq)]

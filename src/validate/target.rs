@@ -7,7 +7,8 @@ use super::Limits;
 use super::checker::{Checker, names, quoted};
 use crate::mechanism::{AnyMechanism, Mechanism};
 use crate::plan::{Model, Task, bounds, defaults};
-use crate::precision::{Precision, Statistic};
+use crate::precision::Precision;
+use crate::statistic::Statistic;
 use crate::study::{Numbers, PrecisionSpec};
 
 /// The precision target of a study of `samples` pilot samples, or `None`
@@ -42,7 +43,7 @@ pub(super) fn check_precision(
     }
     let mut statistics = Vec::new();
     for name in names(ck, "precision.statistic", spec.statistic.as_ref(), Statistic::Mean.name()) {
-        let s = ck.choice("precision.statistic", Some(&name), Statistic::Mean, &Statistic::ALL, Statistic::name);
+        let s = ck.choice("precision.statistic", Some(&name), Statistic::Mean, &Statistic::PRECISE, Statistic::name);
         if !statistics.contains(&s) {
             statistics.push(s);
         }

@@ -313,7 +313,8 @@ fn draw(seed: u64, law: u64, j: u64) -> f64 {
     }
 }
 
-use rmuq::precision::{Precision, Statistic};
+use rmuq::Statistic;
+use rmuq::precision::Precision;
 
 #[test]
 fn the_final_intervals_hold_known_truths_at_least_as_often_as_promised() {

@@ -26,8 +26,8 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
+use rmuq::Statistic;
 use rmuq::design::{Objective, Over};
-use rmuq::summary::Statistic;
 use rmuq::{Design, Limits, Plan, RunSummary, Series};
 
 use super::connect::connect_or_embed;

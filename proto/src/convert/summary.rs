@@ -1,9 +1,9 @@
 //! The end-of-study summary on the wire, with what a precision check found
 //! for each series.
 
-use rmuq::precision::{SeriesPrecision, Statistic};
+use rmuq::precision::SeriesPrecision;
 use rmuq::summary::{MetricFigures, SeriesSummary};
-use rmuq::{RunSummary, Series, Study};
+use rmuq::{RunSummary, Series, Statistic, Study};
 
 use super::ConvertError;
 use super::window::{each, metric_from_pb, metric_to_pb, series_from_pb};
@@ -104,7 +104,7 @@ pub fn series_precision_from_pb(
     field: &str,
     p: v1::SeriesPrecision,
 ) -> Result<(Series, SeriesPrecision), ConvertError> {
-    let statistic = Statistic::ALL.into_iter().find(|s| s.name() == p.statistic).ok_or_else(|| {
+    let statistic = Statistic::PRECISE.into_iter().find(|s| s.name() == p.statistic).ok_or_else(|| {
         ConvertError::new(format!("{field}.statistic"), format!("unknown statistic {:?}", p.statistic))
     })?;
     let series = series_from_pb(&format!("{field}.series"), p.series)?;
