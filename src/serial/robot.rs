@@ -26,9 +26,9 @@
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use super::chain::Chain;
-use super::spatial::Placement;
 use super::kernel::{self, Bodies, Frame, M3, Structure, V3};
 use super::params::{BODY_VALUES, VALUES_PER_JOINT};
+use super::spatial::Placement;
 use super::spatial::{Force, Motion, Plucker, axis_rotation, cross_force, cross_motion, spatial_inertia};
 use crate::lanes::Real;
 
