@@ -19,6 +19,7 @@
 
 mod buffer;
 mod calibration;
+mod closed_loop;
 mod draw;
 pub mod integrator;
 mod options;
@@ -47,7 +48,8 @@ use crate::summary::{RunSummary, Tally};
 use buffer::SampleBuffer;
 use draw::Perturbed;
 use reduce::{Column, series_step};
-use step::{Germs, Law, closed_loop};
+use closed_loop::closed_loop;
+use step::{Germs, Law};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
 pub use integrator::refusal as integrator_refusal;
