@@ -116,11 +116,36 @@ impl Checker {
             self.refuse(field, format!("must have {len} values (got {})", given.values().len()));
             return None;
         };
-        let mut ok = true;
-        for (i, x) in v.iter().enumerate() {
-            ok &= self.finite(&format!("{field}[{i}]"), *x);
+        let finite = |x: f64| (!x.is_finite()).then(|| format!("must be a finite number (got {x})"));
+        self.each(field, given, &v, finite).then_some(v)
+    }
+
+    /// Refuses what `wrong` finds in `values`, the values of `given`: a
+    /// number given once and broadcast is refused once, under `field`, as
+    /// the study wrote it; a list's values under `field[i]`.
+    pub(super) fn each(
+        &mut self,
+        field: &str,
+        given: &Numbers,
+        values: &[f64],
+        wrong: impl Fn(f64) -> Option<String>,
+    ) -> bool {
+        if let Numbers::Scalar(x) = given {
+            let reason = wrong(*x);
+            let ok = reason.is_none();
+            if let Some(reason) = reason {
+                self.refuse(field, reason);
+            }
+            return ok;
         }
-        ok.then_some(v)
+        let mut ok = true;
+        for (i, x) in values.iter().enumerate() {
+            if let Some(reason) = wrong(*x) {
+                self.refuse(format!("{field}[{i}]"), reason);
+                ok = false;
+            }
+        }
+        ok
     }
 }
 

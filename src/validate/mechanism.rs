@@ -81,14 +81,18 @@ pub(super) fn check_mechanism(
     let mut nominal = kind.nominal_values();
     apply_overrides(ck, "mechanism.parameters", &kind, &spec.parameters, &mut nominal);
     for (def, range) in groups(&kind) {
-        for (i, x) in nominal[range].iter().enumerate() {
-            let field = format!("mechanism.parameters.{}[{i}]", def.name);
-            match def.domain {
-                Domain::Positive if !(*x > 0.0) => ck.refuse(field, format!("must be > 0 {} (got {x})", def.unit)),
-                Domain::Sign if *x != 1.0 && *x != -1.0 => ck.refuse(field, format!("must be +1 or -1 (got {x})")),
-                _ => {}
-            }
-        }
+        let field = format!("mechanism.parameters.{}", def.name);
+        let values = &nominal[range];
+        // A number given once is judged once, where it was taken (a refused one was not).
+        let given = match spec.parameters.get(&def.name) {
+            Some(Numbers::Scalar(x)) if x.is_finite() => Numbers::Scalar(*x),
+            _ => Numbers::List(values.to_vec()),
+        };
+        ck.each(&field, &given, values, |x| match def.domain {
+            Domain::Positive if !(x > 0.0) => Some(format!("must be > 0 {} (got {x})", def.unit)),
+            Domain::Sign if x != 1.0 && x != -1.0 => Some(format!("must be +1 or -1 (got {x})")),
+            _ => None,
+        });
     }
     if let AnyMechanism::Urdf(robot) = &kind
         && !ck.errors.iter().any(|e| e.field.starts_with("mechanism.parameters"))
@@ -141,10 +145,8 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
         None => None,
         Some(given) => {
             let gear = ck.vector("mechanism.gear", given, chain.dof());
-            for (i, g) in gear.iter().flatten().enumerate() {
-                if !(*g > 0.0) {
-                    ck.refuse(format!("mechanism.gear[{i}]"), format!("must be > 0 (got {g})"));
-                }
+            if let Some(gear) = &gear {
+                ck.each("mechanism.gear", given, gear, |g| (!(g > 0.0)).then(|| format!("must be > 0 (got {g})")));
             }
             gear
         }
@@ -153,14 +155,12 @@ fn check_urdf(ck: &mut Checker, spec: &MechanismSpec, dispersion: &BTreeMap<Stri
         None => None,
         Some(given) => {
             let damping = ck.vector("mechanism.damping", given, chain.dof());
-            for (i, d) in damping.iter().flatten().enumerate() {
+            if let Some(damping) = &damping {
                 // `vector` has refused what is not finite.
-                if !(*d >= 0.0) {
-                    ck.refuse(
-                        format!("mechanism.damping[{i}]"),
-                        format!("must be a finite number >= 0 (N m s/rad or N s/m; got {d})"),
-                    );
-                }
+                let wrong = |d: f64| {
+                    (!(d >= 0.0)).then(|| format!("must be a finite number >= 0 (N m s/rad or N s/m; got {d})"))
+                };
+                ck.each("mechanism.damping", given, damping, wrong);
             }
             damping
         }

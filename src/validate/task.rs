@@ -77,12 +77,9 @@ pub(super) fn check_task(
     };
     let gains = |ck: &mut Checker, field: &str, given: &Option<Numbers>, default: f64| {
         let n = kind?.dof();
-        let v = ck.vector(field, given.as_ref().unwrap_or(&Numbers::Scalar(default)), n)?;
-        for (i, g) in v.iter().enumerate() {
-            if *g < 0.0 {
-                ck.refuse(format!("{field}[{i}]"), format!("must be >= 0 (got {g})"));
-            }
-        }
+        let given = given.clone().unwrap_or(Numbers::Scalar(default));
+        let v = ck.vector(field, &given, n)?;
+        ck.each(field, &given, &v, |g| (g < 0.0).then(|| format!("must be >= 0 (got {g})")));
         Some(v)
     };
     let kp = gains(ck, "task.kp", &spec.kp, defaults::KP);
@@ -160,12 +157,11 @@ fn check_torque_limit(ck: &mut Checker, given: &TorqueLimit, kind: &AnyMechanism
         }
         TorqueLimit::Values(numbers) => ck.vector(FIELD, numbers, kind.dof())?,
     };
-    let mut ok = true;
-    for (i, limit) in values.iter().enumerate() {
-        if !(*limit > 0.0) {
-            ck.refuse(format!("{FIELD}[{i}]"), format!("must be > 0 (N m or N; got {limit})"));
-            ok = false;
-        }
-    }
-    ok.then_some(values)
+    // Limits read from the file are the joints' own, one each.
+    let given = match given {
+        TorqueLimit::Values(numbers) => numbers.clone(),
+        TorqueLimit::Named(_) => Numbers::List(values.clone()),
+    };
+    let wrong = |limit: f64| (!(limit > 0.0)).then(|| format!("must be > 0 (N m or N; got {limit})"));
+    ck.each(FIELD, &given, &values, wrong).then_some(values)
 }

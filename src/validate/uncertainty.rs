@@ -6,7 +6,7 @@ use super::checker::Checker;
 use super::mechanism::apply_overrides;
 use crate::mechanism::{AnyMechanism, Mechanism};
 use crate::plan::{Calibration, Parametric, RandomMatrix, Resample, Schedule, bounds, defaults, groups};
-use crate::study::{CalibrationSpec, ParametricSpec, RandomMatrixSpec, Sigma};
+use crate::study::{CalibrationSpec, Numbers, ParametricSpec, RandomMatrixSpec, Sigma};
 use crate::wishart::Ensemble;
 
 pub(super) fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: Option<&AnyMechanism>) -> Parametric {
@@ -24,14 +24,14 @@ pub(super) fn check_parametric(ck: &mut Checker, spec: &ParametricSpec, kind: Op
     let mut std = kind.std_values();
     apply_overrides(ck, "uncertainty.parametric.std", kind, &spec.std, &mut std);
     for (def, range) in groups(kind) {
-        for (i, s) in std[range].iter().enumerate() {
-            if *s < 0.0 {
-                ck.refuse(
-                    format!("uncertainty.parametric.std.{}[{i}]", def.name),
-                    format!("must be >= 0 {} (got {s})", def.unit),
-                );
-            }
-        }
+        let field = format!("uncertainty.parametric.std.{}", def.name);
+        let values = &std[range];
+        // A number given once is judged once, where it was taken (a refused one was not).
+        let given = match spec.std.get(&def.name) {
+            Some(Numbers::Scalar(x)) if x.is_finite() => Numbers::Scalar(*x),
+            _ => Numbers::List(values.to_vec()),
+        };
+        ck.each(&field, &given, values, |s| (s < 0.0).then(|| format!("must be >= 0 {} (got {s})", def.unit)));
     }
     Parametric { resample, max_redraws, std }
 }

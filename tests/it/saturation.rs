@@ -161,7 +161,7 @@ fn torque_limits_are_refused_by_field() {
     );
     assert!(refusal("torque_limit = \"effort\"\n", 5.0).contains("task.torque_limit: unknown value \"effort\""));
     assert!(refusal("torque_limit = [1, 2]\n", 5.0).contains("task.torque_limit: must have 1 values"));
-    assert!(refusal("torque_limit = -1\n", 5.0).contains("task.torque_limit[0]: must be > 0"));
+    assert!(refusal("torque_limit = -1\n", 5.0).contains("task.torque_limit: must be > 0"));
     let builtin = Study::from_toml("[task]\ntorque_limit = \"urdf\"\n").unwrap();
     let errors = rmuq::validate(&builtin, &Limits::default()).expect_err("refused").0;
     assert!(

@@ -304,12 +304,8 @@ fn each_urdf_field_is_refused_by_name() {
     refused(&arm("gravity = [0, 9.81]", ""), "mechanism.gravity", &["must have 3 values"]);
     refused(&arm("gear = [1, 2, 3]", ""), "mechanism.gear", &["must have 2 values"]);
     refused(&arm("gear = [1, 0]", ""), "mechanism.gear[1]", &["> 0"]);
-    refused(&arm("[mechanism.parameters]\n\"mass.link1\" = -1", ""), "mechanism.parameters.mass.link1[0]", &["> 0"]);
-    refused(
-        &arm("[mechanism.parameters]\n\"inertia.link1\" = 0", ""),
-        "mechanism.parameters.inertia.link1[0]",
-        &["> 0"],
-    );
+    refused(&arm("[mechanism.parameters]\n\"mass.link1\" = -1", ""), "mechanism.parameters.mass.link1", &["> 0"]);
+    refused(&arm("[mechanism.parameters]\n\"inertia.link1\" = 0", ""), "mechanism.parameters.inertia.link1", &["> 0"]);
     refused(
         &urdf_study(PLANAR2R, "", "[task]\nq_end = [0.6, 0.8]\n"),
         "task.q0",
@@ -362,4 +358,32 @@ fn each_urdf_field_is_refused_by_name() {
     let built_in = plan("[mechanism]\nkind = \"arm2r\"\n[uncertainty.random_matrix]\nsigma_g = 0\n");
     assert_eq!(built_in.random_matrix.sigma_g, None);
     assert_eq!(built_in.task.controller, Controller::Pd);
+}
+
+/// A number given once, broadcast to every joint, is refused once under the
+/// field the study wrote (`task.kp`), not once per joint (`task.kp[0]` ...
+/// `task.kp[6]`); a list's values are still refused one by one.
+#[test]
+fn a_number_given_once_is_refused_once_under_its_field() {
+    let panda = |task: &str, mechanism: &str| urdf_study(PANDA, mechanism, &format!("[task]\n{PANDA_TASK}{task}"));
+    let cases = [
+        (panda("kp = -1\n", ""), "task.kp"),
+        (panda("kd = -1\n", ""), "task.kd"),
+        (panda("kp = nan\n", ""), "task.kp"),
+        (panda("torque_limit = -1\n", ""), "task.torque_limit"),
+        (panda("", "damping = -1"), "mechanism.damping"),
+        (panda("", "gear = 0"), "mechanism.gear"),
+        ("[mechanism.parameters]\nl1 = -1".to_string(), "mechanism.parameters.l1"),
+        ("[uncertainty.parametric.std]\nl1 = -1".to_string(), "uncertainty.parametric.std.l1"),
+    ];
+    for (text, field) in cases {
+        let study = Study::from_toml(&text).unwrap_or_else(|e| panic!("parses: {e}"));
+        let errors = rmuq::validate(&study, &Limits::default()).expect_err("refused").0;
+        let fields: Vec<&str> = errors.iter().map(|e| e.field.as_str()).collect();
+        assert_eq!(fields, [field], "{errors:?}");
+    }
+    let listed = urdf_study(PANDA, "", &format!("[task]\n{PANDA_TASK}kp = [1, -1, 1, 1, 1, -1, 1]\n"));
+    let errors = rmuq::validate(&Study::from_toml(&listed).unwrap(), &Limits::default()).expect_err("refused").0;
+    let fields: Vec<&str> = errors.iter().map(|e| e.field.as_str()).collect();
+    assert_eq!(fields, ["task.kp[1]", "task.kp[5]"], "{errors:?}");
 }

@@ -79,10 +79,10 @@ fn non_finite_numbers_are_refused() {
         &finite,
     );
     refused("[uncertainty.calibration]\nsigma_max = nan", "uncertainty.calibration.sigma_max", &finite);
-    refused("[uncertainty.parametric.std]\nalpha = nan", "uncertainty.parametric.std.alpha[0]", &finite);
-    refused("[mechanism.parameters]\nm_p = nan", "mechanism.parameters.m_p[0]", &finite);
+    refused("[uncertainty.parametric.std]\nalpha = nan", "uncertainty.parametric.std.alpha", &finite);
+    refused("[mechanism.parameters]\nm_p = nan", "mechanism.parameters.m_p", &finite);
     refused("[mechanism.parameters]\nl1 = [0.5, nan, 0.5]", "mechanism.parameters.l1[1]", &finite);
-    refused("[mechanism.parameters]\nalpha = inf", "mechanism.parameters.alpha[0]", &finite);
+    refused("[mechanism.parameters]\nalpha = inf", "mechanism.parameters.alpha", &finite);
 }
 
 #[test]
@@ -208,8 +208,8 @@ fn table_rows_must_be_pairs() {
 #[test]
 fn gains_must_not_be_negative() {
     refused("[task]\nkp = [15, -1, 15, 15]", "task.kp[1]", &["must be >= 0", "-1"]);
-    let errors = refusals("[task]\nkd = -5");
-    assert_refused(&errors, &["task.kd[0]", "task.kd[1]", "task.kd[2]", "task.kd[3]"], &["must be >= 0"]);
+    // A number given once is refused once, under the field the study wrote.
+    refused("[task]\nkd = -5", "task.kd", &["must be >= 0", "-5"]);
     accepted("[task]\nkp = 0\nkd = [0, 1, 2, 3]");
 }
 
@@ -321,9 +321,9 @@ fn parameters_must_stay_in_their_domain() {
     // Reachability is only judged on a valid robot: the zero link alone is refused.
     let errors = refusals("[mechanism.parameters]\nl1 = [0.5, 0, 0.5]");
     assert_refused(&errors, &["mechanism.parameters.l1[1]"], &["must be > 0 m"]);
-    refused("[mechanism.parameters]\nm_p = -1", "mechanism.parameters.m_p[0]", &["must be > 0 kg"]);
+    refused("[mechanism.parameters]\nm_p = -1", "mechanism.parameters.m_p", &["must be > 0 kg"]);
     refused("[mechanism.parameters]\nelbow = [1, 1, 0]", "mechanism.parameters.elbow[2]", &["must be +1 or -1"]);
-    refused("[uncertainty.parametric.std]\nalpha = -0.1", "uncertainty.parametric.std.alpha[0]", &["must be >= 0 rad"]);
+    refused("[uncertainty.parametric.std]\nalpha = -0.1", "uncertainty.parametric.std.alpha", &["must be >= 0 rad"]);
     // Any-signed parameters take any finite value.
     accepted("[mechanism.parameters]\nalpha = -0.2\ng2 = [-0.01, 0.01]");
 }
