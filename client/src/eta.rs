@@ -138,7 +138,7 @@ mod tests {
             worst_step: 3,
             worst_t: 0.3,
             metric: "e_x".into(),
-            statistic: rmuq::precision::Statistic::Mean,
+            statistic: rmuq::statistic::Statistic::Mean,
             estimate: Some(1.0),
             half_width: Some(1.0),
             target: 0.5,
