@@ -14,33 +14,47 @@ use crate::results::Statistic;
 /// colours and their bands no longer read apart.
 pub const MAX_COMPARED: usize = 6;
 
-/// What a figure draws of each metric: one statistic, or the bands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+/// What a figure draws of each metric: one statistic of the core's list, or the bands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stat {
-    Mean,
-    Std,
-    Min,
-    Max,
-    P05,
-    P50,
-    P95,
+    /// One statistic, drawn as a line (`--stat mean`, `--stat p95`, ...).
+    One(Statistic),
     /// The mean over its p05–p95 band (and, in the uncertainty figure, the min–max band).
     Bands,
 }
 
 impl Stat {
+    /// Every choice `--stat` offers: the core's statistics, then the bands.
+    const CHOICES: [Stat; Statistic::ALL.len() + 1] = {
+        let mut choices = [Stat::Bands; Statistic::ALL.len() + 1];
+        let mut i = 0;
+        while i < Statistic::ALL.len() {
+            choices[i] = Stat::One(Statistic::ALL[i]);
+            i += 1;
+        }
+        choices
+    };
+
     /// The single statistic drawn as a line, `None` for the bands.
     pub fn statistic(self) -> Option<Statistic> {
         match self {
-            Stat::Mean => Some(Statistic::Mean),
-            Stat::Std => Some(Statistic::Std),
-            Stat::Min => Some(Statistic::Min),
-            Stat::Max => Some(Statistic::Max),
-            Stat::P05 => Some(Statistic::P05),
-            Stat::P50 => Some(Statistic::P50),
-            Stat::P95 => Some(Statistic::P95),
+            Stat::One(statistic) => Some(statistic),
             Stat::Bands => None,
         }
+    }
+}
+
+impl clap::ValueEnum for Stat {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Stat::CHOICES
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(match self {
+            Stat::One(statistic) => clap::builder::PossibleValue::new(statistic.name()),
+            Stat::Bands => clap::builder::PossibleValue::new("bands")
+                .help("The mean over its p05–p95 band (and, in the uncertainty figure, the min–max band)"),
+        })
     }
 }
 
@@ -175,7 +189,7 @@ mod tests {
 
     #[test]
     fn a_flag_a_figure_cannot_use_is_refused_with_its_name() {
-        let stat = Options { stat: Some(Stat::P95), ..Options::default() };
+        let stat = Options { stat: Some(Stat::One(Statistic::P95)), ..Options::default() };
         let refused = stat.check(Figure::Nominal, 1).unwrap_err().to_string();
         assert!(refused.contains("--stat does not apply to the nominal figure"), "{refused}");
         stat.check(Figure::Errors, 1).unwrap();

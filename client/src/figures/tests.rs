@@ -174,7 +174,8 @@ fn fig4_says_what_its_errors_measure() {
     assert!(!sheet.title.contains("tracking"));
     let keys: Vec<&str> = sheet.keys.iter().map(|k| k.label.as_str()).collect();
     assert_eq!(keys, ["nominal", "parametric", "random_matrix"]);
-    let p95 = Options { metrics: vec!["track_x".into()], stat: Some(Stat::P95), ..Options::default() };
+    let p95 =
+        Options { metrics: vec!["track_x".into()], stat: Some(Stat::One(rmuq::Statistic::P95)), ..Options::default() };
     let sheet = build(Figure::Errors, &one(&results), &p95).unwrap();
     assert_eq!(sheet.title, "Fig. 4: error against the reference trajectory, p95");
     assert!(sheet.panels[0].traces.iter().all(|t| t.bands.is_empty() && t.line.is_some()));
