@@ -1,6 +1,7 @@
 //! The core's integration tests, one module per concept, in one test binary:
 //! one link of the library and its dependencies instead of one per file.
 
+mod architecture;
 mod conditioning;
 mod control;
 mod design;
