@@ -46,9 +46,9 @@ use crate::rng::{self, Purpose};
 use crate::stats::{Series, SigmaStep, StepStats, TracePoint, Window};
 use crate::summary::{RunSummary, Tally};
 use buffer::SampleBuffer;
+use closed_loop::closed_loop;
 use draw::Perturbed;
 use reduce::{Column, series_step};
-use closed_loop::closed_loop;
 use step::{Germs, Law};
 
 pub use calibration::{dispersion, dispersions, gravity_dispersion};
