@@ -123,7 +123,7 @@ pub struct Settings {
 }
 
 /// Starts the stream's task. `live` was subscribed before `row` was read.
-pub fn spawn(watcher: Watcher, live: Option<live::Receiver>, row: StudyRow) -> mpsc::Receiver<Item> {
+pub fn spawn(watcher: Watcher, live: Option<live::Subscription>, row: StudyRow) -> mpsc::Receiver<Item> {
     let (tx, rx) = mpsc::channel(4);
     let span = info_span!("watch", study = watcher.id, from_step = watcher.from_step);
     tokio::spawn(
@@ -150,8 +150,17 @@ struct Stream {
 }
 
 impl Stream {
-    async fn follow(&mut self, mut live: Option<live::Receiver>, mut row: StudyRow) -> Result<(), Stop> {
+    async fn follow(&mut self, live: Option<live::Subscription>, mut row: StudyRow) -> Result<(), Stop> {
         self.send(Out::Snapshot(record::record(&row))).await?;
+        let mut live = match live {
+            Some(subscription) => {
+                for check in subscription.checks_so_far {
+                    self.send(Out::PrecisionCheck((*check).clone())).await?;
+                }
+                Some(subscription.events)
+            }
+            None => None,
+        };
         let mut next = self.w.from_step;
         let mut state = row.state;
         // The last check point sent from the store (a study run until precise on another server).

@@ -182,7 +182,7 @@ async fn follow(
                 continue;
             }
             FromEngine::Pilot(window) => {
-                let _ = run.events.send(Event::Pilot(Arc::new(v1::Window::from(&window))));
+                run.events.send(Event::Pilot(Arc::new(v1::Window::from(&window))));
                 continue;
             }
             FromEngine::Check(check) => {
@@ -191,7 +191,7 @@ async fn follow(
                 if let (Some(_), Some(parts)) = (&run.shared.cluster, store.parts()) {
                     parts.put_check(run.id, fence, pb.encode_to_vec()).await?;
                 }
-                let _ = run.events.send(Event::Check(Arc::new(pb)));
+                run.events.send(Event::Check(Arc::new(pb)));
                 continue;
             }
             FromEngine::Influence(found) => {
@@ -252,7 +252,7 @@ async fn record_window(
     if first < stored {
         let same = store.window_at(run.id, first).await?.is_some_and(|w| w.end_step == end && w.body == body);
         if same {
-            let _ = run.events.send(Event::Progress(v1::Progress { steps_done: end, total_steps: total }));
+            run.events.send(Event::Progress(v1::Progress { steps_done: end, total_steps: total }));
         } else {
             warn!(first, end, "a recomputed window differs from the stored one");
         }
@@ -262,7 +262,7 @@ async fn record_window(
     let window = StoredWindow { first_step: first, end_step: end, body };
     metrics.timed("put_window", store.put_window(run.id, fence, window)).await?;
     metrics.computed(samples.saturating_mul(end - first));
-    let _ = run.events.send(Event::Window(Arc::new(pb), computed));
+    run.events.send(Event::Window(Arc::new(pb), computed));
     Ok(true)
 }
 
@@ -272,7 +272,7 @@ async fn succeed(run: &Run, fence: Fence, summary: &RunSummary) -> Result<Ended,
     run.shared.store.finish(run.id, fence, Outcome::Succeeded(pb.encode_to_vec()), time).await?;
     info!(wall_seconds = summary.wall_seconds, sample_steps = summary.sample_steps, "succeeded");
     send_state(run, State::Succeeded, time);
-    let _ = run.events.send(Event::Summary(Arc::new(pb)));
+    run.events.send(Event::Summary(Arc::new(pb)));
     Ok(Ended::Final)
 }
 
@@ -287,12 +287,12 @@ async fn finish(run: &Run, fence: Fence, outcome: Outcome, status: tonic::Status
     run.shared.store.finish(run.id, fence, outcome, time).await?;
     info!(state = state.as_str_name(), reason = status.message(), "finished");
     send_state(run, state, time);
-    let _ = run.events.send(Event::Error(Arc::new(error::to_rpc(&status))));
+    run.events.send(Event::Error(Arc::new(error::to_rpc(&status))));
     Ok(Ended::Final)
 }
 
 fn send_state(run: &Run, state: State, time: Nanos) {
-    let _ = run.events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
+    run.events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
 }
 
 #[cfg(test)]

@@ -97,9 +97,8 @@ impl Queue {
         self.held.retain(|e| e.id != id);
         self.failing.remove(&id);
         if let Some(events) = self.live.remove(&id) {
-            let _ =
-                events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
-            let _ = events.send(Event::Error(Arc::new(error::to_rpc(status))));
+            events.send(Event::State(v1::StateChange { state: state as i32, time: Some(record::timestamp(time)) }));
+            events.send(Event::Error(Arc::new(error::to_rpc(status))));
         }
         Ok(())
     }

@@ -85,7 +85,7 @@ pub enum Command {
     /// The live events of an unfinished study (`None` once it is finished).
     Subscribe {
         id: StudyId,
-        reply: oneshot::Sender<Option<live::Receiver>>,
+        reply: oneshot::Sender<Option<live::Subscription>>,
     },
     /// From a runner: its study has stopped.
     Finished {
@@ -132,7 +132,7 @@ impl QueueHandle {
         self.call(|reply| Command::Delete { id, reply }).await?
     }
 
-    pub async fn subscribe(&self, id: StudyId) -> Result<Option<live::Receiver>, Status> {
+    pub async fn subscribe(&self, id: StudyId) -> Result<Option<live::Subscription>, Status> {
         self.call(|reply| Command::Subscribe { id, reply }).await
     }
 
@@ -325,6 +325,8 @@ impl Queue {
         let Some(done) = self.tx.upgrade() else { return false };
         let cancel = Arc::new(AtomicBool::new(false));
         let events = self.live.entry(entry.id).or_insert_with(live::channel).clone();
+        // A rerun makes its check points again from the first.
+        events.forget_checks();
         info!(study = entry.id, owner = %entry.owner, priority = entry.priority, "starting");
         let lost = Arc::new(AtomicBool::new(false));
         let (id, shared) = (entry.id, self.shared.clone());

@@ -39,7 +39,7 @@ impl Queue {
             warn!(study = id, error = %e, "could not store the held study as queued");
         }
         if let Some(events) = self.live.get(&id) {
-            let _ = events.send(Event::State(v1::StateChange {
+            events.send(Event::State(v1::StateChange {
                 state: State::Queued as i32,
                 time: Some(record::timestamp(now())),
             }));
