@@ -20,11 +20,12 @@ async fn holders(cluster: &Cluster) -> Vec<(i64, Option<String>)> {
     rows
 }
 
-/// A study of about a second on one thread: long enough that a batch
-/// spreads over servers that look for work every half second.
+/// A study of about a second on one thread (600 samples): long enough that a batch
+/// spreads over servers that look for work every half second, even when a
+/// server's first look comes late on a busy machine.
 fn medium(seed: u64) -> String {
     format!(
-        "name = \"medium\"\nsamples = 60\nseed = {seed}\nwindow_steps = 25\n[task]\nt_end = 2.0\n\
+        "name = \"medium\"\nsamples = 600\nseed = {seed}\nwindow_steps = 25\n[task]\nt_end = 2.0\n\
          [uncertainty]\nmodel = \"compare\"\n[uncertainty.calibration]\nsamples = 30\n"
     )
 }
