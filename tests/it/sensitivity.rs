@@ -68,7 +68,7 @@ fn the_ishigami_indices_lie_within_their_intervals() {
 fn an_additive_law_s_indices_are_its_weights_and_sum_to_one() {
     let c = [1.0, 2.0, 3.0];
     let total: f64 = c.iter().map(|c| c * c).sum();
-    let got = pick_freeze(20_000, 2, |x| 10.0 + c[0] * x[0] + c[1] * x[1] + c[2] * x[2], |s| normal(s));
+    let got = pick_freeze(20_000, 2, |x| 10.0 + c[0] * x[0] + c[1] * x[1] + c[2] * x[2], normal);
     let mut sum = (0.0, 0.0);
     for (i, g) in got.groups.iter().enumerate() {
         let truth = c[i] * c[i] / total;
