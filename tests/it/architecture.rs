@@ -54,7 +54,7 @@ fn architecture() -> String {
 fn no_files_import_each_other_in_a_circle() {
     let mut circles = Vec::new();
     for (name, folder) in CRATES {
-        let krate = Crate::read(name, &root().join(folder));
+        let krate = Crate::read(&root().join(folder));
         for circle in krate.circles() {
             circles.push(format!("{name}: {}", krate.describe(&circle)));
         }
@@ -71,21 +71,21 @@ fn imports_run_the_way_architecture_md_says() {
             wrong.push(format!("ARCHITECTURE.md's layers block has no line for the crate {name}"));
             continue;
         };
-        let krate = Crate::read(name, &root().join(folder));
+        let krate = Crate::read(&root().join(folder));
         for file in krate.files.values() {
             if !file.module.is_empty() && order.layer(&file.module).is_none() {
                 wrong.push(format!("{}: module `{}` is in no layer of {name}", file.path, file.module.join("::")));
             }
         }
-        for ((from, to), names) in krate.arrows() {
-            let (a, b) = (&krate.files[&from], &krate.files[&to]);
+        for ((from, to), names) in &krate.arrows {
+            let (a, b) = (&krate.files[from], &krate.files[to]);
             if a.module.is_empty() || b.module.is_empty() {
                 continue;
             }
             if let (Some(la), Some(lb)) = (order.layer(&a.module), order.layer(&b.module))
                 && la > lb
             {
-                let names = names.into_iter().collect::<Vec<_>>().join(", ");
+                let names = names.iter().cloned().collect::<Vec<_>>().join(", ");
                 wrong.push(format!(
                     "{} imports {} ({names}): a lower layer may not import a higher one",
                     a.path, b.path
@@ -134,7 +134,7 @@ fn the_checker_sees_a_circle_through_a_re_export_and_passes_parent_and_child() {
     write("c.rs", "use crate::b::*;\n");
     write("d/mod.rs", "mod e;\npub use e::E;\npub struct D;\nmod tests { use super::*; }\n");
     write("d/e.rs", "use super::D;\npub struct E(pub D);\n#[cfg(test)]\nmod tests { use crate::a::Thing; }\n");
-    let krate = Crate::read("toy", dir.path());
+    let krate = Crate::read(dir.path());
     let circles: Vec<_> = krate.circles().iter().map(|c| krate.describe(c)).collect();
     assert_eq!(circles.len(), 1, "{circles:?}");
     assert!(circles[0].starts_with("3 files"), "{circles:?}");
@@ -150,7 +150,12 @@ struct Crate {
     files: BTreeMap<Vec<String>, File>,
     /// Every module path, inline modules included, to the module path of its file.
     modules: HashMap<Vec<String>, Vec<String>>,
+    /// What each file imports from another, found once when the crate is read.
+    arrows: Arrows,
 }
+
+/// (importing file, imported file) -> the names taken.
+type Arrows = BTreeMap<(Vec<String>, Vec<String>), BTreeSet<String>>;
 
 struct File {
     path: String,
@@ -159,7 +164,7 @@ struct File {
 }
 
 impl Crate {
-    fn read(_name: &str, folder: &Path) -> Crate {
+    fn read(folder: &Path) -> Crate {
         let mut files = BTreeMap::new();
         let mut modules = HashMap::new();
         for path in source_files(folder, &["rs"]) {
@@ -182,12 +187,14 @@ impl Crate {
             files.retain(|module, _| !module.starts_with(&test));
             modules.retain(|module, _| !module.starts_with(&test));
         }
-        Crate { files, modules }
+        let mut krate = Crate { files, modules, arrows: BTreeMap::new() };
+        krate.arrows = krate.find_arrows();
+        krate
     }
 
     /// Arrows between files, with the names taken, leaving out those to a
     /// module's own ancestors (a child using its parent's items).
-    fn arrows(&self) -> BTreeMap<(Vec<String>, Vec<String>), BTreeSet<String>> {
+    fn find_arrows(&self) -> Arrows {
         let mut arrows: BTreeMap<_, BTreeSet<String>> = BTreeMap::new();
         for file in self.files.values() {
             for (scope, path) in &file.code.paths {
@@ -261,7 +268,7 @@ impl Crate {
 
     /// Groups of two or more files that reach each other (Tarjan's strongly connected components).
     fn circles(&self) -> Vec<Vec<Vec<String>>> {
-        let arrows = self.arrows();
+        let arrows = &self.arrows;
         let mut next: BTreeMap<&Vec<String>, Vec<&Vec<String>>> = BTreeMap::new();
         for (from, to) in arrows.keys() {
             next.entry(from).or_default().push(to);
@@ -283,10 +290,10 @@ impl Crate {
     }
 
     fn describe(&self, circle: &[Vec<String>]) -> String {
-        let arrows = self.arrows();
+        let arrows = &self.arrows;
         let inside: BTreeSet<_> = circle.iter().collect();
         let mut out = vec![format!("{} files", circle.len())];
-        for ((from, to), names) in &arrows {
+        for ((from, to), names) in arrows {
             if inside.contains(from) && inside.contains(to) {
                 let names: Vec<_> = names.iter().cloned().collect();
                 out.push(format!("{} -> {}: {}", self.short(from), self.short(to), names.join(", ")));
